@@ -1,0 +1,180 @@
+//! Collisions (paper 4.6). An impact is a deceleration the reference did not
+//! ask for; what the wheel does in the window after it tells a fixed landmark
+//! (speed stays near zero, current high and held: robot level) from a still
+//! robot that gives way (speed rises again, slower). A lateral hit shows as a
+//! step in the contact force while the reference holds.
+
+use super::episode::Episode;
+use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
+use crate::observer::RefCondition;
+use crate::thresholds::EventThresholds;
+
+/// How long in ms a collision's end condition must hold.
+const RELEASE_MS: f32 = 50.0;
+/// A lateral step below this share of its threshold has passed.
+const LATERAL_RELEASE_SHARE: f32 = 0.5;
+/// How long in ms a lateral step must stay below its release share.
+const LATERAL_RELEASE_MS: f32 = 20.0;
+/// How long in ms a lateral step must last to count.
+const LATERAL_HOLD_MS: f32 = 2.0;
+/// A robot that gives way lets the wheel back above this share of the landmark speed.
+const ROBOT_RECOVERY_FACTOR: f32 = 1.5;
+
+/// Watches for an impact and reports the speed and current at the end of the
+/// collision window after it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ImpactWindow {
+    elapsed_ms: Option<f32>,
+    peak_decel_mps2: f32,
+}
+
+/// What the wheel did during a collision window that just closed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImpactVerdict {
+    /// Largest unasked deceleration, m/s^2.
+    pub peak_decel_mps2: f32,
+    /// Wheel speed magnitude at the window's end, m/s.
+    pub speed_mps: f32,
+    /// Current magnitude at the window's end, A.
+    pub current_a: f32,
+}
+
+impl ImpactWindow {
+    /// Advances one sample; returns a verdict when a window closes.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds) -> Option<ImpactVerdict> {
+        let decel = -input.direction() * input.dv_mps2;
+        let unasked = !input.ref_condition().is_deceleration();
+        match self.elapsed_ms.as_mut() {
+            None => {
+                if unasked && decel > t.impact_decel_mps2 {
+                    self.elapsed_ms = Some(0.0);
+                    self.peak_decel_mps2 = decel;
+                }
+                None
+            }
+            Some(elapsed) => {
+                *elapsed += input.dt_ms();
+                self.peak_decel_mps2 = self.peak_decel_mps2.max(decel);
+                if *elapsed < t.collision_window_ms {
+                    return None;
+                }
+                self.elapsed_ms = None;
+                Some(ImpactVerdict {
+                    peak_decel_mps2: self.peak_decel_mps2,
+                    speed_mps: input.speed_mps.abs(),
+                    current_a: input.current_a.abs(),
+                })
+            }
+        }
+    }
+
+    /// Whether a window is open.
+    pub fn is_open(&self) -> bool {
+        self.elapsed_ms.is_some()
+    }
+}
+
+fn impact_severity(verdict: &ImpactVerdict, t: &EventThresholds) -> f32 {
+    verdict.peak_decel_mps2 / (4.0 * t.impact_decel_mps2.max(f32::EPSILON))
+}
+
+/// Collision with a fixed landmark: stuck at zero speed, current held high.
+#[derive(Debug, Clone, Default)]
+pub struct LandmarkCollisionDetector {
+    window: ImpactWindow,
+    episode: Episode,
+    severity: f32,
+}
+
+impl LandmarkCollisionDetector {
+    /// Advances one sample.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+        let verdict = self.window.step(input, t);
+        let stuck = verdict.is_some_and(|v| v.speed_mps < t.landmark_speed_mps && v.current_a >= t.landmark_current_a);
+        if let Some(v) = verdict.filter(|_| stuck) {
+            self.severity = impact_severity(&v, t);
+        }
+        let released = input.current_a.abs() < 0.5 * t.landmark_current_a
+            || input.speed_mps.abs() > 2.0 * t.landmark_speed_mps
+            || input.ref_mps.abs() < t.landmark_speed_mps;
+        self.episode.update_into(
+            out,
+            EventKind::CollisionLandmark,
+            Level::Global,
+            Action::BackOff,
+            (stuck, released),
+            self.severity,
+            (0.0, RELEASE_MS),
+            input.dt_ms(),
+        );
+    }
+}
+
+/// Collision with a still robot that gives way: the speed rises again, slowly.
+#[derive(Debug, Clone, Default)]
+pub struct RobotCollisionDetector {
+    window: ImpactWindow,
+    episode: Episode,
+    severity: f32,
+}
+
+impl RobotCollisionDetector {
+    /// Advances one sample.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+        let verdict = self.window.step(input, t);
+        let pushing = verdict.is_some_and(|v| {
+            v.speed_mps >= ROBOT_RECOVERY_FACTOR * t.landmark_speed_mps && v.speed_mps < 0.9 * input.ref_mps.abs()
+        });
+        if let Some(v) = verdict.filter(|_| pushing) {
+            self.severity = impact_severity(&v, t);
+        }
+        let error = (input.speed_mps - input.ref_mps).abs();
+        let released = error < 0.15 * input.ref_mps.abs() + 0.05 || input.ref_mps.abs() < t.landmark_speed_mps;
+        self.episode.update_into(
+            out,
+            EventKind::CollisionRobot,
+            Level::Local,
+            Action::LimitCurrent,
+            (pushing, released),
+            self.severity,
+            (0.0, RELEASE_MS),
+            input.dt_ms(),
+        );
+    }
+}
+
+/// A lateral hit: a quick step of the contact force while the reference holds
+/// and no frontal impact explains it.
+#[derive(Debug, Clone, Default)]
+pub struct LateralCollisionDetector {
+    window: ImpactWindow,
+    episode: Episode,
+    baseline_force_n: f32,
+}
+
+impl LateralCollisionDetector {
+    /// Advances one sample.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+        self.window.step(input, t);
+        let force = if input.contact_force_n.is_finite() { input.contact_force_n } else { self.baseline_force_n };
+        let step_n = (force - self.baseline_force_n).abs();
+        let alpha = (input.dt_ms() / (t.lateral_window_ms + input.dt_ms())).clamp(0.0, 1.0);
+        self.baseline_force_n += alpha * (force - self.baseline_force_n);
+        let holding = input.ref_condition() == RefCondition::Constant;
+        let hit = holding && !self.window.is_open() && step_n > t.lateral_force_step_n;
+        let phase = self.episode.update_into(
+            out,
+            EventKind::LateralCollision,
+            Level::Local,
+            Action::MarkOdometry,
+            (hit, step_n < LATERAL_RELEASE_SHARE * t.lateral_force_step_n),
+            step_n / (3.0 * t.lateral_force_step_n.max(f32::EPSILON)),
+            (LATERAL_HOLD_MS, LATERAL_RELEASE_MS),
+            input.dt_ms(),
+        );
+        if phase.is_none() && self.episode.is_active() && self.episode.duration_ms() >= t.lateral_max_ms {
+            self.episode.finish();
+            out.push(self.episode.event(EventKind::LateralCollision, Phase::End, Level::Local, Action::MarkOdometry, 0.0));
+        }
+    }
+}

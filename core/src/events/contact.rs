@@ -1,0 +1,79 @@
+//! The wheel's contact with the field: `wheel_lifted` (no contact force while
+//! the wheel is driven, paper 4.7, a robot-level event) and `uneven_ground`
+//! (a fluctuating contact force at constant reference, paper 4.9).
+
+use super::episode::Episode;
+use super::{Action, DetectorInput, EventBatch, EventKind, Level};
+use crate::observer::RefCondition;
+use crate::thresholds::EventThresholds;
+
+/// How long in ms regained contact must last to end a lift.
+const CONTACT_MS: f32 = 10.0;
+/// Below this share of its threshold the force spread counts as calm again.
+const UNEVEN_RELEASE_SHARE: f32 = 0.6;
+/// How long in ms calm ground must last to end unevenness.
+const UNEVEN_RELEASE_MS: f32 = 100.0;
+/// How long in ms the spread must exceed its threshold.
+const UNEVEN_HOLD_MS: f32 = 40.0;
+
+/// The wheel accelerates with no contact force: only its own inertia resists.
+#[derive(Debug, Clone, Default)]
+pub struct WheelLiftedDetector {
+    episode: Episode,
+}
+
+impl WheelLiftedDetector {
+    /// Advances one sample.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+        let mu = input.mu_est.abs();
+        let speeding_up = input.direction() * input.dv_mps2 > t.lifted_accel_mps2;
+        let lifted = mu < t.lifted_mu_max && speeding_up;
+        let severity = 1.0 - mu / t.lifted_mu_max.max(f32::EPSILON);
+        self.episode.update_into(
+            out,
+            EventKind::WheelLifted,
+            Level::Global,
+            Action::StopMotor,
+            (lifted, mu > t.lifted_contact_mu),
+            severity,
+            (t.lifted_min_ms, CONTACT_MS),
+            input.dt_ms(),
+        );
+    }
+}
+
+/// Spread of the contact force around its running mean at constant reference.
+#[derive(Debug, Clone, Default)]
+pub struct UnevenGroundDetector {
+    episode: Episode,
+    mean_force_n: f32,
+    variance_n2: f32,
+}
+
+impl UnevenGroundDetector {
+    /// Advances one sample.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+        let alpha = (input.dt_ms() / (t.uneven_window_ms + input.dt_ms())).clamp(0.0, 1.0);
+        let force = if input.contact_force_n.is_finite() { input.contact_force_n } else { self.mean_force_n };
+        let deviation = force - self.mean_force_n;
+        self.mean_force_n += alpha * deviation;
+        self.variance_n2 += alpha * (deviation * deviation - self.variance_n2);
+        let spread_n = self.variance_n2.sqrt();
+        let cruising = input.ref_condition() == RefCondition::Constant && input.speed_mps.abs() >= t.uneven_min_speed_mps;
+        self.episode.update_into(
+            out,
+            EventKind::UnevenGround,
+            Level::Local,
+            Action::None,
+            (cruising && spread_n > t.uneven_force_std_n, spread_n < UNEVEN_RELEASE_SHARE * t.uneven_force_std_n),
+            spread_n / (3.0 * t.uneven_force_std_n.max(f32::EPSILON)),
+            (UNEVEN_HOLD_MS, UNEVEN_RELEASE_MS),
+            input.dt_ms(),
+        );
+    }
+
+    /// Current spread of the contact force, N.
+    pub fn spread_n(&self) -> f32 {
+        self.variance_n2.sqrt()
+    }
+}

@@ -1,0 +1,402 @@
+//! Friction event detection: one detector per event kind of the contract,
+//! each emitting `start` and `end` with the level (wheel or robot, paper
+//! sec. 4.11), the action taken and a severity in [0, 1].
+//!
+//! Layout:
+//! - [`episode`]: the debounced start/end bookkeeping every detector shares.
+//! - [`traction_loss`]: `slip`, `braking_slip`, `line_crossing`.
+//! - [`load`]: `blocking`, `pushed`.
+//! - [`contact`]: `wheel_lifted`, `uneven_ground`.
+//! - [`collision`]: `collision_landmark`, `collision_robot`, `lateral_collision`.
+//! - [`reversal`]: `reversal`.
+//! - [`EventBank`] runs them all per sample into a fixed-capacity
+//!   [`EventBatch`], allocating nothing.
+
+pub mod collision;
+pub mod contact;
+pub mod episode;
+pub mod load;
+pub mod reversal;
+pub mod traction_loss;
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::observer::{ObserverOutput, RefCondition, WheelState};
+use crate::thresholds::EventThresholds;
+
+/// What happened to the wheel (the contract's `kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// Traction lost while accelerating (paper 4.1).
+    Slip,
+    /// Traction lost while braking (paper 4.5).
+    BrakingSlip,
+    /// The wheel is loaded and cannot follow its reference (paper 4.2).
+    Blocking,
+    /// Another robot pushes this one faster than its reference (paper 4.3).
+    Pushed,
+    /// The wheel lost ground contact (paper 4.7).
+    WheelLifted,
+    /// The robot ran into a fixed landmark (paper 4.6).
+    CollisionLandmark,
+    /// The robot ran into a still robot it can move (paper 4.6).
+    CollisionRobot,
+    /// A hit from the side (paper 4.6).
+    LateralCollision,
+    /// The reference reversed its sign (paper 4.4).
+    Reversal,
+    /// A short slip over a field line while the speed changes (paper 4.8).
+    LineCrossing,
+    /// Disturbed ground under the wheel (paper 4.9).
+    UnevenGround,
+}
+
+impl EventKind {
+    /// All kinds, in wire order.
+    pub const ALL: [Self; 11] = [
+        Self::Slip,
+        Self::BrakingSlip,
+        Self::Blocking,
+        Self::Pushed,
+        Self::WheelLifted,
+        Self::CollisionLandmark,
+        Self::CollisionRobot,
+        Self::LateralCollision,
+        Self::Reversal,
+        Self::LineCrossing,
+        Self::UnevenGround,
+    ];
+
+    /// Wire code (CAN).
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// Inverse of [`EventKind::code`].
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.get(usize::from(code)).copied()
+    }
+
+    /// The contract's name of this kind.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Slip => "slip",
+            Self::BrakingSlip => "braking_slip",
+            Self::Blocking => "blocking",
+            Self::Pushed => "pushed",
+            Self::WheelLifted => "wheel_lifted",
+            Self::CollisionLandmark => "collision_landmark",
+            Self::CollisionRobot => "collision_robot",
+            Self::LateralCollision => "lateral_collision",
+            Self::Reversal => "reversal",
+            Self::LineCrossing => "line_crossing",
+            Self::UnevenGround => "uneven_ground",
+        }
+    }
+
+    /// Whether this kind is a loss of traction that traction control answers
+    /// by reducing the reference.
+    pub fn is_traction_loss(self) -> bool {
+        matches!(self, Self::Slip | Self::BrakingSlip | Self::LineCrossing)
+    }
+}
+
+/// Start or end of an event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// The event began.
+    Start,
+    /// The event is over.
+    End,
+}
+
+/// Where the event is handled (paper sec. 4.11).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Level {
+    /// Transient: the wheel's own control handles it.
+    Local,
+    /// Persistent: robot motion control must react.
+    Global,
+}
+
+/// What the control does about an event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Action {
+    /// Nothing beyond reporting.
+    None,
+    /// Lower the wheel's reference and ramp it back.
+    ReduceReference,
+    /// Cap the motor current.
+    LimitCurrent,
+    /// Stop the motor.
+    StopMotor,
+    /// Back off from the obstacle (robot level).
+    BackOff,
+    /// Yield to the pushing robot (robot level).
+    Yield,
+    /// Ramp the reference through the reversal.
+    RampReference,
+    /// Mark odometry as degraded.
+    MarkOdometry,
+}
+
+impl Action {
+    /// All actions, in wire order.
+    pub const ALL: [Self; 8] = [
+        Self::None,
+        Self::ReduceReference,
+        Self::LimitCurrent,
+        Self::StopMotor,
+        Self::BackOff,
+        Self::Yield,
+        Self::RampReference,
+        Self::MarkOdometry,
+    ];
+
+    /// Wire code (CAN).
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// Inverse of [`Action::code`].
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.get(usize::from(code)).copied()
+    }
+}
+
+/// One detected start or end, as the node reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelEvent {
+    /// What happened.
+    pub kind: EventKind,
+    /// Start or end.
+    pub phase: Phase,
+    /// Wheel or robot level.
+    pub level: Level,
+    /// What the control does.
+    pub action: Action,
+    /// 0 to 1; at `end`, the peak over the event.
+    pub severity: f32,
+    /// 0 at `start`; the event's length at `end`, ms.
+    pub duration_ms: f32,
+}
+
+/// Most events one sample can produce; more are counted as dropped.
+pub const MAX_EVENTS_PER_STEP: usize = 8;
+
+/// A fixed-capacity list of the events of one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventBatch {
+    events: [Option<WheelEvent>; MAX_EVENTS_PER_STEP],
+    len: usize,
+    dropped: u32,
+}
+
+impl Default for EventBatch {
+    fn default() -> Self {
+        Self {
+            events: [None; MAX_EVENTS_PER_STEP],
+            len: 0,
+            dropped: 0,
+        }
+    }
+}
+
+impl EventBatch {
+    /// Adds an event, or counts it as dropped when full.
+    pub fn push(&mut self, event: WheelEvent) {
+        if let Some(slot) = self.events.get_mut(self.len) {
+            *slot = Some(event);
+            self.len += 1;
+        } else {
+            self.dropped += 1;
+        }
+    }
+
+    /// The events in detection order.
+    pub fn iter(&self) -> impl Iterator<Item = &WheelEvent> {
+        self.events.iter().take(self.len).flatten()
+    }
+
+    /// Number of events held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether no event was detected.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Events that did not fit.
+    pub fn dropped(&self) -> u32 {
+        self.dropped
+    }
+}
+
+/// Everything a detector looks at for one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectorInput {
+    /// Sample period, s.
+    pub dt_s: f32,
+    /// Filtered wheel speed, m/s.
+    pub speed_mps: f32,
+    /// Commanded speed reference (before traction control), m/s.
+    pub ref_mps: f32,
+    /// Filtered motor current, A.
+    pub current_a: f32,
+    /// Speed derivative, m/s^2.
+    pub dv_mps2: f32,
+    /// Estimated contact force between wheel and ground, N.
+    pub contact_force_n: f32,
+    /// Estimated contact friction coefficient.
+    pub mu_est: f32,
+    /// The observer's verdict.
+    pub observer: ObserverOutput,
+}
+
+impl DetectorInput {
+    /// +1 forward, -1 backward, 0 at rest.
+    pub fn direction(&self) -> f32 {
+        self.observer.direction
+    }
+
+    /// Reference condition of paper Table 1.
+    pub fn ref_condition(&self) -> RefCondition {
+        self.observer.ref_condition
+    }
+
+    /// Sample period in ms.
+    pub fn dt_ms(&self) -> f32 {
+        self.dt_s * 1000.0
+    }
+
+    /// Observer state.
+    pub fn state(&self) -> WheelState {
+        self.observer.state
+    }
+}
+
+/// Which kinds are active, one bit per kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ActiveKinds(u16);
+
+impl ActiveKinds {
+    /// Whether `kind` is active.
+    pub fn contains(self, kind: EventKind) -> bool {
+        self.0 & (1 << kind.code()) != 0
+    }
+
+    fn set(&mut self, kind: EventKind, active: bool) {
+        if active {
+            self.0 |= 1 << kind.code();
+        } else {
+            self.0 &= !(1 << kind.code());
+        }
+    }
+
+    /// Whether any traction-loss kind is active.
+    pub fn traction_lost(self) -> bool {
+        self.contains(EventKind::Slip) || self.contains(EventKind::BrakingSlip) || self.contains(EventKind::LineCrossing)
+    }
+}
+
+/// All detectors of one wheel.
+#[derive(Debug, Clone, Default)]
+pub struct EventBank {
+    slip: traction_loss::SlipDetector,
+    braking_slip: traction_loss::BrakingSlipDetector,
+    line_crossing: traction_loss::LineCrossingDetector,
+    blocking: load::BlockingDetector,
+    pushed: load::PushedDetector,
+    lifted: contact::WheelLiftedDetector,
+    uneven: contact::UnevenGroundDetector,
+    landmark: collision::LandmarkCollisionDetector,
+    robot: collision::RobotCollisionDetector,
+    lateral: collision::LateralCollisionDetector,
+    reversal: reversal::ReversalDetector,
+    active: ActiveKinds,
+}
+
+impl EventBank {
+    /// Fresh detectors, nothing active.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Kinds active after the last step.
+    pub fn active(&self) -> ActiveKinds {
+        self.active
+    }
+
+    /// Runs every detector on one sample.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds) -> EventBatch {
+        let mut batch = EventBatch::default();
+        self.slip.step(input, t, &mut batch);
+        self.braking_slip.step(input, t, &mut batch);
+        self.line_crossing.step(input, t, &mut batch);
+        self.blocking.step(input, t, &mut batch);
+        self.pushed.step(input, t, &mut batch);
+        self.lifted.step(input, t, &mut batch);
+        self.uneven.step(input, t, &mut batch);
+        self.landmark.step(input, t, &mut batch);
+        self.robot.step(input, t, &mut batch);
+        self.lateral.step(input, t, &mut batch);
+        self.reversal.step(input, t, &mut batch);
+        for event in batch.iter() {
+            self.active.set(event.kind, event.phase == Phase::Start);
+        }
+        batch
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_round_trip_and_names_match_serde() {
+        for kind in EventKind::ALL {
+            assert_eq!(EventKind::from_code(kind.code()), Some(kind));
+            assert_eq!(serde_json::to_value(kind).expect("serialises"), kind.name());
+        }
+        for action in Action::ALL {
+            assert_eq!(Action::from_code(action.code()), Some(action));
+        }
+        assert_eq!(EventKind::from_code(11), None);
+    }
+
+    #[test]
+    fn batch_counts_overflow() {
+        let event = WheelEvent {
+            kind: EventKind::Slip,
+            phase: Phase::Start,
+            level: Level::Local,
+            action: Action::None,
+            severity: 0.1,
+            duration_ms: 0.0,
+        };
+        let mut batch = EventBatch::default();
+        for _ in 0..MAX_EVENTS_PER_STEP + 2 {
+            batch.push(event);
+        }
+        assert_eq!(batch.len(), MAX_EVENTS_PER_STEP);
+        assert_eq!(batch.dropped(), 2);
+        assert_eq!(batch.iter().count(), MAX_EVENTS_PER_STEP);
+    }
+
+    #[test]
+    fn active_kinds_track_bits() {
+        let mut active = ActiveKinds::default();
+        active.set(EventKind::UnevenGround, true);
+        active.set(EventKind::Slip, true);
+        assert!(active.contains(EventKind::UnevenGround) && active.traction_lost());
+        active.set(EventKind::Slip, false);
+        assert!(!active.traction_lost());
+    }
+}

@@ -1,0 +1,98 @@
+//! Loss of traction, told apart by what the reference asked when it began
+//! (paper Table 1): `slip` while accelerating fast or holding speed,
+//! `braking_slip` while decelerating, `line_crossing` for a short slip while
+//! the speed changes slowly (paper 4.8: lines only show while the speed changes).
+
+use super::episode::Episode;
+use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
+use crate::observer::RefCondition;
+use crate::thresholds::EventThresholds;
+
+/// Acceleration slip (paper 4.1), with its loss and recovery cycles bridged by
+/// `slip_end_ms`.
+#[derive(Debug, Clone, Default)]
+pub struct SlipDetector {
+    episode: Episode,
+}
+
+impl SlipDetector {
+    /// Advances one sample.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+        let index = input.observer.tcs_index;
+        let condition = input.ref_condition();
+        let start = index >= t.slip_index_on
+            && matches!(condition, RefCondition::FastAcceleration | RefCondition::Constant);
+        self.episode.update_into(
+            out,
+            EventKind::Slip,
+            Level::Local,
+            Action::ReduceReference,
+            (start, index < t.slip_index_off),
+            index,
+            (t.slip_min_ms, t.slip_end_ms),
+            input.dt_ms(),
+        );
+    }
+}
+
+/// Braking slip (paper 4.5): the wheel decelerates faster than the ground
+/// allows, or the observer sees the slip quadrant while the reference brakes.
+#[derive(Debug, Clone, Default)]
+pub struct BrakingSlipDetector {
+    episode: Episode,
+}
+
+impl BrakingSlipDetector {
+    /// Advances one sample.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+        let index = input.observer.tcs_index;
+        let decel = -input.direction() * input.dv_mps2;
+        let braking = input.ref_condition().is_deceleration() || input.ref_mps.abs() < input.speed_mps.abs();
+        let locking = decel > t.braking_decel_mps2;
+        let start = braking && (locking || (index >= t.slip_index_on && input.ref_condition().is_fast()));
+        let end = index < t.slip_index_off && decel < t.braking_decel_mps2 * 0.5;
+        let severity = index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)));
+        self.episode.update_into(
+            out,
+            EventKind::BrakingSlip,
+            Level::Local,
+            Action::ReduceReference,
+            (start, end),
+            severity,
+            (t.slip_min_ms, t.slip_end_ms),
+            input.dt_ms(),
+        );
+    }
+}
+
+/// A short slip over a field line while the speed changes slowly.
+#[derive(Debug, Clone, Default)]
+pub struct LineCrossingDetector {
+    episode: Episode,
+}
+
+impl LineCrossingDetector {
+    /// Advances one sample.
+    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+        let index = input.observer.tcs_index;
+        let slow = matches!(
+            input.ref_condition(),
+            RefCondition::SlowAcceleration | RefCondition::SlowDeceleration
+        );
+        let phase = self.episode.update_into(
+            out,
+            EventKind::LineCrossing,
+            Level::Local,
+            Action::ReduceReference,
+            (index >= t.slip_index_on && slow, index < t.slip_index_off),
+            index,
+            (t.slip_min_ms, t.slip_end_ms * 0.5),
+            input.dt_ms(),
+        );
+        // A line is crossed in a moment; anything longer is over by now.
+        if phase.is_none() && self.episode.is_active() && self.episode.duration_ms() >= t.line_max_ms {
+            self.episode.finish();
+            out.push(self.episode.event(EventKind::LineCrossing, Phase::End, Level::Local, Action::ReduceReference, index));
+        }
+    }
+}

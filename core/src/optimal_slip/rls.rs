@@ -1,0 +1,452 @@
+//! Fixed-trace recursive least squares identifying the local gradient `A = dmu/dlambda` (eq. 18).
+//!
+//! Model: `mu = A * lambda + B`, regressor `[lambda, 1]`, the tangent of the mu-lambda curve
+//! at the present operating point. A fixed trace keeps the gain from dying out (plain RLS
+//! stops adapting) and from winding up along the poorly excited direction (exponential
+//! forgetting does): after every update the covariance is rescaled to the same trace, so
+//! the memory shortens by itself when the data are informative.
+//!
+//! The absolute model was kept over the incremental `d_mu = A * d_lambda`: on the 1 kHz
+//! sweeps of the tests it tracks the gradient with a smaller error (RMS 0.3 to 0.6 against
+//! 0.45 to 2.3 for the incremental one at any gain tried), because differencing doubles
+//! the noise on every sample and leaves a scalar, constant-gain (NLMS) estimator, whereas
+//! the intercept `B` absorbs the curve's offset at no cost.
+//!
+//! A constant slip carries no information on `A`, yet noise on it would, with the
+//! inflated covariance of a fixed trace, walk the gradient towards zero. So updates wait
+//! until the slip has moved at least `min_excitation` away from its recent mean.
+
+/// Default covariance trace.
+pub const DEFAULT_TRACE: f32 = 1000.0;
+/// Default initial gradient `A`: mildly positive, i.e. assume the stable (tractive) side.
+pub const DEFAULT_INITIAL_GRADIENT: f32 = 1.0;
+/// Default initial intercept `B`.
+pub const DEFAULT_INITIAL_INTERCEPT: f32 = 0.0;
+/// Default minimum distance of the slip from its recent mean before an update, in slip.
+pub const DEFAULT_MIN_EXCITATION: f32 = 0.002;
+/// Default length of the recent-mean window, in samples (0.1 s at 1 kHz).
+pub const DEFAULT_EXCITATION_WINDOW_SAMPLES: f32 = 100.0;
+
+/// Below this fraction of the set trace the covariance is considered lost and restarted.
+const MIN_TRACE_FRACTION: f32 = 1e-6;
+
+/// Parameters of a [`FixedTraceRls`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RlsParams {
+    /// Trace the covariance is held at; larger adapts faster and is noisier.
+    /// Not positive or not finite: no adaptation at all.
+    pub trace: f32,
+    /// Gradient `A` before any data, per unit slip.
+    pub initial_gradient: f32,
+    /// Intercept `B` before any data.
+    pub initial_intercept: f32,
+    /// Minimum `|slip - recent mean slip|` for a sample to be used, in slip.
+    pub min_excitation: f32,
+    /// Window of the recent mean slip, in samples.
+    pub excitation_window_samples: f32,
+}
+
+impl Default for RlsParams {
+    fn default() -> Self {
+        Self {
+            trace: DEFAULT_TRACE,
+            initial_gradient: DEFAULT_INITIAL_GRADIENT,
+            initial_intercept: DEFAULT_INITIAL_INTERCEPT,
+            min_excitation: DEFAULT_MIN_EXCITATION,
+            excitation_window_samples: DEFAULT_EXCITATION_WINDOW_SAMPLES,
+        }
+    }
+}
+
+/// One identification sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct RlsOutput {
+    /// Estimated gradient `A = dmu/dlambda`, per unit slip.
+    pub gradient: f32,
+    /// Estimated intercept `B` of the local tangent.
+    pub intercept: f32,
+    /// A-priori error `mu - (A lambda + B)` of this sample (0 for a rejected sample).
+    pub prediction_error: f32,
+    /// `|slip - recent mean slip|` of this sample, in slip.
+    pub excitation: f32,
+    /// Whether this sample updated the estimate.
+    pub updated: bool,
+}
+
+/// Symmetric 2x2 covariance, held inline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Covariance {
+    p00: f32,
+    p01: f32,
+    p11: f32,
+}
+
+impl Covariance {
+    fn initial(trace: f32) -> Self {
+        let half = if trace.is_finite() && trace > 0.0 { 0.5 * trace } else { 0.0 };
+        Self { p00: half, p01: 0.0, p11: half }
+    }
+
+    fn trace(&self) -> f32 {
+        self.p00 + self.p11
+    }
+}
+
+/// Fixed-trace RLS on `mu = A * lambda + B`; see the module doc for the design.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixedTraceRls {
+    params: RlsParams,
+    gradient: f32,
+    intercept: f32,
+    covariance: Covariance,
+    mean_slip: f32,
+    started: bool,
+}
+
+impl FixedTraceRls {
+    /// An estimator at its initial gradient and intercept.
+    pub fn new(params: RlsParams) -> Self {
+        Self {
+            params,
+            gradient: params.initial_gradient,
+            intercept: params.initial_intercept,
+            covariance: Covariance::initial(params.trace),
+            mean_slip: 0.0,
+            started: false,
+        }
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &RlsParams {
+        &self.params
+    }
+
+    /// Present gradient estimate `A`, per unit slip.
+    pub fn gradient(&self) -> f32 {
+        self.gradient
+    }
+
+    /// Present covariance trace (equal to `params.trace` once running).
+    pub fn covariance_trace(&self) -> f32 {
+        self.covariance.trace()
+    }
+
+    /// Back to the initial estimate and covariance.
+    pub fn reset(&mut self) {
+        *self = Self::new(self.params);
+    }
+
+    /// Use one sample of slip ratio and friction coefficient.
+    ///
+    /// Non-finite inputs are ignored; so are samples too close to the recent mean slip.
+    pub fn step(&mut self, slip_ratio: f32, mu: f32) -> RlsOutput {
+        let mut output = RlsOutput {
+            gradient: self.gradient,
+            intercept: self.intercept,
+            ..RlsOutput::default()
+        };
+        let adapting = self.params.trace.is_finite() && self.params.trace > 0.0;
+        if !(adapting && slip_ratio.is_finite() && mu.is_finite()) {
+            return output;
+        }
+        if !self.started {
+            self.mean_slip = slip_ratio;
+            self.started = true;
+        }
+        let window = self.params.excitation_window_samples.max(1.0);
+        self.mean_slip += (slip_ratio - self.mean_slip) / window;
+        let excitation = (slip_ratio - self.mean_slip).abs();
+        output.excitation = excitation;
+        // NaN min_excitation compares false: no gate.
+        if excitation < self.params.min_excitation {
+            return output;
+        }
+
+        let error = mu - (self.gradient * slip_ratio + self.intercept);
+        let p = self.covariance;
+        // P phi with phi = [lambda, 1].
+        let p_phi0 = p.p00 * slip_ratio + p.p01;
+        let p_phi1 = p.p01 * slip_ratio + p.p11;
+        let denominator = 1.0 + slip_ratio * p_phi0 + p_phi1;
+        let gradient = self.gradient + p_phi0 / denominator * error;
+        let intercept = self.intercept + p_phi1 / denominator * error;
+        let updated = Covariance {
+            p00: p.p00 - p_phi0 * p_phi0 / denominator,
+            p01: p.p01 - p_phi0 * p_phi1 / denominator,
+            p11: p.p11 - p_phi1 * p_phi1 / denominator,
+        };
+        if !(denominator.is_finite() && gradient.is_finite() && intercept.is_finite()) {
+            // Keep the estimate, restart the covariance.
+            self.covariance = Covariance::initial(self.params.trace);
+            return output;
+        }
+        self.gradient = gradient;
+        self.intercept = intercept;
+        self.covariance = self.rescaled(updated);
+
+        output.gradient = gradient;
+        output.intercept = intercept;
+        output.prediction_error = error;
+        output.updated = true;
+        output
+    }
+
+    /// Hold the trace constant, restarting the covariance if it vanished or lost
+    /// positive definiteness to rounding.
+    fn rescaled(&self, p: Covariance) -> Covariance {
+        let set_trace = self.params.trace;
+        let trace = p.trace();
+        let determinant = p.p00 * p.p11 - p.p01 * p.p01;
+        if !(trace > MIN_TRACE_FRACTION * set_trace && determinant > 0.0 && trace.is_finite()) {
+            return Covariance::initial(set_trace);
+        }
+        let scale = set_trace / trace;
+        Covariance {
+            p00: p.p00 * scale,
+            p01: p.p01 * scale,
+            p11: p.p11 * scale,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Tiny xorshift64 for reproducible noise, uniform in [-1, 1).
+    struct XorShift(u64);
+
+    impl XorShift {
+        fn next_unit(&mut self) -> f32 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            ((self.0 >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        }
+    }
+
+    /// Burckhardt tyre curve `mu = c1 (1 - exp(-c2 lambda)) - c3 lambda`.
+    #[derive(Clone, Copy)]
+    struct Burckhardt {
+        c1: f32,
+        c2: f32,
+        c3: f32,
+    }
+
+    const DRY_ASPHALT: Burckhardt = Burckhardt { c1: 1.2801, c2: 23.99, c3: 0.52 };
+    const WET_ASPHALT: Burckhardt = Burckhardt { c1: 0.857, c2: 33.822, c3: 0.347 };
+
+    impl Burckhardt {
+        fn mu(self, slip: f32) -> f32 {
+            self.c1 * (1.0 - (-self.c2 * slip).exp()) - self.c3 * slip
+        }
+        fn gradient(self, slip: f32) -> f32 {
+            self.c1 * self.c2 * (-self.c2 * slip).exp() - self.c3
+        }
+        fn peak_slip(self) -> f32 {
+            (self.c1 * self.c2 / self.c3).ln() / self.c2
+        }
+    }
+
+    const SAMPLE_RATE_HZ: f32 = 1000.0;
+    const SWEEP_S: f32 = 4.0;
+    const SWEEP_END: f32 = 0.5;
+    /// Uniform noise amplitudes: 0.5 % of mu (about 0.4 % of the dry peak), 0.05 % of slip.
+    const MU_NOISE: f32 = 0.005;
+    const SLIP_NOISE: f32 = 0.0005;
+
+    /// Tolerances stated by the key test.
+    /// Past the peak the gradient is flat (about -c3) and the error is noise: absolute.
+    const POST_PEAK_TOLERANCE: f32 = 0.2;
+    /// Before the peak the curve bends fast (d²mu/dlambda² up to -700) and the estimate,
+    /// a tangent fitted over the recent samples, lags: it must lie between the analytic
+    /// gradient here and that `LAG_SLIP` earlier, give or take `PRE_PEAK_MARGIN`.
+    const LAG_SLIP: f32 = 0.03;
+    const PRE_PEAK_MARGIN: f32 = 0.2;
+    /// The estimated gradient changes sign within this distance of the analytic peak.
+    const PEAK_TOLERANCE_SLIP: f32 = 0.02;
+
+    struct SweepReport {
+        first_sign_change: f32,
+        post_peak_max_error: f32,
+        pre_peak_max_excess: f32,
+        rms_error: f32,
+        wrong_sign_samples: usize,
+    }
+
+    fn sweep(curve: Burckhardt, params: RlsParams, seed: u64) -> SweepReport {
+        let mut rls = FixedTraceRls::new(params);
+        let mut noise = XorShift(seed);
+        let peak = curve.peak_slip();
+        let n = (SWEEP_S * SAMPLE_RATE_HZ) as usize;
+        let mut report = SweepReport {
+            first_sign_change: f32::NAN,
+            post_peak_max_error: 0.0,
+            pre_peak_max_excess: 0.0,
+            rms_error: 0.0,
+            wrong_sign_samples: 0,
+        };
+        let mut sum_sq = 0.0f64;
+        let mut count = 0usize;
+        let mut previous = f32::NAN;
+        for k in 0..n {
+            let slip = SWEEP_END * k as f32 / (n - 1) as f32;
+            let mu = curve.mu(slip) + MU_NOISE * noise.next_unit();
+            let measured_slip = slip + SLIP_NOISE * noise.next_unit();
+            let out = rls.step(measured_slip, mu);
+            let a = out.gradient;
+            let truth = curve.gradient(slip);
+            if slip >= 0.05 {
+                sum_sq += f64::from((a - truth) * (a - truth));
+                count += 1;
+            }
+            if slip >= peak + 0.05 {
+                report.post_peak_max_error = report.post_peak_max_error.max((a - truth).abs());
+            }
+            if (0.03..=peak - LAG_SLIP).contains(&slip) {
+                let low = truth;
+                let high = curve.gradient(slip - LAG_SLIP);
+                let excess = (low - a).max(a - high).max(0.0);
+                report.pre_peak_max_excess = report.pre_peak_max_excess.max(excess);
+            }
+            let must_be_positive = (0.03..=peak - PEAK_TOLERANCE_SLIP).contains(&slip);
+            let must_be_negative = slip >= peak + PEAK_TOLERANCE_SLIP;
+            if (must_be_positive && a <= 0.0) || (must_be_negative && a >= 0.0) {
+                report.wrong_sign_samples += 1;
+            }
+            if slip > 0.03 && previous > 0.0 && a <= 0.0 && report.first_sign_change.is_nan() {
+                report.first_sign_change = slip;
+            }
+            previous = a;
+        }
+        report.rms_error = (sum_sq / count as f64).sqrt() as f32;
+        report
+    }
+
+    fn assert_tracks(curve: Burckhardt, name: &str) {
+        let peak = curve.peak_slip();
+        for seed in [0x9E37_79B9_7F4A_7C15, 0x0123_4567_89AB_CDEF, 42] {
+            let r = sweep(curve, RlsParams::default(), seed);
+            let where_ = format!(
+                "{name} seed {seed:#x}: sign change at {} (peak {peak}), post-peak max error {}, \
+                 pre-peak excess {}, rms {}, wrong sign {}",
+                r.first_sign_change,
+                r.post_peak_max_error,
+                r.pre_peak_max_excess,
+                r.rms_error,
+                r.wrong_sign_samples
+            );
+            assert!(r.post_peak_max_error < POST_PEAK_TOLERANCE, "{where_}");
+            assert!(r.pre_peak_max_excess < PRE_PEAK_MARGIN, "{where_}");
+            assert!((r.first_sign_change - peak).abs() < PEAK_TOLERANCE_SLIP, "{where_}");
+            assert_eq!(r.wrong_sign_samples, 0, "{where_}");
+            assert!(r.rms_error < 0.8, "{where_}");
+        }
+    }
+
+    #[test]
+    fn burckhardt_peaks_are_where_the_brief_says() {
+        assert!((DRY_ASPHALT.peak_slip() - 0.17).abs() < 0.002);
+        assert!(DRY_ASPHALT.gradient(DRY_ASPHALT.peak_slip()).abs() < 1e-4);
+        assert!((WET_ASPHALT.peak_slip() - 0.131).abs() < 0.002);
+    }
+
+    #[test]
+    fn sweep_tracks_gradient_on_dry_asphalt() {
+        assert_tracks(DRY_ASPHALT, "dry");
+    }
+
+    #[test]
+    fn sweep_tracks_gradient_on_wet_asphalt() {
+        assert_tracks(WET_ASPHALT, "wet");
+    }
+
+    /// Converge on the unstable side, then hold the slip with noise for `hold_s`.
+    fn hold_drift(params: RlsParams, hold_s: f32) -> (f32, f32) {
+        let curve = DRY_ASPHALT;
+        let mut rls = FixedTraceRls::new(params);
+        let mut noise = XorShift(7);
+        let n = (SWEEP_S * SAMPLE_RATE_HZ) as usize;
+        let hold_slip = 0.3;
+        for k in 0..n {
+            let slip = hold_slip * k as f32 / (n - 1) as f32;
+            rls.step(slip + SLIP_NOISE * noise.next_unit(), curve.mu(slip) + MU_NOISE * noise.next_unit());
+        }
+        let before = rls.gradient();
+        for _ in 0..(hold_s * SAMPLE_RATE_HZ) as usize {
+            rls.step(
+                hold_slip + SLIP_NOISE * noise.next_unit(),
+                curve.mu(hold_slip) + MU_NOISE * noise.next_unit(),
+            );
+        }
+        (before, rls.gradient())
+    }
+
+    #[test]
+    fn constant_slip_does_not_drift_the_estimate() {
+        let (before, after) = hold_drift(RlsParams::default(), 20.0);
+        assert!(before < -0.3, "{before}");
+        assert!((after - before).abs() < 1e-6, "{before} -> {after}");
+        // Without the excitation gate the noise walks the estimate away.
+        let ungated = RlsParams { min_excitation: 0.0, ..RlsParams::default() };
+        let (before, after) = hold_drift(ungated, 20.0);
+        assert!((after - before).abs() > 0.2, "ungated {before} -> {after}");
+    }
+
+    #[test]
+    fn trace_stays_fixed() {
+        let mut rls = FixedTraceRls::new(RlsParams::default());
+        let mut noise = XorShift(3);
+        for k in 0..20_000 {
+            // Back and forth between 0 and 0.3, 1 Hz.
+            let slip = 0.15 - 0.15 * (k as f32 * core::f32::consts::TAU / SAMPLE_RATE_HZ).cos();
+            let out = rls.step(slip, DRY_ASPHALT.mu(slip) + MU_NOISE * noise.next_unit());
+            assert!(out.gradient.is_finite() && out.intercept.is_finite());
+            let trace = rls.covariance_trace();
+            assert!((trace - DEFAULT_TRACE).abs() < 1e-3 * DEFAULT_TRACE, "{k}: {trace}");
+        }
+    }
+
+    #[test]
+    fn nan_inputs_are_ignored() {
+        let mut rls = FixedTraceRls::new(RlsParams::default());
+        for k in 0..200 {
+            rls.step(k as f32 * 1e-3, DRY_ASPHALT.mu(k as f32 * 1e-3));
+        }
+        let before = rls;
+        for (slip, mu) in [(f32::NAN, 0.5), (0.1, f32::NAN), (f32::INFINITY, 0.5), (0.1, f32::NEG_INFINITY)] {
+            let out = rls.step(slip, mu);
+            assert!(!out.updated);
+            assert_eq!(out.gradient, before.gradient());
+            assert_eq!(out.prediction_error, 0.0);
+        }
+        assert_eq!(rls, before);
+    }
+
+    #[test]
+    fn reset_restores_initial_state() {
+        let params = RlsParams { initial_gradient: 3.0, ..RlsParams::default() };
+        let mut rls = FixedTraceRls::new(params);
+        for k in 0..500 {
+            let slip = k as f32 * 1e-3;
+            rls.step(slip, WET_ASPHALT.mu(slip));
+        }
+        assert_ne!(rls.gradient(), 3.0);
+        rls.reset();
+        assert_eq!(rls, FixedTraceRls::new(params));
+    }
+
+    #[test]
+    fn invalid_trace_disables_adaptation() {
+        for trace in [0.0, -5.0, f32::NAN] {
+            let mut rls = FixedTraceRls::new(RlsParams { trace, ..RlsParams::default() });
+            for k in 0..500 {
+                let slip = k as f32 * 1e-3;
+                let out = rls.step(slip, DRY_ASPHALT.mu(slip));
+                assert!(out.gradient.is_finite());
+            }
+            assert_eq!(rls.gradient(), DEFAULT_INITIAL_GRADIENT, "trace {trace}");
+        }
+    }
+}

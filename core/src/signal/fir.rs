@@ -1,0 +1,674 @@
+//! Order-4 equiripple low-pass FIR: Parks-McClellan design of the taps and the per-sample filter that runs them.
+
+use pm_remez::{BandSetting, ParametersBuilder, constant, pm_parameters, pm_remez};
+
+/// Order of the node's low-pass FIR (degree of its transfer polynomial).
+pub const FIR_ORDER: usize = 4;
+/// Number of taps of the node's low-pass FIR.
+pub const FIR_TAPS: usize = FIR_ORDER + 1;
+
+/// Sample rate of a DATCOS wheel node: current and encoder are read at 1 kHz.
+pub const DEFAULT_SAMPLE_RATE_HZ: f64 = 1000.0;
+/// Default passband edge. Wheel speed and motor current of the robot change
+/// on a time scale of tens of milliseconds, so 50 Hz keeps everything the slip
+/// observer needs inside the passband.
+pub const DEFAULT_PASSBAND_EDGE_HZ: f64 = 50.0;
+/// Default stopband edge. Above 300 Hz the node only sees PWM current ripple
+/// aliased down, ADC noise and encoder quantisation (which, being a difference
+/// of position errors, piles up towards Nyquist). Five taps can only afford a
+/// wide transition band; 50..300 Hz buys about 30 dB.
+pub const DEFAULT_STOPBAND_EDGE_HZ: f64 = 300.0;
+/// Default passband weight: equal weights split the Chebyshev error evenly,
+/// giving about 3 % passband ripple for about 30 dB of stopband attenuation.
+pub const DEFAULT_PASSBAND_WEIGHT: f64 = 1.0;
+/// Default stopband weight (see [`DEFAULT_PASSBAND_WEIGHT`]).
+pub const DEFAULT_STOPBAND_WEIGHT: f64 = 1.0;
+
+/// Grid points per band used to measure the ripple of a finished design.
+const GRID_POINTS_PER_BAND: usize = 4096;
+/// Remez stops once the error at the extremals is this flat (relative). Five
+/// taps converge in a handful of iterations, so ask for far more than the
+/// pm-remez default of 1e-3.
+const FLATNESS_TARGET: f64 = 1e-12;
+/// A design whose extremal errors are less flat than this is not equiripple
+/// and is reported as failed.
+const FLATNESS_ACCEPTED: f64 = 1e-6;
+
+/// Requirements for the node's equiripple low-pass FIR.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LowpassSpec {
+    /// Sample rate the filter runs at.
+    pub sample_rate_hz: f64,
+    /// Upper edge of the passband `[0, passband_edge_hz]`.
+    pub passband_edge_hz: f64,
+    /// Lower edge of the stopband `[stopband_edge_hz, sample_rate_hz / 2]`.
+    pub stopband_edge_hz: f64,
+    /// Weight of the passband error in the minimax problem.
+    pub passband_weight: f64,
+    /// Weight of the stopband error in the minimax problem.
+    pub stopband_weight: f64,
+}
+
+impl Default for LowpassSpec {
+    /// The 1 kHz DATCOS node filter: 50 Hz passband, 300 Hz stopband, equal
+    /// weights. With five taps its group delay is 2 samples (2 ms).
+    fn default() -> Self {
+        Self {
+            sample_rate_hz: DEFAULT_SAMPLE_RATE_HZ,
+            passband_edge_hz: DEFAULT_PASSBAND_EDGE_HZ,
+            stopband_edge_hz: DEFAULT_STOPBAND_EDGE_HZ,
+            passband_weight: DEFAULT_PASSBAND_WEIGHT,
+            stopband_weight: DEFAULT_STOPBAND_WEIGHT,
+        }
+    }
+}
+
+impl LowpassSpec {
+    /// Checks the spec: all values finite and positive, weights positive and
+    /// `0 < passband_edge_hz < stopband_edge_hz < sample_rate_hz / 2`.
+    pub fn validate(&self) -> Result<(), FilterDesignError> {
+        positive("sample_rate_hz", self.sample_rate_hz)?;
+        positive("passband_edge_hz", self.passband_edge_hz)?;
+        positive("stopband_edge_hz", self.stopband_edge_hz)?;
+        positive("passband_weight", self.passband_weight)?;
+        positive("stopband_weight", self.stopband_weight)?;
+        if self.passband_edge_hz >= self.stopband_edge_hz {
+            return Err(FilterDesignError::InvalidSpec {
+                field: "passband_edge_hz",
+                value: self.passband_edge_hz,
+                reason: "must be below stopband_edge_hz",
+            });
+        }
+        if self.stopband_edge_hz >= 0.5 * self.sample_rate_hz {
+            return Err(FilterDesignError::InvalidSpec {
+                field: "stopband_edge_hz",
+                value: self.stopband_edge_hz,
+                reason: "must be below the Nyquist frequency sample_rate_hz / 2",
+            });
+        }
+        Ok(())
+    }
+}
+
+fn positive(field: &'static str, value: f64) -> Result<(), FilterDesignError> {
+    let reason = if !value.is_finite() {
+        "must be finite"
+    } else if value <= 0.0 {
+        "must be positive"
+    } else {
+        return Ok(());
+    };
+    Err(FilterDesignError::InvalidSpec {
+        field,
+        value,
+        reason,
+    })
+}
+
+/// Why a low-pass design could not be produced.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FilterDesignError {
+    /// A field of the [`LowpassSpec`] is out of range.
+    #[error("invalid low-pass spec: `{field}` = {value} {reason}")]
+    InvalidSpec {
+        /// Name of the offending [`LowpassSpec`] field.
+        field: &'static str,
+        /// The value it had.
+        value: f64,
+        /// What it must satisfy.
+        reason: &'static str,
+    },
+    /// The Parks-McClellan exchange failed or did not converge.
+    #[error("Parks-McClellan design failed: {0}")]
+    DesignFailed(String),
+}
+
+fn design_failed(err: &pm_remez::error::Error) -> FilterDesignError {
+    FilterDesignError::DesignFailed(err.to_string())
+}
+
+/// A finished equiripple low-pass design and its measured performance.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FirDesign {
+    /// Taps as the node runs them (`h[0]` multiplies the newest sample).
+    pub taps: [f32; FIR_TAPS],
+    /// Taps exactly as the Remez exchange produced them, before rounding to
+    /// `f32`; the equiripple property is exact only for these.
+    pub design_taps: [f64; FIR_TAPS],
+    /// The spec the design was made from.
+    pub spec: LowpassSpec,
+    /// Max `| |H(f)| - 1 |` over the passband, measured on [`Self::taps`].
+    pub passband_ripple: f64,
+    /// Max `|H(f)|` over the stopband, measured on [`Self::taps`].
+    pub stopband_gain: f64,
+    /// `-20 log10(stopband_gain)`.
+    pub stopband_attenuation_db: f64,
+    /// The minimax weighted error reached by the exchange (Remez delta):
+    /// `passband_ripple ≈ weighted_error / passband_weight` and
+    /// `stopband_gain ≈ weighted_error / stopband_weight`.
+    pub weighted_error: f64,
+    /// Frequencies where the weighted error reaches `±weighted_error` with
+    /// alternating sign, ascending.
+    pub extremal_freqs_hz: Vec<f64>,
+    /// Remez exchange iterations used.
+    pub iterations: usize,
+}
+
+impl FirDesign {
+    /// Magnitude of the frequency response of [`Self::taps`] at `freq_hz`.
+    pub fn frequency_response(&self, freq_hz: f64) -> f64 {
+        magnitude_response(&self.taps, freq_hz, self.spec.sample_rate_hz)
+    }
+
+    /// Group delay in samples; constant because the taps are symmetric.
+    pub fn group_delay_samples(&self) -> f64 {
+        (FIR_TAPS - 1) as f64 / 2.0
+    }
+}
+
+fn magnitude_response(taps: &[f32; FIR_TAPS], freq_hz: f64, sample_rate_hz: f64) -> f64 {
+    let omega = std::f64::consts::TAU * freq_hz / sample_rate_hz;
+    let (re, im) = taps
+        .iter()
+        .enumerate()
+        .fold((0.0, 0.0), |(re, im), (k, &h)| {
+            let phase = omega * k as f64;
+            (re + f64::from(h) * phase.cos(), im - f64::from(h) * phase.sin())
+        });
+    re.hypot(im)
+}
+
+/// Largest `metric(|H(f)|)` on a dense grid over `[lo_hz, hi_hz]`, plus the
+/// extremal frequencies inside the band (where the true maxima sit).
+fn band_max(
+    taps: &[f32; FIR_TAPS],
+    sample_rate_hz: f64,
+    (lo_hz, hi_hz): (f64, f64),
+    extremal_freqs_hz: &[f64],
+    metric: impl Fn(f64) -> f64,
+) -> f64 {
+    let step_hz = (hi_hz - lo_hz) / GRID_POINTS_PER_BAND as f64;
+    let grid = (0..=GRID_POINTS_PER_BAND).map(|i| lo_hz + step_hz * i as f64);
+    let extremals = extremal_freqs_hz
+        .iter()
+        .copied()
+        .filter(|f| (lo_hz..=hi_hz).contains(f));
+    grid.chain(extremals)
+        .map(|f| metric(magnitude_response(taps, f, sample_rate_hz)))
+        .fold(0.0, f64::max)
+}
+
+/// Designs the node's equiripple low-pass FIR with the Parks-McClellan /
+/// Remez exchange at [`FIR_TAPS`] taps (even symmetry, linear phase).
+pub fn design_lowpass(spec: &LowpassSpec) -> Result<FirDesign, FilterDesignError> {
+    spec.validate()?;
+    let fs = spec.sample_rate_hz;
+    // pm-remez works in cycles per sample: 0.5 is Nyquist.
+    let bands = [
+        BandSetting::with_weight(
+            0.0,
+            spec.passband_edge_hz / fs,
+            constant(1.0),
+            constant(spec.passband_weight),
+        )
+        .map_err(|e| design_failed(&e))?,
+        BandSetting::with_weight(
+            spec.stopband_edge_hz / fs,
+            0.5,
+            constant(0.0),
+            constant(spec.stopband_weight),
+        )
+        .map_err(|e| design_failed(&e))?,
+    ];
+    let mut parameters = pm_parameters(FIR_TAPS, &bands).map_err(|e| design_failed(&e))?;
+    parameters.set_flatness_threshold(FLATNESS_TARGET);
+    let design = pm_remez::<f64, _>(&parameters).map_err(|e| design_failed(&e))?;
+
+    // Written as a negated <= so that a NaN flatness also fails.
+    if !(design.flatness <= FLATNESS_ACCEPTED) {
+        return Err(FilterDesignError::DesignFailed(format!(
+            "Remez exchange did not converge: flatness {} after {} iterations",
+            design.flatness, design.num_iterations
+        )));
+    }
+    let design_taps: [f64; FIR_TAPS] = design
+        .impulse_response
+        .as_slice()
+        .try_into()
+        .map_err(|_| {
+            FilterDesignError::DesignFailed(format!(
+                "expected {FIR_TAPS} taps, got {}",
+                design.impulse_response.len()
+            ))
+        })?;
+    if design_taps.iter().any(|h| !h.is_finite()) {
+        return Err(FilterDesignError::DesignFailed(
+            "non-finite taps".to_string(),
+        ));
+    }
+
+    let taps = design_taps.map(|h| h as f32);
+    let extremal_freqs_hz: Vec<f64> = design.extremal_freqs.iter().map(|f| f * fs).collect();
+    let passband = (0.0, spec.passband_edge_hz);
+    let stopband = (spec.stopband_edge_hz, 0.5 * fs);
+    let passband_ripple = band_max(&taps, fs, passband, &extremal_freqs_hz, |m| (m - 1.0).abs());
+    let stopband_gain = band_max(&taps, fs, stopband, &extremal_freqs_hz, |m| m);
+
+    Ok(FirDesign {
+        taps,
+        design_taps,
+        spec: *spec,
+        passband_ripple,
+        stopband_gain,
+        stopband_attenuation_db: -20.0 * stopband_gain.log10(),
+        weighted_error: design.weighted_error,
+        extremal_freqs_hz,
+        iterations: design.num_iterations,
+    })
+}
+
+/// Direct-form FIR filter over a ring buffer of the last [`FIR_TAPS`] samples.
+#[derive(Debug, Clone)]
+pub struct FirFilter {
+    taps: [f32; FIR_TAPS],
+    history: [f32; FIR_TAPS],
+    /// Slot the next sample goes into; also the oldest sample.
+    next: usize,
+}
+
+impl FirFilter {
+    /// A filter with the given taps (`taps[0]` multiplies the newest sample)
+    /// and an all-zero history.
+    pub fn new(taps: [f32; FIR_TAPS]) -> Self {
+        Self {
+            taps,
+            history: [0.0; FIR_TAPS],
+            next: 0,
+        }
+    }
+
+    /// Fills the history with `value`, as if it had been the input forever, so
+    /// a constant input continues without a start transient. A non-finite
+    /// `value` resets to zero.
+    pub fn reset(&mut self, value: f32) {
+        let value = if value.is_finite() { value } else { 0.0 };
+        self.history = [value; FIR_TAPS];
+        self.next = 0;
+    }
+
+    /// Pushes sample `x` and returns the filtered output. A non-finite `x` is
+    /// replaced by the previous sample, so one bad ADC read cannot poison the
+    /// output for more than the window.
+    pub fn step(&mut self, x: f32) -> f32 {
+        let newest = (self.next + FIR_TAPS - 1) % FIR_TAPS;
+        let x = if x.is_finite() { x } else { self.history[newest] };
+        self.history[self.next] = x;
+        self.next = (self.next + 1) % FIR_TAPS;
+        // history[next..] then history[..next] runs oldest to newest, so it
+        // meets the taps from h[N-1] down to h[0].
+        let (newer, older) = self.history.split_at(self.next);
+        older
+            .iter()
+            .chain(newer)
+            .zip(self.taps.iter().rev())
+            .map(|(x, h)| x * h)
+            .sum()
+    }
+
+    /// The taps this filter runs.
+    pub fn taps(&self) -> &[f32; FIR_TAPS] {
+        &self.taps
+    }
+}
+
+impl From<&FirDesign> for FirFilter {
+    fn from(design: &FirDesign) -> Self {
+        Self::new(design.taps)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{PI, TAU};
+
+    /// Independent complex response `sum h[k] e^{-j 2 pi f k / fs}` as (re, im).
+    fn response(taps: &[f32; FIR_TAPS], freq_hz: f64, fs: f64) -> (f64, f64) {
+        let mut re = 0.0;
+        let mut im = 0.0;
+        for (k, &h) in taps.iter().enumerate() {
+            let arg = -TAU * freq_hz * k as f64 / fs;
+            re += f64::from(h) * arg.cos();
+            im += f64::from(h) * arg.sin();
+        }
+        (re, im)
+    }
+
+    /// Zero-phase (signed) amplitude of symmetric taps.
+    fn amplitude(taps: &[f64; FIR_TAPS], freq_hz: f64, fs: f64) -> f64 {
+        let centre = (FIR_TAPS - 1) as f64 / 2.0;
+        taps.iter()
+            .enumerate()
+            .map(|(k, h)| h * (TAU * freq_hz / fs * (k as f64 - centre)).cos())
+            .sum()
+    }
+
+    fn dense_max(
+        taps: &[f32; FIR_TAPS],
+        fs: f64,
+        lo: f64,
+        hi: f64,
+        metric: impl Fn(f64) -> f64,
+    ) -> f64 {
+        const POINTS: usize = 100_000;
+        (0..=POINTS)
+            .map(|i| {
+                let (re, im) = response(taps, lo + (hi - lo) * i as f64 / POINTS as f64, fs);
+                metric(re.hypot(im))
+            })
+            .fold(0.0, f64::max)
+    }
+
+    fn assert_design_properties(d: &FirDesign) {
+        let fs = d.spec.sample_rate_hz;
+        let (fp, fst) = (d.spec.passband_edge_hz, d.spec.stopband_edge_hz);
+
+        // Linear phase: exact even symmetry, in f64 and after rounding.
+        for k in 0..FIR_TAPS {
+            assert_eq!(d.taps[k], d.taps[FIR_TAPS - 1 - k]);
+            assert_eq!(d.design_taps[k], d.design_taps[FIR_TAPS - 1 - k]);
+        }
+        assert_eq!(d.group_delay_samples(), 2.0);
+
+        // DC gain within the passband ripple of 1 (f32 rounding allowance).
+        let dc: f64 = d.taps.iter().map(|&h| f64::from(h)).sum();
+        assert!((dc - 1.0).abs() <= d.passband_ripple + 1e-7, "dc {dc}");
+
+        // Equiripple: (N+1)/2 + 1 alternating extremals of equal |E|.
+        assert!(d.extremal_freqs_hz.len() >= FIR_TAPS.div_ceil(2) + 1);
+        let errors: Vec<f64> = d
+            .extremal_freqs_hz
+            .iter()
+            .map(|&f| {
+                let a = amplitude(&d.design_taps, f, fs);
+                if f <= fp + 1e-9 {
+                    d.spec.passband_weight * (a - 1.0)
+                } else {
+                    assert!(f >= fst - 1e-9 && f <= fs / 2.0 + 1e-9, "extremal {f} Hz");
+                    d.spec.stopband_weight * a
+                }
+            })
+            .collect();
+        for e in &errors {
+            assert!(
+                (e.abs() - d.weighted_error).abs() <= 1e-6 * d.weighted_error,
+                "{errors:?} vs {}",
+                d.weighted_error
+            );
+        }
+        for pair in errors.windows(2) {
+            assert!(pair[0] * pair[1] < 0.0, "no alternation: {errors:?}");
+        }
+
+        // Stated figures match an independent dense evaluation of the f32 taps.
+        let ripple = dense_max(&d.taps, fs, 0.0, fp, |m| (m - 1.0).abs());
+        let gain = dense_max(&d.taps, fs, fst, fs / 2.0, |m| m);
+        assert!((ripple - d.passband_ripple).abs() < 1e-6, "{ripple}");
+        assert!((gain - d.stopband_gain).abs() < 1e-6, "{gain}");
+        assert!((-20.0 * gain.log10() - d.stopband_attenuation_db).abs() < 1e-3);
+        // ...and the Remez delta, up to f32 rounding of the taps.
+        assert!((d.passband_ripple - d.weighted_error / d.spec.passband_weight).abs() < 1e-6);
+        assert!((d.stopband_gain - d.weighted_error / d.spec.stopband_weight).abs() < 1e-6);
+        // frequency_response agrees with the independent evaluation.
+        for f in [0.0, fp, 0.5 * (fp + fst), fst, fs / 2.0] {
+            let (re, im) = response(&d.taps, f, fs);
+            assert!((d.frequency_response(f) - re.hypot(im)).abs() < 1e-12);
+        }
+
+        // Phase is -2 pi f (N-1)/2 / fs, modulo the pi of a sign flip.
+        for i in 1..=8 {
+            let f = fp * f64::from(i) / 8.0;
+            let (re, im) = response(&d.taps, f, fs);
+            let expected = -TAU * f * d.group_delay_samples() / fs;
+            let residual = (im.atan2(re) - expected).rem_euclid(PI);
+            let residual = residual.min(PI - residual);
+            assert!(residual < 1e-9, "phase residual {residual} at {f} Hz");
+        }
+    }
+
+    #[test]
+    fn default_design_is_equiripple_linear_phase() {
+        let d = design_lowpass(&LowpassSpec::default()).expect("default design");
+        assert_design_properties(&d);
+        // Pin the default numbers the rest of DATCOS is tuned against.
+        assert!((d.passband_ripple - 0.029_79).abs() < 1e-4, "{d:?}");
+        assert!((d.stopband_attenuation_db - 30.52).abs() < 0.01, "{d:?}");
+        assert!(d.iterations < 100);
+    }
+
+    #[test]
+    fn other_band_edges_give_other_taps() {
+        let default = design_lowpass(&LowpassSpec::default()).expect("default design");
+        let spec = LowpassSpec {
+            passband_edge_hz: 40.0,
+            stopband_edge_hz: 250.0,
+            stopband_weight: 2.0,
+            ..LowpassSpec::default()
+        };
+        let d = design_lowpass(&spec).expect("design");
+        assert_ne!(d.taps, default.taps);
+        assert_design_properties(&d);
+        // Doubling the stopband weight halves its share of the error.
+        assert!((d.passband_ripple - 2.0 * d.stopband_gain).abs() < 1e-6);
+
+        let spec = LowpassSpec {
+            sample_rate_hz: 2000.0,
+            passband_edge_hz: 100.0,
+            stopband_edge_hz: 500.0,
+            passband_weight: 3.0,
+            ..LowpassSpec::default()
+        };
+        assert_design_properties(&design_lowpass(&spec).expect("design"));
+    }
+
+    fn invalid_field(spec: LowpassSpec) -> &'static str {
+        match design_lowpass(&spec) {
+            Err(FilterDesignError::InvalidSpec { field, .. }) => field,
+            other => panic!("expected InvalidSpec, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn invalid_specs_name_the_field() {
+        let d = LowpassSpec::default();
+        let cases = [
+            (
+                LowpassSpec {
+                    sample_rate_hz: f64::NAN,
+                    ..d
+                },
+                "sample_rate_hz",
+            ),
+            (
+                LowpassSpec {
+                    passband_edge_hz: -50.0,
+                    ..d
+                },
+                "passband_edge_hz",
+            ),
+            (
+                LowpassSpec {
+                    stopband_edge_hz: f64::INFINITY,
+                    ..d
+                },
+                "stopband_edge_hz",
+            ),
+            (
+                LowpassSpec {
+                    passband_weight: 0.0,
+                    ..d
+                },
+                "passband_weight",
+            ),
+            (
+                LowpassSpec {
+                    stopband_weight: -1.0,
+                    ..d
+                },
+                "stopband_weight",
+            ),
+            (
+                LowpassSpec {
+                    passband_edge_hz: 300.0,
+                    ..d
+                },
+                "passband_edge_hz",
+            ),
+            (
+                LowpassSpec {
+                    passband_edge_hz: 350.0,
+                    ..d
+                },
+                "passband_edge_hz",
+            ),
+            (
+                LowpassSpec {
+                    stopband_edge_hz: 500.0,
+                    ..d
+                },
+                "stopband_edge_hz",
+            ),
+            (
+                LowpassSpec {
+                    stopband_edge_hz: 600.0,
+                    ..d
+                },
+                "stopband_edge_hz",
+            ),
+        ];
+        for (spec, field) in cases {
+            assert_eq!(invalid_field(spec), field, "{spec:?}");
+        }
+        let message = design_lowpass(&LowpassSpec {
+            sample_rate_hz: f64::NAN,
+            ..d
+        })
+        .expect_err("NaN")
+        .to_string();
+        assert!(message.contains("sample_rate_hz"), "{message}");
+    }
+
+    #[test]
+    fn spec_serde_round_trip_and_rejects_unknown_fields() {
+        let spec = LowpassSpec::default();
+        let json = serde_json::to_string(&spec).expect("serialise");
+        assert_eq!(
+            serde_json::from_str::<LowpassSpec>(&json).expect("parse"),
+            spec
+        );
+        let extra = json.replace('}', r#","order":4}"#);
+        assert!(serde_json::from_str::<LowpassSpec>(&extra).is_err());
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(3000))]
+        #[test]
+        fn any_valid_spec_designs_equiripple(
+            sample_rate_hz in 100.0..10_000.0_f64,
+            passband_frac in 0.00001..0.4999_f64,
+            transition_frac in 0.0001..0.9999_f64,
+            passband_weight in 0.1..10.0_f64,
+            stopband_weight in 0.1..10.0_f64,
+        ) {
+            let passband_edge_hz = passband_frac * sample_rate_hz;
+            let stopband_edge_hz = passband_edge_hz
+                + transition_frac * (0.5 * sample_rate_hz - passband_edge_hz);
+            let spec = LowpassSpec {
+                sample_rate_hz,
+                passband_edge_hz,
+                stopband_edge_hz,
+                passband_weight,
+                stopband_weight,
+            };
+            let d = design_lowpass(&spec).expect("valid spec must design");
+            assert_design_properties(&d);
+        }
+    }
+
+    fn default_filter() -> (FirDesign, FirFilter) {
+        let d = design_lowpass(&LowpassSpec::default()).expect("default design");
+        let f = FirFilter::from(&d);
+        (d, f)
+    }
+
+    #[test]
+    fn impulse_response_equals_taps() {
+        let (d, mut f) = default_filter();
+        assert_eq!(f.taps(), &d.taps);
+        let out: Vec<f32> = (0..2 * FIR_TAPS)
+            .map(|n| f.step(if n == 0 { 1.0 } else { 0.0 }))
+            .collect();
+        assert_eq!(&out[..FIR_TAPS], &d.taps);
+        assert!(out[FIR_TAPS..].iter().all(|&y| y == 0.0));
+    }
+
+    #[test]
+    fn step_response_settles_at_tap_sum() {
+        let (d, mut f) = default_filter();
+        let sum: f32 = d.taps.iter().sum();
+        let mut y = 0.0;
+        for _ in 0..3 * FIR_TAPS {
+            y = f.step(1.0);
+        }
+        assert!((y - sum).abs() < 1e-6, "{y} vs {sum}");
+    }
+
+    #[test]
+    fn reset_passes_constant_without_transient() {
+        let (d, mut f) = default_filter();
+        let value = 2.75_f32;
+        f.reset(value);
+        let first = f.step(value);
+        let dc: f32 = d.taps.iter().sum();
+        assert!((first - value * dc).abs() <= 1e-6 * value, "{first}");
+        for _ in 0..3 * FIR_TAPS {
+            assert_eq!(f.step(value), first);
+        }
+    }
+
+    #[test]
+    fn non_finite_sample_repeats_last_good_one() {
+        let (_, mut f) = default_filter();
+        let mut reference = f.clone();
+        f.reset(1.5);
+        reference.reset(1.5);
+        for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1.5] {
+            let y = f.step(x);
+            assert!(y.is_finite());
+            assert_eq!(y, reference.step(1.5));
+        }
+        f.reset(f32::NAN);
+        assert_eq!(f.step(0.0), 0.0);
+    }
+
+    #[test]
+    fn stopband_sine_is_attenuated_to_stated_gain() {
+        let (d, mut f) = default_filter();
+        let fs = d.spec.sample_rate_hz;
+        let freq_hz = 400.0;
+        let expected = d.frequency_response(freq_hz);
+        assert!(expected <= d.stopband_gain);
+        let mut peak = 0.0_f64;
+        for n in 0..1000 {
+            let x = (TAU * freq_hz * f64::from(n) / fs).sin() as f32;
+            let y = f.step(x);
+            if n >= FIR_TAPS as i32 {
+                peak = peak.max(f64::from(y.abs()));
+            }
+        }
+        assert!(peak <= d.stopband_gain + 1e-6, "{peak}");
+        // The five sample phases of a 400 Hz sine at 1 kHz reach sin(0.4 pi).
+        assert!(peak >= 0.95 * expected * (0.4 * PI).sin(), "{peak}");
+    }
+}

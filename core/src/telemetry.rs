@@ -1,0 +1,381 @@
+//! The JSON messages of the DATCOS contract (wheel state, event, snapshot,
+//! health), their JSON Schemas, and one decoder that names the field at fault.
+//!
+//! Every message carries `"v": 1`. Readers accept fields they do not know,
+//! since the contract may be extended; they refuse any other `v`.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
+use serde::de::{self, DeserializeOwned, Deserializer, Visitor};
+use serde::{Deserialize, Serialize, Serializer};
+
+use crate::events::{Action, EventKind, Level, Phase};
+use crate::observer::WheelState;
+use crate::thresholds::Thresholds;
+
+/// The message format version: serialises as `1` and accepts only `1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub struct SchemaVersion;
+
+impl SchemaVersion {
+    /// The one version this build speaks.
+    pub const CURRENT: u64 = 1;
+}
+
+impl Serialize for SchemaVersion {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_u64(Self::CURRENT)
+    }
+}
+
+impl<'de> Deserialize<'de> for SchemaVersion {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct VersionVisitor;
+        impl Visitor<'_> for VersionVisitor {
+            type Value = SchemaVersion;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                write!(f, "the message version {}", SchemaVersion::CURRENT)
+            }
+            fn visit_u64<E: de::Error>(self, value: u64) -> Result<SchemaVersion, E> {
+                if value == SchemaVersion::CURRENT {
+                    Ok(SchemaVersion)
+                } else {
+                    Err(E::custom(format_args!(
+                        "unsupported message version {value}, this build reads version {}",
+                        SchemaVersion::CURRENT
+                    )))
+                }
+            }
+            fn visit_i64<E: de::Error>(self, value: i64) -> Result<SchemaVersion, E> {
+                u64::try_from(value).map_or_else(
+                    |_| Err(E::custom(format_args!("unsupported message version {value}"))),
+                    |v| self.visit_u64(v),
+                )
+            }
+        }
+        deserializer.deserialize_u64(VersionVisitor)
+    }
+}
+
+impl JsonSchema for SchemaVersion {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "SchemaVersion".into()
+    }
+    fn inline_schema() -> bool {
+        true
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({ "type": "integer", "const": 1, "description": "Message format version" })
+    }
+}
+
+/// Decimated state of one wheel (key `.../wheel/<wheel>/state`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct WheelStateMsg {
+    /// Message format version.
+    pub v: SchemaVersion,
+    /// Team name.
+    pub team: String,
+    /// Robot name.
+    pub robot: String,
+    /// Wheel name (`left`, `right`, or as the robot's config names it).
+    pub wheel: String,
+    /// Per-wheel message counter.
+    pub seq: u64,
+    /// Sample time, microseconds since the Unix epoch.
+    pub t_unix_us: i64,
+    /// Filtered motor current in A.
+    pub current_a: f32,
+    /// Filtered wheel surface speed in m/s.
+    pub speed_mps: f32,
+    /// Speed reference in m/s as commanded by motion control.
+    pub ref_mps: f32,
+    /// Observer state.
+    pub state: WheelState,
+    /// Friction index (the paper's DATCOSTCS), 0 full adherence to 1 no traction.
+    pub tcs_index: f32,
+    /// Slip ratio where a ground-speed source exists.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slip_ratio: Option<f32>,
+    /// Estimated contact friction coefficient.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu_est: Option<f32>,
+    /// Estimated optimal slip ratio.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optimal_slip: Option<f32>,
+    /// Estimated contact force in N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_force_n: Option<f32>,
+    /// Active acceleration limit in m/s^2.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel_limit_mps2: Option<f32>,
+}
+
+/// A friction event (key `.../event`), sent reliably, `seq` without gaps per robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct EventMsg {
+    /// Message format version.
+    pub v: SchemaVersion,
+    /// Team name.
+    pub team: String,
+    /// Robot name.
+    pub robot: String,
+    /// Wheel name, or `both`.
+    pub wheel: String,
+    /// Per-robot event counter, without gaps.
+    pub seq: u64,
+    /// Event time, microseconds since the Unix epoch.
+    pub t_unix_us: i64,
+    /// What happened.
+    pub kind: EventKind,
+    /// Whether it starts or ends.
+    pub phase: Phase,
+    /// Handled at the wheel (`local`) or the robot (`global`).
+    pub level: Level,
+    /// What the control did about it.
+    pub action: Action,
+    /// 0 (negligible) to 1 (worst).
+    pub severity: f32,
+    /// At `end`: how long the event lasted, in ms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_ms: Option<f32>,
+}
+
+/// The raw 1 kHz signals around an event (key `.../snapshot`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct SnapshotMsg {
+    /// Message format version.
+    pub v: SchemaVersion,
+    /// Team name.
+    pub team: String,
+    /// Robot name.
+    pub robot: String,
+    /// Wheel name.
+    pub wheel: String,
+    /// `seq` of the event this window surrounds.
+    pub event_seq: u64,
+    /// Time of the first sample, microseconds since the Unix epoch.
+    pub t0_unix_us: i64,
+    /// Sample period in microseconds.
+    pub dt_us: u32,
+    /// Motor current per sample, A.
+    pub current_a: Vec<f32>,
+    /// Wheel speed per sample, m/s.
+    pub speed_mps: Vec<f32>,
+    /// Speed reference per sample, m/s.
+    pub ref_mps: Vec<f32>,
+    /// Observer state per sample.
+    pub state: Vec<WheelState>,
+}
+
+/// Robot summary (key `.../health`, 1 Hz).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct HealthMsg {
+    /// Message format version.
+    pub v: SchemaVersion,
+    /// Team name.
+    pub team: String,
+    /// Robot name.
+    pub robot: String,
+    /// Time of the summary, microseconds since the Unix epoch.
+    pub t_unix_us: i64,
+    /// Measured control loop rate in Hz.
+    pub loop_hz: f32,
+    /// 99th percentile of the loop period's deviation, microseconds.
+    pub loop_jitter_p99_us: f32,
+    /// Event starts per kind since the agent started.
+    pub events_by_kind: BTreeMap<EventKind, u64>,
+    /// Payload bytes published since the agent started.
+    pub bytes_sent: u64,
+    /// Samples the loop could not hand to the network side.
+    pub dropped_samples: u64,
+    /// Version of the thresholds in force.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thresholds_version: Option<u32>,
+}
+
+/// A JSON message could not be read; `field` is the JSON path at fault.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct DecodeError {
+    /// JSON path of the offending value (`.` for the whole document).
+    pub field: String,
+    /// What serde found wrong.
+    pub reason: String,
+}
+
+/// Decodes one JSON message, naming the field at fault on failure.
+pub fn decode<T: DeserializeOwned>(json: &[u8]) -> Result<T, DecodeError> {
+    let mut deserializer = serde_json::Deserializer::from_slice(json);
+    let value = serde_path_to_error::deserialize(&mut deserializer).map_err(|err| {
+        let path = err.path().to_string();
+        let reason = err.into_inner().to_string();
+        let field = match named_field(&reason) {
+            Some(name) if path == "." => name.to_owned(),
+            Some(name) if path != name && !path.ends_with(&format!(".{name}")) => format!("{path}.{name}"),
+            _ => path,
+        };
+        DecodeError { field, reason }
+    })?;
+    deserializer.end().map_err(|err| DecodeError {
+        field: ".".to_owned(),
+        reason: err.to_string(),
+    })?;
+    Ok(value)
+}
+
+/// serde names an unknown or missing field only in its message; pull it out
+/// so the error points at the field rather than at its parent.
+fn named_field(reason: &str) -> Option<&str> {
+    reason
+        .strip_prefix("unknown field `")
+        .or_else(|| reason.strip_prefix("missing field `"))?
+        .split('`')
+        .next()
+}
+
+/// JSON Schemas of every message, by the schema name recorded channels use.
+pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
+    fn schema<T: JsonSchema>() -> serde_json::Value {
+        schemars::schema_for!(T).to_value()
+    }
+    vec![
+        ("datcos.WheelState", schema::<WheelStateMsg>()),
+        ("datcos.Event", schema::<EventMsg>()),
+        ("datcos.Snapshot", schema::<SnapshotMsg>()),
+        ("datcos.Health", schema::<HealthMsg>()),
+        ("datcos.Thresholds", schema::<Thresholds>()),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn event() -> EventMsg {
+        EventMsg {
+            v: SchemaVersion,
+            team: "iseporto".into(),
+            robot: "r1".into(),
+            wheel: "left".into(),
+            seq: 7,
+            t_unix_us: 1_700_000_000_000_000,
+            kind: EventKind::BrakingSlip,
+            phase: Phase::Start,
+            level: Level::Local,
+            action: Action::ReduceReference,
+            severity: 0.5,
+            duration_ms: None,
+        }
+    }
+
+    #[test]
+    fn event_json_has_the_contract_fields() {
+        let json = serde_json::to_value(event()).expect("serialises");
+        assert_eq!(json["v"], 1);
+        assert_eq!(json["kind"], "braking_slip");
+        assert_eq!(json["phase"], "start");
+        assert_eq!(json["level"], "local");
+        assert_eq!(json["action"], "reduce_reference");
+        assert_eq!(json["seq"], 7);
+        assert!(json.get("duration_ms").is_none());
+        let back: EventMsg = decode(json.to_string().as_bytes()).expect("decodes");
+        assert_eq!(back, event());
+    }
+
+    #[test]
+    fn readers_accept_extensions_but_not_other_versions() {
+        let mut json = serde_json::to_value(event()).expect("serialises");
+        json["extra"] = "from a newer agent".into();
+        assert!(decode::<EventMsg>(json.to_string().as_bytes()).is_ok());
+        json["v"] = 2.into();
+        let err = decode::<EventMsg>(json.to_string().as_bytes()).expect_err("v2");
+        assert_eq!(err.field, "v");
+        assert!(err.reason.contains("unsupported message version 2"), "{err}");
+    }
+
+    #[test]
+    fn decode_errors_name_the_field() {
+        let mut json = serde_json::to_value(event()).expect("serialises");
+        json["kind"] = "skidding".into();
+        let err = decode::<EventMsg>(json.to_string().as_bytes()).expect_err("kind");
+        assert_eq!(err.field, "kind");
+        json.as_object_mut().expect("object").remove("kind");
+        let err = decode::<EventMsg>(json.to_string().as_bytes()).expect_err("missing");
+        assert_eq!(err.field, "kind");
+        let err = decode::<EventMsg>(b"{\"v\":1,").expect_err("truncated");
+        assert!(err.reason.contains("EOF"), "{err}");
+        assert!(decode::<EventMsg>(b"").is_err());
+    }
+
+    #[test]
+    fn health_counts_events_by_kind_name() {
+        let health = HealthMsg {
+            v: SchemaVersion,
+            team: "t".into(),
+            robot: "r".into(),
+            t_unix_us: 1,
+            loop_hz: 1000.0,
+            loop_jitter_p99_us: 12.0,
+            events_by_kind: BTreeMap::from([(EventKind::WheelLifted, 2), (EventKind::Slip, 5)]),
+            bytes_sent: 1000,
+            dropped_samples: 0,
+            thresholds_version: Some(3),
+        };
+        let json = serde_json::to_value(&health).expect("serialises");
+        assert_eq!(json["events_by_kind"]["wheel_lifted"], 2);
+        assert_eq!(json["events_by_kind"]["slip"], 5);
+        let back: HealthMsg = decode(json.to_string().as_bytes()).expect("decodes");
+        assert_eq!(back, health);
+    }
+
+    #[test]
+    fn wheel_state_omits_unknown_estimates() {
+        let state = WheelStateMsg {
+            v: SchemaVersion,
+            team: "t".into(),
+            robot: "r".into(),
+            wheel: "right".into(),
+            seq: 1,
+            t_unix_us: 2,
+            current_a: 3.5,
+            speed_mps: 1.25,
+            ref_mps: 1.5,
+            state: WheelState::Slipping,
+            tcs_index: 0.75,
+            slip_ratio: None,
+            mu_est: Some(0.5),
+            optimal_slip: None,
+            contact_force_n: None,
+            accel_limit_mps2: None,
+        };
+        let json = serde_json::to_value(&state).expect("serialises");
+        assert_eq!(json["state"], "slipping");
+        assert!(json.get("slip_ratio").is_none());
+        assert_eq!(json["mu_est"], 0.5);
+    }
+
+    #[test]
+    fn schemas_describe_the_contract_fields() {
+        let schemas = schemas();
+        assert_eq!(schemas.len(), 5);
+        let (_, event) = schemas.iter().find(|(name, _)| *name == "datcos.Event").expect("event");
+        let required: Vec<&str> = event["required"]
+            .as_array()
+            .expect("required")
+            .iter()
+            .filter_map(|v| v.as_str())
+            .collect();
+        for field in ["v", "team", "robot", "wheel", "seq", "t_unix_us", "kind", "phase", "level", "action", "severity"] {
+            assert!(required.contains(&field), "{field} is required");
+        }
+        let (_, state) = schemas.iter().find(|(name, _)| *name == "datcos.WheelState").expect("state");
+        let text = state.to_string();
+        for name in ["adherence", "slipping", "accelerating", "braking", "steady"] {
+            assert!(text.contains(name), "state enum lists {name}");
+        }
+        assert_eq!(state["properties"]["v"]["const"], 1);
+    }
+}

@@ -1,0 +1,472 @@
+//! The one versioned, validated set of thresholds that tunes observer, event
+//! detectors, traction control and reporting, live from the coach's REST API.
+//!
+//! Every tunable is an `f32` declared once in the [`thresholds!`] table below
+//! with its default and its allowed range. The table generates the sections,
+//! their defaults, validation, and a flat field index that the CAN threshold
+//! transfer uses, so the JSON, the range checks and the wire cannot drift apart.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::telemetry::{SchemaVersion, decode};
+
+/// A thresholds object was rejected; `field` names the offending field by its
+/// dotted JSON path (`events.blocking_current_a`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct ThresholdError {
+    /// Dotted path of the field at fault, or the JSON path serde reported.
+    pub field: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl ThresholdError {
+    fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// One tunable as the flat index sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldSpec {
+    /// Dotted JSON path, `section.field`.
+    pub path: &'static str,
+    /// Value when nothing else is configured.
+    pub default: f32,
+    /// Smallest accepted value (inclusive).
+    pub min: f32,
+    /// Largest accepted value (inclusive).
+    pub max: f32,
+    /// What the field means, with its unit.
+    pub doc: &'static str,
+}
+
+impl FieldSpec {
+    fn check(&self, value: f32) -> Result<(), ThresholdError> {
+        if !value.is_finite() {
+            return Err(ThresholdError::new(self.path, "must be a finite number"));
+        }
+        if value < self.min || value > self.max {
+            return Err(ThresholdError::new(
+                self.path,
+                format!(
+                    "{value} is out of range [{}, {}]",
+                    self.min, self.max
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+macro_rules! thresholds {
+    ($(
+        $(#[doc = $sdoc:literal])+
+        $section:ident : $Section:ident {
+            $(
+                #[doc = $doc:literal]
+                $field:ident = $default:literal in $min:literal ..= $max:literal;
+            )+
+        }
+    )+) => {
+        $(
+            $(#[doc = $sdoc])+
+            #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+            #[serde(deny_unknown_fields)]
+            pub struct $Section {
+                $(
+                    #[doc = $doc]
+                    pub $field: f32,
+                )+
+            }
+
+            impl Default for $Section {
+                fn default() -> Self {
+                    Self { $($field: $default,)+ }
+                }
+            }
+        )+
+
+        /// Every tunable of [`Thresholds`] in declaration order; a field's
+        /// position here is its index in the CAN threshold transfer.
+        pub const FIELDS: &[FieldSpec] = &[
+            $($(FieldSpec {
+                path: concat!(stringify!($section), ".", stringify!($field)),
+                default: $default,
+                min: $min,
+                max: $max,
+                doc: $doc,
+            },)+)+
+        ];
+
+        /// Number of tunables, the length of [`Thresholds::values`].
+        pub const FIELD_COUNT: usize = FIELDS.len();
+
+        /// The thresholds object of the DATCOS contract: one version number and
+        /// four sections, exactly what `GET` returns and `PUT` takes.
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+        #[serde(deny_unknown_fields)]
+        pub struct Thresholds {
+            /// Message format version, always 1.
+            #[serde(default)]
+            pub v: SchemaVersion,
+            /// Monotonic version of this set; the robot reports it back as applied.
+            pub version: u32,
+            $(
+                $(#[doc = $sdoc])+
+                pub $section: $Section,
+            )+
+        }
+
+        impl Default for Thresholds {
+            fn default() -> Self {
+                Self {
+                    v: SchemaVersion,
+                    version: 1,
+                    $($section: $Section::default(),)+
+                }
+            }
+        }
+
+        impl Thresholds {
+            /// All tunables in [`FIELDS`] order.
+            pub fn values(&self) -> [f32; FIELD_COUNT] {
+                [$($(self.$section.$field,)+)+]
+            }
+
+            /// Rebuilds a set from a version and values in [`FIELDS`] order,
+            /// validated.
+            pub fn from_values(version: u32, values: &[f32; FIELD_COUNT]) -> Result<Self, ThresholdError> {
+                let mut next = values.iter().copied();
+                let thresholds = Self {
+                    v: SchemaVersion,
+                    version,
+                    $($section: $Section {
+                        $($field: next.next().unwrap_or(f32::NAN),)+
+                    },)+
+                };
+                thresholds.validate()?;
+                Ok(thresholds)
+            }
+        }
+    };
+}
+
+thresholds! {
+    /// Dead-bands, dwell and reference gating of the four-state slip observer.
+    observer: ObserverThresholds {
+        /// Dead-band on dI/dt in A/s: inside it the current counts as steady.
+        di_deadband_a_per_s = 12.0 in 0.0 ..= 100000.0;
+        /// Dead-band on dV/dt in m/s^2: inside it the speed counts as steady.
+        dv_deadband_mps2 = 0.5 in 0.0 ..= 1000.0;
+        /// Minimum time in ms a new observer state must persist before it is reported.
+        min_dwell_ms = 5.0 in 0.0 ..= 1000.0;
+        /// Reference rate in m/s^2 above which a reference change is fast (paper Table 1, 1a/2b/3a/4b).
+        fast_ref_accel_mps2 = 2.5 in 0.0 ..= 1000.0;
+        /// Tracking error in m/s above which an acceleration or deceleration still counts as fast.
+        fast_error_mps = 0.2 in 0.0 ..= 10.0;
+        /// Weight of slip evidence while the reference changes slowly (Table 1, 1b/2a/3b/4a).
+        slow_gate_weight = 0.6 in 0.0 ..= 1.0;
+        /// Weight of slip evidence while the reference holds still.
+        steady_gate_weight = 0.35 in 0.0 ..= 1.0;
+        /// dI/dt in A/s beyond the dead-band that counts as full slip evidence.
+        di_scale_a_per_s = 60.0 in 0.001 ..= 100000.0;
+        /// dV/dt in m/s^2 beyond the dead-band that counts as full slip evidence.
+        dv_scale_mps2 = 4.0 in 0.001 ..= 1000.0;
+        /// Time constant in ms of the friction index's smoothing.
+        index_tau_ms = 15.0 in 0.1 ..= 10000.0;
+    }
+
+    /// When each event kind starts and ends (DESIGN.md section 2 kinds).
+    events: EventThresholds {
+        /// Friction index at or above which a slip starts.
+        slip_index_on = 0.3 in 0.0 ..= 1.0;
+        /// Friction index below which a slip may end.
+        slip_index_off = 0.12 in 0.0 ..= 1.0;
+        /// Time in ms the index must stay above `slip_index_on` to start a slip.
+        slip_min_ms = 4.0 in 0.0 ..= 1000.0;
+        /// Time in ms the index must stay below `slip_index_off` to end a slip.
+        slip_end_ms = 30.0 in 0.0 ..= 5000.0;
+        /// Wheel deceleration in m/s^2 beyond which a braking wheel must be sliding.
+        braking_decel_mps2 = 7.0 in 0.0 ..= 1000.0;
+        /// Longest line crossing in ms; a slip over a line while the reference changes slowly.
+        line_max_ms = 120.0 in 0.0 ..= 5000.0;
+        /// Current magnitude in A above which a slow wheel is blocked.
+        blocking_current_a = 12.0 in 0.0 ..= 500.0;
+        /// A wheel slower than this share of its reference is not following it.
+        blocking_speed_ratio = 0.35 in 0.0 ..= 1.0;
+        /// Time in ms both blocking conditions must hold before blocking starts.
+        blocking_min_ms = 60.0 in 0.0 ..= 10000.0;
+        /// Time in ms after which blocking is persistent and goes to the robot level.
+        blocking_global_ms = 500.0 in 0.0 ..= 60000.0;
+        /// Speed in m/s above the reference, along the motion, that a pushed wheel shows.
+        pushed_speed_margin_mps = 0.25 in 0.0 ..= 10.0;
+        /// Driving current in A below which an over-speed wheel is being pushed.
+        pushed_current_a = 1.5 in -500.0 ..= 500.0;
+        /// Time in ms both pushed conditions must hold.
+        pushed_min_ms = 80.0 in 0.0 ..= 10000.0;
+        /// Contact friction coefficient below which an accelerating wheel has no ground contact.
+        lifted_mu_max = 0.08 in 0.0 ..= 10.0;
+        /// Wheel acceleration in m/s^2 that proves the wheel is driven while lifted.
+        lifted_accel_mps2 = 1.5 in 0.0 ..= 1000.0;
+        /// Time in ms the lifted conditions must hold.
+        lifted_min_ms = 8.0 in 0.0 ..= 10000.0;
+        /// Contact friction coefficient that proves the wheel touches ground again.
+        lifted_contact_mu = 0.2 in 0.0 ..= 10.0;
+        /// Deceleration in m/s^2, not asked for by the reference, that marks an impact.
+        impact_decel_mps2 = 12.0 in 0.0 ..= 10000.0;
+        /// Time in ms after an impact in which the collision is told apart.
+        collision_window_ms = 150.0 in 1.0 ..= 10000.0;
+        /// Speed in m/s below which a wheel after an impact stands at a fixed landmark.
+        landmark_speed_mps = 0.12 in 0.0 ..= 10.0;
+        /// Current magnitude in A that a wheel held at a landmark keeps.
+        landmark_current_a = 6.0 in 0.0 ..= 500.0;
+        /// Change of the contact force in N within the lateral window that marks a lateral hit.
+        lateral_force_step_n = 45.0 in 0.0 ..= 10000.0;
+        /// Window in ms over which the lateral force step is measured.
+        lateral_window_ms = 20.0 in 1.0 ..= 1000.0;
+        /// Longest lateral collision in ms before it is ended.
+        lateral_max_ms = 150.0 in 1.0 ..= 10000.0;
+        /// Change of reference in m/s across zero that counts as a motion reversal.
+        reversal_min_delta_mps = 0.8 in 0.0 ..= 20.0;
+        /// Speed error in m/s within which a reversed wheel has regained traction.
+        reversal_tolerance_mps = 0.15 in 0.0 ..= 10.0;
+        /// Standard deviation in N of the contact force at constant reference that marks uneven ground.
+        uneven_force_std_n = 14.0 in 0.0 ..= 10000.0;
+        /// Time constant in ms of the uneven-ground variance.
+        uneven_window_ms = 120.0 in 1.0 ..= 10000.0;
+        /// Minimum wheel speed in m/s below which uneven ground is not judged.
+        uneven_min_speed_mps = 0.3 in 0.0 ..= 20.0;
+    }
+
+    /// Gains and limits of the per-wheel traction control and the adaptive
+    /// acceleration limit.
+    traction: TractionGains {
+        /// Speed loop proportional gain in A per m/s.
+        speed_kp_a_per_mps = 40.0 in 0.0 ..= 10000.0;
+        /// Speed loop integral gain in A per m.
+        speed_ki_a_per_m = 400.0 in 0.0 ..= 100000.0;
+        /// Largest current command magnitude in A.
+        current_limit_a = 25.0 in 0.0 ..= 500.0;
+        /// Current limit in A while the wheel is blocked.
+        blocking_current_limit_a = 9.0 in 0.0 ..= 500.0;
+        /// Share of the slip-onset current kept while a slip lasts (torque reduction).
+        slip_current_share = 0.6 in 0.0 ..= 1.0;
+        /// Rate in m/s^2 at which the reduced reference ramps back after a slip.
+        recovery_ramp_mps2 = 3.0 in 0.01 ..= 1000.0;
+        /// Time in ms the motor of a lifted wheel stays stopped before it probes again.
+        lifted_stop_ms = 300.0 in 0.0 ..= 60000.0;
+        /// Lowest adaptive acceleration limit in m/s^2.
+        accel_limit_min_mps2 = 2.0 in 0.01 ..= 1000.0;
+        /// Highest adaptive acceleration limit in m/s^2.
+        accel_limit_max_mps2 = 8.0 in 0.01 ..= 1000.0;
+        /// Slip-event rate per minute that the adaptive limit aims for.
+        target_slip_rate_per_min = 3.0 in 0.0 ..= 10000.0;
+        /// Time constant in s of the slip-event rate estimate.
+        slip_rate_window_s = 20.0 in 0.1 ..= 3600.0;
+        /// Relative change of the acceleration limit per second at full rate error.
+        accel_adapt_gain_per_s = 0.2 in 0.0 ..= 100.0;
+        /// Whether traction control acts (1) or only observes (0).
+        enabled = 1.0 in 0.0 ..= 1.0;
+    }
+
+    /// What the node and the agent send, and how often.
+    reporting: ReportingRates {
+        /// Decimated wheel state published per wheel, in Hz.
+        state_rate_hz = 50.0 in 0.1 ..= 1000.0;
+        /// Robot health summary rate in Hz.
+        health_rate_hz = 1.0 in 0.01 ..= 100.0;
+        /// Wheel state CAN frames per node per second.
+        can_state_rate_hz = 200.0 in 1.0 ..= 1000.0;
+        /// Raw samples kept before an event in a snapshot, in ms.
+        snapshot_pre_ms = 250.0 in 0.0 ..= 2000.0;
+        /// Raw samples kept after an event in a snapshot, in ms.
+        snapshot_post_ms = 250.0 in 0.0 ..= 2000.0;
+        /// Events below this severity are counted but not reported.
+        min_event_severity = 0.0 in 0.0 ..= 1.0;
+        /// Largest snapshots sent per minute per robot; more are counted but dropped.
+        snapshots_per_min = 30.0 in 0.0 ..= 6000.0;
+    }
+}
+
+impl Thresholds {
+    /// Checks every field's range and the cross-field rules.
+    pub fn validate(&self) -> Result<(), ThresholdError> {
+        for (spec, value) in FIELDS.iter().zip(self.values()) {
+            spec.check(value)?;
+        }
+        let o = &self.events;
+        if o.slip_index_off > o.slip_index_on {
+            return Err(ThresholdError::new(
+                "events.slip_index_off",
+                "must not exceed events.slip_index_on",
+            ));
+        }
+        if o.lifted_contact_mu < o.lifted_mu_max {
+            return Err(ThresholdError::new(
+                "events.lifted_contact_mu",
+                "must not be below events.lifted_mu_max",
+            ));
+        }
+        let t = &self.traction;
+        if t.accel_limit_min_mps2 > t.accel_limit_max_mps2 {
+            return Err(ThresholdError::new(
+                "traction.accel_limit_min_mps2",
+                "must not exceed traction.accel_limit_max_mps2",
+            ));
+        }
+        if t.blocking_current_limit_a > t.current_limit_a {
+            return Err(ThresholdError::new(
+                "traction.blocking_current_limit_a",
+                "must not exceed traction.current_limit_a",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Parses and validates a JSON thresholds object. Unknown, missing or
+    /// mistyped fields are reported by their JSON path.
+    pub fn from_json(json: &str) -> Result<Self, ThresholdError> {
+        let thresholds: Self = decode(json.as_bytes()).map_err(|err| ThresholdError {
+            field: err.field,
+            reason: err.reason,
+        })?;
+        thresholds.validate()?;
+        Ok(thresholds)
+    }
+
+    /// The spec of a field by its dotted path.
+    pub fn field(path: &str) -> Option<(usize, &'static FieldSpec)> {
+        FIELDS.iter().enumerate().find(|(_, spec)| spec.path == path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn default_json() -> serde_json::Value {
+        serde_json::to_value(Thresholds::default()).expect("serialises")
+    }
+
+    #[test]
+    fn defaults_validate_and_round_trip_through_json() {
+        let defaults = Thresholds::default();
+        defaults.validate().expect("defaults are valid");
+        let json = serde_json::to_string(&defaults).expect("serialises");
+        assert_eq!(Thresholds::from_json(&json), Ok(defaults));
+        assert_eq!(default_json()["v"], 1);
+        assert_eq!(default_json()["events"]["blocking_current_a"], 12.0);
+    }
+
+    #[test]
+    fn every_default_lies_in_its_own_range() {
+        for spec in FIELDS {
+            assert!(spec.min <= spec.default && spec.default <= spec.max, "{}", spec.path);
+        }
+        assert_eq!(Thresholds::default().values().len(), FIELD_COUNT);
+    }
+
+    #[test]
+    fn values_round_trip_through_the_flat_index() {
+        let mut thresholds = Thresholds::default();
+        thresholds.version = 42;
+        thresholds.events.pushed_min_ms = 99.0;
+        let rebuilt = Thresholds::from_values(42, &thresholds.values()).expect("valid");
+        assert_eq!(rebuilt, thresholds);
+        let (index, spec) = Thresholds::field("events.pushed_min_ms").expect("exists");
+        assert_eq!(thresholds.values()[index], 99.0);
+        assert_eq!(spec.path, "events.pushed_min_ms");
+    }
+
+    #[test]
+    fn unknown_fields_are_named() {
+        let mut json = default_json();
+        json["events"]["slip_treshold"] = 0.5.into();
+        let err = Thresholds::from_json(&json.to_string()).expect_err("unknown field");
+        assert_eq!(err.field, "events.slip_treshold");
+        assert!(err.reason.contains("unknown field"), "{err}");
+
+        let mut json = default_json();
+        json["colour"] = "red".into();
+        assert_eq!(Thresholds::from_json(&json.to_string()).expect_err("unknown").field, "colour");
+    }
+
+    #[test]
+    fn missing_and_mistyped_fields_are_named() {
+        let mut json = default_json();
+        json["traction"].as_object_mut().expect("object").remove("speed_kp_a_per_mps");
+        let err = Thresholds::from_json(&json.to_string()).expect_err("missing");
+        assert_eq!(err.field, "traction.speed_kp_a_per_mps");
+
+        let mut json = default_json();
+        json["observer"]["min_dwell_ms"] = "five".into();
+        let err = Thresholds::from_json(&json.to_string()).expect_err("mistyped");
+        assert_eq!(err.field, "observer.min_dwell_ms");
+    }
+
+    #[test]
+    fn out_of_range_and_negative_values_are_named() {
+        let mut json = default_json();
+        json["events"]["blocking_current_a"] = (-1.0).into();
+        let err = Thresholds::from_json(&json.to_string()).expect_err("negative");
+        assert_eq!(err.field, "events.blocking_current_a");
+        assert!(err.reason.contains("out of range"), "{err}");
+
+        let mut json = default_json();
+        json["observer"]["slow_gate_weight"] = 1.5.into();
+        assert_eq!(
+            Thresholds::from_json(&json.to_string()).expect_err("range").field,
+            "observer.slow_gate_weight"
+        );
+    }
+
+    #[test]
+    fn non_finite_values_are_rejected() {
+        // JSON has no NaN; a set built in code (or from CAN) must still be refused.
+        let mut thresholds = Thresholds::default();
+        thresholds.observer.dv_deadband_mps2 = f32::NAN;
+        assert_eq!(thresholds.validate().expect_err("nan").field, "observer.dv_deadband_mps2");
+        thresholds.observer.dv_deadband_mps2 = f32::INFINITY;
+        assert_eq!(thresholds.validate().expect_err("inf").field, "observer.dv_deadband_mps2");
+        // A number too large for f32 arrives as infinity.
+        let mut json = default_json();
+        json["reporting"]["state_rate_hz"] = serde_json::Value::from(1e300);
+        let err = Thresholds::from_json(&json.to_string()).expect_err("overflow");
+        assert_eq!(err.field, "reporting.state_rate_hz");
+        assert!(Thresholds::from_json("{\"version\": NaN}").is_err());
+    }
+
+    #[test]
+    fn cross_field_rules_hold() {
+        let mut thresholds = Thresholds::default();
+        thresholds.events.slip_index_off = 0.9;
+        assert_eq!(thresholds.validate().expect_err("order").field, "events.slip_index_off");
+        let mut thresholds = Thresholds::default();
+        thresholds.traction.accel_limit_min_mps2 = 20.0;
+        thresholds.traction.accel_limit_max_mps2 = 10.0;
+        assert_eq!(
+            thresholds.validate().expect_err("order").field,
+            "traction.accel_limit_min_mps2"
+        );
+    }
+
+    #[test]
+    fn wrong_message_version_is_refused() {
+        let mut json = default_json();
+        json["v"] = 2.into();
+        let err = Thresholds::from_json(&json.to_string()).expect_err("v2");
+        assert_eq!(err.field, "v");
+    }
+
+    #[test]
+    fn trailing_garbage_is_refused() {
+        let json = format!("{} x", default_json());
+        assert!(Thresholds::from_json(&json).is_err());
+    }
+}
