@@ -292,6 +292,13 @@ impl ActiveKinds {
         self.0 & (1 << kind.code()) != 0
     }
 
+    /// This set with `kind` active as well.
+    #[must_use]
+    pub fn with(mut self, kind: EventKind) -> Self {
+        self.set(kind, true);
+        self
+    }
+
     fn set(&mut self, kind: EventKind, active: bool) {
         if active {
             self.0 |= 1 << kind.code();

@@ -14,10 +14,9 @@ pub const DEFAULT_ROBOT_MASS_KG: f32 = 30.0;
 pub const DEFAULT_ROTOR_INERTIA_KG_M2: f32 = 134.0e-7;
 
 /// Default force per amp at the tyre, N/A: `K_t * gear * efficiency / r` = 8.154 N/A.
-pub const DEFAULT_FORCE_PER_AMP_N: f32 = DEFAULT_TORQUE_CONSTANT_NM_PER_A
-    * DEFAULT_GEAR_RATIO
-    * DEFAULT_GEAR_EFFICIENCY
-    / DEFAULT_WHEEL_RADIUS_M;
+pub const DEFAULT_FORCE_PER_AMP_N: f32 =
+    DEFAULT_TORQUE_CONSTANT_NM_PER_A * DEFAULT_GEAR_RATIO * DEFAULT_GEAR_EFFICIENCY
+        / DEFAULT_WHEEL_RADIUS_M;
 
 /// Default mass seen by one wheel, kg: half the robot plus the rotor inertia reflected
 /// through the gear to the tyre, `J * gear² / r²` (1.206 kg), so 16.206 kg in all.
@@ -99,7 +98,11 @@ impl DisturbanceObserver {
     /// Forget the estimate and restart from `speed_mps` (no inertial kick on the next step).
     pub fn reset(&mut self, speed_mps: f32) {
         self.output = DisturbanceOutput::default();
-        self.previous_speed_mps = if speed_mps.is_finite() { speed_mps } else { 0.0 };
+        self.previous_speed_mps = if speed_mps.is_finite() {
+            speed_mps
+        } else {
+            0.0
+        };
         self.started = speed_mps.is_finite();
     }
 
@@ -161,7 +164,8 @@ mod tests {
 
     impl Plant {
         fn step(&mut self, params: &DisturbanceParams, current_a: f32, external_n: f32) -> f32 {
-            let accel_mps2 = (params.force_per_amp_n * current_a - external_n) / params.nominal_mass_kg;
+            let accel_mps2 =
+                (params.force_per_amp_n * current_a - external_n) / params.nominal_mass_kg;
             self.speed_mps += accel_mps2 * DT_S;
             self.speed_mps
         }
@@ -192,7 +196,10 @@ mod tests {
             out = dob.step(current_a, v, DT_S);
         }
         let rel = (out.force_n - external_n).abs() / external_n;
-        assert!(rel < 0.02, "relative error {rel} after {n} samples: {out:?}");
+        assert!(
+            rel < 0.02,
+            "relative error {rel} after {n} samples: {out:?}"
+        );
         assert_eq!(out.force_n, out.motor_force_n - out.inertial_force_n);
         // The robot accelerates, so the inertial term is what makes the estimate right.
         assert!(out.inertial_force_n > 0.2 * params.force_per_amp_n * current_a);
@@ -201,7 +208,10 @@ mod tests {
             let v = plant.step(&params, current_a, external_n);
             out = dob.step(current_a, v, DT_S);
         }
-        assert!((out.force_n - external_n).abs() / external_n < 1e-3, "{out:?}");
+        assert!(
+            (out.force_n - external_n).abs() / external_n < 1e-3,
+            "{out:?}"
+        );
     }
 
     #[test]
@@ -233,7 +243,10 @@ mod tests {
         // First order: the ideal response within 1 % of the step everywhere.
         assert!(worst < 0.01 * step_n, "worst deviation {worst} N");
         let expected_at_tau = 1.0 - (-params.cutoff_rad_s * tau_samples as f32 * DT_S).exp();
-        assert!((at_tau - expected_at_tau).abs() < 0.01, "{at_tau} vs {expected_at_tau}");
+        assert!(
+            (at_tau - expected_at_tau).abs() < 0.01,
+            "{at_tau} vs {expected_at_tau}"
+        );
         assert!((at_tau - (1.0 - (-1.0f32).exp())).abs() < 0.02, "{at_tau}");
     }
 
@@ -245,7 +258,10 @@ mod tests {
         for _ in 0..samples(0.5) {
             out = dob.step(1.5, 1.2, DT_S);
         }
-        assert!((out.force_n - 1.5 * params.force_per_amp_n).abs() < 1e-3, "{out:?}");
+        assert!(
+            (out.force_n - 1.5 * params.force_per_amp_n).abs() < 1e-3,
+            "{out:?}"
+        );
         assert!(out.inertial_force_n.abs() < 1e-6);
     }
 
@@ -277,7 +293,10 @@ mod tests {
             out = dob.step(current_a, speed_mps, dt_s);
             assert!(out.force_n.is_finite(), "sample {k}");
         }
-        assert!((out.force_n - params.force_per_amp_n).abs() < 1e-3, "{out:?}");
+        assert!(
+            (out.force_n - params.force_per_amp_n).abs() < 1e-3,
+            "{out:?}"
+        );
     }
 
     #[test]

@@ -84,7 +84,11 @@ pub fn progressive_optimal_slip(
     gradient: f32,
     regions: &ProgressiveRegions,
 ) -> OptimalSlip {
-    let slip = if present_slip.is_finite() { present_slip } else { 0.0 };
+    let slip = if present_slip.is_finite() {
+        present_slip
+    } else {
+        0.0
+    };
     let gradient = if gradient.is_nan() { 0.0 } else { gradient };
     let stable = gradient >= 0.0;
     let region = match (slip >= 0.0, stable) {
@@ -99,7 +103,10 @@ pub fn progressive_optimal_slip(
         (0.0, 0.0)
     } else if magnitude <= regions.large_gradient {
         let x = 2.0 * gradient / regions.gradient_scale;
-        (if x.is_finite() { x } else { 0.0 }, toward_optimum * slip.abs() / 2.0)
+        (
+            if x.is_finite() { x } else { 0.0 },
+            toward_optimum * slip.abs() / 2.0,
+        )
     } else {
         (0.0, toward_optimum * slip.abs() / 2.0)
     };
@@ -164,7 +171,10 @@ pub struct OptimalSlipEstimator {
 impl OptimalSlipEstimator {
     /// An estimator at `params.initial_slip` (clamped).
     pub fn new(params: OptimalSlipParams) -> Self {
-        let mut estimator = Self { params, optimal_slip: 0.0 };
+        let mut estimator = Self {
+            params,
+            optimal_slip: 0.0,
+        };
         estimator.reset();
         estimator
     }
@@ -198,7 +208,11 @@ impl OptimalSlipEstimator {
         if dt_s.is_finite() && dt_s > 0.0 {
             let tau_s = self.params.time_constant_s;
             // tau NaN or not positive: pass through.
-            let gain = if tau_s > 0.0 { -(-dt_s / tau_s).exp_m1() } else { 1.0 };
+            let gain = if tau_s > 0.0 {
+                -(-dt_s / tau_s).exp_m1()
+            } else {
+                1.0
+            };
             self.optimal_slip += gain * (target - self.optimal_slip);
         }
         OptimalSlipOutput {
@@ -211,7 +225,10 @@ impl OptimalSlipEstimator {
     /// Clamp without panicking on odd bounds: `max_slip` wins over `min_slip`, NaN bounds
     /// are ignored, and a NaN bound set gives 0.
     fn clamp(&self, slip: f32) -> (f32, bool) {
-        let clamped = slip.max(self.params.min_slip).min(self.params.max_slip).max(0.0);
+        let clamped = slip
+            .max(self.params.min_slip)
+            .min(self.params.max_slip)
+            .max(0.0);
         let clamped = if clamped.is_finite() { clamped } else { 0.0 };
         (clamped, clamped != slip)
     }
@@ -229,7 +246,11 @@ mod tests {
         assert!((r.x - x).abs() < 1e-7, "x {} vs {x}", r.x);
         assert!((r.y - y).abs() < 1e-7, "y {} vs {y}", r.y);
         let optimal = slip * (1.0 + x + y);
-        assert!((r.optimal_slip - optimal).abs() < 1e-7, "{} vs {optimal}", r.optimal_slip);
+        assert!(
+            (r.optimal_slip - optimal).abs() < 1e-7,
+            "{} vs {optimal}",
+            r.optimal_slip
+        );
     }
 
     #[test]
@@ -308,8 +329,15 @@ mod tests {
         assert_eq!(r.optimal_slip, 0.0);
         let r = progressive_optimal_slip(S, f32::NAN, &regions);
         assert_eq!((r.optimal_slip, r.x, r.y), (S, 0.0, 0.0));
-        let zero_scale = ProgressiveRegions { gradient_scale: 0.0, ..regions };
-        assert!(progressive_optimal_slip(S, 30.0, &zero_scale).optimal_slip.is_finite());
+        let zero_scale = ProgressiveRegions {
+            gradient_scale: 0.0,
+            ..regions
+        };
+        assert!(
+            progressive_optimal_slip(S, 30.0, &zero_scale)
+                .optimal_slip
+                .is_finite()
+        );
     }
 
     #[test]
@@ -322,12 +350,19 @@ mod tests {
         let target = 0.2212;
         let n = (params.time_constant_s / dt_s).round() as usize;
         let mut out = estimator.step(S, 30.0, dt_s);
-        assert!(out.optimal_slip > DEFAULT_INITIAL_SLIP && out.optimal_slip < 0.101, "{out:?}");
+        assert!(
+            out.optimal_slip > DEFAULT_INITIAL_SLIP && out.optimal_slip < 0.101,
+            "{out:?}"
+        );
         for _ in 1..n {
             out = estimator.step(S, 30.0, dt_s);
         }
         let expected = target + (DEFAULT_INITIAL_SLIP - target) * (-1.0f32).exp();
-        assert!((out.optimal_slip - expected).abs() < 1e-4, "{} vs {expected}", out.optimal_slip);
+        assert!(
+            (out.optimal_slip - expected).abs() < 1e-4,
+            "{} vs {expected}",
+            out.optimal_slip
+        );
         assert!(!out.clamped);
         for _ in 0..10 * n {
             out = estimator.step(S, 30.0, dt_s);
@@ -340,7 +375,10 @@ mod tests {
 
     #[test]
     fn estimator_clamps() {
-        let params = OptimalSlipParams { time_constant_s: 0.0, ..OptimalSlipParams::default() };
+        let params = OptimalSlipParams {
+            time_constant_s: 0.0,
+            ..OptimalSlipParams::default()
+        };
         let mut estimator = OptimalSlipEstimator::new(params);
         let out = estimator.step(0.5, 30.0, 1e-3);
         assert!(out.clamped);
@@ -352,15 +390,25 @@ mod tests {
         let out = estimator.step(0.0, 30.0, 1e-3);
         assert_eq!(out.optimal_slip, 0.0);
         // A floor keeps a robot at rest able to build slip.
-        let floored = OptimalSlipParams { min_slip: 0.05, ..params };
+        let floored = OptimalSlipParams {
+            min_slip: 0.05,
+            ..params
+        };
         let mut estimator = OptimalSlipEstimator::new(floored);
         assert_eq!(estimator.step(0.0, 30.0, 1e-3).optimal_slip, 0.05);
         // Crossed or NaN bounds neither panic nor escape [0, max].
         for (min_slip, max_slip) in [(0.4, 0.2), (f32::NAN, 0.2), (0.1, f32::NAN), (-1.0, -0.5)] {
-            let odd = OptimalSlipParams { min_slip, max_slip, ..params };
+            let odd = OptimalSlipParams {
+                min_slip,
+                max_slip,
+                ..params
+            };
             let mut estimator = OptimalSlipEstimator::new(odd);
             let out = estimator.step(0.25, 30.0, 1e-3);
-            assert!(out.optimal_slip.is_finite() && out.optimal_slip >= 0.0, "{odd:?}: {out:?}");
+            assert!(
+                out.optimal_slip.is_finite() && out.optimal_slip >= 0.0,
+                "{odd:?}: {out:?}"
+            );
             if max_slip.is_finite() {
                 assert!(out.optimal_slip <= max_slip.max(0.0), "{odd:?}: {out:?}");
             }

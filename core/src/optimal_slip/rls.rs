@@ -6,15 +6,17 @@
 //! forgetting does): after every update the covariance is rescaled to the same trace, so
 //! the memory shortens by itself when the data are informative.
 //!
-//! The absolute model was kept over the incremental `d_mu = A * d_lambda`: on the 1 kHz
-//! sweeps of the tests it tracks the gradient with a smaller error (RMS 0.3 to 0.6 against
-//! 0.45 to 2.3 for the incremental one at any gain tried), because differencing doubles
-//! the noise on every sample and leaves a scalar, constant-gain (NLMS) estimator, whereas
-//! the intercept `B` absorbs the curve's offset at no cost.
+//! The absolute model was kept over the incremental `d_mu = A * d_lambda`. On the tests'
+//! 1 kHz sweeps the per-sample slip step (about 1e-4) is smaller than the slip noise, so the
+//! incremental regressor is mostly noise and its estimate is biased and jumpy: at its best
+//! trace, RMS error 1.41 / 0.60 (dry / wet) and up to 0.87 / 0.71 past the peak, against
+//! 0.58 / 0.44 and 0.14 / 0.14 here. Differencing block means rescues it to about the
+//! absolute model's accuracy, at the price of a block length and its delay.
 //!
 //! A constant slip carries no information on `A`, yet noise on it would, with the
-//! inflated covariance of a fixed trace, walk the gradient towards zero. So updates wait
-//! until the slip has moved at least `min_excitation` away from its recent mean.
+//! inflated covariance of a fixed trace, walk the gradient towards zero (-0.43 to -0.10 in
+//! 20 s in the tests). So updates wait until the slip has moved at least `min_excitation`
+//! away from its recent mean.
 
 /// Default covariance trace.
 pub const DEFAULT_TRACE: f32 = 1000.0;
@@ -84,8 +86,16 @@ struct Covariance {
 
 impl Covariance {
     fn initial(trace: f32) -> Self {
-        let half = if trace.is_finite() && trace > 0.0 { 0.5 * trace } else { 0.0 };
-        Self { p00: half, p01: 0.0, p11: half }
+        let half = if trace.is_finite() && trace > 0.0 {
+            0.5 * trace
+        } else {
+            0.0
+        };
+        Self {
+            p00: half,
+            p01: 0.0,
+            p11: half,
+        }
     }
 
     fn trace(&self) -> f32 {
@@ -234,8 +244,16 @@ mod tests {
         c3: f32,
     }
 
-    const DRY_ASPHALT: Burckhardt = Burckhardt { c1: 1.2801, c2: 23.99, c3: 0.52 };
-    const WET_ASPHALT: Burckhardt = Burckhardt { c1: 0.857, c2: 33.822, c3: 0.347 };
+    const DRY_ASPHALT: Burckhardt = Burckhardt {
+        c1: 1.2801,
+        c2: 23.99,
+        c3: 0.52,
+    };
+    const WET_ASPHALT: Burckhardt = Burckhardt {
+        c1: 0.857,
+        c2: 33.822,
+        c3: 0.347,
+    };
 
     impl Burckhardt {
         fn mu(self, slip: f32) -> f32 {
@@ -262,10 +280,14 @@ mod tests {
     /// Before the peak the curve bends fast (d²mu/dlambda² up to -700) and the estimate,
     /// a tangent fitted over the recent samples, lags: it must lie between the analytic
     /// gradient here and that `LAG_SLIP` earlier, give or take `PRE_PEAK_MARGIN`.
-    const LAG_SLIP: f32 = 0.03;
-    const PRE_PEAK_MARGIN: f32 = 0.2;
-    /// The estimated gradient changes sign within this distance of the analytic peak.
+    const LAG_SLIP: f32 = 0.02;
+    const PRE_PEAK_MARGIN: f32 = 0.05;
+    /// The estimated gradient first changes sign within this distance of the analytic peak,
     const PEAK_TOLERANCE_SLIP: f32 = 0.02;
+    /// is positive from 0.03 to `PEAK_TOLERANCE_SLIP` before it and negative from
+    /// `SETTLED_NEGATIVE_SLIP` after it on (noise flickers the sign just past the peak,
+    /// where the true gradient is still small).
+    const SETTLED_NEGATIVE_SLIP: f32 = 0.04;
 
     struct SweepReport {
         first_sign_change: f32,
@@ -273,6 +295,7 @@ mod tests {
         pre_peak_max_excess: f32,
         rms_error: f32,
         wrong_sign_samples: usize,
+        last_positive: f32,
     }
 
     fn sweep(curve: Burckhardt, params: RlsParams, seed: u64) -> SweepReport {
@@ -286,6 +309,7 @@ mod tests {
             pre_peak_max_excess: 0.0,
             rms_error: 0.0,
             wrong_sign_samples: 0,
+            last_positive: f32::NAN,
         };
         let mut sum_sq = 0.0f64;
         let mut count = 0usize;
@@ -311,7 +335,10 @@ mod tests {
                 report.pre_peak_max_excess = report.pre_peak_max_excess.max(excess);
             }
             let must_be_positive = (0.03..=peak - PEAK_TOLERANCE_SLIP).contains(&slip);
-            let must_be_negative = slip >= peak + PEAK_TOLERANCE_SLIP;
+            let must_be_negative = slip >= peak + SETTLED_NEGATIVE_SLIP;
+            if a > 0.0 {
+                report.last_positive = slip;
+            }
             if (must_be_positive && a <= 0.0) || (must_be_negative && a >= 0.0) {
                 report.wrong_sign_samples += 1;
             }
@@ -330,16 +357,20 @@ mod tests {
             let r = sweep(curve, RlsParams::default(), seed);
             let where_ = format!(
                 "{name} seed {seed:#x}: sign change at {} (peak {peak}), post-peak max error {}, \
-                 pre-peak excess {}, rms {}, wrong sign {}",
+                 pre-peak excess {}, rms {}, wrong sign {}, last positive at {}",
                 r.first_sign_change,
                 r.post_peak_max_error,
                 r.pre_peak_max_excess,
                 r.rms_error,
-                r.wrong_sign_samples
+                r.wrong_sign_samples,
+                r.last_positive
             );
             assert!(r.post_peak_max_error < POST_PEAK_TOLERANCE, "{where_}");
             assert!(r.pre_peak_max_excess < PRE_PEAK_MARGIN, "{where_}");
-            assert!((r.first_sign_change - peak).abs() < PEAK_TOLERANCE_SLIP, "{where_}");
+            assert!(
+                (r.first_sign_change - peak).abs() < PEAK_TOLERANCE_SLIP,
+                "{where_}"
+            );
             assert_eq!(r.wrong_sign_samples, 0, "{where_}");
             assert!(r.rms_error < 0.8, "{where_}");
         }
@@ -362,7 +393,8 @@ mod tests {
         assert_tracks(WET_ASPHALT, "wet");
     }
 
-    /// Converge on the unstable side, then hold the slip with noise for `hold_s`.
+    /// Converge on the unstable side, then hold the slip with noise for `hold_s`; returns
+    /// the gradient 1 s into the hold (the recent mean has caught up by then) and at its end.
     fn hold_drift(params: RlsParams, hold_s: f32) -> (f32, f32) {
         let curve = DRY_ASPHALT;
         let mut rls = FixedTraceRls::new(params);
@@ -371,27 +403,103 @@ mod tests {
         let hold_slip = 0.3;
         for k in 0..n {
             let slip = hold_slip * k as f32 / (n - 1) as f32;
-            rls.step(slip + SLIP_NOISE * noise.next_unit(), curve.mu(slip) + MU_NOISE * noise.next_unit());
+            rls.step(
+                slip + SLIP_NOISE * noise.next_unit(),
+                curve.mu(slip) + MU_NOISE * noise.next_unit(),
+            );
         }
-        let before = rls.gradient();
-        for _ in 0..(hold_s * SAMPLE_RATE_HZ) as usize {
+        let mut settled = f32::NAN;
+        for k in 0..(hold_s * SAMPLE_RATE_HZ) as usize {
+            if k == SAMPLE_RATE_HZ as usize {
+                settled = rls.gradient();
+            }
             rls.step(
                 hold_slip + SLIP_NOISE * noise.next_unit(),
                 curve.mu(hold_slip) + MU_NOISE * noise.next_unit(),
             );
         }
-        (before, rls.gradient())
+        (settled, rls.gradient())
     }
 
     #[test]
     fn constant_slip_does_not_drift_the_estimate() {
-        let (before, after) = hold_drift(RlsParams::default(), 20.0);
-        assert!(before < -0.3, "{before}");
-        assert!((after - before).abs() < 1e-6, "{before} -> {after}");
+        let (settled, after) = hold_drift(RlsParams::default(), 20.0);
+        let truth = DRY_ASPHALT.gradient(0.3);
+        assert!(
+            (settled - truth).abs() < POST_PEAK_TOLERANCE,
+            "{settled} vs {truth}"
+        );
+        assert_eq!(after, settled, "{settled} -> {after}");
         // Without the excitation gate the noise walks the estimate away.
-        let ungated = RlsParams { min_excitation: 0.0, ..RlsParams::default() };
-        let (before, after) = hold_drift(ungated, 20.0);
-        assert!((after - before).abs() > 0.2, "ungated {before} -> {after}");
+        let ungated = RlsParams {
+            min_excitation: 0.0,
+            ..RlsParams::default()
+        };
+        let (settled, after) = hold_drift(ungated, 20.0);
+        assert!(
+            (after - settled).abs() > 0.2,
+            "ungated {settled} -> {after}"
+        );
+    }
+
+    /// The incremental alternative `d_mu = A d_lambda`, for comparison: differences between
+    /// means of `block` samples, scalar fixed trace (a constant-gain NLMS). Returns the
+    /// RMS error over slip >= 0.05 and the max error past the peak.
+    fn incremental_sweep(curve: Burckhardt, trace: f32, block: usize, seed: u64) -> (f32, f32) {
+        let mut noise = XorShift(seed);
+        let peak = curve.peak_slip();
+        let n = (SWEEP_S * SAMPLE_RATE_HZ) as usize;
+        let mut gradient = DEFAULT_INITIAL_GRADIENT;
+        let (mut sum_slip, mut sum_mu, mut count) = (0.0f32, 0.0f32, 0usize);
+        let mut previous: Option<(f32, f32)> = None;
+        let (mut sum_sq, mut samples, mut post_peak) = (0.0f64, 0usize, 0.0f32);
+        for k in 0..n {
+            let slip = SWEEP_END * k as f32 / (n - 1) as f32;
+            let mu = curve.mu(slip) + MU_NOISE * noise.next_unit();
+            sum_slip += slip + SLIP_NOISE * noise.next_unit();
+            sum_mu += mu;
+            count += 1;
+            if count == block {
+                let point = (sum_slip / block as f32, sum_mu / block as f32);
+                if let Some((slip0, mu0)) = previous {
+                    let d_slip = point.0 - slip0;
+                    let error = (point.1 - mu0) - gradient * d_slip;
+                    gradient += trace * d_slip * error / (1.0 + trace * d_slip * d_slip);
+                }
+                previous = Some(point);
+                (sum_slip, sum_mu, count) = (0.0, 0.0, 0);
+            }
+            let truth = curve.gradient(slip);
+            if slip >= 0.05 {
+                sum_sq += f64::from((gradient - truth) * (gradient - truth));
+                samples += 1;
+            }
+            if slip >= peak + 0.05 {
+                post_peak = post_peak.max((gradient - truth).abs());
+            }
+        }
+        ((sum_sq / samples as f64).sqrt() as f32, post_peak)
+    }
+
+    #[test]
+    fn absolute_model_beats_the_per_sample_incremental_one() {
+        for curve in [DRY_ASPHALT, WET_ASPHALT] {
+            let seed = 0x9E37_79B9_7F4A_7C15;
+            let absolute = sweep(curve, RlsParams::default(), seed);
+            for trace in [1e2, 1e3, 1e4, 1e5, 1e6] {
+                let (rms, post_peak) = incremental_sweep(curve, trace, 1, seed);
+                assert!(
+                    absolute.rms_error < rms,
+                    "trace {trace}: {} vs {rms}",
+                    absolute.rms_error
+                );
+                assert!(
+                    absolute.post_peak_max_error < 0.5 * post_peak,
+                    "trace {trace}: {} vs {post_peak}",
+                    absolute.post_peak_max_error
+                );
+            }
+        }
     }
 
     #[test]
@@ -404,7 +512,10 @@ mod tests {
             let out = rls.step(slip, DRY_ASPHALT.mu(slip) + MU_NOISE * noise.next_unit());
             assert!(out.gradient.is_finite() && out.intercept.is_finite());
             let trace = rls.covariance_trace();
-            assert!((trace - DEFAULT_TRACE).abs() < 1e-3 * DEFAULT_TRACE, "{k}: {trace}");
+            assert!(
+                (trace - DEFAULT_TRACE).abs() < 1e-3 * DEFAULT_TRACE,
+                "{k}: {trace}"
+            );
         }
     }
 
@@ -415,7 +526,12 @@ mod tests {
             rls.step(k as f32 * 1e-3, DRY_ASPHALT.mu(k as f32 * 1e-3));
         }
         let before = rls;
-        for (slip, mu) in [(f32::NAN, 0.5), (0.1, f32::NAN), (f32::INFINITY, 0.5), (0.1, f32::NEG_INFINITY)] {
+        for (slip, mu) in [
+            (f32::NAN, 0.5),
+            (0.1, f32::NAN),
+            (f32::INFINITY, 0.5),
+            (0.1, f32::NEG_INFINITY),
+        ] {
             let out = rls.step(slip, mu);
             assert!(!out.updated);
             assert_eq!(out.gradient, before.gradient());
@@ -426,7 +542,10 @@ mod tests {
 
     #[test]
     fn reset_restores_initial_state() {
-        let params = RlsParams { initial_gradient: 3.0, ..RlsParams::default() };
+        let params = RlsParams {
+            initial_gradient: 3.0,
+            ..RlsParams::default()
+        };
         let mut rls = FixedTraceRls::new(params);
         for k in 0..500 {
             let slip = k as f32 * 1e-3;
@@ -440,7 +559,10 @@ mod tests {
     #[test]
     fn invalid_trace_disables_adaptation() {
         for trace in [0.0, -5.0, f32::NAN] {
-            let mut rls = FixedTraceRls::new(RlsParams { trace, ..RlsParams::default() });
+            let mut rls = FixedTraceRls::new(RlsParams {
+                trace,
+                ..RlsParams::default()
+            });
             for k in 0..500 {
                 let slip = k as f32 * 1e-3;
                 let out = rls.step(slip, DRY_ASPHALT.mu(slip));

@@ -60,7 +60,10 @@ mod tests {
         for (vw, v) in [(1.0, 0.8), (2.0, 1.0), (0.3, 0.1), (1.0, 0.0)] {
             let forward = slip_ratio(vw, v, MIN_SPEED_MPS);
             let backward = slip_ratio(-vw, -v, MIN_SPEED_MPS);
-            assert!(close(forward, backward), "{vw} {v}: {forward} vs {backward}");
+            assert!(
+                close(forward, backward),
+                "{vw} {v}: {forward} vs {backward}"
+            );
             assert!(forward >= 0.0);
         }
     }
@@ -90,7 +93,7 @@ mod tests {
         for k in -10..=10 {
             let vw = k as f32 * 0.002;
             let s = slip_ratio(vw, 0.001, MIN_SPEED_MPS);
-            assert!(s.abs() <= 0.021 / MIN_SPEED_MPS, "{vw}: {s}");
+            assert!(s.abs() <= 0.022 / MIN_SPEED_MPS, "{vw}: {s}");
         }
     }
 

@@ -1,0 +1,193 @@
+//! Physical description of one driven wheel and its node: motor, gear, wheel,
+//! sensors and filter design. Set once at start; everything tuned live is in
+//! [`crate::thresholds`].
+
+use serde::{Deserialize, Serialize};
+
+use crate::signal::LowpassSpec;
+
+/// Standard gravity, m/s^2.
+pub const GRAVITY_MPS2: f32 = 9.81;
+/// Wheel radius of the ISePorto-class robot, m.
+pub const DEFAULT_WHEEL_RADIUS_M: f32 = 0.05;
+/// Motor turns per wheel turn.
+pub const DEFAULT_GEAR_RATIO: f32 = 15.0;
+/// Gearbox efficiency.
+pub const DEFAULT_GEAR_EFFICIENCY: f32 = 0.9;
+/// Maxon RE40 torque constant, N m/A (also its back-EMF constant in V s/rad).
+pub const DEFAULT_TORQUE_CONSTANT_NM_PER_A: f32 = 0.0302;
+/// Maxon RE40 terminal resistance, ohm.
+pub const DEFAULT_WINDING_RESISTANCE_OHM: f32 = 0.317;
+/// Supply voltage, V.
+pub const DEFAULT_SUPPLY_VOLTAGE_V: f32 = 24.0;
+/// Maxon RE40 rotor inertia, kg m^2 (134 g cm^2).
+pub const DEFAULT_ROTOR_INERTIA_KG_M2: f32 = 134.0e-7;
+/// Inertia of a 0.5 kg wheel of radius 0.05 m as a disc, kg m^2.
+pub const DEFAULT_WHEEL_INERTIA_KG_M2: f32 = 6.25e-4;
+/// Normal force on one driven wheel: 30 kg robot, 70 % on the two driven wheels, N.
+pub const DEFAULT_NORMAL_FORCE_N: f32 = 30.0 * GRAVITY_MPS2 * 0.7 / 2.0;
+/// Encoder ticks per wheel turn (paper sec. 4).
+pub const DEFAULT_ENCODER_TICKS_PER_REV: u32 = 5000;
+/// Node sample rate, Hz (paper sec. 4).
+pub const DEFAULT_SAMPLE_RATE_HZ: f32 = 1000.0;
+/// Bandwidth of the contact-force disturbance observer, rad/s.
+pub const DEFAULT_DOB_CUTOFF_RAD_S: f32 = 150.0;
+/// Below this wheel speed, m/s, the slip ratio is regularised.
+pub const DEFAULT_SLIP_MIN_SPEED_MPS: f32 = 0.1;
+
+/// One driven wheel, its motor and its node's sensors.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WheelConfig {
+    /// Wheel radius, m.
+    pub wheel_radius_m: f32,
+    /// Motor turns per wheel turn.
+    pub gear_ratio: f32,
+    /// Gearbox efficiency, 0 to 1.
+    pub gear_efficiency: f32,
+    /// Motor torque constant, N m/A.
+    pub torque_constant_nm_per_a: f32,
+    /// Motor terminal resistance, ohm.
+    pub winding_resistance_ohm: f32,
+    /// Supply voltage, V.
+    pub supply_voltage_v: f32,
+    /// Rotor inertia, kg m^2.
+    pub rotor_inertia_kg_m2: f32,
+    /// Wheel inertia about its axle, kg m^2.
+    pub wheel_inertia_kg_m2: f32,
+    /// Static normal force on the wheel, N.
+    pub normal_force_n: f32,
+    /// Encoder ticks per wheel turn.
+    pub encoder_ticks_per_rev: u32,
+    /// Sample rate of current and encoder, Hz.
+    pub sample_rate_hz: f32,
+    /// Low-pass FIR design for current and speed.
+    pub filter: LowpassSpec,
+    /// Contact-force observer bandwidth, rad/s.
+    pub dob_cutoff_rad_s: f32,
+    /// Wheel speed below which the slip ratio is regularised, m/s.
+    pub slip_min_speed_mps: f32,
+}
+
+impl Default for WheelConfig {
+    fn default() -> Self {
+        Self {
+            wheel_radius_m: DEFAULT_WHEEL_RADIUS_M,
+            gear_ratio: DEFAULT_GEAR_RATIO,
+            gear_efficiency: DEFAULT_GEAR_EFFICIENCY,
+            torque_constant_nm_per_a: DEFAULT_TORQUE_CONSTANT_NM_PER_A,
+            winding_resistance_ohm: DEFAULT_WINDING_RESISTANCE_OHM,
+            supply_voltage_v: DEFAULT_SUPPLY_VOLTAGE_V,
+            rotor_inertia_kg_m2: DEFAULT_ROTOR_INERTIA_KG_M2,
+            wheel_inertia_kg_m2: DEFAULT_WHEEL_INERTIA_KG_M2,
+            normal_force_n: DEFAULT_NORMAL_FORCE_N,
+            encoder_ticks_per_rev: DEFAULT_ENCODER_TICKS_PER_REV,
+            sample_rate_hz: DEFAULT_SAMPLE_RATE_HZ,
+            filter: LowpassSpec::default(),
+            dob_cutoff_rad_s: DEFAULT_DOB_CUTOFF_RAD_S,
+            slip_min_speed_mps: DEFAULT_SLIP_MIN_SPEED_MPS,
+        }
+    }
+}
+
+/// A wheel configuration that cannot describe a real wheel.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("wheel.{field}: {reason}")]
+pub struct WheelConfigError {
+    /// Field at fault.
+    pub field: &'static str,
+    /// What is wrong.
+    pub reason: &'static str,
+}
+
+impl WheelConfig {
+    /// Checks that every quantity is finite and physically meaningful.
+    pub fn validate(&self) -> Result<(), WheelConfigError> {
+        let positive = [
+            ("wheel_radius_m", self.wheel_radius_m),
+            ("gear_ratio", self.gear_ratio),
+            ("gear_efficiency", self.gear_efficiency),
+            ("torque_constant_nm_per_a", self.torque_constant_nm_per_a),
+            ("winding_resistance_ohm", self.winding_resistance_ohm),
+            ("supply_voltage_v", self.supply_voltage_v),
+            ("rotor_inertia_kg_m2", self.rotor_inertia_kg_m2),
+            ("normal_force_n", self.normal_force_n),
+            ("sample_rate_hz", self.sample_rate_hz),
+            ("dob_cutoff_rad_s", self.dob_cutoff_rad_s),
+            ("slip_min_speed_mps", self.slip_min_speed_mps),
+        ];
+        for (field, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(WheelConfigError { field, reason: "must be a finite number above zero" });
+            }
+        }
+        if !(self.wheel_inertia_kg_m2.is_finite() && self.wheel_inertia_kg_m2 >= 0.0) {
+            return Err(WheelConfigError { field: "wheel_inertia_kg_m2", reason: "must be finite and not negative" });
+        }
+        if self.gear_efficiency > 1.0 {
+            return Err(WheelConfigError { field: "gear_efficiency", reason: "must not exceed 1" });
+        }
+        if self.encoder_ticks_per_rev == 0 {
+            return Err(WheelConfigError { field: "encoder_ticks_per_rev", reason: "must be above zero" });
+        }
+        Ok(())
+    }
+
+    /// Force at the tyre per motor amp, N/A.
+    pub fn force_per_amp_n(&self) -> f32 {
+        self.torque_constant_nm_per_a * self.gear_ratio * self.gear_efficiency / self.wheel_radius_m
+    }
+
+    /// Rotor and wheel inertia as a mass at the tyre, kg: what a wheel
+    /// without ground contact still has to accelerate.
+    pub fn rotating_mass_kg(&self) -> f32 {
+        let gear = self.gear_ratio;
+        (self.rotor_inertia_kg_m2 * gear * gear + self.wheel_inertia_kg_m2) / (self.wheel_radius_m * self.wheel_radius_m)
+    }
+
+    /// Back-EMF per wheel surface speed, V per m/s.
+    pub fn back_emf_v_per_mps(&self) -> f32 {
+        self.torque_constant_nm_per_a * self.gear_ratio / self.wheel_radius_m
+    }
+
+    /// Wheel travel per encoder tick, m.
+    pub fn meters_per_tick(&self) -> f32 {
+        std::f32::consts::TAU * self.wheel_radius_m / self.encoder_ticks_per_rev as f32
+    }
+
+    /// Sample period, s.
+    pub fn sample_period_s(&self) -> f32 {
+        1.0 / self.sample_rate_hz
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derived_quantities_match_the_design_figures() {
+        let wheel = WheelConfig::default();
+        assert!((wheel.force_per_amp_n() - 8.154).abs() < 1e-3);
+        assert!((wheel.rotating_mass_kg() - 1.456).abs() < 1e-3);
+        assert!((wheel.back_emf_v_per_mps() - 9.06).abs() < 1e-3);
+        // No-load speed at 24 V: 7580 rpm / 15 * 2 pi r = 2.65 m/s.
+        assert!((wheel.supply_voltage_v / wheel.back_emf_v_per_mps() - 2.65).abs() < 0.01);
+        // One tick per ms is 0.063 m/s.
+        assert!((wheel.meters_per_tick() * 1000.0 - 0.0628).abs() < 1e-3);
+        // Stall force is several times the traction limit (~100 N).
+        let stall_force = wheel.supply_voltage_v / wheel.winding_resistance_ohm * wheel.force_per_amp_n();
+        assert!(stall_force > 470.0 && stall_force < 700.0, "{stall_force}");
+        wheel.validate().expect("defaults are valid");
+    }
+
+    #[test]
+    fn invalid_wheels_name_the_field() {
+        let mut wheel = WheelConfig { wheel_radius_m: 0.0, ..WheelConfig::default() };
+        assert_eq!(wheel.validate().expect_err("zero").field, "wheel_radius_m");
+        wheel = WheelConfig { gear_efficiency: 1.2, ..WheelConfig::default() };
+        assert_eq!(wheel.validate().expect_err("over 1").field, "gear_efficiency");
+        wheel = WheelConfig { normal_force_n: f32::NAN, ..WheelConfig::default() };
+        assert_eq!(wheel.validate().expect_err("nan").field, "normal_force_n");
+    }
+}

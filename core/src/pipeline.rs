@@ -1,0 +1,231 @@
+//! The per-wheel pipeline of an axis-control node: one `step` per 1 kHz
+//! sample chains signal conditioning, the slip observer, the contact-force
+//! observer and optimal-slip estimation, event detection and local traction
+//! control. It allocates nothing per sample.
+
+use crate::config::{WheelConfig, WheelConfigError};
+use crate::events::{ActiveKinds, DetectorInput, EventBank, EventBatch};
+use crate::observer::{ObserverInput, ObserverOutput, SlipObserver};
+use crate::optimal_slip::{
+    DisturbanceObserver, DisturbanceParams, FixedTraceRls, OptimalSlipEstimator, OptimalSlipParams, RlsParams,
+    mu_estimate, slip_ratio,
+};
+use crate::signal::{DERIVATIVE_WINDOW, FilterDesignError, FirFilter, SlopeEstimator, design_lowpass};
+use crate::thresholds::{ThresholdError, Thresholds};
+use crate::traction::{TractionController, TractionInput, TractionOutput};
+
+/// Time constant of the reference-rate estimate, s.
+const REF_RATE_TAU_S: f32 = 0.05;
+
+/// One raw sample of a node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelSample {
+    /// Motor current from the ADC, A.
+    pub current_a: f32,
+    /// Encoder counter; it may wrap.
+    pub encoder_ticks: i32,
+    /// Speed reference from motion control, m/s.
+    pub ref_mps: f32,
+    /// Ground speed at this wheel where a source exists (free wheel, external
+    /// pose, chassis model), m/s.
+    pub ground_speed_mps: Option<f32>,
+}
+
+/// Everything one sample produced, with its diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelOutput {
+    /// Filtered current, A.
+    pub current_a: f32,
+    /// Filtered wheel surface speed, m/s.
+    pub speed_mps: f32,
+    /// Unfiltered speed from this sample's encoder ticks, m/s.
+    pub raw_speed_mps: f32,
+    /// Commanded reference, m/s.
+    pub ref_mps: f32,
+    /// Current derivative, A/s.
+    pub di_a_per_s: f32,
+    /// Speed derivative, m/s^2.
+    pub dv_mps2: f32,
+    /// The observer's verdict.
+    pub observer: ObserverOutput,
+    /// Estimated contact force, N.
+    pub contact_force_n: f32,
+    /// Estimated contact friction coefficient.
+    pub mu_est: f32,
+    /// Slip ratio, where a ground speed was given.
+    pub slip_ratio: Option<f32>,
+    /// Identified dmu/dlambda, where a ground speed was given.
+    pub mu_gradient: Option<f32>,
+    /// Estimated optimal slip, where a ground speed was given.
+    pub optimal_slip: Option<f32>,
+    /// Events that started or ended this sample.
+    pub events: EventBatch,
+    /// Kinds active after this sample.
+    pub active: ActiveKinds,
+    /// What traction control commands.
+    pub command: TractionOutput,
+}
+
+/// The pipeline could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PipelineError {
+    /// The wheel description is not physical.
+    #[error(transparent)]
+    Wheel(#[from] WheelConfigError),
+    /// The filter could not be designed.
+    #[error("filter design: {0}")]
+    Filter(#[from] FilterDesignError),
+    /// The thresholds are invalid.
+    #[error(transparent)]
+    Thresholds(#[from] ThresholdError),
+}
+
+/// The whole per-wheel chain of one axis node.
+#[derive(Debug, Clone)]
+pub struct WheelPipeline {
+    wheel: WheelConfig,
+    thresholds: Thresholds,
+    current_filter: FirFilter,
+    speed_filter: FirFilter,
+    current_slope: SlopeEstimator<DERIVATIVE_WINDOW>,
+    speed_slope: SlopeEstimator<DERIVATIVE_WINDOW>,
+    last_ticks: Option<i32>,
+    last_ref_mps: f32,
+    ref_rate_mps2: f32,
+    observer: SlipObserver,
+    contact: DisturbanceObserver,
+    gradient: FixedTraceRls,
+    optimal: OptimalSlipEstimator,
+    events: EventBank,
+    traction: TractionController,
+}
+
+impl WheelPipeline {
+    /// Designs the filter and builds every stage.
+    pub fn new(wheel: &WheelConfig, thresholds: &Thresholds) -> Result<Self, PipelineError> {
+        wheel.validate()?;
+        thresholds.validate()?;
+        let design = design_lowpass(&wheel.filter)?;
+        let filter = FirFilter::from(&design);
+        Ok(Self {
+            wheel: *wheel,
+            thresholds: *thresholds,
+            current_filter: filter.clone(),
+            speed_filter: filter,
+            current_slope: SlopeEstimator::new(),
+            speed_slope: SlopeEstimator::new(),
+            last_ticks: None,
+            last_ref_mps: 0.0,
+            ref_rate_mps2: 0.0,
+            observer: SlipObserver::new(),
+            contact: DisturbanceObserver::new(DisturbanceParams {
+                force_per_amp_n: wheel.force_per_amp_n(),
+                // Only the rotating parts: the observer then estimates the
+                // force at the contact patch, which vanishes when lifted.
+                nominal_mass_kg: wheel.rotating_mass_kg(),
+                cutoff_rad_s: wheel.dob_cutoff_rad_s,
+            }),
+            gradient: FixedTraceRls::new(RlsParams::default()),
+            optimal: OptimalSlipEstimator::new(OptimalSlipParams::default()),
+            events: EventBank::new(),
+            traction: TractionController::new(&thresholds.traction),
+        })
+    }
+
+    /// Thresholds in force.
+    pub fn thresholds(&self) -> &Thresholds {
+        &self.thresholds
+    }
+
+    /// The wheel this pipeline serves.
+    pub fn wheel(&self) -> &WheelConfig {
+        &self.wheel
+    }
+
+    /// Validates and applies a new set, all fields at once.
+    pub fn set_thresholds(&mut self, thresholds: &Thresholds) -> Result<(), ThresholdError> {
+        thresholds.validate()?;
+        self.thresholds = *thresholds;
+        Ok(())
+    }
+
+    /// Processes one sample taken `dt_s` after the previous one.
+    pub fn step(&mut self, sample: &WheelSample, dt_s: f32) -> WheelOutput {
+        let dt_s = if dt_s.is_finite() && dt_s > 0.0 { dt_s } else { self.wheel.sample_period_s() };
+        let t = &self.thresholds;
+
+        let ticks = self.last_ticks.map_or(0, |last| sample.encoder_ticks.wrapping_sub(last));
+        self.last_ticks = Some(sample.encoder_ticks);
+        let raw_speed_mps = ticks as f32 * self.wheel.meters_per_tick() / dt_s;
+        let current_a = self.current_filter.step(sample.current_a);
+        let speed_mps = self.speed_filter.step(raw_speed_mps);
+        let di_a_per_s = self.current_slope.step(current_a, dt_s);
+        let dv_mps2 = self.speed_slope.step(speed_mps, dt_s);
+
+        let ref_mps = if sample.ref_mps.is_finite() { sample.ref_mps } else { self.last_ref_mps };
+        let alpha = dt_s / (REF_RATE_TAU_S + dt_s);
+        self.ref_rate_mps2 += alpha * ((ref_mps - self.last_ref_mps) / dt_s - self.ref_rate_mps2);
+        self.last_ref_mps = ref_mps;
+
+        let observer = self.observer.step(
+            &ObserverInput { di_a_per_s, dv_mps2, speed_mps, ref_mps, ref_rate_mps2: self.ref_rate_mps2 },
+            &t.observer,
+            dt_s,
+        );
+        let contact_force_n = self.contact.step(current_a, speed_mps, dt_s).force_n;
+        let mu_est = mu_estimate(contact_force_n, self.wheel.normal_force_n);
+
+        let (slip, mu_gradient, optimal_slip) = match sample.ground_speed_mps.filter(|v| v.is_finite()) {
+            Some(ground) => {
+                let slip = slip_ratio(speed_mps, ground, self.wheel.slip_min_speed_mps);
+                let rls = self.gradient.step(slip, mu_est);
+                let optimal = self.optimal.step(slip, rls.gradient, dt_s).optimal_slip;
+                (Some(slip), Some(rls.gradient), Some(optimal))
+            }
+            None => (None, None, None),
+        };
+
+        let detector_input = DetectorInput {
+            dt_s,
+            speed_mps,
+            ref_mps,
+            current_a,
+            dv_mps2,
+            contact_force_n,
+            mu_est,
+            observer,
+        };
+        let events = self.events.step(&detector_input, &t.events);
+        let active = self.events.active();
+        let command = self.traction.step(
+            &TractionInput {
+                command_mps: ref_mps,
+                speed_mps,
+                current_a,
+                adherent: observer.tcs_index < t.events.slip_index_off,
+                active,
+                events: &events,
+            },
+            &t.traction,
+            &self.wheel,
+            dt_s,
+        );
+        WheelOutput {
+            current_a,
+            speed_mps,
+            raw_speed_mps,
+            ref_mps,
+            di_a_per_s,
+            dv_mps2,
+            observer,
+            contact_force_n,
+            mu_est,
+            slip_ratio: slip,
+            mu_gradient,
+            optimal_slip,
+            events,
+            active,
+            command,
+        }
+    }
+}
