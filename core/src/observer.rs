@@ -28,7 +28,9 @@
 //! ```
 //!
 //! where `'` marks values in the direction of motion and `gate` weighs how
-//! likely the reference makes a slip (paper Table 1): 1 for fast accelerations
+//! likely the reference makes a slip (paper Table 1), judged on the reference
+//! condition from before the evidence began (a fast condition is taken at
+//! once, since a new reference step is exactly when slip begins): 1 for fast accelerations
 //! and decelerations, `slow_gate_weight` for slow ones, `steady_gate_weight`
 //! while the reference holds still. The index is therefore zero outside the
 //! slipping quadrant and inside the dead-bands, grows monotonically with both
@@ -216,8 +218,12 @@ pub struct ObserverOutput {
     pub state: WheelState,
     /// State of this sample alone, before the dwell.
     pub raw_state: WheelState,
-    /// What the reference asks (Table 1).
+    /// What the reference asks this sample (Table 1).
     pub ref_condition: RefCondition,
+    /// What the reference asked when the wheel last showed no slip evidence:
+    /// a slip changes the tracking error itself, so gating and the kind of a
+    /// traction loss use the condition from before it began.
+    pub gate_condition: RefCondition,
     /// +1 forward, -1 backward, 0 at rest.
     pub direction: f32,
     /// Slip evidence of this sample after gating, in [0, 1].
@@ -235,6 +241,7 @@ pub struct SlipObserver {
     candidate: WheelState,
     candidate_ms: f32,
     tcs_index: f32,
+    gate_condition: RefCondition,
 }
 
 impl Default for SlipObserver {
@@ -251,6 +258,7 @@ impl SlipObserver {
             candidate: WheelState::Steady,
             candidate_ms: 0.0,
             tcs_index: 0.0,
+            gate_condition: RefCondition::Constant,
         }
     }
 
@@ -268,14 +276,19 @@ impl SlipObserver {
         self.dwell(raw_state, t.min_dwell_ms, dt_s * 1000.0);
 
         let ref_condition = RefCondition::classify(input.ref_mps, input.ref_rate_mps2, input.speed_mps, t);
-        let gate_weight = ref_condition.gate_weight(t);
-        let evidence = gate_weight * slip_depth_evidence(di_dir, dv_dir, t);
+        let depth_evidence = slip_depth_evidence(di_dir, dv_dir, t);
+        if depth_evidence == 0.0 || ref_condition.is_fast() {
+            self.gate_condition = ref_condition;
+        }
+        let gate_weight = self.gate_condition.gate_weight(t);
+        let evidence = gate_weight * depth_evidence;
         let alpha = dt_s / (t.index_tau_ms * 1e-3 + dt_s);
         self.tcs_index += (evidence - self.tcs_index) * alpha.clamp(0.0, 1.0);
         ObserverOutput {
             state: self.state,
             raw_state,
             ref_condition,
+            gate_condition: self.gate_condition,
             direction,
             evidence,
             gate_weight,

@@ -19,7 +19,7 @@ impl SlipDetector {
     /// Advances one sample.
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let index = input.observer.tcs_index;
-        let condition = input.ref_condition();
+        let condition = input.observer.gate_condition;
         let start = index >= t.slip_index_on
             && matches!(condition, RefCondition::FastAcceleration | RefCondition::Constant);
         self.episode.update_into(
@@ -47,9 +47,10 @@ impl BrakingSlipDetector {
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let index = input.observer.tcs_index;
         let decel = -input.direction() * input.dv_mps2;
-        let braking = input.ref_condition().is_deceleration() || input.ref_mps.abs() < input.speed_mps.abs();
+        let condition = input.observer.gate_condition;
+        let braking = condition.is_deceleration() || input.ref_mps.abs() < input.speed_mps.abs();
         let locking = decel > t.braking_decel_mps2;
-        let start = braking && (locking || (index >= t.slip_index_on && input.ref_condition().is_fast()));
+        let start = braking && (locking || (index >= t.slip_index_on && condition == RefCondition::FastDeceleration));
         let end = index < t.slip_index_off && decel < t.braking_decel_mps2 * 0.5;
         let severity = index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)));
         self.episode.update_into(
@@ -76,7 +77,7 @@ impl LineCrossingDetector {
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let index = input.observer.tcs_index;
         let slow = matches!(
-            input.ref_condition(),
+            input.observer.gate_condition,
             RefCondition::SlowAcceleration | RefCondition::SlowDeceleration
         );
         let phase = self.episode.update_into(

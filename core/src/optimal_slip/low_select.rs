@@ -172,10 +172,12 @@ mod tests {
             // Ratio kept: output is the command times one factor.
             prop_assert!(relative_close(r.output[0], left * r.scale, 1e-6), "{r:?}");
             prop_assert!(relative_close(r.output[1], right * r.scale, 1e-6), "{r:?}");
-            if r.scale > 1e-3 && (left + right).abs() > 1e-2 {
+            // Curvature divides by the speed sum: skip near turning on the spot, where
+            // cancellation would amplify rounding beyond the tolerance.
+            if r.scale > 0.0 && (left + right).abs() > 0.01 * (left.abs() + right.abs()) {
                 let before = curvature_per_m(left, right, TRACK_WIDTH_M);
                 let after = curvature_per_m(r.output[0], r.output[1], TRACK_WIDTH_M);
-                prop_assert!(relative_close(before, after, 1e-3), "{before} vs {after}");
+                prop_assert!(relative_close(before, after, 1e-4), "{before} vs {after}");
             }
             if r.limited.is_none() {
                 prop_assert_eq!(r.output, [left, right]);

@@ -1,0 +1,195 @@
+//! How much of the CAN bus the DATCOS traffic takes: bit times per frame and
+//! the load of a set of message rates, against raw 1 kHz streaming.
+//!
+//! Frame sizes count a classic data frame with an 11-bit id: start bit, id,
+//! RTR, IDE, r0, DLC, data, CRC and delimiter, ACK, end of frame and the
+//! 3-bit intermission (8n + 47 bits), plus for the worst case one stuff bit
+//! per four bits of the 34 + 8n stuffable bits after the first.
+
+use super::{EventStatusFrame, Heartbeat, ReferenceCommand, WheelStateFrame};
+use crate::thresholds::ReportingRates;
+
+/// Bit rate of the DATCOS bus (paper sec. 4).
+pub const DATCOS_BITRATE_BPS: f64 = 1_000_000.0;
+
+/// Bit times of a standard data frame with `data_len` bytes (clamped to 8),
+/// without stuff bits.
+pub fn frame_bits_unstuffed(data_len: usize) -> u32 {
+    let bits = 8 * data_len.min(8) as u32;
+    bits + 47
+}
+
+/// Bit times of a standard data frame with `data_len` bytes (clamped to 8)
+/// and the most stuff bits its content can cause: 135 for 8 bytes.
+pub fn frame_bits_worst_case(data_len: usize) -> u32 {
+    let bits = 8 * data_len.min(8) as u32;
+    bits + 47 + (34 + bits - 1) / 4
+}
+
+/// Frame rates on one robot's bus.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BusRates {
+    /// Axis-control nodes on the bus, one per driven wheel.
+    pub wheel_nodes: u32,
+    /// Wheel-state frames per node per second.
+    pub state_rate_hz: f64,
+    /// Reference commands per node per second.
+    pub reference_rate_hz: f64,
+    /// Heartbeats per node per second.
+    pub heartbeat_rate_hz: f64,
+    /// Event-status frames per second, all nodes together.
+    pub events_per_s: f64,
+}
+
+impl Default for BusRates {
+    /// Two wheels; state and reference at 200 Hz and heartbeat at 10 Hz per
+    /// node; a generous 20 events per second.
+    fn default() -> Self {
+        Self {
+            wheel_nodes: 2,
+            state_rate_hz: 200.0,
+            reference_rate_hz: 200.0,
+            heartbeat_rate_hz: 10.0,
+            events_per_s: 20.0,
+        }
+    }
+}
+
+impl BusRates {
+    /// The default rates with `wheel_nodes` nodes and the state rate from the
+    /// thresholds' `reporting.can_state_rate_hz`.
+    pub fn from_reporting(reporting: &ReportingRates, wheel_nodes: u32) -> Self {
+        Self {
+            wheel_nodes,
+            state_rate_hz: f64::from(reporting.can_state_rate_hz),
+            ..Self::default()
+        }
+    }
+}
+
+/// Bus traffic and the share of the bus it takes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BusLoad {
+    /// Frames per second.
+    pub frames_per_s: f64,
+    /// Bit times per second with worst-case stuffing.
+    pub bits_per_s: f64,
+    /// Share of the bus, worst-case stuffing (1 is a full bus).
+    pub utilisation: f64,
+    /// Bit times per second with no stuff bits (the best case).
+    pub unstuffed_bits_per_s: f64,
+    /// Share of the bus with no stuff bits.
+    pub unstuffed_utilisation: f64,
+}
+
+/// Sums frames of `(frames per second, data length)` classes on a bus of
+/// `bitrate_bps`; a bit rate that is not positive gives infinite utilisation.
+fn load_of(classes: &[(f64, u8)], bitrate_bps: f64) -> BusLoad {
+    let mut load = BusLoad {
+        frames_per_s: 0.0,
+        bits_per_s: 0.0,
+        utilisation: 0.0,
+        unstuffed_bits_per_s: 0.0,
+        unstuffed_utilisation: 0.0,
+    };
+    for &(rate_hz, len) in classes {
+        load.frames_per_s += rate_hz;
+        load.bits_per_s += rate_hz * f64::from(frame_bits_worst_case(usize::from(len)));
+        load.unstuffed_bits_per_s += rate_hz * f64::from(frame_bits_unstuffed(usize::from(len)));
+    }
+    let share = |bits: f64| if bitrate_bps > 0.0 { bits / bitrate_bps } else { f64::INFINITY };
+    load.utilisation = share(load.bits_per_s);
+    load.unstuffed_utilisation = share(load.unstuffed_bits_per_s);
+    load
+}
+
+/// The load of the DATCOS messages at `rates` on a bus of `bitrate_bps`
+/// (threshold transfers and mode commands are rare and left out).
+pub fn bus_load(rates: &BusRates, bitrate_bps: f64) -> BusLoad {
+    let nodes = f64::from(rates.wheel_nodes);
+    load_of(
+        &[
+            (nodes * rates.state_rate_hz, WheelStateFrame::LEN),
+            (nodes * rates.reference_rate_hz, ReferenceCommand::LEN),
+            (nodes * rates.heartbeat_rate_hz, Heartbeat::LEN),
+            (rates.events_per_s, EventStatusFrame::LEN),
+        ],
+        bitrate_bps,
+    )
+}
+
+/// The load if each of `nodes` sent every raw sample at `sample_rate_hz` in
+/// its own 8-byte frame: what DATCOS avoids by sending events and decimated
+/// state.
+pub fn raw_streaming_load(nodes: u32, sample_rate_hz: f64, bitrate_bps: f64) -> BusLoad {
+    load_of(&[(f64::from(nodes) * sample_rate_hz, 8)], bitrate_bps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eight_byte_frame_takes_111_to_135_bits() {
+        assert_eq!(frame_bits_worst_case(8), 135);
+        assert_eq!(frame_bits_unstuffed(8), 111);
+    }
+
+    #[test]
+    fn frame_bits_for_every_length() {
+        let worst: Vec<u32> = (0..=8).map(frame_bits_worst_case).collect();
+        assert_eq!(worst, [55, 65, 75, 85, 95, 105, 115, 125, 135]);
+        let plain: Vec<u32> = (0..=8).map(frame_bits_unstuffed).collect();
+        assert_eq!(plain, [47, 55, 63, 71, 79, 87, 95, 103, 111]);
+        // Classic CAN carries at most 8 bytes: longer lengths are clamped.
+        assert_eq!(frame_bits_worst_case(64), 135);
+        assert_eq!(frame_bits_unstuffed(usize::MAX), 111);
+    }
+
+    #[test]
+    fn default_load_with_two_wheels_is_about_a_tenth_of_the_bus() {
+        let load = bus_load(&BusRates::default(), DATCOS_BITRATE_BPS);
+        // 400 state x 135 + 400 reference x 105 + 20 heartbeat x 135 + 20 events x 135.
+        assert_eq!(load.frames_per_s, 840.0);
+        assert_eq!(load.bits_per_s, 101_400.0);
+        assert!((load.utilisation - 0.1014).abs() < 1e-12, "{load:?}");
+        assert_eq!(load.unstuffed_bits_per_s, 83_640.0);
+        assert!(load.utilisation < 0.5);
+        assert!(load.utilisation < 0.15, "well below half: {load:?}");
+    }
+
+    #[test]
+    fn raw_streaming_of_four_nodes_takes_about_half_the_bus() {
+        let load = raw_streaming_load(4, 1000.0, DATCOS_BITRATE_BPS);
+        assert_eq!(load.frames_per_s, 4000.0);
+        assert_eq!(load.bits_per_s, 540_000.0);
+        assert!((0.44..=0.54).contains(&load.utilisation), "{load:?}");
+        assert!((0.44..=0.54).contains(&load.unstuffed_utilisation), "{load:?}");
+        assert!((load.unstuffed_utilisation - 0.444).abs() < 1e-12);
+        let datcos = bus_load(&BusRates { wheel_nodes: 4, ..BusRates::default() }, DATCOS_BITRATE_BPS);
+        assert!(datcos.utilisation < load.utilisation / 2.0, "{datcos:?}");
+    }
+
+    #[test]
+    fn from_reporting_reads_the_can_state_rate() {
+        let mut reporting = ReportingRates::default();
+        assert_eq!(
+            BusRates::from_reporting(&reporting, 2),
+            BusRates::default()
+        );
+        reporting.can_state_rate_hz = 1000.0;
+        let rates = BusRates::from_reporting(&reporting, 4);
+        assert_eq!(rates.wheel_nodes, 4);
+        assert_eq!(rates.state_rate_hz, 1000.0);
+        assert_eq!(rates.reference_rate_hz, 200.0);
+        let load = bus_load(&rates, DATCOS_BITRATE_BPS);
+        assert_eq!(load.bits_per_s, 4000.0 * 135.0 + 800.0 * 105.0 + 40.0 * 135.0 + 20.0 * 135.0);
+    }
+
+    #[test]
+    fn zero_bitrate_gives_infinite_utilisation() {
+        let load = bus_load(&BusRates::default(), 0.0);
+        assert!(load.utilisation.is_infinite());
+        assert_eq!(load.bits_per_s, 101_400.0);
+    }
+}
