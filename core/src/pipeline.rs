@@ -66,6 +66,13 @@ pub struct WheelOutput {
     pub command: TractionOutput,
 }
 
+impl WheelOutput {
+    /// The friction index of this sample.
+    pub fn tcs_index(&self) -> f32 {
+        self.observer.tcs_index
+    }
+}
+
 /// The pipeline could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PipelineError {

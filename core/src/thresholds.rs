@@ -161,7 +161,7 @@ thresholds! {
     /// Dead-bands, dwell and reference gating of the four-state slip observer.
     observer: ObserverThresholds {
         /// Dead-band on dI/dt in A/s: inside it the current counts as steady.
-        di_deadband_a_per_s = 12.0 in 0.0 ..= 100000.0;
+        di_deadband_a_per_s = 12.0 in 0.0 ..= 100_000.0;
         /// Dead-band on dV/dt in m/s^2: inside it the speed counts as steady.
         dv_deadband_mps2 = 0.5 in 0.0 ..= 1000.0;
         /// Minimum time in ms a new observer state must persist before it is reported.
@@ -175,11 +175,11 @@ thresholds! {
         /// Weight of slip evidence while the reference holds still.
         steady_gate_weight = 0.35 in 0.0 ..= 1.0;
         /// dI/dt in A/s beyond the dead-band that counts as full slip evidence.
-        di_scale_a_per_s = 60.0 in 0.001 ..= 100000.0;
+        di_scale_a_per_s = 60.0 in 0.001 ..= 100_000.0;
         /// dV/dt in m/s^2 beyond the dead-band that counts as full slip evidence.
         dv_scale_mps2 = 4.0 in 0.001 ..= 1000.0;
         /// Time constant in ms of the friction index's smoothing.
-        index_tau_ms = 15.0 in 0.1 ..= 10000.0;
+        index_tau_ms = 15.0 in 0.1 ..= 10_000.0;
     }
 
     /// When each event kind starts and ends (DESIGN.md section 2 kinds).
@@ -201,45 +201,45 @@ thresholds! {
         /// A wheel slower than this share of its reference is not following it.
         blocking_speed_ratio = 0.35 in 0.0 ..= 1.0;
         /// Time in ms both blocking conditions must hold before blocking starts.
-        blocking_min_ms = 60.0 in 0.0 ..= 10000.0;
+        blocking_min_ms = 60.0 in 0.0 ..= 10_000.0;
         /// Time in ms after which blocking is persistent and goes to the robot level.
-        blocking_global_ms = 500.0 in 0.0 ..= 60000.0;
+        blocking_global_ms = 500.0 in 0.0 ..= 60_000.0;
         /// Speed in m/s above the reference, along the motion, that a pushed wheel shows.
         pushed_speed_margin_mps = 0.25 in 0.0 ..= 10.0;
         /// Driving current in A below which an over-speed wheel is being pushed.
         pushed_current_a = 1.5 in -500.0 ..= 500.0;
         /// Time in ms both pushed conditions must hold.
-        pushed_min_ms = 80.0 in 0.0 ..= 10000.0;
+        pushed_min_ms = 80.0 in 0.0 ..= 10_000.0;
         /// Contact friction coefficient below which an accelerating wheel has no ground contact.
         lifted_mu_max = 0.08 in 0.0 ..= 10.0;
         /// Wheel acceleration in m/s^2 that proves the wheel is driven while lifted.
         lifted_accel_mps2 = 1.5 in 0.0 ..= 1000.0;
         /// Time in ms the lifted conditions must hold.
-        lifted_min_ms = 8.0 in 0.0 ..= 10000.0;
+        lifted_min_ms = 8.0 in 0.0 ..= 10_000.0;
         /// Contact friction coefficient that proves the wheel touches ground again.
         lifted_contact_mu = 0.2 in 0.0 ..= 10.0;
         /// Deceleration in m/s^2, not asked for by the reference, that marks an impact.
-        impact_decel_mps2 = 12.0 in 0.0 ..= 10000.0;
+        impact_decel_mps2 = 12.0 in 0.0 ..= 10_000.0;
         /// Time in ms after an impact in which the collision is told apart.
-        collision_window_ms = 150.0 in 1.0 ..= 10000.0;
+        collision_window_ms = 150.0 in 1.0 ..= 10_000.0;
         /// Speed in m/s below which a wheel after an impact stands at a fixed landmark.
         landmark_speed_mps = 0.12 in 0.0 ..= 10.0;
         /// Current magnitude in A that a wheel held at a landmark keeps.
         landmark_current_a = 6.0 in 0.0 ..= 500.0;
         /// Change of the contact force in N within the lateral window that marks a lateral hit.
-        lateral_force_step_n = 45.0 in 0.0 ..= 10000.0;
+        lateral_force_step_n = 45.0 in 0.0 ..= 10_000.0;
         /// Window in ms over which the lateral force step is measured.
         lateral_window_ms = 20.0 in 1.0 ..= 1000.0;
         /// Longest lateral collision in ms before it is ended.
-        lateral_max_ms = 150.0 in 1.0 ..= 10000.0;
+        lateral_max_ms = 150.0 in 1.0 ..= 10_000.0;
         /// Change of reference in m/s across zero that counts as a motion reversal.
         reversal_min_delta_mps = 0.8 in 0.0 ..= 20.0;
         /// Speed error in m/s within which a reversed wheel has regained traction.
         reversal_tolerance_mps = 0.15 in 0.0 ..= 10.0;
         /// Standard deviation in N of the contact force at constant reference that marks uneven ground.
-        uneven_force_std_n = 14.0 in 0.0 ..= 10000.0;
+        uneven_force_std_n = 14.0 in 0.0 ..= 10_000.0;
         /// Time constant in ms of the uneven-ground variance.
-        uneven_window_ms = 120.0 in 1.0 ..= 10000.0;
+        uneven_window_ms = 120.0 in 1.0 ..= 10_000.0;
         /// Minimum wheel speed in m/s below which uneven ground is not judged.
         uneven_min_speed_mps = 0.3 in 0.0 ..= 20.0;
     }
@@ -248,9 +248,9 @@ thresholds! {
     /// acceleration limit.
     traction: TractionGains {
         /// Speed loop proportional gain in A per m/s.
-        speed_kp_a_per_mps = 40.0 in 0.0 ..= 10000.0;
+        speed_kp_a_per_mps = 40.0 in 0.0 ..= 10_000.0;
         /// Speed loop integral gain in A per m.
-        speed_ki_a_per_m = 400.0 in 0.0 ..= 100000.0;
+        speed_ki_a_per_m = 400.0 in 0.0 ..= 100_000.0;
         /// Largest current command magnitude in A.
         current_limit_a = 25.0 in 0.0 ..= 500.0;
         /// Current limit in A while the wheel is blocked.
@@ -260,13 +260,13 @@ thresholds! {
         /// Rate in m/s^2 at which the reduced reference ramps back after a slip.
         recovery_ramp_mps2 = 3.0 in 0.01 ..= 1000.0;
         /// Time in ms the motor of a lifted wheel stays stopped before it probes again.
-        lifted_stop_ms = 300.0 in 0.0 ..= 60000.0;
+        lifted_stop_ms = 300.0 in 0.0 ..= 60_000.0;
         /// Lowest adaptive acceleration limit in m/s^2.
         accel_limit_min_mps2 = 2.0 in 0.01 ..= 1000.0;
         /// Highest adaptive acceleration limit in m/s^2.
         accel_limit_max_mps2 = 8.0 in 0.01 ..= 1000.0;
         /// Slip-event rate per minute that the adaptive limit aims for.
-        target_slip_rate_per_min = 3.0 in 0.0 ..= 10000.0;
+        target_slip_rate_per_min = 3.0 in 0.0 ..= 10_000.0;
         /// Time constant in s of the slip-event rate estimate.
         slip_rate_window_s = 20.0 in 0.1 ..= 3600.0;
         /// Relative change of the acceleration limit per second at full rate error.
@@ -374,8 +374,7 @@ mod tests {
 
     #[test]
     fn values_round_trip_through_the_flat_index() {
-        let mut thresholds = Thresholds::default();
-        thresholds.version = 42;
+        let mut thresholds = Thresholds { version: 42, ..Thresholds::default() };
         thresholds.events.pushed_min_ms = 99.0;
         let rebuilt = Thresholds::from_values(42, &thresholds.values()).expect("valid");
         assert_eq!(rebuilt, thresholds);

@@ -97,7 +97,13 @@ fn load_of(classes: &[(f64, u8)], bitrate_bps: f64) -> BusLoad {
         load.bits_per_s += rate_hz * f64::from(frame_bits_worst_case(usize::from(len)));
         load.unstuffed_bits_per_s += rate_hz * f64::from(frame_bits_unstuffed(usize::from(len)));
     }
-    let share = |bits: f64| if bitrate_bps > 0.0 { bits / bitrate_bps } else { f64::INFINITY };
+    let share = |bits: f64| {
+        if bitrate_bps > 0.0 {
+            bits / bitrate_bps
+        } else {
+            f64::INFINITY
+        }
+    };
     load.utilisation = share(load.bits_per_s);
     load.unstuffed_utilisation = share(load.unstuffed_bits_per_s);
     load
@@ -164,26 +170,35 @@ mod tests {
         assert_eq!(load.frames_per_s, 4000.0);
         assert_eq!(load.bits_per_s, 540_000.0);
         assert!((0.44..=0.54).contains(&load.utilisation), "{load:?}");
-        assert!((0.44..=0.54).contains(&load.unstuffed_utilisation), "{load:?}");
+        assert!(
+            (0.44..=0.54).contains(&load.unstuffed_utilisation),
+            "{load:?}"
+        );
         assert!((load.unstuffed_utilisation - 0.444).abs() < 1e-12);
-        let datcos = bus_load(&BusRates { wheel_nodes: 4, ..BusRates::default() }, DATCOS_BITRATE_BPS);
+        let datcos = bus_load(
+            &BusRates {
+                wheel_nodes: 4,
+                ..BusRates::default()
+            },
+            DATCOS_BITRATE_BPS,
+        );
         assert!(datcos.utilisation < load.utilisation / 2.0, "{datcos:?}");
     }
 
     #[test]
     fn from_reporting_reads_the_can_state_rate() {
         let mut reporting = ReportingRates::default();
-        assert_eq!(
-            BusRates::from_reporting(&reporting, 2),
-            BusRates::default()
-        );
+        assert_eq!(BusRates::from_reporting(&reporting, 2), BusRates::default());
         reporting.can_state_rate_hz = 1000.0;
         let rates = BusRates::from_reporting(&reporting, 4);
         assert_eq!(rates.wheel_nodes, 4);
         assert_eq!(rates.state_rate_hz, 1000.0);
         assert_eq!(rates.reference_rate_hz, 200.0);
         let load = bus_load(&rates, DATCOS_BITRATE_BPS);
-        assert_eq!(load.bits_per_s, 4000.0 * 135.0 + 800.0 * 105.0 + 40.0 * 135.0 + 20.0 * 135.0);
+        assert_eq!(
+            load.bits_per_s,
+            4000.0 * 135.0 + 800.0 * 105.0 + 40.0 * 135.0 + 20.0 * 135.0
+        );
     }
 
     #[test]

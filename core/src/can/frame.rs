@@ -96,7 +96,10 @@ mod tests {
 
     #[test]
     fn id_above_eleven_bits_is_rejected() {
-        assert_eq!(CanFrame::new(0x800, &[]), Err(CanError::IdOutOfRange { id: 0x800 }));
+        assert_eq!(
+            CanFrame::new(0x800, &[]),
+            Err(CanError::IdOutOfRange { id: 0x800 })
+        );
         assert_eq!(
             CanFrame::new(u16::MAX, &[1]),
             Err(CanError::IdOutOfRange { id: u16::MAX })
@@ -105,7 +108,10 @@ mod tests {
 
     #[test]
     fn more_than_eight_bytes_is_rejected() {
-        assert_eq!(CanFrame::new(0x10, &[0; 9]), Err(CanError::TooLong { len: 9 }));
+        assert_eq!(
+            CanFrame::new(0x10, &[0; 9]),
+            Err(CanError::TooLong { len: 9 })
+        );
     }
 
     #[test]

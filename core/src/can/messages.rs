@@ -62,7 +62,13 @@ impl WheelStateFrame {
 
     /// A frame from physical units, saturating each at its wire range; the
     /// flags start clear.
-    pub fn from_physical(speed_mps: f32, current_a: f32, state: WheelState, tcs_index: f32, seq: u8) -> Self {
+    pub fn from_physical(
+        speed_mps: f32,
+        current_a: f32,
+        state: WheelState,
+        tcs_index: f32,
+        seq: u8,
+    ) -> Self {
         Self {
             speed_mmps: scaled_i16(speed_mps, 1000.0),
             current_10ma: scaled_i16(current_a, 100.0),
@@ -76,8 +82,14 @@ impl WheelStateFrame {
     /// The same frame with the three known flags set from booleans (other
     /// bits kept).
     #[must_use]
-    pub fn with_flags(mut self, traction_control: bool, current_limited: bool, motor_stopped: bool) -> Self {
-        let known = Self::FLAG_TRACTION_CONTROL | Self::FLAG_CURRENT_LIMITED | Self::FLAG_MOTOR_STOPPED;
+    pub fn with_flags(
+        mut self,
+        traction_control: bool,
+        current_limited: bool,
+        motor_stopped: bool,
+    ) -> Self {
+        let known =
+            Self::FLAG_TRACTION_CONTROL | Self::FLAG_CURRENT_LIMITED | Self::FLAG_MOTOR_STOPPED;
         self.flags &= !known;
         if traction_control {
             self.flags |= Self::FLAG_TRACTION_CONTROL;
@@ -121,12 +133,21 @@ impl WheelStateFrame {
         self.flags & Self::FLAG_MOTOR_STOPPED != 0
     }
 
-    pub(super) fn encode(&self, id: u16) -> CanFrame {
+    pub(super) fn encode(self, id: u16) -> CanFrame {
         let [s0, s1] = self.speed_mmps.to_le_bytes();
         let [c0, c1] = self.current_10ma.to_le_bytes();
         CanFrame::from_payload(
             id,
-            [s0, s1, c0, c1, self.state.code(), self.tcs_index_u8, self.seq, self.flags],
+            [
+                s0,
+                s1,
+                c0,
+                c1,
+                self.state.code(),
+                self.tcs_index_u8,
+                self.seq,
+                self.flags,
+            ],
         )
     }
 
@@ -207,7 +228,7 @@ impl EventStatusFrame {
         u8_to_unit(self.severity_u8)
     }
 
-    pub(super) fn encode(&self, id: u16) -> CanFrame {
+    pub(super) fn encode(self, id: u16) -> CanFrame {
         let mut phase_level = 0;
         if self.phase == Phase::End {
             phase_level |= Self::PHASE_END;
@@ -219,7 +240,16 @@ impl EventStatusFrame {
         let [d0, d1] = self.duration_ms.to_le_bytes();
         CanFrame::from_payload(
             id,
-            [self.kind.code(), phase_level, self.action.code(), self.severity_u8, q0, q1, d0, d1],
+            [
+                self.kind.code(),
+                phase_level,
+                self.action.code(),
+                self.severity_u8,
+                q0,
+                q1,
+                d0,
+                d1,
+            ],
         )
     }
 
@@ -303,7 +333,7 @@ impl ReferenceCommand {
         f32::from(self.accel_limit_cmps2) / 100.0
     }
 
-    pub(super) fn encode(&self, id: u16) -> CanFrame {
+    pub(super) fn encode(self, id: u16) -> CanFrame {
         let [r0, r1] = self.ref_mmps.to_le_bytes();
         let [a0, a1] = self.accel_limit_cmps2.to_le_bytes();
         CanFrame::from_payload(id, [r0, r1, a0, a1, self.seq])
@@ -365,7 +395,7 @@ impl ModeCommand {
     /// Wire length in bytes.
     pub const LEN: u8 = 2;
 
-    pub(super) fn encode(&self, id: u16) -> CanFrame {
+    pub(super) fn encode(self, id: u16) -> CanFrame {
         CanFrame::from_payload(id, [self.mode.code(), u8::from(self.traction_control)])
     }
 
@@ -436,7 +466,7 @@ impl Heartbeat {
         self.thresholds_version == version as u16
     }
 
-    pub(super) fn encode(&self, id: u16) -> CanFrame {
+    pub(super) fn encode(self, id: u16) -> CanFrame {
         let [u0, u1, u2, u3] = self.uptime_ms.to_le_bytes();
         let [e0, e1] = self.error_flags.to_le_bytes();
         let [v0, v1] = self.thresholds_version.to_le_bytes();
@@ -452,5 +482,203 @@ impl Heartbeat {
             error_flags: u16::from_le_bytes([e0, e1]),
             thresholds_version: u16::from_le_bytes([v0, v1]),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    #[test]
+    fn wheel_state_from_physical_rounds_and_saturates() {
+        let frame = WheelStateFrame::from_physical(1.2344, -2.496, WheelState::Braking, 0.5, 3);
+        assert_eq!(
+            (frame.speed_mmps, frame.current_10ma, frame.tcs_index_u8),
+            (1234, -250, 128)
+        );
+        assert_eq!(frame.speed_mps(), 1.234);
+        assert_eq!(frame.current_a(), -2.5);
+        assert_eq!(frame.flags, 0);
+        // Saturation, never a wrapped sign.
+        let wild = WheelStateFrame::from_physical(100.0, -1000.0, WheelState::Steady, 7.0, 0);
+        assert_eq!(
+            (wild.speed_mmps, wild.current_10ma, wild.tcs_index_u8),
+            (i16::MAX, i16::MIN, 255)
+        );
+        let wild =
+            WheelStateFrame::from_physical(-100.0, f32::INFINITY, WheelState::Steady, -1.0, 0);
+        assert_eq!(
+            (wild.speed_mmps, wild.current_10ma, wild.tcs_index_u8),
+            (i16::MIN, i16::MAX, 0)
+        );
+        let nan =
+            WheelStateFrame::from_physical(f32::NAN, f32::NAN, WheelState::Steady, f32::NAN, 0);
+        assert_eq!(
+            (nan.speed_mmps, nan.current_10ma, nan.tcs_index_u8),
+            (0, 0, 0)
+        );
+    }
+
+    #[test]
+    fn wheel_state_flags() {
+        let frame = WheelStateFrame::from_physical(0.0, 0.0, WheelState::Steady, 0.0, 0);
+        let flagged = frame.with_flags(true, false, true);
+        assert_eq!(flagged.flags, 0b101);
+        assert!(
+            flagged.traction_control_active()
+                && !flagged.current_limited()
+                && flagged.motor_stopped()
+        );
+        let reserved = WheelStateFrame {
+            flags: 0xF0,
+            ..frame
+        }
+        .with_flags(false, true, false);
+        assert_eq!(reserved.flags, 0xF2, "unassigned bits are kept");
+        assert_eq!(reserved.with_flags(false, false, false).flags, 0xF0);
+    }
+
+    #[test]
+    fn event_status_from_and_to_wheel_event() {
+        let event = WheelEvent {
+            kind: EventKind::WheelLifted,
+            phase: Phase::End,
+            level: Level::Global,
+            action: Action::StopMotor,
+            severity: 0.8,
+            duration_ms: 321.4,
+        };
+        let frame = EventStatusFrame::from_event(&event, 41);
+        assert_eq!(
+            (frame.severity_u8, frame.duration_ms, frame.seq),
+            (204, 321, 41)
+        );
+        let back = WheelEvent::from(frame);
+        assert_eq!(back.kind, EventKind::WheelLifted);
+        assert_eq!(
+            (back.phase, back.level, back.action),
+            (Phase::End, Level::Global, Action::StopMotor)
+        );
+        assert!((back.severity - 0.8).abs() < 1e-6);
+        assert_eq!(back.duration_ms, 321.0);
+        // Durations past 65.5 s saturate; negatives and NaN read as 0.
+        let long = WheelEvent {
+            duration_ms: 1.0e7,
+            severity: 3.0,
+            ..event
+        };
+        let frame = EventStatusFrame::from_event(&long, 0);
+        assert_eq!((frame.duration_ms, frame.severity_u8), (u16::MAX, 255));
+        let odd = WheelEvent {
+            duration_ms: -5.0,
+            severity: f32::NAN,
+            ..event
+        };
+        let frame = EventStatusFrame::from_event(&odd, 0);
+        assert_eq!((frame.duration_ms, frame.severity_u8), (0, 0));
+    }
+
+    #[test]
+    fn reference_from_physical_saturates() {
+        let command = ReferenceCommand::from_physical(-1.5, 4.5, 9);
+        assert_eq!(
+            (command.ref_mmps, command.accel_limit_cmps2, command.seq),
+            (-1500, 450, 9)
+        );
+        assert_eq!((command.ref_mps(), command.accel_limit_mps2()), (-1.5, 4.5));
+        let wild = ReferenceCommand::from_physical(50.0, -3.0, 0);
+        assert_eq!((wild.ref_mmps, wild.accel_limit_cmps2), (i16::MAX, 0));
+        assert_eq!(
+            ReferenceCommand::from_physical(0.0, 1.0e6, 0).accel_limit_cmps2,
+            u16::MAX
+        );
+    }
+
+    #[test]
+    fn drive_mode_codes_round_trip() {
+        for mode in DriveMode::ALL {
+            assert_eq!(DriveMode::from_code(mode.code()), Some(mode));
+        }
+        let codes: Vec<u8> = DriveMode::ALL.iter().map(|mode| mode.code()).collect();
+        assert_eq!(codes, [0, 1, 2, 3]);
+        assert_eq!(DriveMode::from_code(4), None);
+    }
+
+    #[test]
+    fn heartbeat_keeps_low_sixteen_version_bits() {
+        let beat = Heartbeat::new(1000, Heartbeat::ERROR_ENCODER, 0x0001_0002);
+        assert_eq!(beat.thresholds_version, 2);
+        assert!(beat.runs_thresholds_version(0x0001_0002));
+        assert!(beat.runs_thresholds_version(2));
+        assert!(!beat.runs_thresholds_version(3));
+    }
+
+    proptest! {
+        #[test]
+        fn wheel_state_physical_round_trip_within_quantisation(
+            speed_mps in -32.767_f32..=32.767,
+            current_a in -327.67_f32..=327.67,
+            tcs_index in 0.0_f32..=1.0,
+            state in prop::sample::select(WheelState::ALL.to_vec()),
+            seq in any::<u8>(),
+        ) {
+            let frame = WheelStateFrame::from_physical(speed_mps, current_a, state, tcs_index, seq);
+            let (node, message) = super::super::CanMessage::decode(
+                &super::super::CanMessage::WheelState(frame).encode(super::super::NodeId::new(2).expect("node")),
+            ).expect("decodes");
+            prop_assert_eq!(node.get(), 2);
+            let super::super::CanMessage::WheelState(back) = message else {
+                return Err(TestCaseError::fail("wrong message"));
+            };
+            prop_assert!((back.speed_mps() - speed_mps).abs() <= 0.0005 + 1e-5);
+            prop_assert!((back.current_a() - current_a).abs() <= 0.005 + 1e-4);
+            prop_assert!((back.tcs_index() - tcs_index).abs() <= 0.5 / 255.0 + 1e-6);
+            prop_assert_eq!((back.state, back.seq), (state, seq));
+        }
+
+        #[test]
+        fn physical_helpers_saturate_for_any_float(x in any::<f32>()) {
+            let frame = WheelStateFrame::from_physical(x, x, WheelState::Steady, x, 0);
+            if x.is_nan() {
+                prop_assert_eq!((frame.speed_mmps, frame.current_10ma, frame.tcs_index_u8), (0, 0, 0));
+            } else {
+                // Same sign as the input (or zero): saturation, not wrap.
+                prop_assert!(f32::from(frame.speed_mmps) * x >= 0.0);
+                prop_assert!(f32::from(frame.current_10ma) * x >= 0.0);
+                prop_assert!((frame.speed_mps() - x.clamp(-32.768, 32.767)).abs() <= 0.0005 + 1e-5);
+            }
+            let command = ReferenceCommand::from_physical(x, x, 0);
+            prop_assert!((command.accel_limit_mps2() - x.clamp(0.0, 655.35)).abs() <= 0.005 + 1e-4 || x.is_nan());
+        }
+
+        #[test]
+        fn event_physical_round_trip_within_quantisation(
+            severity in 0.0_f32..=1.0,
+            duration_ms in 0.0_f32..=65535.0,
+        ) {
+            let event = WheelEvent {
+                kind: EventKind::Slip,
+                phase: Phase::Start,
+                level: Level::Local,
+                action: Action::ReduceReference,
+                severity,
+                duration_ms,
+            };
+            let back = EventStatusFrame::from_event(&event, 1).to_event();
+            prop_assert!((back.severity - severity).abs() <= 0.5 / 255.0 + 1e-6);
+            prop_assert!((back.duration_ms - duration_ms).abs() <= 0.5);
+        }
+
+        #[test]
+        fn reference_physical_round_trip_within_quantisation(
+            ref_mps in -32.767_f32..=32.767,
+            accel_limit_mps2 in 0.0_f32..=655.35,
+        ) {
+            let command = ReferenceCommand::from_physical(ref_mps, accel_limit_mps2, 0);
+            prop_assert!((command.ref_mps() - ref_mps).abs() <= 0.0005 + 1e-5);
+            prop_assert!((command.accel_limit_mps2() - accel_limit_mps2).abs() <= 0.005 + 1e-4);
+        }
     }
 }

@@ -70,9 +70,12 @@ impl ThresholdTransfer {
     /// Wire length of a Commit frame.
     pub const COMMIT_LEN: u8 = 5;
 
-    pub(super) fn encode(&self, id: u16) -> CanFrame {
-        match *self {
-            Self::Begin(ThresholdBegin { version, field_count }) => {
+    pub(super) fn encode(self, id: u16) -> CanFrame {
+        match self {
+            Self::Begin(ThresholdBegin {
+                version,
+                field_count,
+            }) => {
                 let [v0, v1, v2, v3] = version.to_le_bytes();
                 let [n0, n1] = field_count.to_le_bytes();
                 CanFrame::from_payload(id, [SUB_BEGIN, v0, v1, v2, v3, n0, n1])
@@ -95,18 +98,34 @@ impl ThresholdTransfer {
                 version: u32::from_le_bytes([v0, v1, v2, v3]),
                 field_count: u16::from_le_bytes([n0, n1]),
             })),
-            [SUB_BEGIN, ..] => Err(CanError::wrong_length("threshold_begin", Self::BEGIN_LEN, data)),
+            [SUB_BEGIN, ..] => Err(CanError::wrong_length(
+                "threshold_begin",
+                Self::BEGIN_LEN,
+                data,
+            )),
             [SUB_VALUE, i0, i1, f0, f1, f2, f3] => Ok(Self::Value(ThresholdValue {
                 index: u16::from_le_bytes([i0, i1]),
                 value: f32::from_le_bytes([f0, f1, f2, f3]),
             })),
-            [SUB_VALUE, ..] => Err(CanError::wrong_length("threshold_value", Self::VALUE_LEN, data)),
+            [SUB_VALUE, ..] => Err(CanError::wrong_length(
+                "threshold_value",
+                Self::VALUE_LEN,
+                data,
+            )),
             [SUB_COMMIT, c0, c1, c2, c3] => Ok(Self::Commit(ThresholdCommit {
                 crc32: u32::from_le_bytes([c0, c1, c2, c3]),
             })),
-            [SUB_COMMIT, ..] => Err(CanError::wrong_length("threshold_commit", Self::COMMIT_LEN, data)),
+            [SUB_COMMIT, ..] => Err(CanError::wrong_length(
+                "threshold_commit",
+                Self::COMMIT_LEN,
+                data,
+            )),
             // Without even the sub-type byte the shortest valid frame is meant.
-            [] => Err(CanError::wrong_length("threshold_transfer", Self::COMMIT_LEN, data)),
+            [] => Err(CanError::wrong_length(
+                "threshold_transfer",
+                Self::COMMIT_LEN,
+                data,
+            )),
             [sub, ..] => Err(CanError::OutOfRange {
                 field: "threshold_transfer.sub_type",
                 value: u32::from(sub),
@@ -190,8 +209,9 @@ pub enum ThresholdResult {
 
 /// Node -> main answer to a Commit.
 ///
-/// Layout (7 bytes): `version: u32, result: u8 (0 applied, else the
-/// [`RejectReason`] code), field_index: u16 (0xFFFF when applied or none)`.
+/// Layout (7 bytes): `version: u32, result: u8, field_index: u16`; `result`
+/// is 0 when applied, else the [`RejectReason`] code; `field_index` is 0xFFFF
+/// when applied or when no field is concerned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct ThresholdAck {
     /// Version of the transfer answered (0 when the node never saw its Begin).
@@ -212,10 +232,13 @@ impl ThresholdAck {
         }
     }
 
-    pub(super) fn encode(&self, id: u16) -> CanFrame {
+    pub(super) fn encode(self, id: u16) -> CanFrame {
         let (result, field_index) = match self.result {
             ThresholdResult::Applied => (0, NO_FIELD),
-            ThresholdResult::Rejected { reason, field_index } => (reason.code(), field_index),
+            ThresholdResult::Rejected {
+                reason,
+                field_index,
+            } => (reason.code(), field_index),
         };
         let [v0, v1, v2, v3] = self.version.to_le_bytes();
         let [i0, i1] = field_index.to_le_bytes();
@@ -234,7 +257,10 @@ impl ThresholdAck {
                 field: "threshold_ack.result",
                 value: u32::from(result),
             })?;
-            ThresholdResult::Rejected { reason, field_index }
+            ThresholdResult::Rejected {
+                reason,
+                field_index,
+            }
         };
         Ok(Self {
             version: u32::from_le_bytes([v0, v1, v2, v3]),
@@ -282,7 +308,10 @@ pub fn threshold_crc(version: u32, values: &[f32; FIELD_COUNT]) -> u32 {
 /// The frames that send `thresholds` to `node_id`: Begin, one Value per field
 /// in index order, Commit. The set is sent as it is, not validated: the node
 /// validates.
-pub fn threshold_frames(thresholds: &Thresholds, node_id: NodeId) -> impl Iterator<Item = CanFrame> + use<> {
+pub fn threshold_frames(
+    thresholds: &Thresholds,
+    node_id: NodeId,
+) -> impl Iterator<Item = CanFrame> + use<> {
     let version = thresholds.version;
     let values = thresholds.values();
     let begin = ThresholdTransfer::Begin(ThresholdBegin {
@@ -292,9 +321,9 @@ pub fn threshold_frames(thresholds: &Thresholds, node_id: NodeId) -> impl Iterat
     let commit = ThresholdTransfer::Commit(ThresholdCommit {
         crc32: threshold_crc(version, &values),
     });
-    let value_frames = (0..FIELD_COUNT as u16).zip(values).map(|(index, value)| {
-        ThresholdTransfer::Value(ThresholdValue { index, value })
-    });
+    let value_frames = (0..FIELD_COUNT as u16)
+        .zip(values)
+        .map(|(index, value)| ThresholdTransfer::Value(ThresholdValue { index, value }));
     std::iter::once(begin)
         .chain(value_frames)
         .chain(std::iter::once(commit))
@@ -312,7 +341,7 @@ struct OpenTransfer {
 }
 
 /// Node-side collector of a threshold transfer; allocates nothing.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct ThresholdAssembler {
     open: Option<OpenTransfer>,
 }
@@ -332,7 +361,10 @@ impl ThresholdAssembler {
     /// Commit gives the validated set to apply, or the rejection to ack; either
     /// way the transfer is closed. Values with no transfer open are ignored
     /// (their Begin was lost; the Commit will be refused).
-    pub fn feed(&mut self, message: &ThresholdTransfer) -> Result<Option<Thresholds>, ThresholdRejection> {
+    pub fn feed(
+        &mut self,
+        message: &ThresholdTransfer,
+    ) -> Result<Option<Thresholds>, ThresholdRejection> {
         match *message {
             ThresholdTransfer::Begin(begin) => {
                 let fault = (usize::from(begin.field_count) != FIELD_COUNT)
@@ -389,7 +421,8 @@ impl OpenTransfer {
             return Err(reject(RejectReason::CrcMismatch, NO_FIELD));
         }
         Thresholds::from_values(self.version, &self.values).map_err(|err| {
-            let field_index = Thresholds::field(&err.field).map_or(NO_FIELD, |(index, _)| index as u16);
+            let field_index =
+                Thresholds::field(&err.field).map_or(NO_FIELD, |(index, _)| index as u16);
             reject(RejectReason::InvalidValue, field_index)
         })
     }
@@ -430,7 +463,11 @@ mod tests {
     }
 
     fn bits(thresholds: &Thresholds) -> Vec<u32> {
-        thresholds.values().iter().map(|value| value.to_bits()).collect()
+        thresholds
+            .values()
+            .iter()
+            .map(|value| value.to_bits())
+            .collect()
     }
 
     fn index_of(path: &str) -> u16 {
@@ -477,7 +514,10 @@ mod tests {
         for value in values {
             bytes.extend_from_slice(&value.to_le_bytes());
         }
-        assert_eq!(threshold_crc(1, &values), super::super::crc32::crc32(&bytes));
+        assert_eq!(
+            threshold_crc(1, &values),
+            super::super::crc32::crc32(&bytes)
+        );
         assert_ne!(threshold_crc(1, &values), threshold_crc(2, &values));
     }
 
@@ -495,9 +535,11 @@ mod tests {
 
     #[test]
     fn modified_thresholds_arrive_bit_exact() {
-        let mut thresholds = Thresholds::default();
-        thresholds.version = 0xDEAD_BEEF;
-        thresholds.observer.di_deadband_a_per_s = 3.141_592_7;
+        let mut thresholds = Thresholds {
+            version: 0xDEAD_BEEF,
+            ..Thresholds::default()
+        };
+        thresholds.observer.di_deadband_a_per_s = 17.318_31;
         thresholds.events.slip_index_on = 0.45;
         thresholds.events.pushed_current_a = -2.5;
         thresholds.traction.enabled = 0.0;
@@ -515,7 +557,10 @@ mod tests {
     fn crc_mismatch_is_rejected() {
         let mut messages = transfer(&Thresholds::default());
         // One value altered in flight, the commit unchanged.
-        messages[5] = ThresholdTransfer::Value(ThresholdValue { index: 4, value: 0.25 });
+        messages[5] = ThresholdTransfer::Value(ThresholdValue {
+            index: 4,
+            value: 0.25,
+        });
         let rejection = run(&mut ThresholdAssembler::new(), &messages).expect_err("crc");
         assert_eq!(
             rejection,
@@ -556,9 +601,18 @@ mod tests {
         assert_eq!(usize::from(rejection.field_index), FIELD_COUNT);
 
         let mut messages = transfer(&Thresholds::default());
-        messages.insert(1, ThresholdTransfer::Value(ThresholdValue { index: u16::MAX, value: 0.0 }));
+        messages.insert(
+            1,
+            ThresholdTransfer::Value(ThresholdValue {
+                index: u16::MAX,
+                value: 0.0,
+            }),
+        );
         let rejection = run(&mut ThresholdAssembler::new(), &messages).expect_err("index");
-        assert_eq!((rejection.reason, rejection.field_index), (RejectReason::IndexOutOfRange, u16::MAX));
+        assert_eq!(
+            (rejection.reason, rejection.field_index),
+            (RejectReason::IndexOutOfRange, u16::MAX)
+        );
     }
 
     #[test]
@@ -587,10 +641,13 @@ mod tests {
         assert_eq!(rejection.reason, RejectReason::InvalidValue);
         assert_eq!(rejection.field_index, index_of("observer.dv_deadband_mps2"));
 
-        let mut negative = Thresholds::default();
-        negative.version = 5;
+        let mut negative = Thresholds {
+            version: 5,
+            ..Thresholds::default()
+        };
         negative.events.blocking_current_a = -1.0;
-        let rejection = run(&mut ThresholdAssembler::new(), &transfer(&negative)).expect_err("negative");
+        let rejection =
+            run(&mut ThresholdAssembler::new(), &transfer(&negative)).expect_err("negative");
         assert_eq!(
             rejection,
             ThresholdRejection {
@@ -604,7 +661,8 @@ mod tests {
         // A cross-field rule names its field too.
         let mut crossed = Thresholds::default();
         crossed.events.slip_index_off = 0.9;
-        let rejection = run(&mut ThresholdAssembler::new(), &transfer(&crossed)).expect_err("order");
+        let rejection =
+            run(&mut ThresholdAssembler::new(), &transfer(&crossed)).expect_err("order");
         assert_eq!(rejection.field_index, index_of("events.slip_index_off"));
     }
 
@@ -636,8 +694,10 @@ mod tests {
 
     #[test]
     fn lost_frame_then_restart_by_new_begin_succeeds() {
-        let mut thresholds = Thresholds::default();
-        thresholds.version = 12;
+        let mut thresholds = Thresholds {
+            version: 12,
+            ..Thresholds::default()
+        };
         thresholds.traction.current_limit_a = 20.0;
         let full = transfer(&thresholds);
         let mut assembler = ThresholdAssembler::new();
@@ -651,7 +711,9 @@ mod tests {
             assert_eq!(assembler.feed(message), Ok(None));
         }
         assert!(assembler.is_open());
-        let applied = run(&mut assembler, &full).expect("accepted").expect("committed");
+        let applied = run(&mut assembler, &full)
+            .expect("accepted")
+            .expect("committed");
         assert_eq!(bits(&applied), bits(&thresholds));
 
         // A rejected attempt followed by a good one.
@@ -669,8 +731,10 @@ mod tests {
         // Transfer A is complete but its commit lost; transfer B loses a value
         // that A had sent. B must not borrow A's value.
         let a = transfer(&Thresholds::default());
-        let mut changed = Thresholds::default();
-        changed.version = 2;
+        let changed = Thresholds {
+            version: 2,
+            ..Thresholds::default()
+        };
         let mut b = transfer(&changed);
         b.remove(1 + 4);
         let mut assembler = ThresholdAssembler::new();
@@ -678,7 +742,10 @@ mod tests {
             assert_eq!(assembler.feed(message), Ok(None));
         }
         let rejection = run(&mut assembler, &b).expect_err("missing");
-        assert_eq!((rejection.version, rejection.reason, rejection.field_index), (2, RejectReason::MissingValue, 4));
+        assert_eq!(
+            (rejection.version, rejection.reason, rejection.field_index),
+            (2, RejectReason::MissingValue, 4)
+        );
     }
 
     #[test]
@@ -692,7 +759,10 @@ mod tests {
         let frame = CanMessage::ThresholdAck(ack).encode(node());
         assert_eq!(frame.id(), 0x063);
         assert_eq!(frame.data(), &[77, 0, 0, 0, 6, 12, 0]);
-        assert_eq!(CanMessage::decode(&frame), Ok((node(), CanMessage::ThresholdAck(ack))));
+        assert_eq!(
+            CanMessage::decode(&frame),
+            Ok((node(), CanMessage::ThresholdAck(ack)))
+        );
         let applied = CanMessage::ThresholdAck(ThresholdAck::applied(78)).encode(node());
         assert_eq!(applied.data(), &[78, 0, 0, 0, 0, 0xFF, 0xFF]);
         assert_eq!(

@@ -3,14 +3,15 @@
 //! sec. 4.11), the action taken and a severity in [0, 1].
 //!
 //! Layout:
-//! - [`episode`]: the debounced start/end bookkeeping every detector shares.
-//! - [`traction_loss`]: `slip`, `braking_slip`, `line_crossing`.
-//! - [`load`]: `blocking`, `pushed`.
-//! - [`contact`]: `wheel_lifted`, `uneven_ground`.
-//! - [`collision`]: `collision_landmark`, `collision_robot`, `lateral_collision`.
-//! - [`reversal`]: `reversal`.
-//! - [`EventBank`] runs them all per sample into a fixed-capacity
-//!   [`EventBatch`], allocating nothing.
+//! - [`episode`] for the debounced start/end bookkeeping every detector shares.
+//! - [`traction_loss`] for `slip`, `braking_slip`, `line_crossing`.
+//! - [`load`] for `blocking`, `pushed`.
+//! - [`contact`] for `wheel_lifted`, `uneven_ground`.
+//! - [`collision`] for `collision_landmark`, `collision_robot`, `lateral_collision`.
+//! - [`reversal`] for `reversal`.
+//!
+//! [`EventBank`] runs them all per sample into a fixed-capacity [`EventBatch`],
+//! allocating nothing.
 
 pub mod collision;
 pub mod contact;

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The whole datcos test suite: formatting, lints, every test, and the purity
+# of the algorithm crates. Installs what it needs; safe to run on a fresh machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# A persistent target directory keeps repeated runs quick; fall back to
+# ./target where the cache cannot be written.
+if [ -z "${CARGO_TARGET_DIR:-}" ]; then
+  CARGO_TARGET_DIR=/var/cache/datcos-target
+  mkdir -p "$CARGO_TARGET_DIR" 2>/dev/null && [ -w "$CARGO_TARGET_DIR" ] || CARGO_TARGET_DIR="$PWD/target"
+fi
+export CARGO_TARGET_DIR
+export CARGO_TERM_COLOR=never
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "format"
+cargo fmt --all --check
+
+step "lints"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+step "purity: datcos-core and datcos-sim depend on no I/O crate"
+io_crates='^(tokio|zenoh|axum|hyper|socketcan|mcap|mio|reqwest)([-_][a-z_-]+)? v'
+for crate in datcos-core datcos-sim; do
+  if cargo metadata --format-version 1 --no-deps --locked | grep -q "\"name\":\"$crate\""; then
+    found=$(cargo tree --locked -p "$crate" -e normal --prefix none | grep -E "$io_crates" | sort -u || true)
+    if [ -n "$found" ]; then
+      echo "$crate must stay pure, but depends on:"; echo "$found"; exit 1
+    fi
+    echo "$crate: no I/O crate in its tree"
+  fi
+done
+
+step "tests"
+cargo test --workspace --locked
