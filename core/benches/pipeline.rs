@@ -22,14 +22,22 @@ fn samples() -> Vec<WheelSample> {
     (0..SAMPLES)
         .map(|k| {
             let t = k as f32 * 1e-3;
-            let speed = if t < 0.2 { 0.0 } else { (3.0 * (t - 0.2)).min(1.5) + 0.2 * (40.0 * t).sin().max(0.0) };
+            let speed = if t < 0.2 {
+                0.0
+            } else {
+                (3.0 * (t - 0.2)).min(1.5) + 0.2 * (40.0 * t).sin().max(0.0)
+            };
             position_m += f64::from(speed) * 1e-3;
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
             let noise = (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5;
             WheelSample {
-                current_a: if t < 0.2 { 0.0 } else { 10.0 - 4.0 * (40.0 * t).sin().max(0.0) } + 0.1 * noise,
+                current_a: if t < 0.2 {
+                    0.0
+                } else {
+                    10.0 - 4.0 * (40.0 * t).sin().max(0.0)
+                } + 0.1 * noise,
                 encoder_ticks: (position_m / meters_per_tick).floor() as i32,
                 ref_mps: if t < 0.2 { 0.0 } else { 1.5 },
                 ground_speed_mps: Some(speed * 0.9),
@@ -43,7 +51,8 @@ fn per_sample(c: &mut Criterion) {
     let mut group = c.benchmark_group("per_wheel_sample");
     group.throughput(Throughput::Elements(SAMPLES as u64));
 
-    let mut pipeline = WheelPipeline::new(&WheelConfig::default(), &Thresholds::default()).expect("builds");
+    let mut pipeline =
+        WheelPipeline::new(&WheelConfig::default(), &Thresholds::default()).expect("builds");
     group.bench_function("datcos_pipeline", |b| {
         b.iter(|| {
             for sample in &samples {
@@ -56,7 +65,8 @@ fn per_sample(c: &mut Criterion) {
     for sample in &mut without_ground {
         sample.ground_speed_mps = None;
     }
-    let mut observer_only = WheelPipeline::new(&WheelConfig::default(), &Thresholds::default()).expect("builds");
+    let mut observer_only =
+        WheelPipeline::new(&WheelConfig::default(), &Thresholds::default()).expect("builds");
     group.bench_function("datcos_pipeline_no_ground_speed", |b| {
         b.iter(|| {
             for sample in &without_ground {
@@ -74,7 +84,11 @@ fn per_sample(c: &mut Criterion) {
                 // The baseline too must turn ticks into speed.
                 let speed = (sample.encoder_ticks - last_ticks) as f32 * meters_per_tick / 1e-3;
                 last_ticks = sample.encoder_ticks;
-                black_box(check.step(black_box(speed), black_box(sample.ground_speed_mps.unwrap_or(0.0)), 1e-3));
+                black_box(check.step(
+                    black_box(speed),
+                    black_box(sample.ground_speed_mps.unwrap_or(0.0)),
+                    1e-3,
+                ));
             }
         });
     });

@@ -61,7 +61,10 @@ mod tests {
 
     #[test]
     fn relative_margin_grows_with_speed_and_direction_does_not_matter() {
-        let mut check = SpeedDifferenceCheck { hold_ms: 0.0, ..SpeedDifferenceCheck::default() };
+        let mut check = SpeedDifferenceCheck {
+            hold_ms: 0.0,
+            ..SpeedDifferenceCheck::default()
+        };
         // At 2 m/s the margin is 0.4 m/s.
         assert!(!check.step(2.35, 2.0, 0.001));
         assert!(check.step(-2.45, -2.0, 0.001));

@@ -118,17 +118,29 @@ impl WheelConfig {
         ];
         for (field, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err(WheelConfigError { field, reason: "must be a finite number above zero" });
+                return Err(WheelConfigError {
+                    field,
+                    reason: "must be a finite number above zero",
+                });
             }
         }
         if !(self.wheel_inertia_kg_m2.is_finite() && self.wheel_inertia_kg_m2 >= 0.0) {
-            return Err(WheelConfigError { field: "wheel_inertia_kg_m2", reason: "must be finite and not negative" });
+            return Err(WheelConfigError {
+                field: "wheel_inertia_kg_m2",
+                reason: "must be finite and not negative",
+            });
         }
         if self.gear_efficiency > 1.0 {
-            return Err(WheelConfigError { field: "gear_efficiency", reason: "must not exceed 1" });
+            return Err(WheelConfigError {
+                field: "gear_efficiency",
+                reason: "must not exceed 1",
+            });
         }
         if self.encoder_ticks_per_rev == 0 {
-            return Err(WheelConfigError { field: "encoder_ticks_per_rev", reason: "must be above zero" });
+            return Err(WheelConfigError {
+                field: "encoder_ticks_per_rev",
+                reason: "must be above zero",
+            });
         }
         Ok(())
     }
@@ -142,7 +154,8 @@ impl WheelConfig {
     /// without ground contact still has to accelerate.
     pub fn rotating_mass_kg(&self) -> f32 {
         let gear = self.gear_ratio;
-        (self.rotor_inertia_kg_m2 * gear * gear + self.wheel_inertia_kg_m2) / (self.wheel_radius_m * self.wheel_radius_m)
+        (self.rotor_inertia_kg_m2 * gear * gear + self.wheel_inertia_kg_m2)
+            / (self.wheel_radius_m * self.wheel_radius_m)
     }
 
     /// Back-EMF per wheel surface speed, V per m/s.
@@ -176,18 +189,31 @@ mod tests {
         // One tick per ms is 0.063 m/s.
         assert!((wheel.meters_per_tick() * 1000.0 - 0.0628).abs() < 1e-3);
         // Stall force is several times the traction limit (~100 N).
-        let stall_force = wheel.supply_voltage_v / wheel.winding_resistance_ohm * wheel.force_per_amp_n();
+        let stall_force =
+            wheel.supply_voltage_v / wheel.winding_resistance_ohm * wheel.force_per_amp_n();
         assert!(stall_force > 470.0 && stall_force < 700.0, "{stall_force}");
         wheel.validate().expect("defaults are valid");
     }
 
     #[test]
     fn invalid_wheels_name_the_field() {
-        let mut wheel = WheelConfig { wheel_radius_m: 0.0, ..WheelConfig::default() };
+        let mut wheel = WheelConfig {
+            wheel_radius_m: 0.0,
+            ..WheelConfig::default()
+        };
         assert_eq!(wheel.validate().expect_err("zero").field, "wheel_radius_m");
-        wheel = WheelConfig { gear_efficiency: 1.2, ..WheelConfig::default() };
-        assert_eq!(wheel.validate().expect_err("over 1").field, "gear_efficiency");
-        wheel = WheelConfig { normal_force_n: f32::NAN, ..WheelConfig::default() };
+        wheel = WheelConfig {
+            gear_efficiency: 1.2,
+            ..WheelConfig::default()
+        };
+        assert_eq!(
+            wheel.validate().expect_err("over 1").field,
+            "gear_efficiency"
+        );
+        wheel = WheelConfig {
+            normal_force_n: f32::NAN,
+            ..WheelConfig::default()
+        };
         assert_eq!(wheel.validate().expect_err("nan").field, "normal_force_n");
     }
 }

@@ -44,7 +44,9 @@ use serde::{Deserialize, Serialize};
 use crate::thresholds::ObserverThresholds;
 
 /// Friction state of one wheel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum WheelState {
     /// Current rises while speed falls: the wheel regains grip.
@@ -146,7 +148,12 @@ impl RefCondition {
     /// rate of change; the sign of the speed's curvature, which the paper
     /// reads off Table 1, is estimated from the tracking error and that rate
     /// instead of by differentiating the measured speed twice.
-    pub fn classify(ref_mps: f32, ref_rate_mps2: f32, speed_mps: f32, t: &ObserverThresholds) -> Self {
+    pub fn classify(
+        ref_mps: f32,
+        ref_rate_mps2: f32,
+        speed_mps: f32,
+        t: &ObserverThresholds,
+    ) -> Self {
         let direction = direction_of(ref_mps, speed_mps);
         if direction == 0.0 {
             return Self::Constant;
@@ -155,7 +162,9 @@ impl RefCondition {
         let rate_dir = direction * ref_rate_mps2;
         // Where the wheel must be shortly: error now plus the reference's drift.
         let demand = error_dir + rate_dir * REF_LOOKAHEAD_S;
-        if demand.abs() < t.fast_error_mps * CONSTANT_BAND_SHARE && rate_dir.abs() < t.fast_ref_accel_mps2 {
+        if demand.abs() < t.fast_error_mps * CONSTANT_BAND_SHARE
+            && rate_dir.abs() < t.fast_ref_accel_mps2
+        {
             return Self::Constant;
         }
         let fast = error_dir.abs() >= t.fast_error_mps || rate_dir.abs() >= t.fast_ref_accel_mps2;
@@ -268,14 +277,21 @@ impl SlipObserver {
     }
 
     /// Advances by one sample of `dt_s` seconds.
-    pub fn step(&mut self, input: &ObserverInput, t: &ObserverThresholds, dt_s: f32) -> ObserverOutput {
+    pub fn step(
+        &mut self,
+        input: &ObserverInput,
+        t: &ObserverThresholds,
+        dt_s: f32,
+    ) -> ObserverOutput {
         let direction = direction_of(input.ref_mps, input.speed_mps);
         let di_dir = direction * finite_or_zero(input.di_a_per_s);
         let dv_dir = direction * finite_or_zero(input.dv_mps2);
-        let raw_state = WheelState::classify(di_dir, dv_dir, t.di_deadband_a_per_s, t.dv_deadband_mps2);
+        let raw_state =
+            WheelState::classify(di_dir, dv_dir, t.di_deadband_a_per_s, t.dv_deadband_mps2);
         self.dwell(raw_state, t.min_dwell_ms, dt_s * 1000.0);
 
-        let ref_condition = RefCondition::classify(input.ref_mps, input.ref_rate_mps2, input.speed_mps, t);
+        let ref_condition =
+            RefCondition::classify(input.ref_mps, input.ref_rate_mps2, input.speed_mps, t);
         let depth_evidence = slip_depth_evidence(di_dir, dv_dir, t);
         if depth_evidence == 0.0 || ref_condition.is_fast() {
             self.gate_condition = ref_condition;
@@ -357,7 +373,11 @@ mod tests {
             (0.0, 0.0, WheelState::Steady),
         ];
         for (di, dv, expected) in cases {
-            assert_eq!(WheelState::classify(di, dv, 12.0, 0.5), expected, "dI {di} dV {dv}");
+            assert_eq!(
+                WheelState::classify(di, dv, 12.0, 0.5),
+                expected,
+                "dI {di} dV {dv}"
+            );
         }
     }
 
@@ -424,7 +444,13 @@ mod tests {
     #[test]
     fn index_is_zero_outside_the_slipping_quadrant() {
         let t = thresholds();
-        for (di, dv) in [(50.0, 3.0), (50.0, -3.0), (-50.0, -3.0), (-5.0, 3.0), (-50.0, 0.2)] {
+        for (di, dv) in [
+            (50.0, 3.0),
+            (50.0, -3.0),
+            (-50.0, -3.0),
+            (-5.0, 3.0),
+            (-50.0, 0.2),
+        ] {
             let mut observer = SlipObserver::new();
             for _ in 0..200 {
                 observer.step(&input(di, dv, 0.5, 1.5, 0.0), &t, 0.001);
@@ -438,19 +464,36 @@ mod tests {
         let t = thresholds();
         let mut last = 0.0;
         for scale in [0.25_f32, 0.5, 1.0, 2.0, 4.0] {
-            let evidence = slip_depth_evidence(-(t.di_deadband_a_per_s + scale * t.di_scale_a_per_s), t.dv_deadband_mps2 + scale * t.dv_scale_mps2, &t);
-            assert!(evidence > last && evidence < 1.0, "scale {scale}: {evidence}");
+            let evidence = slip_depth_evidence(
+                -(t.di_deadband_a_per_s + scale * t.di_scale_a_per_s),
+                t.dv_deadband_mps2 + scale * t.dv_scale_mps2,
+                &t,
+            );
+            assert!(
+                evidence > last && evidence < 1.0,
+                "scale {scale}: {evidence}"
+            );
             last = evidence;
         }
         // Depth 1 on both axes is 1 - 1/e.
-        let unit = slip_depth_evidence(-(t.di_deadband_a_per_s + t.di_scale_a_per_s), t.dv_deadband_mps2 + t.dv_scale_mps2, &t);
+        let unit = slip_depth_evidence(
+            -(t.di_deadband_a_per_s + t.di_scale_a_per_s),
+            t.dv_deadband_mps2 + t.dv_scale_mps2,
+            &t,
+        );
         assert!((unit - (1.0 - (-1.0_f32).exp())).abs() < 1e-6);
     }
 
     #[test]
     fn index_settles_at_the_gated_evidence_and_decays_with_tau() {
         let t = thresholds();
-        let slip = input(-(t.di_deadband_a_per_s + t.di_scale_a_per_s), t.dv_deadband_mps2 + t.dv_scale_mps2, 0.3, 1.5, 0.0);
+        let slip = input(
+            -(t.di_deadband_a_per_s + t.di_scale_a_per_s),
+            t.dv_deadband_mps2 + t.dv_scale_mps2,
+            0.3,
+            1.5,
+            0.0,
+        );
         let mut observer = SlipObserver::new();
         let mut out = observer.step(&slip, &t, 0.001);
         assert_eq!(out.ref_condition, RefCondition::FastAcceleration);
@@ -466,13 +509,19 @@ mod tests {
             out = observer.step(&quiet, &t, 0.001);
         }
         let ratio = out.tcs_index / expected;
-        assert!((ratio - (-1.0_f32).exp()).abs() < 0.03, "decayed to {ratio}");
+        assert!(
+            (ratio - (-1.0_f32).exp()).abs() < 0.03,
+            "decayed to {ratio}"
+        );
     }
 
     #[test]
     fn gate_weighs_evidence_by_reference_condition() {
         let t = thresholds();
-        let (di, dv) = (-(t.di_deadband_a_per_s + t.di_scale_a_per_s), t.dv_deadband_mps2 + t.dv_scale_mps2);
+        let (di, dv) = (
+            -(t.di_deadband_a_per_s + t.di_scale_a_per_s),
+            t.dv_deadband_mps2 + t.dv_scale_mps2,
+        );
         let mut fast = SlipObserver::new();
         let mut still = SlipObserver::new();
         let mut fast_out = fast.step(&input(di, dv, 0.3, 1.5, 0.0), &t, 0.001);

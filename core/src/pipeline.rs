@@ -7,10 +7,12 @@ use crate::config::{WheelConfig, WheelConfigError};
 use crate::events::{ActiveKinds, DetectorInput, EventBank, EventBatch};
 use crate::observer::{ObserverInput, ObserverOutput, SlipObserver};
 use crate::optimal_slip::{
-    DisturbanceObserver, DisturbanceParams, FixedTraceRls, OptimalSlipEstimator, OptimalSlipParams, RlsParams,
-    mu_estimate, slip_ratio,
+    DisturbanceObserver, DisturbanceParams, FixedTraceRls, OptimalSlipEstimator, OptimalSlipParams,
+    RlsParams, mu_estimate, slip_ratio,
 };
-use crate::signal::{DERIVATIVE_WINDOW, FilterDesignError, FirFilter, SlopeEstimator, design_lowpass};
+use crate::signal::{
+    DERIVATIVE_WINDOW, FilterDesignError, FirFilter, SlopeEstimator, design_lowpass,
+};
 use crate::thresholds::{ThresholdError, Thresholds};
 use crate::traction::{TractionController, TractionInput, TractionOutput};
 
@@ -158,10 +160,20 @@ impl WheelPipeline {
 
     /// Processes one sample taken `dt_s` after the previous one.
     pub fn step(&mut self, sample: &WheelSample, dt_s: f32) -> WheelOutput {
-        let dt_s = if dt_s.is_finite() && dt_s > 0.0 { dt_s } else { self.wheel.sample_period_s() };
+        let dt_s = if dt_s.is_finite() && dt_s > 0.0 {
+            dt_s
+        } else {
+            self.wheel.sample_period_s()
+        };
         let t = &self.thresholds;
 
-        let ticks = self.last_ticks.map_or(0, |last| sample.encoder_ticks.wrapping_sub(last));
+        if self.last_ticks.is_none() {
+            // Start from the first reading, not from zero history.
+            self.current_filter.reset(sample.current_a);
+        }
+        let ticks = self
+            .last_ticks
+            .map_or(0, |last| sample.encoder_ticks.wrapping_sub(last));
         self.last_ticks = Some(sample.encoder_ticks);
         let raw_speed_mps = ticks as f32 * self.wheel.meters_per_tick() / dt_s;
         let current_a = self.current_filter.step(sample.current_a);
@@ -169,28 +181,39 @@ impl WheelPipeline {
         let di_a_per_s = self.current_slope.step(current_a, dt_s);
         let dv_mps2 = self.speed_slope.step(speed_mps, dt_s);
 
-        let ref_mps = if sample.ref_mps.is_finite() { sample.ref_mps } else { self.last_ref_mps };
+        let ref_mps = if sample.ref_mps.is_finite() {
+            sample.ref_mps
+        } else {
+            self.last_ref_mps
+        };
         let alpha = dt_s / (REF_RATE_TAU_S + dt_s);
         self.ref_rate_mps2 += alpha * ((ref_mps - self.last_ref_mps) / dt_s - self.ref_rate_mps2);
         self.last_ref_mps = ref_mps;
 
         let observer = self.observer.step(
-            &ObserverInput { di_a_per_s, dv_mps2, speed_mps, ref_mps, ref_rate_mps2: self.ref_rate_mps2 },
+            &ObserverInput {
+                di_a_per_s,
+                dv_mps2,
+                speed_mps,
+                ref_mps,
+                ref_rate_mps2: self.ref_rate_mps2,
+            },
             &t.observer,
             dt_s,
         );
         let contact_force_n = self.contact.step(current_a, speed_mps, dt_s).force_n;
         let mu_est = mu_estimate(contact_force_n, self.wheel.normal_force_n);
 
-        let (slip, mu_gradient, optimal_slip) = match sample.ground_speed_mps.filter(|v| v.is_finite()) {
-            Some(ground) => {
-                let slip = slip_ratio(speed_mps, ground, self.wheel.slip_min_speed_mps);
-                let rls = self.gradient.step(slip, mu_est);
-                let optimal = self.optimal.step(slip, rls.gradient, dt_s).optimal_slip;
-                (Some(slip), Some(rls.gradient), Some(optimal))
-            }
-            None => (None, None, None),
-        };
+        let (slip, mu_gradient, optimal_slip) =
+            match sample.ground_speed_mps.filter(|v| v.is_finite()) {
+                Some(ground) => {
+                    let slip = slip_ratio(speed_mps, ground, self.wheel.slip_min_speed_mps);
+                    let rls = self.gradient.step(slip, mu_est);
+                    let optimal = self.optimal.step(slip, rls.gradient, dt_s).optimal_slip;
+                    (Some(slip), Some(rls.gradient), Some(optimal))
+                }
+                None => (None, None, None),
+            };
 
         let detector_input = DetectorInput {
             dt_s,

@@ -50,7 +50,11 @@ impl<'de> Deserialize<'de> for SchemaVersion {
             }
             fn visit_i64<E: de::Error>(self, value: i64) -> Result<SchemaVersion, E> {
                 u64::try_from(value).map_or_else(
-                    |_| Err(E::custom(format_args!("unsupported message version {value}"))),
+                    |_| {
+                        Err(E::custom(format_args!(
+                            "unsupported message version {value}"
+                        )))
+                    },
                     |v| self.visit_u64(v),
                 )
             }
@@ -214,7 +218,9 @@ pub fn decode<T: DeserializeOwned>(json: &[u8]) -> Result<T, DecodeError> {
         let reason = err.into_inner().to_string();
         let field = match named_field(&reason) {
             Some(name) if path == "." => name.to_owned(),
-            Some(name) if path != name && !path.ends_with(&format!(".{name}")) => format!("{path}.{name}"),
+            Some(name) if path != name && !path.ends_with(&format!(".{name}")) => {
+                format!("{path}.{name}")
+            }
             _ => path,
         };
         DecodeError { field, reason }
@@ -293,7 +299,10 @@ mod tests {
         json["v"] = 2.into();
         let err = decode::<EventMsg>(json.to_string().as_bytes()).expect_err("v2");
         assert_eq!(err.field, "v");
-        assert!(err.reason.contains("unsupported message version 2"), "{err}");
+        assert!(
+            err.reason.contains("unsupported message version 2"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -361,17 +370,35 @@ mod tests {
     fn schemas_describe_the_contract_fields() {
         let schemas = schemas();
         assert_eq!(schemas.len(), 5);
-        let (_, event) = schemas.iter().find(|(name, _)| *name == "datcos.Event").expect("event");
+        let (_, event) = schemas
+            .iter()
+            .find(|(name, _)| *name == "datcos.Event")
+            .expect("event");
         let required: Vec<&str> = event["required"]
             .as_array()
             .expect("required")
             .iter()
             .filter_map(|v| v.as_str())
             .collect();
-        for field in ["v", "team", "robot", "wheel", "seq", "t_unix_us", "kind", "phase", "level", "action", "severity"] {
+        for field in [
+            "v",
+            "team",
+            "robot",
+            "wheel",
+            "seq",
+            "t_unix_us",
+            "kind",
+            "phase",
+            "level",
+            "action",
+            "severity",
+        ] {
             assert!(required.contains(&field), "{field} is required");
         }
-        let (_, state) = schemas.iter().find(|(name, _)| *name == "datcos.WheelState").expect("state");
+        let (_, state) = schemas
+            .iter()
+            .find(|(name, _)| *name == "datcos.WheelState")
+            .expect("state");
         let text = state.to_string();
         for name in ["adherence", "slipping", "accelerating", "braking", "steady"] {
             assert!(text.contains(name), "state enum lists {name}");

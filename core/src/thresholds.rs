@@ -54,10 +54,7 @@ impl FieldSpec {
         if value < self.min || value > self.max {
             return Err(ThresholdError::new(
                 self.path,
-                format!(
-                    "{value} is out of range [{}, {}]",
-                    self.min, self.max
-                ),
+                format!("{value} is out of range [{}, {}]", self.min, self.max),
             ));
         }
         Ok(())
@@ -342,7 +339,10 @@ impl Thresholds {
 
     /// The spec of a field by its dotted path.
     pub fn field(path: &str) -> Option<(usize, &'static FieldSpec)> {
-        FIELDS.iter().enumerate().find(|(_, spec)| spec.path == path)
+        FIELDS
+            .iter()
+            .enumerate()
+            .find(|(_, spec)| spec.path == path)
     }
 }
 
@@ -367,14 +367,21 @@ mod tests {
     #[test]
     fn every_default_lies_in_its_own_range() {
         for spec in FIELDS {
-            assert!(spec.min <= spec.default && spec.default <= spec.max, "{}", spec.path);
+            assert!(
+                spec.min <= spec.default && spec.default <= spec.max,
+                "{}",
+                spec.path
+            );
         }
         assert_eq!(Thresholds::default().values().len(), FIELD_COUNT);
     }
 
     #[test]
     fn values_round_trip_through_the_flat_index() {
-        let mut thresholds = Thresholds { version: 42, ..Thresholds::default() };
+        let mut thresholds = Thresholds {
+            version: 42,
+            ..Thresholds::default()
+        };
         thresholds.events.pushed_min_ms = 99.0;
         let rebuilt = Thresholds::from_values(42, &thresholds.values()).expect("valid");
         assert_eq!(rebuilt, thresholds);
@@ -393,13 +400,21 @@ mod tests {
 
         let mut json = default_json();
         json["colour"] = "red".into();
-        assert_eq!(Thresholds::from_json(&json.to_string()).expect_err("unknown").field, "colour");
+        assert_eq!(
+            Thresholds::from_json(&json.to_string())
+                .expect_err("unknown")
+                .field,
+            "colour"
+        );
     }
 
     #[test]
     fn missing_and_mistyped_fields_are_named() {
         let mut json = default_json();
-        json["traction"].as_object_mut().expect("object").remove("speed_kp_a_per_mps");
+        json["traction"]
+            .as_object_mut()
+            .expect("object")
+            .remove("speed_kp_a_per_mps");
         let err = Thresholds::from_json(&json.to_string()).expect_err("missing");
         assert_eq!(err.field, "traction.speed_kp_a_per_mps");
 
@@ -420,7 +435,9 @@ mod tests {
         let mut json = default_json();
         json["observer"]["slow_gate_weight"] = 1.5.into();
         assert_eq!(
-            Thresholds::from_json(&json.to_string()).expect_err("range").field,
+            Thresholds::from_json(&json.to_string())
+                .expect_err("range")
+                .field,
             "observer.slow_gate_weight"
         );
     }
@@ -430,9 +447,15 @@ mod tests {
         // JSON has no NaN; a set built in code (or from CAN) must still be refused.
         let mut thresholds = Thresholds::default();
         thresholds.observer.dv_deadband_mps2 = f32::NAN;
-        assert_eq!(thresholds.validate().expect_err("nan").field, "observer.dv_deadband_mps2");
+        assert_eq!(
+            thresholds.validate().expect_err("nan").field,
+            "observer.dv_deadband_mps2"
+        );
         thresholds.observer.dv_deadband_mps2 = f32::INFINITY;
-        assert_eq!(thresholds.validate().expect_err("inf").field, "observer.dv_deadband_mps2");
+        assert_eq!(
+            thresholds.validate().expect_err("inf").field,
+            "observer.dv_deadband_mps2"
+        );
         // A number too large for f32 arrives as infinity.
         let mut json = default_json();
         json["reporting"]["state_rate_hz"] = serde_json::Value::from(1e300);
@@ -445,7 +468,10 @@ mod tests {
     fn cross_field_rules_hold() {
         let mut thresholds = Thresholds::default();
         thresholds.events.slip_index_off = 0.9;
-        assert_eq!(thresholds.validate().expect_err("order").field, "events.slip_index_off");
+        assert_eq!(
+            thresholds.validate().expect_err("order").field,
+            "events.slip_index_off"
+        );
         let mut thresholds = Thresholds::default();
         thresholds.traction.accel_limit_min_mps2 = 20.0;
         thresholds.traction.accel_limit_max_mps2 = 10.0;

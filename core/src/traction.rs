@@ -73,7 +73,9 @@ impl AdaptiveAccelLimit {
         let target = gains.target_slip_rate_per_min;
         let error = (target - self.rate_per_min) / target.max(1.0);
         self.limit_mps2 *= (gains.accel_adapt_gain_per_s * error.clamp(-1.0, 1.0) * dt_s).exp();
-        self.limit_mps2 = self.limit_mps2.clamp(gains.accel_limit_min_mps2, gains.accel_limit_max_mps2);
+        self.limit_mps2 = self
+            .limit_mps2
+            .clamp(gains.accel_limit_min_mps2, gains.accel_limit_max_mps2);
         self.limit_mps2
     }
 }
@@ -120,9 +122,19 @@ impl TractionController {
     }
 
     /// Advances one sample.
-    pub fn step(&mut self, input: &TractionInput<'_>, gains: &TractionGains, wheel: &WheelConfig, dt_s: f32) -> TractionOutput {
+    pub fn step(
+        &mut self,
+        input: &TractionInput<'_>,
+        gains: &TractionGains,
+        wheel: &WheelConfig,
+        dt_s: f32,
+    ) -> TractionOutput {
         let mut slips = 0;
-        for event in input.events.iter().filter(|e| e.kind.is_traction_loss() && e.phase == Phase::Start) {
+        for event in input
+            .events
+            .iter()
+            .filter(|e| e.kind.is_traction_loss() && e.phase == Phase::Start)
+        {
             slips += 1;
             self.on_traction_loss(event.kind, input.current_a, gains.slip_current_share);
         }
@@ -135,7 +147,11 @@ impl TractionController {
         let accel_limit = self.accel_limit.step(slips, gains, dt_s);
         let enabled = gains.enabled >= 0.5;
 
-        let ramp = if input.active.traction_lost() { gains.recovery_ramp_mps2 } else { accel_limit };
+        let ramp = if input.active.traction_lost() {
+            gains.recovery_ramp_mps2
+        } else {
+            accel_limit
+        };
         self.ref_eff_mps = if enabled {
             let max_step = ramp * dt_s;
             self.ref_eff_mps + (input.command_mps - self.ref_eff_mps).clamp(-max_step, max_step)
@@ -170,14 +186,16 @@ impl TractionController {
         let error_mps = self.ref_eff_mps - input.speed_mps;
         let p_term_a = gains.speed_kp_a_per_mps * error_mps;
         let unclamped = p_term_a + self.integral_a;
-        let saturated = unclamped.abs() >= current_limit_a && unclamped.signum() == error_mps.signum();
+        let saturated =
+            unclamped.abs() >= current_limit_a && unclamped.signum() == error_mps.signum();
         if !saturated {
             // Conditional integration keeps the integral from winding up at the limit.
             self.integral_a += gains.speed_ki_a_per_m * error_mps * dt_s;
             self.integral_a = self.integral_a.clamp(-current_limit_a, current_limit_a);
         }
         let current_cmd_a = (p_term_a + self.integral_a).clamp(-current_limit_a, current_limit_a);
-        let voltage_cmd_v = (wheel.winding_resistance_ohm * current_cmd_a + wheel.back_emf_v_per_mps() * input.speed_mps)
+        let voltage_cmd_v = (wheel.winding_resistance_ohm * current_cmd_a
+            + wheel.back_emf_v_per_mps() * input.speed_mps)
             .clamp(-wheel.supply_voltage_v, wheel.supply_voltage_v);
         TractionOutput {
             ref_eff_mps: self.ref_eff_mps,
@@ -199,10 +217,16 @@ impl TractionController {
         let ground = self.adherent_speed_mps;
         self.ref_eff_mps = match kind {
             EventKind::BrakingSlip => {
-                if self.ref_eff_mps.abs() < ground.abs() { ground } else { self.ref_eff_mps }
+                if self.ref_eff_mps.abs() < ground.abs() {
+                    ground
+                } else {
+                    self.ref_eff_mps
+                }
             }
             _ => {
-                if self.ref_eff_mps.abs() > ground.abs() && self.ref_eff_mps.signum() == ground.signum() {
+                if self.ref_eff_mps.abs() > ground.abs()
+                    && self.ref_eff_mps.signum() == ground.signum()
+                {
                     ground
                 } else {
                     self.ref_eff_mps
@@ -215,7 +239,12 @@ impl TractionController {
 
     /// Lifted wheel: motor stopped for `lifted_stop_ms`, then driven for a
     /// short probe to find out whether the ground is back.
-    fn lifted_motor_stopped(&mut self, active: ActiveKinds, gains: &TractionGains, dt_s: f32) -> bool {
+    fn lifted_motor_stopped(
+        &mut self,
+        active: ActiveKinds,
+        gains: &TractionGains,
+        dt_s: f32,
+    ) -> bool {
         if !active.contains(EventKind::WheelLifted) {
             self.lifted_ms = 0.0;
             return false;
@@ -236,7 +265,12 @@ mod tests {
         Thresholds::default().traction
     }
 
-    fn input(command: f32, speed: f32, events: &EventBatch, active: ActiveKinds) -> TractionInput<'_> {
+    fn input(
+        command: f32,
+        speed: f32,
+        events: &EventBatch,
+        active: ActiveKinds,
+    ) -> TractionInput<'_> {
         TractionInput {
             command_mps: command,
             speed_mps: speed,
@@ -255,7 +289,12 @@ mod tests {
         let none = EventBatch::default();
         let mut out = TractionOutput::default();
         for _ in 0..100 {
-            out = controller.step(&input(2.0, 0.0, &none, ActiveKinds::default()), &g, &wheel, 0.001);
+            out = controller.step(
+                &input(2.0, 0.0, &none, ActiveKinds::default()),
+                &g,
+                &wheel,
+                0.001,
+            );
         }
         // 100 ms at the 8 m/s^2 starting limit.
         assert!((out.ref_eff_mps - 0.8).abs() < 0.01, "{}", out.ref_eff_mps);
@@ -270,7 +309,12 @@ mod tests {
         let wheel = WheelConfig::default();
         let mut controller = TractionController::new(&g);
         let none = EventBatch::default();
-        let out = controller.step(&input(2.0, 0.0, &none, ActiveKinds::default()), &g, &wheel, 0.001);
+        let out = controller.step(
+            &input(2.0, 0.0, &none, ActiveKinds::default()),
+            &g,
+            &wheel,
+            0.001,
+        );
         assert_eq!(out.ref_eff_mps, 2.0);
     }
 
@@ -281,7 +325,12 @@ mod tests {
         let mut controller = TractionController::new(&g);
         let none = EventBatch::default();
         for _ in 0..200 {
-            controller.step(&input(2.0, 1.0, &none, ActiveKinds::default()), &g, &wheel, 0.001);
+            controller.step(
+                &input(2.0, 1.0, &none, ActiveKinds::default()),
+                &g,
+                &wheel,
+                0.001,
+            );
         }
         let mut slip = EventBatch::default();
         slip.push(WheelEvent {
@@ -293,10 +342,17 @@ mod tests {
             duration_ms: 0.0,
         });
         let active = ActiveKinds::default().with(EventKind::Slip);
-        let spinning = TractionInput { adherent: false, ..input(2.0, 1.6, &slip, active) };
+        let spinning = TractionInput {
+            adherent: false,
+            ..input(2.0, 1.6, &slip, active)
+        };
         let out = controller.step(&spinning, &g, &wheel, 0.001);
         // Back to the last adherent speed (1.0), then ramping at the recovery rate.
-        assert!((out.ref_eff_mps - (1.0 + g.recovery_ramp_mps2 * 0.001)).abs() < 1e-4, "{}", out.ref_eff_mps);
+        assert!(
+            (out.ref_eff_mps - (1.0 + g.recovery_ramp_mps2 * 0.001)).abs() < 1e-4,
+            "{}",
+            out.ref_eff_mps
+        );
         // The current is capped at the kept share of the onset current (10 A).
         assert!((out.current_limit_a - 10.0 * g.slip_current_share).abs() < 1e-4);
         assert!(out.current_cmd_a <= out.current_limit_a);
@@ -324,11 +380,28 @@ mod tests {
         let none = EventBatch::default();
         let active = ActiveKinds::default().with(EventKind::WheelLifted);
         let stopped: Vec<bool> = (0..(g.lifted_stop_ms as usize + 50))
-            .map(|_| controller.step(&input(1.0, 1.0, &none, active), &g, &wheel, 0.001).motor_stopped)
+            .map(|_| {
+                controller
+                    .step(&input(1.0, 1.0, &none, active), &g, &wheel, 0.001)
+                    .motor_stopped
+            })
             .collect();
-        assert!(stopped[..(g.lifted_stop_ms as usize - 1)].iter().all(|s| *s));
-        assert!(stopped[(g.lifted_stop_ms as usize + 1)..].iter().all(|s| !*s));
-        let out = controller.step(&input(1.0, 1.0, &none, ActiveKinds::default()), &g, &wheel, 0.001);
+        assert!(
+            stopped[..(g.lifted_stop_ms as usize - 1)]
+                .iter()
+                .all(|s| *s)
+        );
+        assert!(
+            stopped[(g.lifted_stop_ms as usize + 1)..]
+                .iter()
+                .all(|s| !*s)
+        );
+        let out = controller.step(
+            &input(1.0, 1.0, &none, ActiveKinds::default()),
+            &g,
+            &wheel,
+            0.001,
+        );
         assert!(!out.motor_stopped);
     }
 
@@ -340,7 +413,11 @@ mod tests {
         for k in 0..60_000 {
             limit.step(u32::from(k % 2000 == 0), &g, 0.001);
         }
-        assert!((limit.rate_per_min() - 30.0).abs() < 5.0, "rate {}", limit.rate_per_min());
+        assert!(
+            (limit.rate_per_min() - 30.0).abs() < 5.0,
+            "rate {}",
+            limit.rate_per_min()
+        );
         assert_eq!(limit.limit_mps2(), g.accel_limit_min_mps2);
         // Two quiet minutes bring it back to the top.
         for _ in 0..120_000 {
@@ -363,6 +440,10 @@ mod tests {
         for k in 0..(10 * period_ms) {
             limit.step(u32::from(k % period_ms == 0), &g, 0.001);
         }
-        assert!((limit.limit_mps2() / before - 1.0).abs() < 0.2, "{before} -> {}", limit.limit_mps2());
+        assert!(
+            (limit.limit_mps2() / before - 1.0).abs() < 0.2,
+            "{before} -> {}",
+            limit.limit_mps2()
+        );
     }
 }

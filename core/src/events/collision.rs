@@ -90,7 +90,9 @@ impl LandmarkCollisionDetector {
     /// Advances one sample.
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let verdict = self.window.step(input, t);
-        let stuck = verdict.is_some_and(|v| v.speed_mps < t.landmark_speed_mps && v.current_a >= t.landmark_current_a);
+        let stuck = verdict.is_some_and(|v| {
+            v.speed_mps < t.landmark_speed_mps && v.current_a >= t.landmark_current_a
+        });
         if let Some(v) = verdict.filter(|_| stuck) {
             self.severity = impact_severity(&v, t);
         }
@@ -123,13 +125,15 @@ impl RobotCollisionDetector {
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let verdict = self.window.step(input, t);
         let pushing = verdict.is_some_and(|v| {
-            v.speed_mps >= ROBOT_RECOVERY_FACTOR * t.landmark_speed_mps && v.speed_mps < 0.9 * input.ref_mps.abs()
+            v.speed_mps >= ROBOT_RECOVERY_FACTOR * t.landmark_speed_mps
+                && v.speed_mps < 0.9 * input.ref_mps.abs()
         });
         if let Some(v) = verdict.filter(|_| pushing) {
             self.severity = impact_severity(&v, t);
         }
         let error = (input.speed_mps - input.ref_mps).abs();
-        let released = error < 0.15 * input.ref_mps.abs() + 0.05 || input.ref_mps.abs() < t.landmark_speed_mps;
+        let released =
+            error < 0.15 * input.ref_mps.abs() + 0.05 || input.ref_mps.abs() < t.landmark_speed_mps;
         self.episode.update_into(
             out,
             EventKind::CollisionRobot,
@@ -156,7 +160,11 @@ impl LateralCollisionDetector {
     /// Advances one sample.
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         self.window.step(input, t);
-        let force = if input.contact_force_n.is_finite() { input.contact_force_n } else { self.baseline_force_n };
+        let force = if input.contact_force_n.is_finite() {
+            input.contact_force_n
+        } else {
+            self.baseline_force_n
+        };
         let step_n = (force - self.baseline_force_n).abs();
         let alpha = (input.dt_ms() / (t.lateral_window_ms + input.dt_ms())).clamp(0.0, 1.0);
         self.baseline_force_n += alpha * (force - self.baseline_force_n);
@@ -172,9 +180,18 @@ impl LateralCollisionDetector {
             (LATERAL_HOLD_MS, LATERAL_RELEASE_MS),
             input.dt_ms(),
         );
-        if phase.is_none() && self.episode.is_active() && self.episode.duration_ms() >= t.lateral_max_ms {
+        if phase.is_none()
+            && self.episode.is_active()
+            && self.episode.duration_ms() >= t.lateral_max_ms
+        {
             self.episode.finish();
-            out.push(self.episode.event(EventKind::LateralCollision, Phase::End, Level::Local, Action::MarkOdometry, 0.0));
+            out.push(self.episode.event(
+                EventKind::LateralCollision,
+                Phase::End,
+                Level::Local,
+                Action::MarkOdometry,
+                0.0,
+            ));
         }
     }
 }

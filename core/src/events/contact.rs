@@ -54,18 +54,26 @@ impl UnevenGroundDetector {
     /// Advances one sample.
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let alpha = (input.dt_ms() / (t.uneven_window_ms + input.dt_ms())).clamp(0.0, 1.0);
-        let force = if input.contact_force_n.is_finite() { input.contact_force_n } else { self.mean_force_n };
+        let force = if input.contact_force_n.is_finite() {
+            input.contact_force_n
+        } else {
+            self.mean_force_n
+        };
         let deviation = force - self.mean_force_n;
         self.mean_force_n += alpha * deviation;
         self.variance_n2 += alpha * (deviation * deviation - self.variance_n2);
         let spread_n = self.variance_n2.sqrt();
-        let cruising = input.ref_condition() == RefCondition::Constant && input.speed_mps.abs() >= t.uneven_min_speed_mps;
+        let cruising = input.ref_condition() == RefCondition::Constant
+            && input.speed_mps.abs() >= t.uneven_min_speed_mps;
         self.episode.update_into(
             out,
             EventKind::UnevenGround,
             Level::Local,
             Action::None,
-            (cruising && spread_n > t.uneven_force_std_n, spread_n < UNEVEN_RELEASE_SHARE * t.uneven_force_std_n),
+            (
+                cruising && spread_n > t.uneven_force_std_n,
+                spread_n < UNEVEN_RELEASE_SHARE * t.uneven_force_std_n,
+            ),
             spread_n / (3.0 * t.uneven_force_std_n.max(f32::EPSILON)),
             (UNEVEN_HOLD_MS, UNEVEN_RELEASE_MS),
             input.dt_ms(),

@@ -41,7 +41,11 @@ impl Episode {
         end_after_ms: f32,
         dt_ms: f32,
     ) -> Option<Phase> {
-        let severity = if severity.is_finite() { severity.clamp(0.0, 1.0) } else { 0.0 };
+        let severity = if severity.is_finite() {
+            severity.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         if self.active {
             self.duration_ms += dt_ms;
             self.peak_severity = self.peak_severity.max(severity);
@@ -80,7 +84,14 @@ impl Episode {
     }
 
     /// The event for `phase` with this episode's severity and duration.
-    pub fn event(&self, kind: EventKind, phase: Phase, level: Level, action: Action, severity: f32) -> WheelEvent {
+    pub fn event(
+        &self,
+        kind: EventKind,
+        phase: Phase,
+        level: Level,
+        action: Action,
+        severity: f32,
+    ) -> WheelEvent {
         let (severity, duration_ms) = match phase {
             Phase::Start => (severity, 0.0),
             Phase::End => (self.peak_severity, self.duration_ms),
@@ -90,7 +101,11 @@ impl Episode {
             phase,
             level,
             action,
-            severity: if severity.is_finite() { severity.clamp(0.0, 1.0) } else { 0.0 },
+            severity: if severity.is_finite() {
+                severity.clamp(0.0, 1.0)
+            } else {
+                0.0
+            },
             duration_ms,
         }
     }
@@ -108,7 +123,14 @@ impl Episode {
         timing_ms: (f32, f32),
         dt_ms: f32,
     ) -> Option<Phase> {
-        let phase = self.update(conditions.0, conditions.1, severity, timing_ms.0, timing_ms.1, dt_ms)?;
+        let phase = self.update(
+            conditions.0,
+            conditions.1,
+            severity,
+            timing_ms.0,
+            timing_ms.1,
+            dt_ms,
+        )?;
         out.push(self.event(kind, phase, level, action, severity));
         Some(phase)
     }
@@ -145,7 +167,10 @@ mod tests {
         for start in [true, true, false, true, true] {
             assert_eq!(episode.update(start, false, 0.5, 3.0, 1.0, 1.0), None);
         }
-        assert_eq!(episode.update(true, false, 0.5, 3.0, 1.0, 1.0), Some(Phase::Start));
+        assert_eq!(
+            episode.update(true, false, 0.5, 3.0, 1.0, 1.0),
+            Some(Phase::Start)
+        );
     }
 
     #[test]

@@ -38,12 +38,27 @@ impl BlockingDetector {
         );
         if phase == Some(Phase::End) {
             self.persistent = false;
-        } else if self.episode.is_active() && !self.persistent && self.episode.duration_ms() >= t.blocking_global_ms {
+        } else if self.episode.is_active()
+            && !self.persistent
+            && self.episode.duration_ms() >= t.blocking_global_ms
+        {
             // Persistent: hand the event from the wheel to the robot.
-            out.push(self.episode.event(EventKind::Blocking, Phase::End, Level::Local, Action::LimitCurrent, severity));
+            out.push(self.episode.event(
+                EventKind::Blocking,
+                Phase::End,
+                Level::Local,
+                Action::LimitCurrent,
+                severity,
+            ));
             self.persistent = true;
             let (level, action) = self.level_action();
-            out.push(self.episode.event(EventKind::Blocking, Phase::Start, level, action, severity));
+            out.push(self.episode.event(
+                EventKind::Blocking,
+                Phase::Start,
+                level,
+                action,
+                severity,
+            ));
         }
     }
 

@@ -27,7 +27,9 @@ use crate::observer::{ObserverOutput, RefCondition, WheelState};
 use crate::thresholds::EventThresholds;
 
 /// What happened to the wheel (the contract's `kind`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {
     /// Traction lost while accelerating (paper 4.1).
@@ -310,7 +312,9 @@ impl ActiveKinds {
 
     /// Whether any traction-loss kind is active.
     pub fn traction_lost(self) -> bool {
-        self.contains(EventKind::Slip) || self.contains(EventKind::BrakingSlip) || self.contains(EventKind::LineCrossing)
+        self.contains(EventKind::Slip)
+            || self.contains(EventKind::BrakingSlip)
+            || self.contains(EventKind::LineCrossing)
     }
 }
 

@@ -21,7 +21,10 @@ impl SlipDetector {
         let index = input.observer.tcs_index;
         let condition = input.observer.gate_condition;
         let start = index >= t.slip_index_on
-            && matches!(condition, RefCondition::FastAcceleration | RefCondition::Constant);
+            && matches!(
+                condition,
+                RefCondition::FastAcceleration | RefCondition::Constant
+            );
         self.episode.update_into(
             out,
             EventKind::Slip,
@@ -50,7 +53,9 @@ impl BrakingSlipDetector {
         let condition = input.observer.gate_condition;
         let braking = condition.is_deceleration() || input.ref_mps.abs() < input.speed_mps.abs();
         let locking = decel > t.braking_decel_mps2;
-        let start = braking && (locking || (index >= t.slip_index_on && condition == RefCondition::FastDeceleration));
+        let start = braking
+            && (locking
+                || (index >= t.slip_index_on && condition == RefCondition::FastDeceleration));
         let end = index < t.slip_index_off && decel < t.braking_decel_mps2 * 0.5;
         let severity = index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)));
         self.episode.update_into(
@@ -91,9 +96,18 @@ impl LineCrossingDetector {
             input.dt_ms(),
         );
         // A line is crossed in a moment; anything longer is over by now.
-        if phase.is_none() && self.episode.is_active() && self.episode.duration_ms() >= t.line_max_ms {
+        if phase.is_none()
+            && self.episode.is_active()
+            && self.episode.duration_ms() >= t.line_max_ms
+        {
             self.episode.finish();
-            out.push(self.episode.event(EventKind::LineCrossing, Phase::End, Level::Local, Action::ReduceReference, index));
+            out.push(self.episode.event(
+                EventKind::LineCrossing,
+                Phase::End,
+                Level::Local,
+                Action::ReduceReference,
+                index,
+            ));
         }
     }
 }

@@ -147,9 +147,11 @@ mod tests {
     const DT_S: f32 = 0.001;
     const N: usize = DERIVATIVE_WINDOW;
 
-    /// Sum of |c_k| over the window, for error bounds.
+    /// Sum of `|c_k|` over the window, for error bounds.
     fn sum_abs_offsets() -> f64 {
-        (0..N).map(|k| (k as f64 - (N - 1) as f64 / 2.0).abs()).sum()
+        (0..N)
+            .map(|k| (k as f64 - (N - 1) as f64 / 2.0).abs())
+            .sum()
     }
 
     fn sum_squared_offsets() -> f64 {
@@ -226,7 +228,10 @@ mod tests {
             let y = f64::from(est.step((amplitude * (omega * t).sin()) as f32, DT_S));
             if n >= N as i32 - 1 {
                 let analytic = amplitude * omega * (omega * (t - delay_s)).cos();
-                assert!((y - analytic).abs() <= tolerance, "n {n}: {y} vs {analytic}");
+                assert!(
+                    (y - analytic).abs() <= tolerance,
+                    "n {n}: {y} vs {analytic}"
+                );
                 assert!((y - gain * analytic).abs() <= rounding, "n {n}: {y}");
             }
         }
@@ -262,7 +267,11 @@ mod tests {
             }
         }
         assert!(worst <= bound + 1e-3, "{worst} > {bound}");
-        assert!((sum / count - accel).abs() < 0.02, "biased: {}", sum / count);
+        assert!(
+            (sum / count - accel).abs() < 0.02,
+            "biased: {}",
+            sum / count
+        );
     }
 
     #[test]
@@ -293,7 +302,11 @@ mod tests {
         let mut y = 0.0;
         for n in 1..=N {
             let dt = if n % 5 == 0 { -1.0 } else { DT_S };
-            let x = if n % 7 == 0 { f32::INFINITY } else { 1.0 + n as f32 * 0.001 };
+            let x = if n % 7 == 0 {
+                f32::INFINITY
+            } else {
+                1.0 + n as f32 * 0.001
+            };
             y = est.step(x, dt);
             assert!(y.is_finite());
         }

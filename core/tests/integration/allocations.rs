@@ -12,7 +12,8 @@ fn pipeline_allocates_nothing_in_100k_steps() {
     let thresholds = Thresholds::default();
     let trace = every_kind_trace();
     let wheel = datcos_core::config::WheelConfig::default();
-    let mut pipeline = datcos_core::pipeline::WheelPipeline::new(&wheel, &thresholds).expect("builds");
+    let mut pipeline =
+        datcos_core::pipeline::WheelPipeline::new(&wheel, &thresholds).expect("builds");
     let samples: Vec<_> = trace.samples();
     let mut stricter = thresholds;
     stricter.version += 1;
@@ -32,7 +33,10 @@ fn pipeline_allocates_nothing_in_100k_steps() {
     });
     assert_eq!(steps, 100_000);
     assert!(events > 20, "the run went through events ({events})");
-    assert_eq!(info.count_total, 0, "allocations in the 1 kHz path: {info:?}");
+    assert_eq!(
+        info.count_total, 0,
+        "allocations in the 1 kHz path: {info:?}"
+    );
     // The counter really counts on this thread.
     let control = allocation_counter::measure(|| drop(vec![0u8; 16]));
     assert_eq!(control.count_total, 1);

@@ -30,31 +30,53 @@ fn phases(outputs: &[WheelOutput], kind: EventKind, phase: Phase) -> Vec<(usize,
 }
 
 /// Asserts that `kind` starts within `[from_ms, until_ms]` and ends after it started.
-fn assert_detected(trace: &Trace, kind: EventKind, from_ms: usize, until_ms: usize) -> Vec<WheelOutput> {
+fn assert_detected(
+    trace: &Trace,
+    kind: EventKind,
+    from_ms: usize,
+    until_ms: usize,
+) -> Vec<WheelOutput> {
     let outputs = trace.run(&Thresholds::default());
     let starts = phases(&outputs, kind, Phase::Start);
     let ends = phases(&outputs, kind, Phase::End);
-    let first = starts.first().unwrap_or_else(|| panic!("{kind:?} never started"));
+    let first = starts
+        .first()
+        .unwrap_or_else(|| panic!("{kind:?} never started"));
     assert!(
         (from_ms..=until_ms).contains(&first.0),
         "{kind:?} started at {} ms, expected within {from_ms}..={until_ms}",
         first.0
     );
-    assert!(ends.iter().any(|(ms, _)| *ms > first.0), "{kind:?} never ended after {} ms", first.0);
+    assert!(
+        ends.iter().any(|(ms, _)| *ms > first.0),
+        "{kind:?} never ended after {} ms",
+        first.0
+    );
     outputs
 }
 
 fn acceleration_slip() -> Trace {
     // Step to 1.5 m/s; grip first, then 0.25 s of loss and recovery cycles.
-    let mut trace = Trace::default()
-        .hold(200, 0.0, 0.0, 0.0)
-        .segment(150, |_| 11.0, |t| 3.0 * t, |_| 1.5);
+    let mut trace =
+        Trace::default()
+            .hold(200, 0.0, 0.0, 0.0)
+            .segment(150, |_| 11.0, |t| 3.0 * t, |_| 1.5);
     let v0 = trace.last_speed();
     for _ in 0..5 {
         let v = trace.last_speed();
         trace = trace
-            .segment(25, |t| ramp(11.0, 5.0, t, 0.025), move |t| v + 16.0 * t, |_| 1.5)
-            .segment(25, |t| ramp(5.0, 11.0, t, 0.025), move |t| v + 0.4 - 12.0 * t, |_| 1.5);
+            .segment(
+                25,
+                |t| ramp(11.0, 5.0, t, 0.025),
+                move |t| v + 16.0 * t,
+                |_| 1.5,
+            )
+            .segment(
+                25,
+                |t| ramp(5.0, 11.0, t, 0.025),
+                move |t| v + 0.4 - 12.0 * t,
+                |_| 1.5,
+            );
     }
     let v = trace.last_speed();
     assert!(v > v0);
@@ -63,23 +85,48 @@ fn acceleration_slip() -> Trace {
 
 fn braking_slip() -> Trace {
     cruise(300, 1.2)
-        .segment(50, |t| ramp(1.5, -10.0, t, 0.01), |t| (1.2 - 24.0 * t).max(0.0), |_| 0.0)
+        .segment(
+            50,
+            |t| ramp(1.5, -10.0, t, 0.01),
+            |t| (1.2 - 24.0 * t).max(0.0),
+            |_| 0.0,
+        )
         .segment(200, |t| ramp(-10.0, 0.0, t, 0.1), |_| 0.0, |_| 0.0)
 }
 
 fn blocking() -> Trace {
     cruise(300, 1.0)
-        .segment(100, |t| ramp(1.5, 16.0, t, 0.1), |t| ramp(1.0, 0.1, t, 0.1), |_| 1.0)
+        .segment(
+            100,
+            |t| ramp(1.5, 16.0, t, 0.1),
+            |t| ramp(1.0, 0.1, t, 0.1),
+            |_| 1.0,
+        )
         .hold(900, 16.0, 0.1, 1.0)
-        .segment(100, |t| ramp(16.0, 1.5, t, 0.1), |t| ramp(0.1, 1.0, t, 0.1), |_| 1.0)
+        .segment(
+            100,
+            |t| ramp(16.0, 1.5, t, 0.1),
+            |t| ramp(0.1, 1.0, t, 0.1),
+            |_| 1.0,
+        )
         .hold(200, 1.5, 1.0, 1.0)
 }
 
 fn pushed() -> Trace {
     cruise(300, 0.5)
-        .segment(100, |t| ramp(1.5, -3.0, t, 0.1), |t| ramp(0.5, 1.0, t, 0.1), |_| 0.5)
+        .segment(
+            100,
+            |t| ramp(1.5, -3.0, t, 0.1),
+            |t| ramp(0.5, 1.0, t, 0.1),
+            |_| 0.5,
+        )
         .hold(300, -3.0, 1.0, 0.5)
-        .segment(100, |t| ramp(-3.0, 1.5, t, 0.1), |t| ramp(1.0, 0.5, t, 0.1), |_| 0.5)
+        .segment(
+            100,
+            |t| ramp(-3.0, 1.5, t, 0.1),
+            |t| ramp(1.0, 0.5, t, 0.1),
+            |_| 0.5,
+        )
         .hold(200, 1.5, 0.5, 0.5)
 }
 
@@ -98,28 +145,58 @@ fn wheel_lifted() -> Trace {
 
 fn landmark_collision() -> Trace {
     cruise(300, 1.0)
-        .segment(40, |t| ramp(1.5, 15.0, t, 0.04), |t| ramp(1.0, 0.0, t, 0.04), |_| 1.0)
+        .segment(
+            40,
+            |t| ramp(1.5, 15.0, t, 0.04),
+            |t| ramp(1.0, 0.0, t, 0.04),
+            |_| 1.0,
+        )
         .hold(600, 15.0, 0.0, 1.0)
         .segment(100, |t| ramp(15.0, 0.0, t, 0.05), |_| 0.0, |_| 0.0)
 }
 
 fn robot_collision() -> Trace {
     cruise(300, 1.0)
-        .segment(40, |t| ramp(1.5, 12.0, t, 0.04), |t| ramp(1.0, 0.3, t, 0.04), |_| 1.0)
-        .segment(500, |t| ramp(12.0, 6.0, t, 0.5), |t| ramp(0.3, 0.95, t, 0.5), |_| 1.0)
-        .segment(100, |t| ramp(6.0, 1.5, t, 0.1), |t| ramp(0.95, 1.0, t, 0.1), |_| 1.0)
+        .segment(
+            40,
+            |t| ramp(1.5, 12.0, t, 0.04),
+            |t| ramp(1.0, 0.3, t, 0.04),
+            |_| 1.0,
+        )
+        .segment(
+            500,
+            |t| ramp(12.0, 6.0, t, 0.5),
+            |t| ramp(0.3, 0.95, t, 0.5),
+            |_| 1.0,
+        )
+        .segment(
+            100,
+            |t| ramp(6.0, 1.5, t, 0.1),
+            |t| ramp(0.95, 1.0, t, 0.1),
+            |_| 1.0,
+        )
         .hold(300, 1.5, 1.0, 1.0)
 }
 
 fn lateral_collision() -> Trace {
     cruise(400, 1.0)
-        .segment(30, |t| 1.5 + 12.0 * (std::f32::consts::PI * t / 0.03).sin(), |t| 1.0 - 0.02 * (std::f32::consts::PI * t / 0.03).sin(), |_| 1.0)
+        .segment(
+            30,
+            |t| 1.5 + 12.0 * (std::f32::consts::PI * t / 0.03).sin(),
+            |t| 1.0 - 0.02 * (std::f32::consts::PI * t / 0.03).sin(),
+            |_| 1.0,
+        )
         .hold(400, 1.5, 1.0, 1.0)
 }
 
 fn reversal() -> Trace {
     cruise(300, 1.2)
-        .segment(600, |t| if t < 0.5 { -15.0 } else { -2.0 }, |t| ramp(1.2, -1.2, t, 0.6), |_| -1.2)
+        .segment(
+            600,
+            |t| if t < 0.5 { -15.0 } else { -2.0 },
+            |t| ramp(1.2, -1.2, t, 0.6),
+            |_| -1.2,
+        )
         .hold(400, -1.5, -1.2, -1.2)
 }
 
@@ -128,8 +205,18 @@ fn line_crossing() -> Trace {
     let mut trace = cruise(300, 0.5).segment(300, |_| 4.0, |t| 0.5 + t, |t| 0.5 + t);
     let v = trace.last_speed();
     trace = trace
-        .segment(20, |t| ramp(4.0, 0.5, t, 0.02), move |t| v + t + 7.5 * t, move |t| v + t)
-        .segment(20, |t| ramp(0.5, 4.0, t, 0.02), move |t| v + 0.02 + 0.15 + t - 7.5 * t, move |t| v + 0.02 + t);
+        .segment(
+            20,
+            |t| ramp(4.0, 0.5, t, 0.02),
+            move |t| v + t + 7.5 * t,
+            move |t| v + t,
+        )
+        .segment(
+            20,
+            |t| ramp(0.5, 4.0, t, 0.02),
+            move |t| v + 0.02 + 0.15 + t - 7.5 * t,
+            move |t| v + 0.02 + t,
+        );
     let v = trace.last_speed();
     let r = trace.last_ref();
     trace.segment(400, |_| 4.0, move |t| v + t, move |t| r + t)
@@ -138,7 +225,12 @@ fn line_crossing() -> Trace {
 fn uneven_ground() -> Trace {
     let omega = std::f32::consts::TAU * 15.0;
     cruise(400, 1.0)
-        .segment(600, move |t| 1.5 + 4.0 * (omega * t).sin(), move |t| 1.0 - 0.004 * (omega * t).cos(), |_| 1.0)
+        .segment(
+            600,
+            move |t| 1.5 + 4.0 * (omega * t).sin(),
+            move |t| 1.0 - 0.004 * (omega * t).cos(),
+            |_| 1.0,
+        )
         .hold(600, 1.5, 1.0, 1.0)
 }
 
@@ -169,9 +261,15 @@ pub fn every_kind_trace() -> Trace {
 #[test]
 fn acceleration_slip_is_a_local_slip_caught_within_20_ms() {
     let outputs = assert_detected(&acceleration_slip(), EventKind::Slip, 350, 370);
-    assert!(phases(&outputs, EventKind::Slip, Phase::Start).iter().all(|(_, level)| *level == Level::Local));
+    assert!(
+        phases(&outputs, EventKind::Slip, Phase::Start)
+            .iter()
+            .all(|(_, level)| *level == Level::Local)
+    );
     // Traction control reacted: the reference it follows dropped below the command.
-    let reacted = outputs[350..500].iter().any(|o| o.command.ref_eff_mps < o.ref_mps - 0.1);
+    let reacted = outputs[350..500]
+        .iter()
+        .any(|o| o.command.ref_eff_mps < o.ref_mps - 0.1);
     assert!(reacted, "traction control reduced the reference");
 }
 
@@ -190,13 +288,20 @@ fn blocking_starts_local_and_becomes_global() {
     assert!(starts[1].0 - starts[0].0 >= 400);
     // The blocked wheel's current is capped while it lasts.
     let capped = outputs[starts[0].0 + 1].command.current_limit_a;
-    assert_eq!(capped, Thresholds::default().traction.blocking_current_limit_a);
+    assert_eq!(
+        capped,
+        Thresholds::default().traction.blocking_current_limit_a
+    );
 }
 
 #[test]
 fn being_pushed_is_a_global_event() {
     let outputs = assert_detected(&pushed(), EventKind::Pushed, 350, 500);
-    assert!(phases(&outputs, EventKind::Pushed, Phase::Start).iter().all(|(_, level)| *level == Level::Global));
+    assert!(
+        phases(&outputs, EventKind::Pushed, Phase::Start)
+            .iter()
+            .all(|(_, level)| *level == Level::Global)
+    );
 }
 
 #[test]
@@ -205,16 +310,28 @@ fn a_lifted_wheel_stops_its_motor_until_contact_returns() {
     let start = phases(&outputs, EventKind::WheelLifted, Phase::Start)[0].0;
     assert!(outputs[start + 5].command.motor_stopped);
     let end = phases(&outputs, EventKind::WheelLifted, Phase::End)[0].0;
-    assert!(end >= 760, "contact returns with the load at 760 ms, ended at {end}");
+    assert!(
+        end >= 760,
+        "contact returns with the load at 760 ms, ended at {end}"
+    );
 }
 
 #[test]
 fn landmark_collision_is_told_apart_from_a_robot() {
-    let outputs = assert_detected(&landmark_collision(), EventKind::CollisionLandmark, 300, 520);
+    let outputs = assert_detected(
+        &landmark_collision(),
+        EventKind::CollisionLandmark,
+        300,
+        520,
+    );
     assert!(phases(&outputs, EventKind::CollisionRobot, Phase::Start).is_empty());
     let outputs_robot = assert_detected(&robot_collision(), EventKind::CollisionRobot, 300, 520);
     assert!(phases(&outputs_robot, EventKind::CollisionLandmark, Phase::Start).is_empty());
-    assert!(phases(&outputs, EventKind::CollisionLandmark, Phase::Start).iter().all(|(_, l)| *l == Level::Global));
+    assert!(
+        phases(&outputs, EventKind::CollisionLandmark, Phase::Start)
+            .iter()
+            .all(|(_, l)| *l == Level::Global)
+    );
 }
 
 #[test]
@@ -226,14 +343,26 @@ fn lateral_collision_shows_as_a_contact_force_step() {
 fn reversal_lasts_until_traction_returns() {
     let outputs = assert_detected(&reversal(), EventKind::Reversal, 300, 305);
     let end = phases(&outputs, EventKind::Reversal, Phase::End)[0].0;
-    let end_event = outputs[end].events.iter().find(|e| e.kind == EventKind::Reversal).copied().expect("end");
-    assert!(end_event.duration_ms >= 550.0 && end_event.duration_ms <= 700.0, "{}", end_event.duration_ms);
+    let end_event = outputs[end]
+        .events
+        .iter()
+        .find(|e| e.kind == EventKind::Reversal)
+        .copied()
+        .expect("end");
+    assert!(
+        end_event.duration_ms >= 550.0 && end_event.duration_ms <= 700.0,
+        "{}",
+        end_event.duration_ms
+    );
 }
 
 #[test]
 fn a_short_slip_on_a_slow_ramp_is_a_line_crossing() {
     let outputs = assert_detected(&line_crossing(), EventKind::LineCrossing, 600, 640);
-    assert!(phases(&outputs, EventKind::Slip, Phase::Start).is_empty(), "not an acceleration slip");
+    assert!(
+        phases(&outputs, EventKind::Slip, Phase::Start).is_empty(),
+        "not an acceleration slip"
+    );
 }
 
 #[test]
@@ -250,6 +379,15 @@ fn calm_driving_raises_no_event() {
         .segment(800, |_| -1.0, |t| 1.0 - 1.25 * t, |t| 1.0 - 1.25 * t)
         .hold(500, 0.0, 0.0, 0.0);
     let outputs = trace.run(&Thresholds::default());
-    let events: Vec<_> = outputs.iter().enumerate().flat_map(|(ms, o)| o.events.iter().map(move |e| (ms, e.kind, e.phase)).collect::<Vec<_>>()).collect();
+    let events: Vec<_> = outputs
+        .iter()
+        .enumerate()
+        .flat_map(|(ms, o)| {
+            o.events
+                .iter()
+                .map(move |e| (ms, e.kind, e.phase))
+                .collect::<Vec<_>>()
+        })
+        .collect();
     assert!(events.is_empty(), "{events:?}");
 }

@@ -71,7 +71,12 @@ impl Trace {
         let (current, speed, reference) = (self.current_a[0], self.speed_mps[0], self.ref_mps[0]);
         let ramp_ms = (speed.abs() / 1.25 * 1000.0) as usize;
         let mut start = Self::default()
-            .segment(ramp_ms, |_| 3.0 * speed.signum(), |t| 1.25 * speed.signum() * t, |t| 1.25 * speed.signum() * t)
+            .segment(
+                ramp_ms,
+                |_| 3.0 * speed.signum(),
+                |t| 1.25 * speed.signum() * t,
+                |t| 1.25 * speed.signum() * t,
+            )
             .hold(500, current, speed, reference);
         let prefix = start.len();
         start.current_a.extend(&self.current_a);
@@ -102,11 +107,19 @@ impl Trace {
     /// paper's tests drove the motors), after a calm start from rest,
     /// returning the outputs of the trace's own samples.
     pub fn run(&self, thresholds: &Thresholds) -> Vec<WheelOutput> {
-        let mut pipeline = WheelPipeline::new(&WheelConfig::default(), thresholds).expect("pipeline builds");
+        let mut pipeline =
+            WheelPipeline::new(&WheelConfig::default(), thresholds).expect("pipeline builds");
         let (whole, prefix) = self.with_calm_start();
-        let outputs: Vec<WheelOutput> = whole.samples().iter().map(|sample| pipeline.step(sample, DT_S)).collect();
+        let outputs: Vec<WheelOutput> = whole
+            .samples()
+            .iter()
+            .map(|sample| pipeline.step(sample, DT_S))
+            .collect();
         let calm_start = &outputs[..prefix];
-        assert!(calm_start.iter().all(|o| o.events.is_empty()), "the calm start raised events");
+        assert!(
+            calm_start.iter().all(|o| o.events.is_empty()),
+            "the calm start raised events"
+        );
         outputs[prefix..].to_vec()
     }
 }
