@@ -1,17 +1,12 @@
 //! Disturbance observer estimating a wheel's driving (friction) force from current and speed.
 
-/// Default motor torque constant, N m per A.
-pub const DEFAULT_TORQUE_CONSTANT_NM_PER_A: f32 = 0.0302;
-/// Default gear ratio, motor turns per wheel turn.
-pub const DEFAULT_GEAR_RATIO: f32 = 15.0;
-/// Default gearbox efficiency, dimensionless.
-pub const DEFAULT_GEAR_EFFICIENCY: f32 = 0.9;
-/// Default wheel radius, m.
-pub const DEFAULT_WHEEL_RADIUS_M: f32 = 0.05;
+use crate::config::{
+    DEFAULT_GEAR_EFFICIENCY, DEFAULT_GEAR_RATIO, DEFAULT_ROTOR_INERTIA_KG_M2,
+    DEFAULT_TORQUE_CONSTANT_NM_PER_A, DEFAULT_WHEEL_RADIUS_M,
+};
+
 /// Default robot mass, kg (the whole robot, shared by two driven wheels).
 pub const DEFAULT_ROBOT_MASS_KG: f32 = 30.0;
-/// Default motor rotor inertia, kg m² (134 g cm²).
-pub const DEFAULT_ROTOR_INERTIA_KG_M2: f32 = 134.0e-7;
 
 /// Default force per amp at the tyre, N/A: `K_t * gear * efficiency / r` = 8.154 N/A.
 pub const DEFAULT_FORCE_PER_AMP_N: f32 =
