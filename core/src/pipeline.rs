@@ -10,9 +10,7 @@ use crate::optimal_slip::{
     DisturbanceObserver, DisturbanceParams, FixedTraceRls, OptimalSlipEstimator, OptimalSlipParams,
     RlsParams, mu_estimate, slip_ratio,
 };
-use crate::signal::{
-    DERIVATIVE_WINDOW, FilterDesignError, FirFilter, SlopeEstimator, design_lowpass,
-};
+use crate::signal::{DefaultSlopeEstimator, FilterDesignError, FirFilter, design_lowpass};
 use crate::thresholds::{ThresholdError, Thresholds};
 use crate::traction::{TractionController, TractionInput, TractionOutput};
 
@@ -96,8 +94,8 @@ pub struct WheelPipeline {
     thresholds: Thresholds,
     current_filter: FirFilter,
     speed_filter: FirFilter,
-    current_slope: SlopeEstimator<DERIVATIVE_WINDOW>,
-    speed_slope: SlopeEstimator<DERIVATIVE_WINDOW>,
+    current_slope: DefaultSlopeEstimator,
+    speed_slope: DefaultSlopeEstimator,
     last_ticks: Option<i32>,
     last_ref_mps: f32,
     ref_rate_mps2: f32,
@@ -121,8 +119,8 @@ impl WheelPipeline {
             thresholds: *thresholds,
             current_filter: filter.clone(),
             speed_filter: filter,
-            current_slope: SlopeEstimator::new(),
-            speed_slope: SlopeEstimator::new(),
+            current_slope: DefaultSlopeEstimator::new(),
+            speed_slope: DefaultSlopeEstimator::new(),
             last_ticks: None,
             last_ref_mps: 0.0,
             ref_rate_mps2: 0.0,

@@ -2,7 +2,8 @@
 //! ask for; what the wheel does in the window after it tells a fixed landmark
 //! (speed stays near zero, current high and held: robot level) from a still
 //! robot that gives way (speed rises again, slower). A lateral hit shows as a
-//! step in the contact force while the reference holds.
+//! step in the contact force while the reference holds. The event bank runs
+//! one [`ImpactWindow`] per wheel and hands its verdict to the three detectors.
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
@@ -81,15 +82,19 @@ fn impact_severity(verdict: &ImpactVerdict, t: &EventThresholds) -> f32 {
 /// Collision with a fixed landmark: stuck at zero speed, current held high.
 #[derive(Debug, Clone, Default)]
 pub struct LandmarkCollisionDetector {
-    window: ImpactWindow,
     episode: Episode,
     severity: f32,
 }
 
 impl LandmarkCollisionDetector {
-    /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
-        let verdict = self.window.step(input, t);
+    /// Advances one sample; `verdict` is the impact window that closed now.
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        verdict: Option<ImpactVerdict>,
+        t: &EventThresholds,
+        out: &mut EventBatch,
+    ) {
         let stuck = verdict.is_some_and(|v| {
             v.speed_mps < t.landmark_speed_mps && v.current_a >= t.landmark_current_a
         });
@@ -115,15 +120,19 @@ impl LandmarkCollisionDetector {
 /// Collision with a still robot that gives way: the speed rises again, slowly.
 #[derive(Debug, Clone, Default)]
 pub struct RobotCollisionDetector {
-    window: ImpactWindow,
     episode: Episode,
     severity: f32,
 }
 
 impl RobotCollisionDetector {
-    /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
-        let verdict = self.window.step(input, t);
+    /// Advances one sample; `verdict` is the impact window that closed now.
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        verdict: Option<ImpactVerdict>,
+        t: &EventThresholds,
+        out: &mut EventBatch,
+    ) {
         let pushing = verdict.is_some_and(|v| {
             v.speed_mps >= ROBOT_RECOVERY_FACTOR * t.landmark_speed_mps
                 && v.speed_mps < 0.9 * input.ref_mps.abs()
@@ -151,15 +160,19 @@ impl RobotCollisionDetector {
 /// and no frontal impact explains it.
 #[derive(Debug, Clone, Default)]
 pub struct LateralCollisionDetector {
-    window: ImpactWindow,
     episode: Episode,
     baseline_force_n: f32,
 }
 
 impl LateralCollisionDetector {
-    /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
-        self.window.step(input, t);
+    /// Advances one sample; `impact_open` vetoes hits a frontal impact explains.
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        impact_open: bool,
+        t: &EventThresholds,
+        out: &mut EventBatch,
+    ) {
         let force = if input.contact_force_n.is_finite() {
             input.contact_force_n
         } else {
@@ -169,7 +182,7 @@ impl LateralCollisionDetector {
         let alpha = (input.dt_ms() / (t.lateral_window_ms + input.dt_ms())).clamp(0.0, 1.0);
         self.baseline_force_n += alpha * (force - self.baseline_force_n);
         let holding = input.ref_condition() == RefCondition::Constant;
-        let hit = holding && !self.window.is_open() && step_n > t.lateral_force_step_n;
+        let hit = holding && !impact_open && step_n > t.lateral_force_step_n;
         let phase = self.episode.update_into(
             out,
             EventKind::LateralCollision,

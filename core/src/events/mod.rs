@@ -328,6 +328,7 @@ pub struct EventBank {
     pushed: load::PushedDetector,
     lifted: contact::WheelLiftedDetector,
     uneven: contact::UnevenGroundDetector,
+    impact: collision::ImpactWindow,
     landmark: collision::LandmarkCollisionDetector,
     robot: collision::RobotCollisionDetector,
     lateral: collision::LateralCollisionDetector,
@@ -356,9 +357,11 @@ impl EventBank {
         self.pushed.step(input, t, &mut batch);
         self.lifted.step(input, t, &mut batch);
         self.uneven.step(input, t, &mut batch);
-        self.landmark.step(input, t, &mut batch);
-        self.robot.step(input, t, &mut batch);
-        self.lateral.step(input, t, &mut batch);
+        let verdict = self.impact.step(input, t);
+        self.landmark.step(input, verdict, t, &mut batch);
+        self.robot.step(input, verdict, t, &mut batch);
+        self.lateral
+            .step(input, self.impact.is_open(), t, &mut batch);
         self.reversal.step(input, t, &mut batch);
         for event in batch.iter() {
             self.active.set(event.kind, event.phase == Phase::Start);

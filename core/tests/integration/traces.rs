@@ -62,7 +62,21 @@ impl Trace {
 
     /// The node samples of this trace: noisy 12-bit current, encoder count.
     pub fn samples(&self) -> Vec<WheelSample> {
-        self.node_samples()
+        let meters_per_tick = f64::from(WheelConfig::default().meters_per_tick());
+        let mut noise = XorShift(0x9E37_79B9_7F4A_7C15);
+        let mut position_m = 0.0_f64;
+        (0..self.len())
+            .map(|k| {
+                position_m += f64::from(self.speed_mps[k]) * f64::from(DT_S);
+                let noisy = self.current_a[k] + CURRENT_NOISE_A * noise.gaussian();
+                WheelSample {
+                    current_a: (noisy / ADC_STEP_A).round() * ADC_STEP_A,
+                    encoder_ticks: (position_m / meters_per_tick).floor() as i32,
+                    ref_mps: self.ref_mps[k],
+                    ground_speed_mps: None,
+                }
+            })
+            .collect()
     }
 
     /// A calm start from rest to this trace's first sample: a gentle ramp
@@ -83,24 +97,6 @@ impl Trace {
         start.speed_mps.extend(&self.speed_mps);
         start.ref_mps.extend(&self.ref_mps);
         (start, prefix)
-    }
-
-    fn node_samples(&self) -> Vec<WheelSample> {
-        let meters_per_tick = f64::from(WheelConfig::default().meters_per_tick());
-        let mut noise = XorShift(0x9E37_79B9_7F4A_7C15);
-        let mut position_m = 0.0_f64;
-        (0..self.len())
-            .map(|k| {
-                position_m += f64::from(self.speed_mps[k]) * f64::from(DT_S);
-                let noisy = self.current_a[k] + CURRENT_NOISE_A * noise.gaussian();
-                WheelSample {
-                    current_a: (noisy / ADC_STEP_A).round() * ADC_STEP_A,
-                    encoder_ticks: (position_m / meters_per_tick).floor() as i32,
-                    ref_mps: self.ref_mps[k],
-                    ground_speed_mps: None,
-                }
-            })
-            .collect()
     }
 
     /// Runs the trace through a fresh default pipeline in open loop (as the
