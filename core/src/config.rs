@@ -26,6 +26,8 @@ pub const DEFAULT_ROTOR_INERTIA_KG_M2: f32 = 134.0e-7;
 pub const DEFAULT_WHEEL_INERTIA_KG_M2: f32 = 6.25e-4;
 /// Normal force on one driven wheel: 30 kg robot, 70 % on the two driven wheels, N.
 pub const DEFAULT_NORMAL_FORCE_N: f32 = 30.0 * GRAVITY_MPS2 * 0.7 / 2.0;
+/// Share of the robot's mass each driven wheel accelerates: 30 kg on two wheels, kg.
+pub const DEFAULT_DRIVEN_MASS_KG: f32 = 15.0;
 /// Encoder ticks per wheel turn (paper sec. 4).
 pub const DEFAULT_ENCODER_TICKS_PER_REV: u32 = 5000;
 /// Node sample rate, Hz (paper sec. 4).
@@ -57,6 +59,8 @@ pub struct WheelConfig {
     pub wheel_inertia_kg_m2: f32,
     /// Static normal force on the wheel, N.
     pub normal_force_n: f32,
+    /// Share of the robot's mass this wheel accelerates, kg.
+    pub driven_mass_kg: f32,
     /// Encoder ticks per wheel turn.
     pub encoder_ticks_per_rev: u32,
     /// Sample rate of current and encoder, Hz.
@@ -81,6 +85,7 @@ impl Default for WheelConfig {
             rotor_inertia_kg_m2: DEFAULT_ROTOR_INERTIA_KG_M2,
             wheel_inertia_kg_m2: DEFAULT_WHEEL_INERTIA_KG_M2,
             normal_force_n: DEFAULT_NORMAL_FORCE_N,
+            driven_mass_kg: DEFAULT_DRIVEN_MASS_KG,
             encoder_ticks_per_rev: DEFAULT_ENCODER_TICKS_PER_REV,
             sample_rate_hz: DEFAULT_SAMPLE_RATE_HZ,
             filter: LowpassSpec::default(),
@@ -112,6 +117,7 @@ impl WheelConfig {
             ("supply_voltage_v", self.supply_voltage_v),
             ("rotor_inertia_kg_m2", self.rotor_inertia_kg_m2),
             ("normal_force_n", self.normal_force_n),
+            ("driven_mass_kg", self.driven_mass_kg),
             ("sample_rate_hz", self.sample_rate_hz),
             ("dob_cutoff_rad_s", self.dob_cutoff_rad_s),
             ("slip_min_speed_mps", self.slip_min_speed_mps),

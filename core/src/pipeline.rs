@@ -52,6 +52,8 @@ pub struct WheelOutput {
     pub contact_force_n: f32,
     /// Estimated contact friction coefficient.
     pub mu_est: f32,
+    /// Disturbance force of paper eq. 4, N (see [`DetectorInput::disturbance_n`]).
+    pub disturbance_n: f32,
     /// Slip ratio, where a ground speed was given.
     pub slip_ratio: Option<f32>,
     /// Identified dmu/dlambda, where a ground speed was given.
@@ -213,6 +215,8 @@ impl WheelPipeline {
                 None => (None, None, None),
             };
 
+        let driven_mass_kg = self.wheel.driven_mass_kg + self.wheel.rotating_mass_kg();
+        let disturbance_n = self.wheel.force_per_amp_n() * current_a - driven_mass_kg * dv_mps2;
         let detector_input = DetectorInput {
             dt_s,
             speed_mps,
@@ -221,6 +225,7 @@ impl WheelPipeline {
             dv_mps2,
             contact_force_n,
             mu_est,
+            disturbance_n,
             observer,
         };
         let events = self.events.step(&detector_input, &t.events);
@@ -248,6 +253,7 @@ impl WheelPipeline {
             observer,
             contact_force_n,
             mu_est,
+            disturbance_n,
             slip_ratio: slip,
             mu_gradient,
             optimal_slip,

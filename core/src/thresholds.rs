@@ -189,14 +189,18 @@ thresholds! {
         slip_min_ms = 4.0 in 0.0 ..= 1000.0;
         /// Time in ms the index must stay below `slip_index_off` to end a slip.
         slip_end_ms = 30.0 in 0.0 ..= 5000.0;
+        /// Disturbance force in N that a traction loss shows at its start: against the motion for a slip, along it for a braking slide.
+        slip_force_drop_n = 25.0 in 0.0 ..= 10_000.0;
         /// Wheel deceleration in m/s^2 beyond which a braking wheel must be sliding.
-        braking_decel_mps2 = 7.0 in 0.0 ..= 1000.0;
+        braking_decel_mps2 = 12.0 in 0.0 ..= 1000.0;
         /// Longest line crossing in ms; a slip over a line while the reference changes slowly.
         line_max_ms = 120.0 in 0.0 ..= 5000.0;
         /// Current magnitude in A above which a slow wheel is blocked.
         blocking_current_a = 12.0 in 0.0 ..= 500.0;
         /// A wheel slower than this share of its reference is not following it.
         blocking_speed_ratio = 0.35 in 0.0 ..= 1.0;
+        /// Disturbance force in N against the motion at steady speed that marks a load the wheel cannot answer (an obstacle held, the wheel spinning on it).
+        blocking_force_n = 45.0 in 0.0 ..= 10_000.0;
         /// Time in ms both blocking conditions must hold before blocking starts.
         blocking_min_ms = 60.0 in 0.0 ..= 10_000.0;
         /// Time in ms after which blocking is persistent and goes to the robot level.
@@ -205,6 +209,8 @@ thresholds! {
         pushed_speed_margin_mps = 0.25 in 0.0 ..= 10.0;
         /// Driving current in A below which an over-speed wheel is being pushed.
         pushed_current_a = 1.5 in -500.0 ..= 500.0;
+        /// Disturbance force in N along the motion at steady speed that marks a push (the speed loop brakes against it).
+        pushed_force_n = 40.0 in 0.0 ..= 10_000.0;
         /// Time in ms both pushed conditions must hold.
         pushed_min_ms = 80.0 in 0.0 ..= 10_000.0;
         /// Contact friction coefficient below which an accelerating wheel has no ground contact.

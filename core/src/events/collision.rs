@@ -42,9 +42,16 @@ pub struct ImpactVerdict {
 
 impl ImpactWindow {
     /// Advances one sample; returns a verdict when a window closes.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds) -> Option<ImpactVerdict> {
+    /// `explained` says a traction loss or a reversal accounts for any
+    /// deceleration now (a wheel regaining grip, a reversing wheel).
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        explained: bool,
+        t: &EventThresholds,
+    ) -> Option<ImpactVerdict> {
         let decel = -input.direction() * input.dv_mps2;
-        let unasked = !input.ref_condition().is_deceleration();
+        let unasked = !input.ref_condition().is_deceleration() && !explained;
         match self.elapsed_ms.as_mut() {
             None => {
                 if unasked && decel > t.impact_decel_mps2 {

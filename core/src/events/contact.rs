@@ -15,6 +15,9 @@ const UNEVEN_RELEASE_SHARE: f32 = 0.6;
 const UNEVEN_RELEASE_MS: f32 = 100.0;
 /// How long in ms the spread must exceed its threshold.
 const UNEVEN_HOLD_MS: f32 = 40.0;
+/// How long in ms the reference must have held before the ground is judged:
+/// the force settling after a speed change is not unevenness.
+const UNEVEN_SETTLE_MS: f32 = 250.0;
 
 /// The wheel accelerates with no contact force: only its own inertia resists.
 #[derive(Debug, Clone, Default)]
@@ -48,6 +51,7 @@ pub struct UnevenGroundDetector {
     episode: Episode,
     mean_force_n: f32,
     variance_n2: f32,
+    cruise_ms: f32,
 }
 
 impl UnevenGroundDetector {
@@ -59,12 +63,23 @@ impl UnevenGroundDetector {
         } else {
             self.mean_force_n
         };
+        let steady_ref = input.ref_condition() == RefCondition::Constant
+            && input.speed_mps.abs() >= t.uneven_min_speed_mps;
+        self.cruise_ms = if steady_ref {
+            self.cruise_ms + input.dt_ms()
+        } else {
+            0.0
+        };
+        if self.cruise_ms < UNEVEN_SETTLE_MS {
+            // Forget the transient: the spread is measured from the settled force.
+            self.mean_force_n = force;
+            self.variance_n2 = 0.0;
+        }
         let deviation = force - self.mean_force_n;
         self.mean_force_n += alpha * deviation;
         self.variance_n2 += alpha * (deviation * deviation - self.variance_n2);
         let spread_n = self.variance_n2.sqrt();
-        let cruising = input.ref_condition() == RefCondition::Constant
-            && input.speed_mps.abs() >= t.uneven_min_speed_mps;
+        let cruising = self.cruise_ms >= UNEVEN_SETTLE_MS;
         self.episode.update_into(
             out,
             EventKind::UnevenGround,

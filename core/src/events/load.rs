@@ -10,8 +10,20 @@ use crate::thresholds::EventThresholds;
 const MIN_REF_MPS: f32 = 0.1;
 /// How long in ms a released condition must stay released.
 const RELEASE_MS: f32 = 50.0;
+/// A wheel within this of its reference (m/s) follows it: a steady
+/// disturbance force then is a load or a push, not a speed change.
+const TRACKING_MPS: f32 = 0.25;
+/// A wheel still gaining speed faster than this (m/s^2) is accelerating, not blocked.
+const BLOCKED_MAX_ACCEL_MPS2: f32 = 1.5;
 
-/// High current while the wheel cannot follow its reference.
+/// The wheel holds its reference at a steady speed.
+fn steady_on_reference(input: &DetectorInput) -> bool {
+    input.dv_mps2.abs() < BLOCKED_MAX_ACCEL_MPS2
+        && (input.speed_mps - input.ref_mps).abs() < TRACKING_MPS
+}
+
+/// High current while the wheel cannot follow its reference, or a steady
+/// disturbance force against the motion.
 #[derive(Debug, Clone, Default)]
 pub struct BlockingDetector {
     episode: Episode,
@@ -21,9 +33,14 @@ pub struct BlockingDetector {
 impl BlockingDetector {
     /// Advances one sample.
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
-        let blocked = input.current_a.abs() >= t.blocking_current_a
-            && input.ref_mps.abs() >= MIN_REF_MPS
-            && input.speed_mps.abs() < t.blocking_speed_ratio * input.ref_mps.abs();
+        let along = input.ref_mps.signum();
+        let stalled = input.current_a.abs() >= t.blocking_current_a
+            && input.speed_mps.abs() < t.blocking_speed_ratio * input.ref_mps.abs()
+            && along * input.dv_mps2 < BLOCKED_MAX_ACCEL_MPS2;
+        // At steady speed the load itself shows: the wheel may spin on a held obstacle.
+        let loaded =
+            along * input.disturbance_n >= t.blocking_force_n && steady_on_reference(input);
+        let blocked = input.ref_mps.abs() >= MIN_REF_MPS && (stalled || loaded);
         let severity = input.current_a.abs() / (2.0 * t.blocking_current_a.max(f32::EPSILON));
         let (level, action) = self.level_action();
         let phase = self.episode.update_into(
@@ -71,7 +88,8 @@ impl BlockingDetector {
     }
 }
 
-/// Speed above the reference in the direction of motion with little current.
+/// Speed above the reference in the direction of motion with little current,
+/// or a steady disturbance force along the motion.
 #[derive(Debug, Clone, Default)]
 pub struct PushedDetector {
     episode: Episode,
@@ -82,10 +100,12 @@ impl PushedDetector {
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let direction = input.direction();
         let over_speed_mps = direction * (input.speed_mps - input.ref_mps);
-        let pushed = direction != 0.0
-            && input.speed_mps.abs() > MIN_REF_MPS
-            && over_speed_mps > t.pushed_speed_margin_mps
+        let overrun = over_speed_mps > t.pushed_speed_margin_mps
             && direction * input.current_a < t.pushed_current_a;
+        // Under speed control the wheel keeps its speed and brakes against the push.
+        let helped =
+            -direction * input.disturbance_n >= t.pushed_force_n && steady_on_reference(input);
+        let pushed = direction != 0.0 && input.speed_mps.abs() > MIN_REF_MPS && (overrun || helped);
         self.episode.update_into(
             out,
             EventKind::Pushed,

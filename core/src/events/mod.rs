@@ -259,6 +259,11 @@ pub struct DetectorInput {
     pub contact_force_n: f32,
     /// Estimated contact friction coefficient.
     pub mu_est: f32,
+    /// Disturbance force of paper eq. 4, `K I / r - M dV/dt` with the mass the
+    /// wheel drives, N: near zero while the wheel rolls with the robot,
+    /// negative when it runs ahead of the robot (slip), positive when it falls
+    /// behind (a braking slide) or meets resistance.
+    pub disturbance_n: f32,
     /// The observer's verdict.
     pub observer: ObserverOutput,
 }
@@ -357,7 +362,8 @@ impl EventBank {
         self.pushed.step(input, t, &mut batch);
         self.lifted.step(input, t, &mut batch);
         self.uneven.step(input, t, &mut batch);
-        let verdict = self.impact.step(input, t);
+        let explained = self.active.traction_lost() || self.active.contains(EventKind::Reversal);
+        let verdict = self.impact.step(input, explained, t);
         self.landmark.step(input, verdict, t, &mut batch);
         self.robot.step(input, verdict, t, &mut batch);
         self.lateral

@@ -8,6 +8,18 @@ use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
 use crate::observer::RefCondition;
 use crate::thresholds::EventThresholds;
 
+/// The wheel runs ahead of the robot: the disturbance force of paper eq. 4
+/// drops against the motion. The end of a speed ramp, where current and
+/// acceleration fall together, keeps it near zero.
+fn runs_ahead(input: &DetectorInput, t: &EventThresholds) -> bool {
+    -input.direction() * input.disturbance_n >= t.slip_force_drop_n
+}
+
+/// The wheel falls behind the robot: a braking slide.
+fn falls_behind(input: &DetectorInput, t: &EventThresholds) -> bool {
+    input.direction() * input.disturbance_n >= t.slip_force_drop_n
+}
+
 /// Acceleration slip (paper 4.1), with its loss and recovery cycles bridged by
 /// `slip_end_ms`.
 #[derive(Debug, Clone, Default)]
@@ -21,6 +33,7 @@ impl SlipDetector {
         let index = input.observer.tcs_index;
         let condition = input.observer.gate_condition;
         let start = index >= t.slip_index_on
+            && runs_ahead(input, t)
             && matches!(
                 condition,
                 RefCondition::FastAcceleration | RefCondition::Constant
@@ -53,8 +66,13 @@ impl BrakingSlipDetector {
         let condition = input.observer.gate_condition;
         let braking = condition.is_deceleration() || input.ref_mps.abs() < input.speed_mps.abs();
         let locking = decel > t.braking_decel_mps2;
+        // A sliding wheel loses its braking load: the disturbance force jumps
+        // along the motion while the observer sees the braking quadrant.
+        let sliding = input.direction() * input.disturbance_n >= 2.0 * t.slip_force_drop_n;
         let start = braking
+            && falls_behind(input, t)
             && (locking
+                || sliding
                 || (index >= t.slip_index_on && condition == RefCondition::FastDeceleration));
         let end = index < t.slip_index_off && decel < t.braking_decel_mps2 * 0.5;
         let severity = index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)));
@@ -90,7 +108,12 @@ impl LineCrossingDetector {
             EventKind::LineCrossing,
             Level::Local,
             Action::ReduceReference,
-            (index >= t.slip_index_on && slow, index < t.slip_index_off),
+            (
+                index >= t.slip_index_on
+                    && slow
+                    && (runs_ahead(input, t) || falls_behind(input, t)),
+                index < t.slip_index_off,
+            ),
             index,
             (t.slip_min_ms, t.slip_end_ms * 0.5),
             input.dt_ms(),

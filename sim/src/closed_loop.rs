@@ -1,0 +1,375 @@
+//! A scenario in closed loop with the real per-wheel pipeline of
+//! `datcos-core`: each sample the nodes read their sensors, run the
+//! pipeline, and their traction control sets the H-bridge voltage for the
+//! next millisecond. Beside it runs the VESC-style baseline, and the
+//! labeller records the truth; a finished run holds the trace, the true and
+//! the detected intervals.
+
+use datcos_core::baseline::SpeedDifferenceCheck;
+use datcos_core::events::{EventKind, Phase, WheelEvent};
+use datcos_core::observer::WheelState;
+use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline, WheelSample};
+use datcos_core::thresholds::Thresholds;
+
+use crate::scenario::{Scenario, ScenarioError};
+use crate::simulation::{Simulation, Tick};
+use crate::truth::{Interval, Labeller, TruthFlags};
+use crate::world::Side;
+
+/// A closed-loop run could not start.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunError {
+    /// The scenario is invalid.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The node pipeline could not be built.
+    #[error("pipeline: {0}")]
+    Pipeline(#[from] PipelineError),
+}
+
+/// One closed-loop sample.
+#[derive(Debug, Clone, Copy)]
+pub struct LoopTick {
+    /// The plant's sample.
+    pub tick: Tick,
+    /// Each node's pipeline output.
+    pub outputs: [WheelOutput; 2],
+    /// Whether the baseline calls each wheel slipping.
+    pub baseline_slip: [bool; 2],
+    /// What is truly happening.
+    pub truth: TruthFlags,
+}
+
+/// Scenario, nodes, baseline and labeller stepping together.
+#[derive(Debug, Clone)]
+pub struct ClosedLoop {
+    sim: Simulation,
+    pipelines: [WheelPipeline; 2],
+    baselines: [SpeedDifferenceCheck; 2],
+    labeller: Labeller,
+    dt_s: f32,
+}
+
+impl ClosedLoop {
+    /// Builds the loop for `scenario` with `thresholds`, noise from `seed`.
+    pub fn new(scenario: &Scenario, thresholds: &Thresholds, seed: u64) -> Result<Self, RunError> {
+        let sim = Simulation::new(scenario, seed)?;
+        let wheel = sim.params().wheel_config();
+        let pipeline = WheelPipeline::new(&wheel, thresholds)?;
+        Ok(Self {
+            labeller: Labeller::new(sim.params().static_wheel_load_n()),
+            dt_s: wheel.sample_period_s(),
+            pipelines: [pipeline.clone(), pipeline],
+            baselines: [SpeedDifferenceCheck::default(); 2],
+            sim,
+        })
+    }
+
+    /// The simulation.
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// Whether the scenario is over.
+    pub fn is_finished(&self) -> bool {
+        self.sim.is_finished()
+    }
+
+    /// One millisecond of plant, nodes, baseline and truth.
+    pub fn step(&mut self) -> LoopTick {
+        let tick = self.sim.step();
+        let outputs = [Side::Left, Side::Right].map(|side| {
+            let i = side.index();
+            let node = tick.nodes[i];
+            let output = self.pipelines[i].step(
+                &WheelSample {
+                    current_a: node.current_a,
+                    encoder_ticks: node.encoder_ticks,
+                    ref_mps: tick.references_mps[i],
+                    ground_speed_mps: node.ground_speed_mps,
+                },
+                self.dt_s,
+            );
+            self.sim.set_voltage(side, output.command.voltage_cmd_v);
+            output
+        });
+        let baseline_slip = [
+            self.baselines[0].step(outputs[0].speed_mps, outputs[1].speed_mps, self.dt_s),
+            self.baselines[1].step(outputs[1].speed_mps, outputs[0].speed_mps, self.dt_s),
+        ];
+        let truth = self
+            .labeller
+            .step(tick.t_ms, &tick.truth, tick.references_mps);
+        LoopTick {
+            tick,
+            outputs,
+            baseline_slip,
+            truth,
+        }
+    }
+
+    /// Runs to the scenario's end, recording everything.
+    pub fn run(mut self) -> Run {
+        let scenario = self.sim.scenario().clone();
+        let samples = self.sim.duration_ms() as usize;
+        let mut trace = Trace::with_capacity(samples, self.dt_s);
+        let mut detections = DetectionLog::default();
+        let mut baseline = [BaselineLog::new(Side::Left), BaselineLog::new(Side::Right)];
+        while !self.is_finished() {
+            let step = self.step();
+            trace.push(&step);
+            for side in Side::BOTH {
+                let i = side.index();
+                for event in step.outputs[i].events.iter() {
+                    detections.record(step.tick.t_ms, side, event);
+                }
+                baseline[i].update(step.tick.t_ms, step.baseline_slip[i]);
+            }
+        }
+        let end_ms = self.sim.t_ms() + 1;
+        Run {
+            scenario,
+            truth: self.labeller.finish(),
+            detected: detections.finish(end_ms),
+            baseline: baseline
+                .into_iter()
+                .flat_map(|log| log.finish(end_ms))
+                .collect(),
+            trace,
+        }
+    }
+}
+
+/// What one closed-loop run produced.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The scenario that ran.
+    pub scenario: Scenario,
+    /// True intervals.
+    pub truth: Vec<Interval>,
+    /// Intervals the nodes reported.
+    pub detected: Vec<Interval>,
+    /// Intervals the baseline called slip (kind `slip`).
+    pub baseline: Vec<Interval>,
+    /// Every sample's signals.
+    pub trace: Trace,
+}
+
+/// One wheel's signals, one entry per millisecond.
+#[derive(Debug, Clone, Default)]
+pub struct WheelTrace {
+    /// Raw ADC current, A.
+    pub raw_current_a: Vec<f32>,
+    /// Filtered current, A.
+    pub current_a: Vec<f32>,
+    /// Filtered wheel speed, m/s.
+    pub speed_mps: Vec<f32>,
+    /// Commanded reference, m/s.
+    pub ref_mps: Vec<f32>,
+    /// Reference after traction control, m/s.
+    pub ref_eff_mps: Vec<f32>,
+    /// Current derivative, A/s.
+    pub di_a_per_s: Vec<f32>,
+    /// Speed derivative, m/s^2.
+    pub dv_mps2: Vec<f32>,
+    /// Observer state.
+    pub state: Vec<WheelState>,
+    /// Friction index.
+    pub tcs_index: Vec<f32>,
+    /// Estimated friction coefficient.
+    pub mu_est: Vec<f32>,
+    /// Disturbance force of paper eq. 4, N.
+    pub disturbance_n: Vec<f32>,
+    /// True slip ratio.
+    pub true_slip: Vec<f32>,
+    /// True ground speed at the contact, m/s.
+    pub ground_mps: Vec<f32>,
+    /// True normal force, N.
+    pub normal_n: Vec<f32>,
+}
+
+/// The signals of a run, for plots and checks.
+#[derive(Debug, Clone, Default)]
+pub struct Trace {
+    /// Sample period, s.
+    pub dt_s: f32,
+    /// Milliseconds of each sample.
+    pub t_ms: Vec<u64>,
+    /// Per wheel, in [`Side`] order.
+    pub wheels: [WheelTrace; 2],
+    /// Chassis forward speed, m/s.
+    pub body_speed_mps: Vec<f32>,
+    /// Every event the nodes reported, with its time and wheel.
+    pub events: Vec<(u64, Side, WheelEvent)>,
+}
+
+impl Trace {
+    fn with_capacity(samples: usize, dt_s: f32) -> Self {
+        let wheel = || WheelTrace {
+            raw_current_a: Vec::with_capacity(samples),
+            current_a: Vec::with_capacity(samples),
+            speed_mps: Vec::with_capacity(samples),
+            ref_mps: Vec::with_capacity(samples),
+            ref_eff_mps: Vec::with_capacity(samples),
+            di_a_per_s: Vec::with_capacity(samples),
+            dv_mps2: Vec::with_capacity(samples),
+            state: Vec::with_capacity(samples),
+            tcs_index: Vec::with_capacity(samples),
+            mu_est: Vec::with_capacity(samples),
+            disturbance_n: Vec::with_capacity(samples),
+            true_slip: Vec::with_capacity(samples),
+            ground_mps: Vec::with_capacity(samples),
+            normal_n: Vec::with_capacity(samples),
+        };
+        Self {
+            dt_s,
+            t_ms: Vec::with_capacity(samples),
+            wheels: [wheel(), wheel()],
+            body_speed_mps: Vec::with_capacity(samples),
+            events: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, step: &LoopTick) {
+        self.t_ms.push(step.tick.t_ms);
+        self.body_speed_mps
+            .push(step.tick.truth.chassis.speed_mps as f32);
+        for side in Side::BOTH {
+            let i = side.index();
+            let out = &step.outputs[i];
+            let contact = &step.tick.truth.contacts[i];
+            let w = &mut self.wheels[i];
+            w.raw_current_a.push(step.tick.nodes[i].current_a);
+            w.current_a.push(out.current_a);
+            w.speed_mps.push(out.speed_mps);
+            w.ref_mps.push(out.ref_mps);
+            w.ref_eff_mps.push(out.command.ref_eff_mps);
+            w.di_a_per_s.push(out.di_a_per_s);
+            w.dv_mps2.push(out.dv_mps2);
+            w.state.push(out.observer.state);
+            w.tcs_index.push(out.observer.tcs_index);
+            w.mu_est.push(out.mu_est);
+            w.disturbance_n.push(out.disturbance_n);
+            w.true_slip.push(contact.slip_ratio as f32);
+            w.ground_mps.push(contact.ground_mps as f32);
+            w.normal_n.push(contact.normal_n as f32);
+            for event in out.events.iter() {
+                self.events.push((step.tick.t_ms, side, *event));
+            }
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t_ms.len()
+    }
+
+    /// Whether the trace is empty.
+    pub fn is_empty(&self) -> bool {
+        self.t_ms.is_empty()
+    }
+}
+
+/// Detected intervals from the nodes' start and end events. A blocking that
+/// turns persistent (end local, start global in one sample) stays one interval.
+#[derive(Debug, Clone, Default)]
+struct DetectionLog {
+    open: Vec<(EventKind, Side, u64)>,
+    done: Vec<Interval>,
+}
+
+impl DetectionLog {
+    fn record(&mut self, t_ms: u64, side: Side, event: &WheelEvent) {
+        let key = |(k, s, _): &(EventKind, Side, u64)| *k == event.kind && *s == side;
+        match event.phase {
+            Phase::Start => {
+                if let Some(reopened) = self.done.iter().rposition(|i| {
+                    i.kind == event.kind && i.wheel == Some(side) && i.end_ms == t_ms
+                }) {
+                    let interval = self.done.remove(reopened);
+                    self.open.push((event.kind, side, interval.start_ms));
+                } else if !self.open.iter().any(key) {
+                    self.open.push((event.kind, side, t_ms));
+                }
+            }
+            Phase::End => {
+                if let Some(pos) = self.open.iter().position(key) {
+                    let (kind, side, start_ms) = self.open.remove(pos);
+                    self.done.push(Interval {
+                        kind,
+                        wheel: Some(side),
+                        start_ms,
+                        end_ms: t_ms,
+                    });
+                }
+            }
+        }
+    }
+
+    fn finish(mut self, end_ms: u64) -> Vec<Interval> {
+        for (kind, side, start_ms) in self.open.drain(..) {
+            self.done.push(Interval {
+                kind,
+                wheel: Some(side),
+                start_ms,
+                end_ms,
+            });
+        }
+        self.done.sort_by_key(|i| (i.start_ms, i.kind.code()));
+        self.done
+    }
+}
+
+/// Baseline slip calls of one wheel as intervals.
+#[derive(Debug, Clone)]
+struct BaselineLog {
+    side: Side,
+    open: Option<u64>,
+    done: Vec<Interval>,
+}
+
+impl BaselineLog {
+    fn new(side: Side) -> Self {
+        Self {
+            side,
+            open: None,
+            done: Vec::new(),
+        }
+    }
+
+    fn update(&mut self, t_ms: u64, slipping: bool) {
+        match (self.open, slipping) {
+            (None, true) => self.open = Some(t_ms),
+            (Some(start), false) => {
+                self.done.push(self.interval(start, t_ms));
+                self.open = None;
+            }
+            _ => {}
+        }
+    }
+
+    fn interval(&self, start_ms: u64, end_ms: u64) -> Interval {
+        Interval {
+            kind: EventKind::Slip,
+            wheel: Some(self.side),
+            start_ms,
+            end_ms,
+        }
+    }
+
+    fn finish(mut self, end_ms: u64) -> Vec<Interval> {
+        if let Some(start) = self.open.take() {
+            self.done.push(self.interval(start, end_ms));
+        }
+        self.done
+    }
+}
+
+/// Runs `scenario` in closed loop to its end.
+pub fn run_scenario(
+    scenario: &Scenario,
+    thresholds: &Thresholds,
+    seed: u64,
+) -> Result<Run, RunError> {
+    Ok(ClosedLoop::new(scenario, thresholds, seed)?.run())
+}

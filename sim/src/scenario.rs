@@ -1,0 +1,433 @@
+//! Scenario files: the robot, the surface, the world, a timed script of wheel
+//! or body references, threshold overrides and a seed, in TOML. The built-in
+//! scenarios under `sim/scenarios/` are compiled in; any other file is read
+//! the same way.
+
+use datcos_core::thresholds::Thresholds;
+use serde::Deserialize;
+
+use crate::friction::Surface;
+use crate::params::{ParamsError, RobotParams};
+use crate::world::{Side, World, WorldError};
+
+/// The built-in scenarios: one per event of the DATCOS paper's sections
+/// 4.1-4.10, the vinyl-tape experiment of the optimal-slip paper, and a
+/// two-minute `match` that chains them.
+pub const BUILTIN: &[(&str, &str)] = &[
+    (
+        "acceleration",
+        include_str!("../scenarios/acceleration.toml"),
+    ),
+    ("blocking", include_str!("../scenarios/blocking.toml")),
+    ("pushed", include_str!("../scenarios/pushed.toml")),
+    ("reversal", include_str!("../scenarios/reversal.toml")),
+    ("braking", include_str!("../scenarios/braking.toml")),
+    (
+        "lateral_collision",
+        include_str!("../scenarios/lateral_collision.toml"),
+    ),
+    (
+        "collision_landmark",
+        include_str!("../scenarios/collision_landmark.toml"),
+    ),
+    (
+        "collision_robot",
+        include_str!("../scenarios/collision_robot.toml"),
+    ),
+    (
+        "wheel_lifted",
+        include_str!("../scenarios/wheel_lifted.toml"),
+    ),
+    (
+        "line_crossing",
+        include_str!("../scenarios/line_crossing.toml"),
+    ),
+    (
+        "uneven_ground",
+        include_str!("../scenarios/uneven_ground.toml"),
+    ),
+    (
+        "wheel_characteristics",
+        include_str!("../scenarios/wheel_characteristics.toml"),
+    ),
+    ("vinyl_tape", include_str!("../scenarios/vinyl_tape.toml")),
+    ("match", include_str!("../scenarios/match.toml")),
+];
+
+/// A scenario could not be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    /// Not valid TOML, or a field of the wrong name or type.
+    #[error("{0}")]
+    Syntax(String),
+    /// A field with an impossible value.
+    #[error("{field}: {reason}")]
+    Invalid {
+        /// Dotted path of the field.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// No built-in scenario of that name.
+    #[error("no built-in scenario named '{0}' (try one of: {names})", names = builtin_names().join(", "))]
+    Unknown(String),
+}
+
+impl ScenarioError {
+    fn invalid(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self::Invalid {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+impl From<WorldError> for ScenarioError {
+    fn from(e: WorldError) -> Self {
+        Self::invalid(format!("world.{}", e.field), e.reason)
+    }
+}
+
+impl From<ParamsError> for ScenarioError {
+    fn from(e: ParamsError) -> Self {
+        Self::invalid(format!("robot.{}", e.field), e.reason)
+    }
+}
+
+/// Speed references for the two wheels, m/s.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WheelRefs {
+    /// Left wheel, m/s.
+    pub left_mps: f64,
+    /// Right wheel, m/s.
+    pub right_mps: f64,
+}
+
+/// A body motion command.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyRef {
+    /// Forward speed, m/s.
+    pub speed_mps: f64,
+    /// Yaw rate, rad/s (positive turns left).
+    #[serde(default)]
+    pub yaw_rate_rad_s: f64,
+}
+
+/// One step of the script: from `at_s` on, these references hold.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScriptStep {
+    /// When the step begins, s.
+    pub at_s: f64,
+    /// Body command, turned into wheel references by the kinematics.
+    #[serde(default)]
+    pub body: Option<BodyRef>,
+    /// Wheel references directly.
+    #[serde(default)]
+    pub wheels: Option<WheelRefs>,
+    /// Time to ramp from the previous references, s (0: a step).
+    #[serde(default)]
+    pub ramp_s: f64,
+    /// Where the movable mass goes, m left of the centre line.
+    #[serde(default)]
+    pub movable_mass_left_m: Option<f64>,
+}
+
+/// A whole scenario, as read from TOML.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name.
+    pub name: String,
+    /// What it shows.
+    #[serde(default)]
+    pub description: String,
+    /// The paper section it reproduces.
+    #[serde(default)]
+    pub paper: String,
+    /// Length, s.
+    pub duration_s: f64,
+    /// Noise seed.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// The field's surface.
+    #[serde(default)]
+    pub surface: Surface,
+    /// Robot parameters (any subset; the rest default).
+    #[serde(default)]
+    pub robot: RobotParams,
+    /// Obstacles, patches, lifts and pushes.
+    #[serde(default)]
+    pub world: World,
+    /// Timed references.
+    #[serde(default)]
+    pub script: Vec<ScriptStep>,
+    /// Overrides of the default thresholds, section by section.
+    #[serde(default)]
+    pub thresholds: Option<toml::Table>,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// Names of the built-in scenarios.
+pub fn builtin_names() -> Vec<&'static str> {
+    BUILTIN.iter().map(|(name, _)| *name).collect()
+}
+
+/// A built-in scenario by name.
+pub fn builtin(name: &str) -> Result<Scenario, ScenarioError> {
+    let (_, text) = BUILTIN
+        .iter()
+        .find(|(n, _)| *n == name)
+        .ok_or_else(|| ScenarioError::Unknown(name.to_owned()))?;
+    Scenario::from_toml(text)
+}
+
+/// Every built-in scenario, in order.
+pub fn all_builtin() -> Result<Vec<Scenario>, ScenarioError> {
+    BUILTIN
+        .iter()
+        .map(|(_, text)| Scenario::from_toml(text))
+        .collect()
+}
+
+fn merge(base: &mut serde_json::Value, overrides: serde_json::Value) {
+    match (base, overrides) {
+        (serde_json::Value::Object(base), serde_json::Value::Object(overrides)) => {
+            for (key, value) in overrides {
+                match base.get_mut(&key) {
+                    Some(slot) => merge(slot, value),
+                    None => {
+                        base.insert(key, value);
+                    }
+                }
+            }
+        }
+        (slot, value) => *slot = value,
+    }
+}
+
+impl Scenario {
+    /// Reads and validates a scenario.
+    pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
+        let scenario: Self =
+            toml::from_str(text).map_err(|e| ScenarioError::Syntax(e.to_string()))?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Checks everything once.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
+            return Err(ScenarioError::invalid(
+                "duration_s",
+                "must be in (0, 3600] s",
+            ));
+        }
+        self.surface
+            .curve()
+            .validate()
+            .map_err(|reason| ScenarioError::invalid("surface", reason))?;
+        self.robot.validate()?;
+        self.world.validate()?;
+        let mut last = 0.0;
+        for (i, step) in self.script.iter().enumerate() {
+            let field = format!("script[{i}]");
+            if !(step.at_s.is_finite() && step.at_s >= last) {
+                return Err(ScenarioError::invalid(
+                    format!("{field}.at_s"),
+                    "steps must be in time order, from 0",
+                ));
+            }
+            last = step.at_s;
+            if step.body.is_some() == step.wheels.is_some() {
+                return Err(ScenarioError::invalid(
+                    field,
+                    "needs exactly one of body or wheels",
+                ));
+            }
+            if !(step.ramp_s.is_finite() && step.ramp_s >= 0.0) {
+                return Err(ScenarioError::invalid(
+                    format!("{field}.ramp_s"),
+                    "must be 0 or more",
+                ));
+            }
+        }
+        self.thresholds()?;
+        Ok(())
+    }
+
+    /// The default thresholds with this scenario's overrides, validated.
+    pub fn thresholds(&self) -> Result<Thresholds, ScenarioError> {
+        let Some(overrides) = &self.thresholds else {
+            return Ok(Thresholds::default());
+        };
+        let mut value = serde_json::to_value(Thresholds::default())
+            .map_err(|e| ScenarioError::invalid("thresholds", e.to_string()))?;
+        let overrides = serde_json::to_value(overrides)
+            .map_err(|e| ScenarioError::invalid("thresholds", e.to_string()))?;
+        merge(&mut value, overrides);
+        Thresholds::from_json(&value.to_string())
+            .map_err(|e| ScenarioError::invalid(format!("thresholds.{}", e.field), e.reason))
+    }
+
+    /// This scenario on another base surface.
+    #[must_use]
+    pub fn on_surface(mut self, surface: Surface) -> Self {
+        self.surface = surface;
+        self
+    }
+
+    /// Wheel references at `t_s`, m/s.
+    pub fn references(&self, t_s: f64) -> [f64; 2] {
+        let track = self.robot.chassis.track_width_m;
+        let refs_of = |step: &ScriptStep| -> [f64; 2] {
+            match (step.body, step.wheels) {
+                (Some(body), _) => {
+                    let turn = body.yaw_rate_rad_s * track / 2.0;
+                    [body.speed_mps - turn, body.speed_mps + turn]
+                }
+                (None, Some(w)) => [w.left_mps, w.right_mps],
+                (None, None) => [0.0, 0.0],
+            }
+        };
+        let begun = self.script.iter().take_while(|s| s.at_s <= t_s).count();
+        let mut current = [0.0, 0.0];
+        for (i, step) in self.script[..begun].iter().enumerate() {
+            // A step's ramp runs until the next step begins.
+            let until_s = self.script[..begun]
+                .get(i + 1)
+                .map_or(t_s, |next| next.at_s);
+            let previous = current;
+            let target = refs_of(step);
+            let progress = if step.ramp_s > 0.0 {
+                ((until_s - step.at_s) / step.ramp_s).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            current = [
+                previous[0] + (target[0] - previous[0]) * progress,
+                previous[1] + (target[1] - previous[1]) * progress,
+            ];
+        }
+        current
+    }
+
+    /// Where the script puts the movable mass at `t_s`, if it moves it.
+    pub fn movable_mass_left_m(&self, t_s: f64) -> Option<f64> {
+        self.script
+            .iter()
+            .take_while(|s| s.at_s <= t_s)
+            .filter_map(|s| s.movable_mass_left_m)
+            .last()
+    }
+
+    /// A wheel's reference at `t_s`, m/s.
+    pub fn reference(&self, side: Side, t_s: f64) -> f64 {
+        self.references(t_s)[side.index()]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_parses_and_validates() {
+        let all = all_builtin().expect("built-ins are valid");
+        assert_eq!(all.len(), BUILTIN.len());
+        for (scenario, (name, _)) in all.iter().zip(BUILTIN) {
+            assert_eq!(&scenario.name, name);
+        }
+        let matched = builtin("match").expect("match exists");
+        assert!((100.0..=150.0).contains(&matched.duration_s));
+    }
+
+    #[test]
+    fn script_steps_and_ramps() {
+        let s = Scenario::from_toml(
+            r#"
+            name = "t"
+            duration_s = 3.0
+            [[script]]
+            at_s = 0.5
+            body = { speed_mps = 1.0 }
+            [[script]]
+            at_s = 1.0
+            wheels = { left_mps = 2.0, right_mps = 0.0 }
+            ramp_s = 1.0
+            "#,
+        )
+        .expect("valid");
+        assert_eq!(s.references(0.2), [0.0, 0.0]);
+        assert_eq!(s.references(0.7), [1.0, 1.0]);
+        let mid = s.references(1.5);
+        assert!((mid[0] - 1.5).abs() < 1e-9 && (mid[1] - 0.5).abs() < 1e-9);
+        assert_eq!(s.references(2.5), [2.0, 0.0]);
+    }
+
+    #[test]
+    fn turning_splits_the_body_command() {
+        let s = Scenario::from_toml(
+            r#"
+            name = "t"
+            duration_s = 1.0
+            [[script]]
+            at_s = 0.0
+            body = { speed_mps = 1.0, yaw_rate_rad_s = 1.0 }
+            "#,
+        )
+        .expect("valid");
+        let [left, right] = s.references(0.5);
+        assert!((left - 0.8).abs() < 1e-9 && (right - 1.2).abs() < 1e-9);
+    }
+
+    #[test]
+    fn threshold_overrides_merge_and_are_validated() {
+        let s = Scenario::from_toml(
+            r#"
+            name = "t"
+            duration_s = 1.0
+            [thresholds.traction]
+            enabled = 0.0
+            "#,
+        )
+        .expect("valid");
+        let t = s.thresholds().expect("valid");
+        assert_eq!(t.traction.enabled, 0.0);
+        assert_eq!(t.events, Thresholds::default().events);
+        let err = Scenario::from_toml(
+            r#"
+            name = "t"
+            duration_s = 1.0
+            [thresholds.events]
+            blocking_current_a = -3.0
+            "#,
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("thresholds.events.blocking_current_a"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn bad_files_say_what_is_wrong() {
+        let err = Scenario::from_toml("name = \"t\"\nduration_s = 1.0\nspeed = 3\n").unwrap_err();
+        assert!(err.to_string().contains("speed"), "{err}");
+        let err = Scenario::from_toml("name = \"t\"\nduration_s = -1.0\n").unwrap_err();
+        assert!(err.to_string().contains("duration_s"), "{err}");
+        let err = Scenario::from_toml("name = \"t\"\nduration_s = 1.0\n[[script]]\nat_s = 0.0\n")
+            .unwrap_err();
+        assert!(err.to_string().contains("script[0]"), "{err}");
+        let err =
+            Scenario::from_toml("name = \"t\"\nduration_s = 1.0\nsurface = \"ice\"\n").unwrap_err();
+        assert!(err.to_string().contains("surface"), "{err}");
+        assert!(matches!(builtin("nope"), Err(ScenarioError::Unknown(_))));
+    }
+}

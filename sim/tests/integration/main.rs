@@ -1,0 +1,108 @@
+//! datcos-sim end to end: determinism per seed, every built-in scenario
+//! producing the events it stands for, and the evaluation's figures.
+
+use datcos_core::events::EventKind;
+use datcos_sim::closed_loop::run_scenario;
+use datcos_sim::eval::traction::{Experiment, run_experiment};
+use datcos_sim::scenario::{Scenario, builtin};
+
+fn run(scenario: &Scenario, seed: u64) -> datcos_sim::closed_loop::Run {
+    let thresholds = scenario.thresholds().expect("valid thresholds");
+    run_scenario(scenario, &thresholds, seed).expect("runs")
+}
+
+#[test]
+fn same_seed_same_run_other_seed_other_noise() {
+    let scenario = builtin("braking").expect("exists");
+    let a = run(&scenario, 7);
+    let b = run(&scenario, 7);
+    let c = run(&scenario, 8);
+    assert_eq!(
+        a.trace.wheels[0].raw_current_a,
+        b.trace.wheels[0].raw_current_a
+    );
+    assert_eq!(a.trace.wheels[1].speed_mps, b.trace.wheels[1].speed_mps);
+    assert_eq!(a.truth, b.truth);
+    assert_eq!(a.detected, b.detected);
+    assert_ne!(
+        a.trace.wheels[0].raw_current_a,
+        c.trace.wheels[0].raw_current_a
+    );
+}
+
+#[test]
+fn every_builtin_scenario_produces_its_true_events() {
+    let expected: &[(&str, &[EventKind])] = &[
+        ("acceleration", &[EventKind::Slip]),
+        ("blocking", &[EventKind::Blocking]),
+        ("pushed", &[EventKind::Pushed]),
+        ("reversal", &[EventKind::Reversal]),
+        ("braking", &[EventKind::BrakingSlip]),
+        ("lateral_collision", &[EventKind::LateralCollision]),
+        ("collision_landmark", &[EventKind::CollisionLandmark]),
+        ("collision_robot", &[EventKind::CollisionRobot]),
+        ("wheel_lifted", &[EventKind::WheelLifted]),
+        ("line_crossing", &[EventKind::LineCrossing]),
+        ("uneven_ground", &[EventKind::UnevenGround]),
+        ("wheel_characteristics", &[EventKind::BrakingSlip]),
+        ("vinyl_tape", &[EventKind::Slip]),
+        (
+            "match",
+            &[
+                EventKind::Reversal,
+                EventKind::Pushed,
+                EventKind::LateralCollision,
+                EventKind::WheelLifted,
+                EventKind::CollisionLandmark,
+                EventKind::UnevenGround,
+            ],
+        ),
+    ];
+    for (name, kinds) in expected {
+        let scenario = builtin(name).expect("exists");
+        let truth = run(&scenario, 1).truth;
+        for kind in *kinds {
+            assert!(
+                truth.iter().any(|t| t.kind == *kind),
+                "{name} has no true {}: {truth:?}",
+                kind.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn a_lifted_wheel_loses_its_load_and_the_other_keeps_it() {
+    let scenario = builtin("wheel_lifted").expect("exists");
+    let run = run(&scenario, 1);
+    let at = |ms: usize| {
+        (
+            run.trace.wheels[0].normal_n[ms],
+            run.trace.wheels[1].normal_n[ms],
+        )
+    };
+    let (left, right) = at(1800);
+    assert!(left < 1.0, "left wheel still carries {left} N");
+    assert!(right > 50.0, "right wheel carries only {right} N");
+    let lifted = run
+        .truth
+        .iter()
+        .find(|t| t.kind == EventKind::WheelLifted)
+        .expect("a true lift");
+    assert!(
+        lifted.start_ms >= 1450 && lifted.end_ms <= 2300,
+        "{lifted:?}"
+    );
+}
+
+#[test]
+fn traction_control_lowers_the_slip_on_the_way_to_two_metres_per_second() {
+    let scenario = builtin("acceleration").expect("exists");
+    let on = run_experiment(Experiment::Acceleration, &scenario, true, 1).expect("runs");
+    let off = run_experiment(Experiment::Acceleration, &scenario, false, 1).expect("runs");
+    let (on, off) = (
+        on.accel_mean_slip.expect("reaches 2 m/s"),
+        off.accel_mean_slip.expect("reaches 2 m/s"),
+    );
+    assert!(on < off, "mean slip with control {on}, without {off}");
+}
