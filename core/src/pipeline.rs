@@ -235,6 +235,7 @@ impl WheelPipeline {
                 command_mps: ref_mps,
                 speed_mps,
                 current_a,
+                contact_force_n,
                 adherent: observer.tcs_index < t.events.slip_index_off,
                 active,
                 events: &events,

@@ -205,10 +205,6 @@ thresholds! {
         blocking_min_ms = 60.0 in 0.0 ..= 10_000.0;
         /// Time in ms after which blocking is persistent and goes to the robot level.
         blocking_global_ms = 500.0 in 0.0 ..= 60_000.0;
-        /// Speed in m/s above the reference, along the motion, that a pushed wheel shows.
-        pushed_speed_margin_mps = 0.25 in 0.0 ..= 10.0;
-        /// Driving current in A below which an over-speed wheel is being pushed.
-        pushed_current_a = 1.5 in -500.0 ..= 500.0;
         /// Disturbance force in N along the motion at steady speed that marks a push (the speed loop brakes against it).
         pushed_force_n = 40.0 in 0.0 ..= 10_000.0;
         /// Time in ms both pushed conditions must hold.
@@ -218,7 +214,7 @@ thresholds! {
         /// Wheel acceleration in m/s^2 that proves the wheel is driven while lifted.
         lifted_accel_mps2 = 1.5 in 0.0 ..= 1000.0;
         /// Time in ms the lifted conditions must hold.
-        lifted_min_ms = 8.0 in 0.0 ..= 10_000.0;
+        lifted_min_ms = 30.0 in 0.0 ..= 10_000.0;
         /// Contact friction coefficient that proves the wheel touches ground again.
         lifted_contact_mu = 0.2 in 0.0 ..= 10.0;
         /// Deceleration in m/s^2, not asked for by the reference, that marks an impact.
@@ -229,8 +225,8 @@ thresholds! {
         landmark_speed_mps = 0.12 in 0.0 ..= 10.0;
         /// Current magnitude in A that a wheel held at a landmark keeps.
         landmark_current_a = 6.0 in 0.0 ..= 500.0;
-        /// Change of the contact force in N within the lateral window that marks a lateral hit.
-        lateral_force_step_n = 45.0 in 0.0 ..= 10_000.0;
+        /// Change of the disturbance force in N within the lateral window that marks a lateral hit.
+        lateral_force_step_n = 70.0 in 0.0 ..= 10_000.0;
         /// Window in ms over which the lateral force step is measured.
         lateral_window_ms = 20.0 in 1.0 ..= 1000.0;
         /// Longest lateral collision in ms before it is ended.
@@ -239,8 +235,8 @@ thresholds! {
         reversal_min_delta_mps = 0.8 in 0.0 ..= 20.0;
         /// Speed error in m/s within which a reversed wheel has regained traction.
         reversal_tolerance_mps = 0.15 in 0.0 ..= 10.0;
-        /// Standard deviation in N of the contact force at constant reference that marks uneven ground.
-        uneven_force_std_n = 14.0 in 0.0 ..= 10_000.0;
+        /// Standard deviation in N of the disturbance force at constant reference that marks uneven ground.
+        uneven_force_std_n = 9.0 in 0.0 ..= 10_000.0;
         /// Time constant in ms of the uneven-ground variance.
         uneven_window_ms = 120.0 in 1.0 ..= 10_000.0;
         /// Minimum wheel speed in m/s below which uneven ground is not judged.
@@ -259,8 +255,8 @@ thresholds! {
         /// Current limit in A while the wheel is blocked.
         blocking_current_limit_a = 9.0 in 0.0 ..= 500.0;
         /// Share of the slip-onset current kept while a slip lasts (torque reduction).
-        slip_current_share = 0.6 in 0.0 ..= 1.0;
-        /// Rate in m/s^2 at which the reduced reference ramps back after a slip.
+        slip_current_share = 0.85 in 0.0 ..= 1.0;
+        /// Lowest rate in m/s^2 at which the reduced reference ramps back after a slip (the ramp otherwise follows the grip the slip revealed).
         recovery_ramp_mps2 = 3.0 in 0.01 ..= 1000.0;
         /// Time in ms the motor of a lifted wheel stays stopped before it probes again.
         lifted_stop_ms = 300.0 in 0.0 ..= 60_000.0;

@@ -14,6 +14,12 @@ use crate::thresholds::TractionGains;
 
 /// Time in ms a stopped lifted wheel is driven again to probe for ground.
 const LIFTED_PROBE_MS: f32 = 100.0;
+/// Share of the ramp the ground proved it carries at a traction loss that
+/// the reference uses after it.
+const GRIP_RAMP_SHARE: f32 = 1.0;
+/// Time constant in s with which the grip-limited ramp relaxes back to the
+/// acceleration limit, so the next manoeuvre may find more grip.
+const GRIP_RELAX_S: f32 = 1.0;
 
 /// What the traction controller commands this sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -87,6 +93,7 @@ pub struct TractionController {
     integral_a: f32,
     adherent_speed_mps: f32,
     slip_current_cap_a: Option<f32>,
+    grip_ramp_mps2: Option<f32>,
     lifted_ms: f32,
     accel_limit: AdaptiveAccelLimit,
 }
@@ -100,6 +107,8 @@ pub struct TractionInput<'a> {
     pub speed_mps: f32,
     /// Filtered motor current, A.
     pub current_a: f32,
+    /// Estimated force between wheel and ground, N.
+    pub contact_force_n: f32,
     /// Whether the observer currently sees full adherence.
     pub adherent: bool,
     /// Kinds active after this sample's detection.
@@ -116,6 +125,7 @@ impl TractionController {
             integral_a: 0.0,
             adherent_speed_mps: 0.0,
             slip_current_cap_a: None,
+            grip_ramp_mps2: None,
             lifted_ms: 0.0,
             accel_limit: AdaptiveAccelLimit::new(gains),
         }
@@ -136,7 +146,7 @@ impl TractionController {
             .filter(|e| e.kind.is_traction_loss() && e.phase == Phase::Start)
         {
             slips += 1;
-            self.on_traction_loss(event.kind, input.current_a, gains.slip_current_share);
+            self.on_traction_loss(event.kind, input, gains, wheel);
         }
         if !input.active.traction_lost() {
             self.slip_current_cap_a = None;
@@ -146,12 +156,20 @@ impl TractionController {
         }
         let accel_limit = self.accel_limit.step(slips, gains, dt_s);
         let enabled = gains.enabled >= 0.5;
+        if let Some(grip) = self.grip_ramp_mps2.as_mut()
+            && !input.active.traction_lost()
+        {
+            *grip *= (dt_s / GRIP_RELAX_S).exp();
+            if *grip >= accel_limit {
+                self.grip_ramp_mps2 = None;
+            }
+        }
 
-        let ramp = if input.active.traction_lost() {
-            gains.recovery_ramp_mps2
-        } else {
-            accel_limit
-        };
+        // After a traction loss the reference ramps no faster than the
+        // ground just proved it carries.
+        let ramp = self
+            .grip_ramp_mps2
+            .map_or(accel_limit, |grip| grip.min(accel_limit));
         self.ref_eff_mps = if enabled {
             let max_step = ramp * dt_s;
             self.ref_eff_mps + (input.command_mps - self.ref_eff_mps).clamp(-max_step, max_step)
@@ -212,8 +230,16 @@ impl TractionController {
 
     /// Reference reduction at the start of a traction loss: back to the speed
     /// the wheel had while it still gripped (about the ground speed), so an
-    /// accelerating wheel slows and a locking wheel spins up again.
-    fn on_traction_loss(&mut self, kind: EventKind, current_a: f32, current_share: f32) {
+    /// accelerating wheel slows and a locking wheel spins up again. The
+    /// contact force at the loss is the most the ground carries: the ramp
+    /// from here on keeps below what that force can accelerate.
+    fn on_traction_loss(
+        &mut self,
+        kind: EventKind,
+        input: &TractionInput<'_>,
+        gains: &TractionGains,
+        wheel: &WheelConfig,
+    ) {
         let ground = self.adherent_speed_mps;
         self.ref_eff_mps = match kind {
             EventKind::BrakingSlip => {
@@ -233,7 +259,15 @@ impl TractionController {
                 }
             }
         };
-        self.slip_current_cap_a = Some((current_a.abs() * current_share).max(f32::EPSILON));
+        let carried = input.contact_force_n.abs() / wheel.driven_mass_kg.max(f32::EPSILON);
+        let grip = if carried.is_finite() {
+            (GRIP_RAMP_SHARE * carried).max(gains.recovery_ramp_mps2)
+        } else {
+            gains.recovery_ramp_mps2
+        };
+        self.grip_ramp_mps2 = Some(self.grip_ramp_mps2.map_or(grip, |g| g.min(grip)));
+        self.slip_current_cap_a =
+            Some((input.current_a.abs() * gains.slip_current_share).max(f32::EPSILON));
         self.integral_a *= 0.5;
     }
 
@@ -275,6 +309,7 @@ mod tests {
             command_mps: command,
             speed_mps: speed,
             current_a: 10.0,
+            contact_force_n: 20.0,
             adherent: true,
             active,
             events,

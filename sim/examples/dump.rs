@@ -18,7 +18,11 @@ fn main() {
     } else {
         builtin(name).unwrap()
     };
-    let run = run_scenario(&scenario, &scenario.thresholds().unwrap(), 1).unwrap();
+    let mut thresholds = scenario.thresholds().unwrap();
+    if std::env::var_os("TC_OFF").is_some() {
+        thresholds.traction.enabled = 0.0;
+    }
+    let run = run_scenario(&scenario, &thresholds, 1).unwrap();
     let t = &run.trace;
     println!("t_ms side ref refeff speed ground raw_i i di dv state idx mu slip N body fd");
     for k in (0..t.len()).step_by(every) {

@@ -1,4 +1,5 @@
-//! Scores built-in scenarios for one seed on carpet and prints what went wrong.
+//! Scores built-in scenarios for one seed and prints each miss and false
+//! alarm with the true events around it: the tuning aid for the detectors.
 #![allow(
     clippy::print_stdout,
     clippy::unwrap_used,
@@ -6,17 +7,34 @@
     missing_docs
 )]
 use datcos_sim::closed_loop::run_scenario;
-use datcos_sim::eval::matching::score_run;
+use datcos_sim::eval::matching::{EARLY_MS, LATE_MS, score_run};
+use datcos_sim::friction::{Surface, SurfacePreset};
 use datcos_sim::scenario::{all_builtin, builtin};
+use datcos_sim::truth::Interval;
+
+fn near(a: &Interval, b: &Interval) -> bool {
+    a.start_ms < b.end_ms + 300 && b.start_ms < a.end_ms + 300
+}
+
+fn hit(t: &Interval, d: &Interval) -> bool {
+    t.kind == d.kind
+        && (t.wheel.is_none() || t.wheel == d.wheel)
+        && d.start_ms + EARLY_MS >= t.start_ms
+        && d.start_ms <= t.end_ms + LATE_MS
+}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let seed: u64 = args.get(2).map_or(1, |s| s.parse().unwrap());
+    let grass = args.get(3).is_some_and(|s| s == "grass");
     let scenarios = match args.get(1).map(String::as_str) {
         None | Some("all") => all_builtin().unwrap(),
         Some(name) => vec![builtin(name).unwrap()],
     };
-    for s in scenarios {
+    for mut s in scenarios {
+        if grass && s.surface == Surface::default() {
+            s.surface = Surface::Preset(SurfacePreset::ArtificialGrass);
+        }
         let run = run_scenario(&s, &s.thresholds().unwrap(), seed).unwrap();
         let score = score_run(
             &run.truth,
@@ -28,27 +46,41 @@ fn main() {
         for (kind, c) in &score.pipeline.kinds {
             if c.required + c.true_detections + c.false_detections > 0 {
                 line += &format!(
-                    " {}:{}/{} +{} -{}",
+                    " {}:{}/{} -{}",
                     kind.name(),
                     c.found,
                     c.required,
-                    c.true_detections,
                     c.false_detections
                 );
             }
         }
-        println!("{line} | fa {}", score.pipeline.normal_false_alarms);
-        if args.len() > 3 {
-            for i in &run.truth {
+        println!("{line}");
+        for d in &run.detected {
+            if !run.truth.iter().any(|t| hit(t, d)) {
+                let around: Vec<String> = run
+                    .truth
+                    .iter()
+                    .filter(|t| near(t, d))
+                    .map(|t| format!("{}@{}-{}", t.kind.name(), t.start_ms, t.end_ms))
+                    .collect();
                 println!(
-                    "   T {:?} {:?} {}-{}",
-                    i.kind, i.wheel, i.start_ms, i.end_ms
+                    "   FP {} {:?} {}-{} near [{}]",
+                    d.kind.name(),
+                    d.wheel,
+                    d.start_ms,
+                    d.end_ms,
+                    around.join(" ")
                 );
             }
-            for i in &run.detected {
+        }
+        for t in &run.truth {
+            if !run.detected.iter().any(|d| hit(t, d)) {
                 println!(
-                    "   D {:?} {:?} {}-{}",
-                    i.kind, i.wheel, i.start_ms, i.end_ms
+                    "   FN {} {:?} {}-{}",
+                    t.kind.name(),
+                    t.wheel,
+                    t.start_ms,
+                    t.end_ms
                 );
             }
         }

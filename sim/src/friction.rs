@@ -4,12 +4,16 @@
 //!
 //! Carpet, artificial grass, the field-line strips and vinyl tape have no
 //! published curves. The presets are assumptions, solved so that each curve
-//! has its peak and its full-slide value where the comments say:
+//! has its peak and its full-slide value where the table says. The sliding
+//! values are low on purpose: the DATCOS paper (sec. 4.5) reports 600 ms to
+//! stop without traction control on the field's low adherence; with these
+//! curves locked wheels stop the simulated robot from 1.2 m/s in about 0.4 s.
+//!
 //!
 //! | preset | peak mu | at lambda | mu at lambda 1 |
 //! |---|---|---|---|
-//! | `carpet` | 1.10 | 0.20 | 0.70 |
-//! | `artificial_grass` | 0.75 | 0.40 | 0.65 |
+//! | `carpet` | 1.10 | 0.20 | 0.40 |
+//! | `artificial_grass` | 0.75 | 0.40 | 0.45 |
 //! | `line_marking` | 0.45 | 0.08 | 0.30 |
 //! | `vinyl_tape` | 0.35 | 0.10 | 0.22 |
 
@@ -133,8 +137,8 @@ impl SurfacePreset {
     /// The preset's curve.
     pub fn curve(self) -> Burckhardt {
         let (c1, c2, c3) = match self {
-            Self::Carpet => (1.236, 18.85, 0.537),
-            Self::ArtificialGrass => (0.854, 9.10, 0.204),
+            Self::Carpet => (1.3515, 15.45, 0.9501),
+            Self::ArtificialGrass => (1.162, 5.5, 0.7082),
             Self::LineMarking => (0.466, 65.1, 0.166),
             Self::VinylTape => (0.368, 47.8, 0.148),
             Self::DryAsphalt => (1.2801, 23.99, 0.52),
@@ -193,8 +197,8 @@ mod tests {
     #[test]
     fn presets_peak_where_documented() {
         let cases = [
-            (SurfacePreset::Carpet, 1.10, 0.20, 0.70),
-            (SurfacePreset::ArtificialGrass, 0.75, 0.40, 0.65),
+            (SurfacePreset::Carpet, 1.10, 0.20, 0.40),
+            (SurfacePreset::ArtificialGrass, 0.75, 0.40, 0.45),
             (SurfacePreset::LineMarking, 0.45, 0.08, 0.30),
             (SurfacePreset::VinylTape, 0.35, 0.10, 0.22),
         ];

@@ -217,6 +217,7 @@ impl Plant {
         let (sin, cos) = self.chassis.heading_rad.sin_cos();
 
         let mut wheel_forces = [0.0; 2];
+        let mut bump_forces = [0.0; 2];
         for side in Side::BOTH {
             let i = side.index();
             let lateral = if side == Side::Left {
@@ -226,8 +227,10 @@ impl Plant {
             };
             let contact_x = self.chassis.x_m - sin * lateral;
             let ground_mps = self.chassis.speed_mps - self.chassis.yaw_rate_rad_s * lateral;
-            let (bump, on_uneven) = world.unevenness(side, contact_x);
+            let (bump, slope, on_uneven) = world.unevenness(side, contact_x);
             let normal_n = loads[i] * world.load_share(side, t_s) * bump;
+            // The tilted normal force of a slope acts on the axle along the path.
+            bump_forces[i] = -normal_n * slope * cos;
             let (surface, on_line) = world.surface_at(&self.base_surface, side, contact_x, t_s);
             let curve = surface.curve();
 
@@ -281,11 +284,13 @@ impl Plant {
             * c.mass_kg
             * GRAVITY
             * (self.chassis.speed_mps / ROLLING_REGULARISATION_MPS).tanh();
-        let forward_n = wheel_forces[0] + wheel_forces[1] + push_n + wall_fx + robot_fx - rolling;
-        let yaw_nm = (wheel_forces[1] - wheel_forces[0]) * half_track
-            + side_moment_nm
-            + wall_moment
-            + robot_moment;
+        let ground_n = [
+            wheel_forces[0] + bump_forces[0],
+            wheel_forces[1] + bump_forces[1],
+        ];
+        let forward_n = ground_n[0] + ground_n[1] + push_n + wall_fx + robot_fx - rolling;
+        let yaw_nm =
+            (ground_n[1] - ground_n[0]) * half_track + side_moment_nm + wall_moment + robot_moment;
 
         let accel = forward_n / c.mass_kg;
         let ch = &mut self.chassis;

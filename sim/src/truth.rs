@@ -26,15 +26,18 @@ use crate::simulation::PhysicsTruth;
 use crate::world::Side;
 
 /// Slip starts when the slip ratio exceeds this multiple of the peak slip.
-pub const SLIP_ON_PEAK_FACTOR: f64 = 1.15;
-/// Slip ends below the peak slip.
-pub const SLIP_OFF_PEAK_FACTOR: f64 = 1.0;
+pub const SLIP_ON_PEAK_FACTOR: f64 = 1.0;
+/// Slip ends below this multiple of the peak slip.
+pub const SLIP_OFF_PEAK_FACTOR: f64 = 0.85;
 /// A slip shorter than this is not an event, ms.
 pub const SLIP_MIN_MS: u64 = 3;
 /// Slip cycles closer than this are one event, ms (paper 4.1's cycles).
 pub const SLIP_MERGE_MS: u64 = 40;
 /// A slip this soon after leaving a line still counts as the line's, ms.
 pub const LINE_TAIL_MS: u64 = 30;
+/// Slips count only above this wheel or ground speed, m/s: at a crawl the
+/// slip ratio of a few mm/s means nothing.
+pub const SLIP_MIN_SPEED_MPS: f64 = 0.15;
 /// A wheel carrying less than this share of its static load is lifted.
 pub const LIFTED_LOAD_SHARE: f64 = 0.05;
 /// Uneven ground counts from this wheel speed, m/s.
@@ -302,7 +305,9 @@ impl Labeller {
         }
 
         let lambda = contact.slip_ratio.abs();
+        let moving = contact.wheel_mps.abs().max(contact.ground_mps.abs()) >= SLIP_MIN_SPEED_MPS;
         memory.slipping = !lifted
+            && moving
             && if memory.slipping {
                 lambda > SLIP_OFF_PEAK_FACTOR * contact.peak_slip
             } else {

@@ -200,6 +200,9 @@ pub struct Uneven {
     /// Peak load change, share of the wheel's load.
     #[serde(default = "default_uneven_amplitude")]
     pub amplitude: f64,
+    /// Bump height, m: the slopes push back on the wheel going up and forward going down.
+    #[serde(default = "default_uneven_height_m")]
+    pub height_m: f64,
     /// Bump spacing, m.
     #[serde(default = "default_uneven_wavelength_m")]
     pub wavelength_m: f64,
@@ -225,6 +228,9 @@ fn default_still_robot_resistance() -> f64 {
 }
 fn default_uneven_amplitude() -> f64 {
     0.45
+}
+fn default_uneven_height_m() -> f64 {
+    0.003
 }
 fn default_uneven_wavelength_m() -> f64 {
     0.07
@@ -342,6 +348,12 @@ impl World {
         for (i, uneven) in self.uneven.iter().enumerate() {
             check_band(&format!("uneven[{i}].x_m"), uneven.x_m)?;
             check_positive(&format!("uneven[{i}].wavelength_m"), uneven.wavelength_m)?;
+            if !(uneven.height_m.is_finite() && (0.0..=0.05).contains(&uneven.height_m)) {
+                return Err(WorldError::new(
+                    format!("uneven[{i}].height_m"),
+                    "must be 0 to 0.05 m",
+                ));
+            }
             if !(0.0..=1.0).contains(&uneven.amplitude) {
                 return Err(WorldError::new(
                     format!("uneven[{i}].amplitude"),
@@ -408,17 +420,20 @@ impl World {
             .map_or((*base, false), |p| (p.surface, p.line))
     }
 
-    /// Load factor of uneven ground under a wheel at field x `x_m` (1 on
-    /// even ground), and whether the wheel is on uneven ground.
-    pub fn unevenness(&self, wheel: Side, x_m: f64) -> (f64, bool) {
+    /// Uneven ground under a wheel at field x `x_m`: the load factor (1 on
+    /// even ground), the slope dz/dx, and whether the wheel is on it.
+    pub fn unevenness(&self, wheel: Side, x_m: f64) -> (f64, f64, bool) {
         self.uneven
             .iter()
             .find(|u| u.wheel == wheel && x_m >= u.x_m[0] && x_m < u.x_m[1])
-            .map_or((1.0, false), |u| {
-                let phase = std::f64::consts::TAU * (x_m - u.x_m[0]) / u.wavelength_m;
+            .map_or((1.0, 0.0, false), |u| {
+                let k = std::f64::consts::TAU / u.wavelength_m;
+                let phase = k * (x_m - u.x_m[0]);
                 // Two incommensurate bump spacings: irregular but reproducible.
                 let bumps = 0.65 * phase.sin() + 0.35 * (2.7 * phase + 1.3).sin();
-                (1.0 + u.amplitude * bumps, true)
+                let slope =
+                    u.height_m * k * (0.65 * phase.cos() + 0.35 * 2.7 * (2.7 * phase + 1.3).cos());
+                (1.0 + u.amplitude * bumps, slope, true)
             })
     }
 }

@@ -541,7 +541,7 @@ mod tests {
         };
         thresholds.observer.di_deadband_a_per_s = 17.318_31;
         thresholds.events.slip_index_on = 0.45;
-        thresholds.events.pushed_current_a = -2.5;
+        thresholds.events.pushed_force_n = 62.5;
         thresholds.traction.enabled = 0.0;
         thresholds.reporting.can_state_rate_hz = 100.0;
         thresholds.reporting.min_event_severity = f32::from_bits(1); // smallest subnormal

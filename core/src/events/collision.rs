@@ -2,7 +2,7 @@
 //! ask for; what the wheel does in the window after it tells a fixed landmark
 //! (speed stays near zero, current high and held: robot level) from a still
 //! robot that gives way (speed rises again, slower). A lateral hit shows as a
-//! step in the contact force while the reference holds. The event bank runs
+//! step in the disturbance force while the reference holds. The event bank runs
 //! one [`ImpactWindow`] per wheel and hands its verdict to the three detectors.
 
 use super::episode::Episode;
@@ -163,15 +163,51 @@ impl RobotCollisionDetector {
     }
 }
 
-/// A lateral hit: a quick step of the contact force while the reference holds
+/// A lateral hit: a quick step of the disturbance force while the reference holds
 /// and no frontal impact explains it.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct LateralCollisionDetector {
     episode: Episode,
-    baseline_force_n: f32,
+    history_n: [f32; LATERAL_HISTORY],
+    next: usize,
+    filled: usize,
+}
+
+/// Samples of disturbance force kept for the lateral step, the longest window.
+const LATERAL_HISTORY: usize = 64;
+
+impl Default for LateralCollisionDetector {
+    fn default() -> Self {
+        Self {
+            episode: Episode::default(),
+            history_n: [0.0; LATERAL_HISTORY],
+            next: 0,
+            filled: 0,
+        }
+    }
 }
 
 impl LateralCollisionDetector {
+    /// Change of the disturbance force over the last `lateral_window_ms`, N:
+    /// a step, where bumps of a shorter period largely cancel.
+    fn step_over_window(&mut self, input: &DetectorInput, t: &EventThresholds) -> f32 {
+        let samples = ((t.lateral_window_ms / input.dt_ms().max(f32::EPSILON)).round() as usize)
+            .clamp(1, LATERAL_HISTORY - 1);
+        let force = if input.disturbance_n.is_finite() {
+            input.disturbance_n
+        } else {
+            self.history_n[(self.next + LATERAL_HISTORY - 1) % LATERAL_HISTORY]
+        };
+        let then = self.history_n[(self.next + LATERAL_HISTORY - samples) % LATERAL_HISTORY];
+        self.history_n[self.next] = force;
+        self.next = (self.next + 1) % LATERAL_HISTORY;
+        self.filled = (self.filled + 1).min(LATERAL_HISTORY);
+        if self.filled <= samples {
+            return 0.0;
+        }
+        (force - then).abs()
+    }
+
     /// Advances one sample; `impact_open` vetoes hits a frontal impact explains.
     pub fn step(
         &mut self,
@@ -180,14 +216,9 @@ impl LateralCollisionDetector {
         t: &EventThresholds,
         out: &mut EventBatch,
     ) {
-        let force = if input.contact_force_n.is_finite() {
-            input.contact_force_n
-        } else {
-            self.baseline_force_n
-        };
-        let step_n = (force - self.baseline_force_n).abs();
-        let alpha = (input.dt_ms() / (t.lateral_window_ms + input.dt_ms())).clamp(0.0, 1.0);
-        self.baseline_force_n += alpha * (force - self.baseline_force_n);
+        // The hit's yaw moment loads the wheels in opposite directions: a step
+        // of the disturbance force.
+        let step_n = self.step_over_window(input, t);
         let holding = input.ref_condition() == RefCondition::Constant;
         let hit = holding && !impact_open && step_n > t.lateral_force_step_n;
         let phase = self.episode.update_into(

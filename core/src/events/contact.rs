@@ -1,6 +1,6 @@
 //! The wheel's contact with the field: `wheel_lifted` (no contact force while
 //! the wheel is driven, paper 4.7, a robot-level event) and `uneven_ground`
-//! (a fluctuating contact force at constant reference, paper 4.9).
+//! (a fluctuating disturbance force at constant reference, paper 4.9).
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level};
@@ -45,7 +45,7 @@ impl WheelLiftedDetector {
     }
 }
 
-/// Spread of the contact force around its running mean at constant reference.
+/// Spread of the disturbance force around its running mean at constant reference.
 #[derive(Debug, Clone, Default)]
 pub struct UnevenGroundDetector {
     episode: Episode,
@@ -58,8 +58,10 @@ impl UnevenGroundDetector {
     /// Advances one sample.
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let alpha = (input.dt_ms() / (t.uneven_window_ms + input.dt_ms())).clamp(0.0, 1.0);
-        let force = if input.contact_force_n.is_finite() {
-            input.contact_force_n
+        // Bumps push on the axle, not on the tyre's grip: they show in the
+        // disturbance force of the whole driven mass.
+        let force = if input.disturbance_n.is_finite() {
+            input.disturbance_n
         } else {
             self.mean_force_n
         };

@@ -88,8 +88,10 @@ impl BlockingDetector {
     }
 }
 
-/// Speed above the reference in the direction of motion with little current,
-/// or a steady disturbance force along the motion.
+/// A steady disturbance force along the motion while the wheel holds its
+/// reference: under speed control a pushed wheel keeps its speed and brakes
+/// against the push (the open-loop sign of paper 4.3, speed above the
+/// reference, is what ordinary braking at a ramp looks like in closed loop).
 #[derive(Debug, Clone, Default)]
 pub struct PushedDetector {
     episode: Episode,
@@ -99,20 +101,18 @@ impl PushedDetector {
     /// Advances one sample.
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let direction = input.direction();
-        let over_speed_mps = direction * (input.speed_mps - input.ref_mps);
-        let overrun = over_speed_mps > t.pushed_speed_margin_mps
-            && direction * input.current_a < t.pushed_current_a;
-        // Under speed control the wheel keeps its speed and brakes against the push.
-        let helped =
-            -direction * input.disturbance_n >= t.pushed_force_n && steady_on_reference(input);
-        let pushed = direction != 0.0 && input.speed_mps.abs() > MIN_REF_MPS && (overrun || helped);
+        let helping_n = -direction * input.disturbance_n;
+        let pushed = direction != 0.0
+            && input.speed_mps.abs() > MIN_REF_MPS
+            && helping_n >= t.pushed_force_n
+            && steady_on_reference(input);
         self.episode.update_into(
             out,
             EventKind::Pushed,
             Level::Global,
             Action::Yield,
             (pushed, !pushed),
-            over_speed_mps,
+            helping_n / (4.0 * t.pushed_force_n.max(f32::EPSILON)),
             (t.pushed_min_ms, RELEASE_MS),
             input.dt_ms(),
         );

@@ -8,6 +8,9 @@ use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
 use crate::observer::RefCondition;
 use crate::thresholds::EventThresholds;
 
+/// A spinning wheel gains speed at least this fast, m/s^2.
+const SPIN_MIN_ACCEL_MPS2: f32 = 1.5;
+
 /// The wheel runs ahead of the robot: the disturbance force of paper eq. 4
 /// drops against the motion. The end of a speed ramp, where current and
 /// acceleration fall together, keeps it near zero.
@@ -32,8 +35,13 @@ impl SlipDetector {
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
         let index = input.observer.tcs_index;
         let condition = input.observer.gate_condition;
-        let start = index >= t.slip_index_on
-            && runs_ahead(input, t)
+        // A wheel running far ahead of the robot slips whatever the observer's
+        // quadrant says (a wheel spinning up against an obstacle).
+        // A push gives the same force with the wheel holding its speed.
+        let spinning = -input.direction() * input.disturbance_n >= 2.0 * t.slip_force_drop_n
+            && input.direction() * input.dv_mps2 > SPIN_MIN_ACCEL_MPS2;
+        let start = runs_ahead(input, t)
+            && (index >= t.slip_index_on || spinning)
             && matches!(
                 condition,
                 RefCondition::FastAcceleration | RefCondition::Constant
@@ -68,7 +76,7 @@ impl BrakingSlipDetector {
         let locking = decel > t.braking_decel_mps2;
         // A sliding wheel loses its braking load: the disturbance force jumps
         // along the motion while the observer sees the braking quadrant.
-        let sliding = input.direction() * input.disturbance_n >= 2.0 * t.slip_force_drop_n;
+        let sliding = input.direction() * input.disturbance_n >= t.slip_force_drop_n;
         let start = braking
             && falls_behind(input, t)
             && (locking

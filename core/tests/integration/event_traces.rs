@@ -113,21 +113,13 @@ fn blocking() -> Trace {
 }
 
 fn pushed() -> Trace {
+    // Under speed control the wheel holds its reference and brakes against
+    // the push: -6 A is a 49 N push.
     cruise(300, 0.5)
-        .segment(
-            100,
-            |t| ramp(1.5, -3.0, t, 0.1),
-            |t| ramp(0.5, 1.0, t, 0.1),
-            |_| 0.5,
-        )
-        .hold(300, -3.0, 1.0, 0.5)
-        .segment(
-            100,
-            |t| ramp(-3.0, 1.5, t, 0.1),
-            |t| ramp(1.0, 0.5, t, 0.1),
-            |_| 0.5,
-        )
-        .hold(200, 1.5, 0.5, 0.5)
+        .segment(50, |t| ramp(1.5, -6.0, t, 0.05), |_| 0.5, |_| 0.5)
+        .hold(350, -6.0, 0.5, 0.5)
+        .segment(50, |t| ramp(-6.0, 1.5, t, 0.05), |_| 0.5, |_| 0.5)
+        .hold(250, 1.5, 0.5, 0.5)
 }
 
 fn wheel_lifted() -> Trace {
