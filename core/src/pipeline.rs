@@ -54,6 +54,8 @@ pub struct WheelOutput {
     pub mu_est: f32,
     /// Disturbance force of paper eq. 4, N (see [`DetectorInput::disturbance_n`]).
     pub disturbance_n: f32,
+    /// What the detectors saw this sample; the robot level combines both wheels'.
+    pub detector_input: DetectorInput,
     /// Slip ratio, where a ground speed was given.
     pub slip_ratio: Option<f32>,
     /// Identified dmu/dlambda, where a ground speed was given.
@@ -98,6 +100,7 @@ pub struct WheelPipeline {
     speed_filter: FirFilter,
     current_slope: DefaultSlopeEstimator,
     speed_slope: DefaultSlopeEstimator,
+    contact_slope: DefaultSlopeEstimator,
     last_ticks: Option<i32>,
     last_ref_mps: f32,
     ref_rate_mps2: f32,
@@ -123,6 +126,7 @@ impl WheelPipeline {
             speed_filter: filter,
             current_slope: DefaultSlopeEstimator::new(),
             speed_slope: DefaultSlopeEstimator::new(),
+            contact_slope: DefaultSlopeEstimator::new(),
             last_ticks: None,
             last_ref_mps: 0.0,
             ref_rate_mps2: 0.0,
@@ -203,6 +207,7 @@ impl WheelPipeline {
         );
         let contact_force_n = self.contact.step(current_a, speed_mps, dt_s).force_n;
         let mu_est = mu_estimate(contact_force_n, self.wheel.normal_force_n);
+        let contact_force_rate_n_per_s = self.contact_slope.step(contact_force_n, dt_s);
 
         let (slip, mu_gradient, optimal_slip) =
             match sample.ground_speed_mps.filter(|v| v.is_finite()) {
@@ -225,6 +230,7 @@ impl WheelPipeline {
             dv_mps2,
             contact_force_n,
             mu_est,
+            contact_force_rate_n_per_s,
             disturbance_n,
             observer,
         };
@@ -236,7 +242,7 @@ impl WheelPipeline {
                 speed_mps,
                 current_a,
                 contact_force_n,
-                adherent: observer.tcs_index < t.events.slip_index_off,
+                adherent: observer.tcs_index < t.events.slip_index_off && !active.traction_lost(),
                 active,
                 events: &events,
             },
@@ -255,6 +261,7 @@ impl WheelPipeline {
             contact_force_n,
             mu_est,
             disturbance_n,
+            detector_input,
             slip_ratio: slip,
             mu_gradient,
             optimal_slip,

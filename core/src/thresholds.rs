@@ -191,6 +191,8 @@ thresholds! {
         slip_end_ms = 30.0 in 0.0 ..= 5000.0;
         /// Disturbance force in N that a traction loss shows at its start: against the motion for a slip, along it for a braking slide.
         slip_force_drop_n = 25.0 in 0.0 ..= 10_000.0;
+        /// Fall of the contact force in N/s that shows the grip fading past its peak (paper eq. 4: slip is a sudden drop of the friction force).
+        slip_grip_fade_n_per_s = 100.0 in 0.0 ..= 1_000_000.0;
         /// Wheel deceleration in m/s^2 beyond which a braking wheel must be sliding.
         braking_decel_mps2 = 12.0 in 0.0 ..= 1000.0;
         /// Longest line crossing in ms; a slip over a line while the reference changes slowly.
@@ -200,7 +202,7 @@ thresholds! {
         /// A wheel slower than this share of its reference is not following it.
         blocking_speed_ratio = 0.35 in 0.0 ..= 1.0;
         /// Disturbance force in N against the motion at steady speed that marks a load the wheel cannot answer (an obstacle held, the wheel spinning on it).
-        blocking_force_n = 45.0 in 0.0 ..= 10_000.0;
+        blocking_force_n = 30.0 in 0.0 ..= 10_000.0;
         /// Time in ms both blocking conditions must hold before blocking starts.
         blocking_min_ms = 60.0 in 0.0 ..= 10_000.0;
         /// Time in ms after which blocking is persistent and goes to the robot level.
@@ -219,6 +221,8 @@ thresholds! {
         lifted_contact_mu = 0.2 in 0.0 ..= 10.0;
         /// Deceleration in m/s^2, not asked for by the reference, that marks an impact.
         impact_decel_mps2 = 12.0 in 0.0 ..= 10_000.0;
+        /// Disturbance force in N against the motion, not asked for by the reference, that marks an impact (the wheel may slip instead of slowing).
+        impact_force_n = 120.0 in 0.0 ..= 10_000.0;
         /// Time in ms after an impact in which the collision is told apart.
         collision_window_ms = 150.0 in 1.0 ..= 10_000.0;
         /// Speed in m/s below which a wheel after an impact stands at a fixed landmark.

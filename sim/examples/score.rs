@@ -7,7 +7,7 @@
     missing_docs
 )]
 use datcos_sim::closed_loop::run_scenario;
-use datcos_sim::eval::matching::{EARLY_MS, LATE_MS, score_run};
+use datcos_sim::eval::matching::{entailed, matches, score_run};
 use datcos_sim::friction::{Surface, SurfacePreset};
 use datcos_sim::scenario::{all_builtin, builtin};
 use datcos_sim::truth::Interval;
@@ -17,10 +17,7 @@ fn near(a: &Interval, b: &Interval) -> bool {
 }
 
 fn hit(t: &Interval, d: &Interval) -> bool {
-    t.kind == d.kind
-        && (t.wheel.is_none() || t.wheel == d.wheel)
-        && d.start_ms + EARLY_MS >= t.start_ms
-        && d.start_ms <= t.end_ms + LATE_MS
+    t.kind == d.kind && matches(t, d)
 }
 
 fn main() {
@@ -56,7 +53,7 @@ fn main() {
         }
         println!("{line}");
         for d in &run.detected {
-            if !run.truth.iter().any(|t| hit(t, d)) {
+            if !run.truth.iter().any(|t| hit(t, d)) && !entailed(d, &run.truth) {
                 let around: Vec<String> = run
                     .truth
                     .iter()
@@ -74,7 +71,7 @@ fn main() {
             }
         }
         for t in &run.truth {
-            if !run.detected.iter().any(|d| hit(t, d)) {
+            if !entailed(t, &run.truth) && !run.detected.iter().any(|d| hit(t, d)) {
                 println!(
                     "   FN {} {:?} {}-{}",
                     t.kind.name(),

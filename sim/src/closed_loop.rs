@@ -6,7 +6,8 @@
 //! the detected intervals.
 
 use datcos_core::baseline::SpeedDifferenceCheck;
-use datcos_core::events::{EventKind, Phase, WheelEvent};
+use datcos_core::events::robot::RobotEventBank;
+use datcos_core::events::{EventBatch, EventKind, Phase, WheelEvent};
 use datcos_core::observer::WheelState;
 use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline, WheelSample};
 use datcos_core::thresholds::Thresholds;
@@ -34,6 +35,8 @@ pub struct LoopTick {
     pub tick: Tick,
     /// Each node's pipeline output.
     pub outputs: [WheelOutput; 2],
+    /// Robot-level events from both wheels.
+    pub robot_events: EventBatch,
     /// Whether the baseline calls each wheel slipping.
     pub baseline_slip: [bool; 2],
     /// What is truly happening.
@@ -45,6 +48,7 @@ pub struct LoopTick {
 pub struct ClosedLoop {
     sim: Simulation,
     pipelines: [WheelPipeline; 2],
+    robot: RobotEventBank,
     baselines: [SpeedDifferenceCheck; 2],
     labeller: Labeller,
     dt_s: f32,
@@ -60,6 +64,7 @@ impl ClosedLoop {
             labeller: Labeller::new(sim.params().static_wheel_load_n()),
             dt_s: wheel.sample_period_s(),
             pipelines: [pipeline.clone(), pipeline],
+            robot: RobotEventBank::new(),
             baselines: [SpeedDifferenceCheck::default(); 2],
             sim,
         })
@@ -93,6 +98,11 @@ impl ClosedLoop {
             self.sim.set_voltage(side, output.command.voltage_cmd_v);
             output
         });
+        let robot_events = self.robot.step(
+            [&outputs[0].detector_input, &outputs[1].detector_input],
+            [outputs[0].active, outputs[1].active],
+            &self.pipelines[0].thresholds().events,
+        );
         let baseline_slip = [
             self.baselines[0].step(outputs[0].speed_mps, outputs[1].speed_mps, self.dt_s),
             self.baselines[1].step(outputs[1].speed_mps, outputs[0].speed_mps, self.dt_s),
@@ -103,6 +113,7 @@ impl ClosedLoop {
         LoopTick {
             tick,
             outputs,
+            robot_events,
             baseline_slip,
             truth,
         }
@@ -121,9 +132,12 @@ impl ClosedLoop {
             for side in Side::BOTH {
                 let i = side.index();
                 for event in step.outputs[i].events.iter() {
-                    detections.record(step.tick.t_ms, side, event);
+                    detections.record(step.tick.t_ms, Some(side), event);
                 }
                 baseline[i].update(step.tick.t_ms, step.baseline_slip[i]);
+            }
+            for event in step.robot_events.iter() {
+                detections.record(step.tick.t_ms, None, event);
             }
         }
         let end_ms = self.sim.t_ms() + 1;
@@ -147,7 +161,7 @@ pub struct Run {
     pub scenario: Scenario,
     /// True intervals.
     pub truth: Vec<Interval>,
-    /// Intervals the nodes reported.
+    /// Intervals the nodes reported (per wheel) and the robot level (no wheel).
     pub detected: Vec<Interval>,
     /// Intervals the baseline called slip (kind `slip`).
     pub baseline: Vec<Interval>,
@@ -274,18 +288,20 @@ impl Trace {
 /// turns persistent (end local, start global in one sample) stays one interval.
 #[derive(Debug, Clone, Default)]
 struct DetectionLog {
-    open: Vec<(EventKind, Side, u64)>,
+    open: Vec<(EventKind, Option<Side>, u64)>,
     done: Vec<Interval>,
 }
 
 impl DetectionLog {
-    fn record(&mut self, t_ms: u64, side: Side, event: &WheelEvent) {
-        let key = |(k, s, _): &(EventKind, Side, u64)| *k == event.kind && *s == side;
+    fn record(&mut self, t_ms: u64, side: Option<Side>, event: &WheelEvent) {
+        let key = |(k, s, _): &(EventKind, Option<Side>, u64)| *k == event.kind && *s == side;
         match event.phase {
             Phase::Start => {
-                if let Some(reopened) = self.done.iter().rposition(|i| {
-                    i.kind == event.kind && i.wheel == Some(side) && i.end_ms == t_ms
-                }) {
+                if let Some(reopened) = self
+                    .done
+                    .iter()
+                    .rposition(|i| i.kind == event.kind && i.wheel == side && i.end_ms == t_ms)
+                {
                     let interval = self.done.remove(reopened);
                     self.open.push((event.kind, side, interval.start_ms));
                 } else if !self.open.iter().any(key) {
@@ -297,7 +313,7 @@ impl DetectionLog {
                     let (kind, side, start_ms) = self.open.remove(pos);
                     self.done.push(Interval {
                         kind,
-                        wheel: Some(side),
+                        wheel: side,
                         start_ms,
                         end_ms: t_ms,
                     });
@@ -310,7 +326,7 @@ impl DetectionLog {
         for (kind, side, start_ms) in self.open.drain(..) {
             self.done.push(Interval {
                 kind,
-                wheel: Some(side),
+                wheel: side,
                 start_ms,
                 end_ms,
             });

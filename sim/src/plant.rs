@@ -17,6 +17,10 @@ use crate::world::{Side, World};
 const ROLLING_REGULARISATION_MPS: f64 = 0.02;
 /// Time constant of the pitch response that drives weight transfer, s (suspension and tyre compliance).
 const WEIGHT_TRANSFER_TAU_S: f64 = 0.02;
+/// Friction coefficient of a bumper on a wall or another robot.
+const FACE_FRICTION: f64 = 0.5;
+/// Sliding speed scale of that friction's regularisation, m/s.
+const FACE_SLIDE_MPS: f64 = 0.01;
 /// Wheel speed step of the numerical friction derivative, m/s.
 const FRICTION_DERIVATIVE_STEP_MPS: f64 = 1e-5;
 
@@ -310,22 +314,23 @@ impl Plant {
         self.t_s += dt_s;
     }
 
-    /// Contact point of the bumper `left_m` left of the centre line, its
-    /// field x and x velocity, and its lever arm in the field frame.
-    fn bumper_point(&self, left_m: f64) -> (f64, f64, f64) {
+    /// Contact point of the bumper `left_m` left of the centre line: its
+    /// field x, its field velocity, and its lever arm in the field frame.
+    fn bumper_point(&self, left_m: f64) -> (f64, [f64; 2], [f64; 2]) {
         let ch = &self.chassis;
         let (sin, cos) = ch.heading_rad.sin_cos();
         let forward = self.params.chassis.bumper_forward_m;
-        let arm_x = cos * forward - sin * left_m;
-        let arm_y = sin * forward + cos * left_m;
-        let x = ch.x_m + arm_x;
-        let vx = ch.speed_mps * cos - ch.yaw_rate_rad_s * arm_y;
-        (x, vx, arm_y)
+        let arm = [cos * forward - sin * left_m, sin * forward + cos * left_m];
+        let velocity = [
+            ch.speed_mps * cos - ch.yaw_rate_rad_s * arm[1],
+            ch.speed_mps * sin + ch.yaw_rate_rad_s * arm[0],
+        ];
+        (ch.x_m + arm[0], velocity, arm)
     }
 
     /// Force of a spring-damper contact on the bumper against a face at
-    /// `face_x` moving at `face_vx`, pushing back along -x: magnitude, its
-    /// forward component and its yaw moment.
+    /// `face_x` moving at `face_vx`, pushing back along -x, with friction
+    /// along the face: normal magnitude, forward component and yaw moment.
     fn face_contact(
         &self,
         left_m: f64,
@@ -334,16 +339,18 @@ impl Plant {
         stiffness: f64,
         damping: f64,
     ) -> (f64, f64, f64) {
-        let (x, vx, arm_y) = self.bumper_point(left_m);
+        let (x, velocity, arm) = self.bumper_point(left_m);
         let penetration = x - face_x;
         if penetration <= 0.0 {
             return (0.0, 0.0, 0.0);
         }
-        let magnitude = (stiffness * penetration + damping * (vx - face_vx)).max(0.0);
-        let fx_field = -magnitude;
-        let forward = fx_field * self.chassis.heading_rad.cos();
-        // Moment of a force along x at lever arm (arm_x, arm_y): -arm_y * fx.
-        let moment = -arm_y * fx_field;
+        let magnitude = (stiffness * penetration + damping * (velocity[0] - face_vx)).max(0.0);
+        let fx = -magnitude;
+        // Bumper friction resists sliding along the face.
+        let fy = -FACE_FRICTION * magnitude * (velocity[1] / FACE_SLIDE_MPS).tanh();
+        let (sin, cos) = self.chassis.heading_rad.sin_cos();
+        let forward = fx * cos + fy * sin;
+        let moment = arm[0] * fy - arm[1] * fx;
         (magnitude, forward, moment)
     }
 
@@ -361,7 +368,7 @@ impl Plant {
 
     fn robot_closing_mps(&self) -> f64 {
         self.other
-            .map_or(0.0, |body| self.bumper_point(0.0).1 - body.speed_mps)
+            .map_or(0.0, |body| self.bumper_point(0.0).1[0] - body.speed_mps)
     }
 
     fn robot_contact(&mut self, world: &World, dt_s: f64) -> (f64, f64, f64) {

@@ -8,7 +8,7 @@
 //! | `slip` | the wheel overruns the ground past the surface's peak slip |
 //! | `braking_slip` | the wheel lags the ground past the peak slip |
 //! | `line_crossing` | either of those on a field line (or just after it) |
-//! | `wheel_lifted` | the wheel carries under 5 % of its load |
+//! | `wheel_lifted` | the wheel carries under 5 % of its load for at least 60 ms |
 //! | `uneven_ground` | the wheel rolls over uneven ground at speed |
 //! | `reversal` | from a reference sign change until the wheel has traction in the new direction |
 //! | `blocking` | an obstacle resists and the robot moves at under 35 % of its reference |
@@ -195,7 +195,8 @@ fn wheel_builder(kind: EventKind, side: Side) -> IntervalBuilder {
             (SLIP_MERGE_MS, SLIP_MIN_MS)
         }
         EventKind::UnevenGround => (100, 40),
-        EventKind::WheelLifted => (20, 30),
+        // An impact's nose-dive unloads the wheels for tens of ms: a lift is longer.
+        EventKind::WheelLifted => (20, 60),
         _ => (0, 1),
     };
     IntervalBuilder::new(kind, Some(side), merge, min)

@@ -221,7 +221,8 @@ fn default_contact_stiffness() -> f64 {
     1.0e5
 }
 fn default_contact_damping() -> f64 {
-    1000.0
+    // About 0.7 of critical for a 30 kg robot on its bumper: it hardly bounces.
+    2500.0
 }
 fn default_still_robot_resistance() -> f64 {
     0.15

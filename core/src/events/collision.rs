@@ -1,23 +1,16 @@
 //! Collisions (paper 4.6). An impact is a deceleration the reference did not
 //! ask for; what the wheel does in the window after it tells a fixed landmark
 //! (speed stays near zero, current high and held: robot level) from a still
-//! robot that gives way (speed rises again, slower). A lateral hit shows as a
-//! step in the disturbance force while the reference holds. The event bank runs
-//! one [`ImpactWindow`] per wheel and hands its verdict to the three detectors.
+//! robot that gives way (speed rises again, slower). The event bank runs one
+//! [`ImpactWindow`] per wheel and hands its verdict to both detectors. Lateral
+//! hits need both wheels: see [`super::robot`].
 
 use super::episode::Episode;
-use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
-use crate::observer::RefCondition;
+use super::{Action, DetectorInput, EventBatch, EventKind, Level};
 use crate::thresholds::EventThresholds;
 
 /// How long in ms a collision's end condition must hold.
 const RELEASE_MS: f32 = 50.0;
-/// A lateral step below this share of its threshold has passed.
-const LATERAL_RELEASE_SHARE: f32 = 0.5;
-/// How long in ms a lateral step must stay below its release share.
-const LATERAL_RELEASE_MS: f32 = 20.0;
-/// How long in ms a lateral step must last to count.
-const LATERAL_HOLD_MS: f32 = 2.0;
 /// A robot that gives way lets the wheel back above this share of the landmark speed.
 const ROBOT_RECOVERY_FACTOR: f32 = 1.5;
 
@@ -54,7 +47,8 @@ impl ImpactWindow {
         let unasked = !input.ref_condition().is_deceleration() && !explained;
         match self.elapsed_ms.as_mut() {
             None => {
-                if unasked && decel > t.impact_decel_mps2 {
+                let resisted = input.direction() * input.disturbance_n > t.impact_force_n;
+                if unasked && (decel > t.impact_decel_mps2 || resisted) {
                     self.elapsed_ms = Some(0.0);
                     self.peak_decel_mps2 = decel;
                 }
@@ -160,89 +154,5 @@ impl RobotCollisionDetector {
             (0.0, RELEASE_MS),
             input.dt_ms(),
         );
-    }
-}
-
-/// A lateral hit: a quick step of the disturbance force while the reference holds
-/// and no frontal impact explains it.
-#[derive(Debug, Clone)]
-pub struct LateralCollisionDetector {
-    episode: Episode,
-    history_n: [f32; LATERAL_HISTORY],
-    next: usize,
-    filled: usize,
-}
-
-/// Samples of disturbance force kept for the lateral step, the longest window.
-const LATERAL_HISTORY: usize = 64;
-
-impl Default for LateralCollisionDetector {
-    fn default() -> Self {
-        Self {
-            episode: Episode::default(),
-            history_n: [0.0; LATERAL_HISTORY],
-            next: 0,
-            filled: 0,
-        }
-    }
-}
-
-impl LateralCollisionDetector {
-    /// Change of the disturbance force over the last `lateral_window_ms`, N:
-    /// a step, where bumps of a shorter period largely cancel.
-    fn step_over_window(&mut self, input: &DetectorInput, t: &EventThresholds) -> f32 {
-        let samples = ((t.lateral_window_ms / input.dt_ms().max(f32::EPSILON)).round() as usize)
-            .clamp(1, LATERAL_HISTORY - 1);
-        let force = if input.disturbance_n.is_finite() {
-            input.disturbance_n
-        } else {
-            self.history_n[(self.next + LATERAL_HISTORY - 1) % LATERAL_HISTORY]
-        };
-        let then = self.history_n[(self.next + LATERAL_HISTORY - samples) % LATERAL_HISTORY];
-        self.history_n[self.next] = force;
-        self.next = (self.next + 1) % LATERAL_HISTORY;
-        self.filled = (self.filled + 1).min(LATERAL_HISTORY);
-        if self.filled <= samples {
-            return 0.0;
-        }
-        (force - then).abs()
-    }
-
-    /// Advances one sample; `impact_open` vetoes hits a frontal impact explains.
-    pub fn step(
-        &mut self,
-        input: &DetectorInput,
-        impact_open: bool,
-        t: &EventThresholds,
-        out: &mut EventBatch,
-    ) {
-        // The hit's yaw moment loads the wheels in opposite directions: a step
-        // of the disturbance force.
-        let step_n = self.step_over_window(input, t);
-        let holding = input.ref_condition() == RefCondition::Constant;
-        let hit = holding && !impact_open && step_n > t.lateral_force_step_n;
-        let phase = self.episode.update_into(
-            out,
-            EventKind::LateralCollision,
-            Level::Local,
-            Action::MarkOdometry,
-            (hit, step_n < LATERAL_RELEASE_SHARE * t.lateral_force_step_n),
-            step_n / (3.0 * t.lateral_force_step_n.max(f32::EPSILON)),
-            (LATERAL_HOLD_MS, LATERAL_RELEASE_MS),
-            input.dt_ms(),
-        );
-        if phase.is_none()
-            && self.episode.is_active()
-            && self.episode.duration_ms() >= t.lateral_max_ms
-        {
-            self.episode.finish();
-            out.push(self.episode.event(
-                EventKind::LateralCollision,
-                Phase::End,
-                Level::Local,
-                Action::MarkOdometry,
-                0.0,
-            ));
-        }
     }
 }

@@ -7,7 +7,8 @@
 //! - [`traction_loss`] for `slip`, `braking_slip`, `line_crossing`.
 //! - [`load`] for `blocking`, `pushed`.
 //! - [`contact`] for `wheel_lifted`, `uneven_ground`.
-//! - [`collision`] for `collision_landmark`, `collision_robot`, `lateral_collision`.
+//! - [`collision`] for `collision_landmark`, `collision_robot`.
+//! - [`robot`] for what needs both wheels: `lateral_collision`.
 //! - [`reversal`] for `reversal`.
 //!
 //! [`EventBank`] runs them all per sample into a fixed-capacity [`EventBatch`],
@@ -18,6 +19,7 @@ pub mod contact;
 pub mod episode;
 pub mod load;
 pub mod reversal;
+pub mod robot;
 pub mod traction_loss;
 
 use schemars::JsonSchema;
@@ -259,6 +261,8 @@ pub struct DetectorInput {
     pub contact_force_n: f32,
     /// Estimated contact friction coefficient.
     pub mu_est: f32,
+    /// Rate of change of the contact force, N/s.
+    pub contact_force_rate_n_per_s: f32,
     /// Disturbance force of paper eq. 4, `K I / r - M dV/dt` with the mass the
     /// wheel drives, N: near zero while the wheel rolls with the robot,
     /// negative when it runs ahead of the robot (slip), positive when it falls
@@ -336,7 +340,6 @@ pub struct EventBank {
     impact: collision::ImpactWindow,
     landmark: collision::LandmarkCollisionDetector,
     robot: collision::RobotCollisionDetector,
-    lateral: collision::LateralCollisionDetector,
     reversal: reversal::ReversalDetector,
     active: ActiveKinds,
 }
@@ -366,8 +369,6 @@ impl EventBank {
         let verdict = self.impact.step(input, explained, t);
         self.landmark.step(input, verdict, t, &mut batch);
         self.robot.step(input, verdict, t, &mut batch);
-        self.lateral
-            .step(input, self.impact.is_open(), t, &mut batch);
         self.reversal.step(input, t, &mut batch);
         for event in batch.iter() {
             self.active.set(event.kind, event.phase == Phase::Start);

@@ -8,6 +8,11 @@ use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
 use crate::observer::RefCondition;
 use crate::thresholds::EventThresholds;
 
+/// The grip fades: the contact force's magnitude falls faster than the threshold.
+fn grip_fading(input: &DetectorInput, t: &EventThresholds) -> bool {
+    input.contact_force_n.signum() * input.contact_force_rate_n_per_s <= -t.slip_grip_fade_n_per_s
+}
+
 /// A spinning wheel gains speed at least this fast, m/s^2.
 const SPIN_MIN_ACCEL_MPS2: f32 = 1.5;
 
@@ -15,7 +20,10 @@ const SPIN_MIN_ACCEL_MPS2: f32 = 1.5;
 /// drops against the motion. The end of a speed ramp, where current and
 /// acceleration fall together, keeps it near zero.
 fn runs_ahead(input: &DetectorInput, t: &EventThresholds) -> bool {
+    // A slipping wheel still drives against the ground; a pushed one is
+    // driven by it (its contact force turns negative).
     -input.direction() * input.disturbance_n >= t.slip_force_drop_n
+        && input.direction() * input.contact_force_n >= 0.0
 }
 
 /// The wheel falls behind the robot: a braking slide.
@@ -51,7 +59,8 @@ impl SlipDetector {
             EventKind::Slip,
             Level::Local,
             Action::ReduceReference,
-            (start, index < t.slip_index_off),
+            // Over only when the wheel no longer runs ahead either.
+            (start, index < t.slip_index_off && !runs_ahead(input, t)),
             index,
             (t.slip_min_ms, t.slip_end_ms),
             input.dt_ms(),
@@ -77,12 +86,18 @@ impl BrakingSlipDetector {
         // A sliding wheel loses its braking load: the disturbance force jumps
         // along the motion while the observer sees the braking quadrant.
         let sliding = input.direction() * input.disturbance_n >= t.slip_force_drop_n;
+        // Deceleration beyond what the ground can give proves the slide by
+        // itself; otherwise the grip must be seen fading past its peak.
         let start = braking
             && falls_behind(input, t)
             && (locking
-                || sliding
-                || (index >= t.slip_index_on && condition == RefCondition::FastDeceleration));
-        let end = index < t.slip_index_off && decel < t.braking_decel_mps2 * 0.5;
+                || (grip_fading(input, t)
+                    && (sliding
+                        || (index >= t.slip_index_on
+                            && condition == RefCondition::FastDeceleration))));
+        let end = index < t.slip_index_off
+            && decel < t.braking_decel_mps2 * 0.5
+            && !falls_behind(input, t);
         let severity = index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)));
         self.episode.update_into(
             out,
@@ -120,7 +135,7 @@ impl LineCrossingDetector {
                 index >= t.slip_index_on
                     && slow
                     && (runs_ahead(input, t) || falls_behind(input, t)),
-                index < t.slip_index_off,
+                index < t.slip_index_off && !runs_ahead(input, t) && !falls_behind(input, t),
             ),
             index,
             (t.slip_min_ms, t.slip_end_ms * 0.5),

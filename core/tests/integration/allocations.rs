@@ -1,6 +1,7 @@
 //! The 1 kHz path allocates nothing: the thread-local counting allocator of
 //! `allocation-counter` watches 100,000 pipeline steps through every kind of
-//! event, with a threshold update in between.
+//! event, with a threshold update in between, and the robot-level bank
+//! beside it.
 
 use datcos_core::thresholds::Thresholds;
 
@@ -14,6 +15,8 @@ fn pipeline_allocates_nothing_in_100k_steps() {
     let wheel = datcos_core::config::WheelConfig::default();
     let mut pipeline =
         datcos_core::pipeline::WheelPipeline::new(&wheel, &thresholds).expect("builds");
+    let mut robot = datcos_core::events::robot::RobotEventBank::new();
+    let mut previous = None;
     let samples: Vec<_> = trace.samples();
     let mut stricter = thresholds;
     stricter.version += 1;
@@ -25,6 +28,13 @@ fn pipeline_allocates_nothing_in_100k_steps() {
             let sample = &samples[steps % samples.len()];
             let out = pipeline.step(sample, DT_S);
             events += out.events.len();
+            // The other wheel lags by one sample: the robot level sees two wheels.
+            let other = previous.unwrap_or(out.detector_input);
+            let active = [out.active; 2];
+            events += robot
+                .step([&out.detector_input, &other], active, &thresholds.events)
+                .len();
+            previous = Some(out.detector_input);
             if steps == 50_000 {
                 pipeline.set_thresholds(&stricter).expect("valid");
             }

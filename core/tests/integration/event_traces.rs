@@ -170,6 +170,8 @@ fn robot_collision() -> Trace {
         .hold(300, 1.5, 1.0, 1.0)
 }
 
+/// One wheel's view of a side hit; the robot level judges it with both
+/// wheels (`events::robot`), so this trace only feeds the allocation test.
 fn lateral_collision() -> Trace {
     cruise(400, 1.0)
         .segment(
@@ -324,11 +326,6 @@ fn landmark_collision_is_told_apart_from_a_robot() {
             .iter()
             .all(|(_, l)| *l == Level::Global)
     );
-}
-
-#[test]
-fn lateral_collision_shows_as_a_contact_force_step() {
-    assert_detected(&lateral_collision(), EventKind::LateralCollision, 400, 440);
 }
 
 #[test]

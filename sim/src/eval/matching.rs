@@ -104,7 +104,8 @@ fn wheels_compatible(truth: &Interval, detection: &Interval) -> bool {
     truth.wheel.is_none() || detection.wheel.is_none() || truth.wheel == detection.wheel
 }
 
-fn matches(truth: &Interval, detection: &Interval) -> bool {
+/// Whether `detection` counts as finding `truth` (kind not compared).
+pub fn matches(truth: &Interval, detection: &Interval) -> bool {
     wheels_compatible(truth, detection)
         && detection.start_ms + EARLY_MS >= truth.start_ms
         && detection.start_ms <= truth.end_ms + LATE_MS
@@ -115,7 +116,7 @@ fn overlaps(a: &Interval, b: &Interval, margin_ms: u64) -> bool {
 }
 
 /// Whether a traction loss during `interval` is explained by another true event.
-fn entailed(interval: &Interval, truth: &[Interval]) -> bool {
+pub fn entailed(interval: &Interval, truth: &[Interval]) -> bool {
     interval.kind.is_traction_loss()
         && truth
             .iter()
