@@ -231,6 +231,7 @@ impl WheelPipeline {
             contact_force_n,
             mu_est,
             contact_force_rate_n_per_s,
+            slip_ratio: slip,
             disturbance_n,
             observer,
         };

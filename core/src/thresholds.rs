@@ -193,6 +193,8 @@ thresholds! {
         slip_force_drop_n = 25.0 in 0.0 ..= 10_000.0;
         /// Fall of the contact force in N/s that shows the grip fading past its peak (paper eq. 4: slip is a sudden drop of the friction force).
         slip_grip_fade_n_per_s = 100.0 in 0.0 ..= 1_000_000.0;
+        /// Measured slip ratio magnitude at which a wheel with a ground-speed source slips (optimal-slip paper eq. 1).
+        slip_ratio_on = 0.3 in 0.0 ..= 1.0;
         /// Wheel deceleration in m/s^2 beyond which a braking wheel must be sliding.
         braking_decel_mps2 = 12.0 in 0.0 ..= 1000.0;
         /// Longest line crossing in ms; a slip over a line while the reference changes slowly.
@@ -202,7 +204,7 @@ thresholds! {
         /// A wheel slower than this share of its reference is not following it.
         blocking_speed_ratio = 0.35 in 0.0 ..= 1.0;
         /// Disturbance force in N against the motion at steady speed that marks a load the wheel cannot answer (an obstacle held, the wheel spinning on it).
-        blocking_force_n = 30.0 in 0.0 ..= 10_000.0;
+        blocking_force_n = 36.0 in 0.0 ..= 10_000.0;
         /// Time in ms both blocking conditions must hold before blocking starts.
         blocking_min_ms = 60.0 in 0.0 ..= 10_000.0;
         /// Time in ms after which blocking is persistent and goes to the robot level.

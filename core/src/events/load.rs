@@ -31,15 +31,23 @@ pub struct BlockingDetector {
 }
 
 impl BlockingDetector {
-    /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+    /// Advances one sample; `spinning_explained` says a traction loss or a
+    /// reversal accounts for a steady load (a wheel spinning at its reference).
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        spinning_explained: bool,
+        t: &EventThresholds,
+        out: &mut EventBatch,
+    ) {
         let along = input.ref_mps.signum();
         let stalled = input.current_a.abs() >= t.blocking_current_a
             && input.speed_mps.abs() < t.blocking_speed_ratio * input.ref_mps.abs()
             && along * input.dv_mps2 < BLOCKED_MAX_ACCEL_MPS2;
         // At steady speed the load itself shows: the wheel may spin on a held obstacle.
-        let loaded =
-            along * input.disturbance_n >= t.blocking_force_n && steady_on_reference(input);
+        let loaded = along * input.disturbance_n >= t.blocking_force_n
+            && steady_on_reference(input)
+            && !spinning_explained;
         let blocked = input.ref_mps.abs() >= MIN_REF_MPS && (stalled || loaded);
         let severity = input.current_a.abs() / (2.0 * t.blocking_current_a.max(f32::EPSILON));
         let (level, action) = self.level_action();

@@ -263,6 +263,8 @@ pub struct DetectorInput {
     pub mu_est: f32,
     /// Rate of change of the contact force, N/s.
     pub contact_force_rate_n_per_s: f32,
+    /// Measured slip ratio, where the wheel has a ground-speed source.
+    pub slip_ratio: Option<f32>,
     /// Disturbance force of paper eq. 4, `K I / r - M dV/dt` with the mass the
     /// wheel drives, N: near zero while the wheel rolls with the robot,
     /// negative when it runs ahead of the robot (slip), positive when it falls
@@ -361,7 +363,9 @@ impl EventBank {
         self.slip.step(input, t, &mut batch);
         self.braking_slip.step(input, t, &mut batch);
         self.line_crossing.step(input, t, &mut batch);
-        self.blocking.step(input, t, &mut batch);
+        let spinning_explained =
+            self.active.traction_lost() || self.active.contains(EventKind::Reversal);
+        self.blocking.step(input, spinning_explained, t, &mut batch);
         self.pushed.step(input, t, &mut batch);
         self.lifted.step(input, t, &mut batch);
         self.uneven.step(input, t, &mut batch);

@@ -171,6 +171,7 @@ mod tests {
             contact_force_n: 5.0,
             mu_est: 0.05,
             contact_force_rate_n_per_s: 0.0,
+            slip_ratio: None,
             disturbance_n,
             observer: ObserverOutput {
                 state: WheelState::Steady,

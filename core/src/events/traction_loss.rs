@@ -13,6 +13,21 @@ fn grip_fading(input: &DetectorInput, t: &EventThresholds) -> bool {
     input.contact_force_n.signum() * input.contact_force_rate_n_per_s <= -t.slip_grip_fade_n_per_s
 }
 
+/// Where a ground-speed source exists, the measured slip ratio decides:
+/// positive when the wheel overruns the ground, negative when it lags.
+fn measured_slip(input: &DetectorInput, t: &EventThresholds) -> Option<f32> {
+    // At a crawl a few mm/s of sensor noise make a large ratio.
+    if input.speed_mps.abs() < MEASURED_SLIP_MIN_SPEED_MPS {
+        return None;
+    }
+    input
+        .slip_ratio
+        .filter(|s| s.is_finite() && s.abs() >= t.slip_ratio_on)
+}
+
+/// Below this wheel speed, m/s, the measured slip ratio is not trusted.
+const MEASURED_SLIP_MIN_SPEED_MPS: f32 = 0.3;
+
 /// A spinning wheel gains speed at least this fast, m/s^2.
 const SPIN_MIN_ACCEL_MPS2: f32 = 1.5;
 
@@ -48,19 +63,26 @@ impl SlipDetector {
         // A push gives the same force with the wheel holding its speed.
         let spinning = -input.direction() * input.disturbance_n >= 2.0 * t.slip_force_drop_n
             && input.direction() * input.dv_mps2 > SPIN_MIN_ACCEL_MPS2;
-        let start = runs_ahead(input, t)
-            && (index >= t.slip_index_on || spinning)
-            && matches!(
-                condition,
-                RefCondition::FastAcceleration | RefCondition::Constant
-            );
+        let measured = measured_slip(input, t).is_some_and(|s| s > 0.0);
+        let start = measured
+            || (runs_ahead(input, t)
+                && (index >= t.slip_index_on || spinning)
+                && matches!(
+                    condition,
+                    RefCondition::FastAcceleration | RefCondition::Constant
+                ));
         self.episode.update_into(
             out,
             EventKind::Slip,
             Level::Local,
             Action::ReduceReference,
             // Over only when the wheel no longer runs ahead either.
-            (start, index < t.slip_index_off && !runs_ahead(input, t)),
+            (
+                start,
+                index < t.slip_index_off
+                    && !runs_ahead(input, t)
+                    && measured_slip(input, t).is_none(),
+            ),
             index,
             (t.slip_min_ms, t.slip_end_ms),
             input.dt_ms(),
@@ -88,13 +110,15 @@ impl BrakingSlipDetector {
         let sliding = input.direction() * input.disturbance_n >= t.slip_force_drop_n;
         // Deceleration beyond what the ground can give proves the slide by
         // itself; otherwise the grip must be seen fading past its peak.
-        let start = braking
-            && falls_behind(input, t)
-            && (locking
-                || (grip_fading(input, t)
-                    && (sliding
-                        || (index >= t.slip_index_on
-                            && condition == RefCondition::FastDeceleration))));
+        let measured = measured_slip(input, t).is_some_and(|s| s < 0.0);
+        let start = measured
+            || braking
+                && falls_behind(input, t)
+                && (locking
+                    || (grip_fading(input, t)
+                        && (sliding
+                            || (index >= t.slip_index_on
+                                && condition == RefCondition::FastDeceleration))));
         let end = index < t.slip_index_off
             && decel < t.braking_decel_mps2 * 0.5
             && !falls_behind(input, t);
