@@ -224,7 +224,7 @@ thresholds! {
         /// Deceleration in m/s^2, not asked for by the reference, that marks an impact.
         impact_decel_mps2 = 12.0 in 0.0 ..= 10_000.0;
         /// Disturbance force in N against the motion, not asked for by the reference, that marks an impact (the wheel may slip instead of slowing).
-        impact_force_n = 120.0 in 0.0 ..= 10_000.0;
+        impact_force_n = 60.0 in 0.0 ..= 10_000.0;
         /// Time in ms after an impact in which the collision is told apart.
         collision_window_ms = 150.0 in 1.0 ..= 10_000.0;
         /// Speed in m/s below which a wheel after an impact stands at a fixed landmark.

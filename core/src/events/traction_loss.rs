@@ -28,6 +28,9 @@ fn measured_slip(input: &DetectorInput, t: &EventThresholds) -> Option<f32> {
 /// Below this wheel speed, m/s, the measured slip ratio is not trusted.
 const MEASURED_SLIP_MIN_SPEED_MPS: f32 = 0.3;
 
+/// A sliding wheel loses speed at least this fast, m/s^2.
+const SLIDE_MIN_DECEL_MPS2: f32 = 1.0;
+
 /// A spinning wheel gains speed at least this fast, m/s^2.
 const SPIN_MIN_ACCEL_MPS2: f32 = 1.5;
 
@@ -113,15 +116,18 @@ impl BrakingSlipDetector {
         let measured = measured_slip(input, t).is_some_and(|s| s < 0.0);
         let start = measured
             || braking
+                && decel >= SLIDE_MIN_DECEL_MPS2
                 && falls_behind(input, t)
                 && (locking
                     || (grip_fading(input, t)
                         && (sliding
                             || (index >= t.slip_index_on
                                 && condition == RefCondition::FastDeceleration))));
+        // A steady load (pushing something) also holds the force up: a slide
+        // is over once the wheel stops decelerating.
         let end = index < t.slip_index_off
             && decel < t.braking_decel_mps2 * 0.5
-            && !falls_behind(input, t);
+            && (!falls_behind(input, t) || decel < SLIDE_MIN_DECEL_MPS2);
         let severity = index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)));
         self.episode.update_into(
             out,
