@@ -226,7 +226,7 @@ thresholds! {
         /// Disturbance force in N against the motion, not asked for by the reference, that marks an impact (the wheel may slip instead of slowing).
         impact_force_n = 60.0 in 0.0 ..= 10_000.0;
         /// Time in ms after an impact in which the collision is told apart.
-        collision_window_ms = 150.0 in 1.0 ..= 10_000.0;
+        collision_window_ms = 200.0 in 1.0 ..= 10_000.0;
         /// Speed in m/s below which a wheel after an impact stands at a fixed landmark.
         landmark_speed_mps = 0.12 in 0.0 ..= 10.0;
         /// Current magnitude in A that a wheel held at a landmark keeps.

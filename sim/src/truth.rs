@@ -57,7 +57,7 @@ pub const COLLISION_OFF_N: f64 = 10.0;
 /// A contact with a robot that begins slower than this is a push, not a collision, m/s.
 pub const COLLISION_MIN_CLOSING_MPS: f64 = 0.3;
 /// Bounces closer than this are one collision, ms.
-pub const COLLISION_MERGE_MS: u64 = 100;
+pub const COLLISION_MERGE_MS: u64 = 500;
 /// Resisting force that can block the robot, N.
 pub const BLOCKING_FORCE_N: f64 = 60.0;
 /// A blocked robot moves at less than this share of its reference.
@@ -170,6 +170,7 @@ pub struct Labeller {
     robot_builders: Vec<IntervalBuilder>,
     in_collision: [bool; 2],
     gentle_contact: bool,
+    since_robot_collision_ms: u64,
 }
 
 const WHEEL_KINDS: [EventKind; 6] = [
@@ -249,6 +250,7 @@ impl Labeller {
                 .collect(),
             in_collision: [false; 2],
             gentle_contact: false,
+            since_robot_collision_ms: u64::MAX,
         }
     }
 
@@ -352,13 +354,25 @@ impl Labeller {
                 COLLISION_ON_N
             };
             let touching = force > threshold;
-            if kind == EventKind::CollisionRobot && touching && !self.in_collision[i] {
+            // A contact soon after a collision is still that collision.
+            if kind == EventKind::CollisionRobot
+                && touching
+                && !self.in_collision[i]
+                && self.since_robot_collision_ms > COLLISION_MERGE_MS
+            {
                 self.gentle_contact = f.robot_closing_mps < COLLISION_MIN_CLOSING_MPS;
             }
             self.in_collision[i] = touching;
             let gentle = kind == EventKind::CollisionRobot && self.gentle_contact;
             if touching && !gentle {
                 set(kind);
+            }
+            if kind == EventKind::CollisionRobot {
+                self.since_robot_collision_ms = if touching && !gentle {
+                    0
+                } else {
+                    self.since_robot_collision_ms.saturating_add(1)
+                };
             }
         }
         if f.push_n.abs() >= PUSH_ON_N {

@@ -88,23 +88,31 @@ pub struct LandmarkCollisionDetector {
 }
 
 impl LandmarkCollisionDetector {
-    /// Advances one sample; `verdict` is the impact window that closed now.
+    /// Advances one sample; `verdict` is the impact window that closed now,
+    /// `blocked` whether the wheel's blocking is active: an impact followed by
+    /// blocking met something that does not give way, even where the wheel
+    /// spins on it instead of standing (paper 4.11).
     pub fn step(
         &mut self,
         input: &DetectorInput,
         verdict: Option<ImpactVerdict>,
+        blocked: bool,
         t: &EventThresholds,
         out: &mut EventBatch,
     ) {
+        // Held at zero with current up, or blocked with the wheel spinning at
+        // its reference: either way the robot did not move the obstacle.
+        let spinning_at_reference = |v: &ImpactVerdict| v.speed_mps >= 0.9 * input.ref_mps.abs();
         let stuck = verdict.is_some_and(|v| {
-            v.speed_mps < t.landmark_speed_mps && v.current_a >= t.landmark_current_a
+            (v.speed_mps < t.landmark_speed_mps && v.current_a >= t.landmark_current_a)
+                || (blocked && spinning_at_reference(&v))
         });
         if let Some(v) = verdict.filter(|_| stuck) {
             self.severity = impact_severity(&v, t);
         }
-        let released = input.current_a.abs() < 0.5 * t.landmark_current_a
-            || input.speed_mps.abs() > 2.0 * t.landmark_speed_mps
-            || input.ref_mps.abs() < t.landmark_speed_mps;
+        let standing_free = input.current_a.abs() < 0.5 * t.landmark_current_a
+            || input.speed_mps.abs() > 2.0 * t.landmark_speed_mps;
+        let released = (standing_free && !blocked) || input.ref_mps.abs() < t.landmark_speed_mps;
         self.episode.update_into(
             out,
             EventKind::CollisionLandmark,

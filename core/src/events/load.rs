@@ -87,6 +87,11 @@ impl BlockingDetector {
         }
     }
 
+    /// Whether blocking is active after the last sample.
+    pub fn is_active(&self) -> bool {
+        self.episode.is_active()
+    }
+
     fn level_action(&self) -> (Level, Action) {
         if self.persistent {
             (Level::Global, Action::BackOff)

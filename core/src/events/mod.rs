@@ -344,7 +344,11 @@ pub struct EventBank {
     robot: collision::RobotCollisionDetector,
     reversal: reversal::ReversalDetector,
     active: ActiveKinds,
+    calm_ms: f32,
 }
+
+/// Time in ms after a traction loss or a reversal before an impact may be seen.
+const IMPACT_HOLDOFF_MS: f32 = 150.0;
 
 impl EventBank {
     /// Fresh detectors, nothing active.
@@ -369,9 +373,17 @@ impl EventBank {
         self.pushed.step(input, t, &mut batch);
         self.lifted.step(input, t, &mut batch);
         self.uneven.step(input, t, &mut batch);
-        let explained = self.active.traction_lost() || self.active.contains(EventKind::Reversal);
+        // A wheel regaining grip decelerates too: no impact during a traction
+        // loss, a reversal, or shortly after.
+        self.calm_ms = if self.active.traction_lost() || self.active.contains(EventKind::Reversal) {
+            0.0
+        } else {
+            self.calm_ms + input.dt_ms()
+        };
+        let explained = self.calm_ms < IMPACT_HOLDOFF_MS;
         let verdict = self.impact.step(input, explained, t);
-        self.landmark.step(input, verdict, t, &mut batch);
+        let blocked = self.blocking.is_active();
+        self.landmark.step(input, verdict, blocked, t, &mut batch);
         self.robot.step(input, verdict, t, &mut batch);
         self.reversal.step(input, t, &mut batch);
         for event in batch.iter() {

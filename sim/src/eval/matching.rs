@@ -7,7 +7,8 @@
 //! Traction losses during another event (a reversal, a push, a collision, a
 //! lifted wheel, blocking) belong to that event: they are neither required
 //! nor counted as false alarms. Every other unmatched detection is a false
-//! alarm; it counts per minute where it falls in normal driving, away from
+//! alarm (a detection may also start up to [`LATE_FROM_START_MS`] after the
+//! event's start); it counts per minute where it falls in normal driving, away from
 //! every true event by [`NORMAL_MARGIN_MS`].
 
 use std::collections::BTreeMap;
@@ -21,6 +22,9 @@ use crate::truth::Interval;
 pub const EARLY_MS: u64 = 50;
 /// A detection may start this long after its event's end, ms.
 pub const LATE_MS: u64 = 150;
+/// ... or this long after its start, whichever is later: detectors that
+/// decide at the end of a window (collisions) answer after short events end.
+pub const LATE_FROM_START_MS: u64 = 300;
 /// Normal driving is this far from every true event, ms.
 pub const NORMAL_MARGIN_MS: u64 = 200;
 /// Margin around other events within which a traction loss belongs to them, ms.
@@ -108,7 +112,7 @@ fn wheels_compatible(truth: &Interval, detection: &Interval) -> bool {
 pub fn matches(truth: &Interval, detection: &Interval) -> bool {
     wheels_compatible(truth, detection)
         && detection.start_ms + EARLY_MS >= truth.start_ms
-        && detection.start_ms <= truth.end_ms + LATE_MS
+        && detection.start_ms <= (truth.end_ms + LATE_MS).max(truth.start_ms + LATE_FROM_START_MS)
 }
 
 fn overlaps(a: &Interval, b: &Interval, margin_ms: u64) -> bool {
