@@ -345,10 +345,13 @@ pub struct EventBank {
     reversal: reversal::ReversalDetector,
     active: ActiveKinds,
     calm_ms: f32,
+    since_reversal_ms: f32,
 }
 
 /// Time in ms after a traction loss or a reversal before an impact may be seen.
 const IMPACT_HOLDOFF_MS: f32 = 150.0;
+/// Time in ms after a reversal before a steady load counts as blocking.
+const SPIN_HOLDOFF_MS: f32 = 300.0;
 
 impl EventBank {
     /// Fresh detectors, nothing active.
@@ -367,8 +370,15 @@ impl EventBank {
         self.slip.step(input, t, &mut batch);
         self.braking_slip.step(input, t, &mut batch);
         self.line_crossing.step(input, t, &mut batch);
+        // Just after a reversal the body may still be catching up with a wheel
+        // spinning at its new reference: that steady load is not blocking.
+        self.since_reversal_ms = if self.active.contains(EventKind::Reversal) {
+            0.0
+        } else {
+            self.since_reversal_ms + input.dt_ms()
+        };
         let spinning_explained =
-            self.active.traction_lost() || self.active.contains(EventKind::Reversal);
+            self.active.traction_lost() || self.since_reversal_ms < SPIN_HOLDOFF_MS;
         self.blocking.step(input, spinning_explained, t, &mut batch);
         self.pushed.step(input, t, &mut batch);
         self.lifted.step(input, t, &mut batch);
