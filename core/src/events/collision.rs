@@ -9,6 +9,8 @@ use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level};
 use crate::thresholds::EventThresholds;
 
+/// Below this wheel speed (m/s) a resisting force is not an impact.
+const IMPACT_MIN_SPEED_MPS: f32 = 0.3;
 /// How long in ms a collision's end condition must hold.
 const RELEASE_MS: f32 = 50.0;
 /// A robot that gives way lets the wheel back above this share of the landmark speed.
@@ -47,7 +49,10 @@ impl ImpactWindow {
         let unasked = !input.ref_condition().is_deceleration() && !explained;
         match self.elapsed_ms.as_mut() {
             None => {
-                let resisted = input.direction() * input.disturbance_n > t.impact_force_n;
+                // Moving: at a start the current leads the measured
+                // acceleration and looks like resistance.
+                let resisted = input.direction() * input.disturbance_n > t.impact_force_n
+                    && input.speed_mps.abs() >= IMPACT_MIN_SPEED_MPS;
                 if unasked && (decel > t.impact_decel_mps2 || resisted) {
                     self.elapsed_ms = Some(0.0);
                     self.peak_decel_mps2 = decel;
