@@ -56,7 +56,16 @@ pub struct UnevenGroundDetector {
 
 impl UnevenGroundDetector {
     /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+    /// `disturbed` says another event of the wheel (a traction loss, a
+    /// lift, a block) moves the force now: the ground is judged only in
+    /// calm cruising.
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        disturbed: bool,
+        t: &EventThresholds,
+        out: &mut EventBatch,
+    ) {
         let alpha = (input.dt_ms() / (t.uneven_window_ms + input.dt_ms())).clamp(0.0, 1.0);
         // Bumps push on the axle, not on the tyre's grip: they show in the
         // disturbance force of the whole driven mass.
@@ -66,7 +75,8 @@ impl UnevenGroundDetector {
             self.mean_force_n
         };
         let steady_ref = input.ref_condition() == RefCondition::Constant
-            && input.speed_mps.abs() >= t.uneven_min_speed_mps;
+            && input.speed_mps.abs() >= t.uneven_min_speed_mps
+            && !disturbed;
         self.cruise_ms = if steady_ref {
             self.cruise_ms + input.dt_ms()
         } else {

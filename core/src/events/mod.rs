@@ -382,7 +382,10 @@ impl EventBank {
         self.blocking.step(input, spinning_explained, t, &mut batch);
         self.pushed.step(input, t, &mut batch);
         self.lifted.step(input, t, &mut batch);
-        self.uneven.step(input, t, &mut batch);
+        let disturbed = self.active.traction_lost()
+            || self.active.contains(EventKind::WheelLifted)
+            || self.active.contains(EventKind::Blocking);
+        self.uneven.step(input, disturbed, t, &mut batch);
         // A wheel regaining grip decelerates too: no impact during a traction
         // loss, a reversal, or shortly after.
         self.calm_ms = if self.active.traction_lost() || self.active.contains(EventKind::Reversal) {
