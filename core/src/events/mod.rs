@@ -332,6 +332,7 @@ impl ActiveKinds {
 /// All detectors of one wheel.
 #[derive(Debug, Clone, Default)]
 pub struct EventBank {
+    grip: traction_loss::GripMemory,
     slip: traction_loss::SlipDetector,
     braking_slip: traction_loss::BrakingSlipDetector,
     line_crossing: traction_loss::LineCrossingDetector,
@@ -367,9 +368,11 @@ impl EventBank {
     /// Runs every detector on one sample.
     pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds) -> EventBatch {
         let mut batch = EventBatch::default();
-        self.slip.step(input, t, &mut batch);
-        self.braking_slip.step(input, t, &mut batch);
-        self.line_crossing.step(input, t, &mut batch);
+        let ground_changed = self.grip.ground_changed(input);
+        self.slip.step(input, ground_changed, t, &mut batch);
+        self.braking_slip.step(input, ground_changed, t, &mut batch);
+        self.line_crossing
+            .step(input, ground_changed, t, &mut batch);
         // Just after a reversal the body may still be catching up with a wheel
         // spinning at its new reference: that steady load is not blocking.
         self.since_reversal_ms = if self.active.contains(EventKind::Reversal) {
@@ -401,7 +404,11 @@ impl EventBank {
         self.reversal.step(input, t, &mut batch);
         for event in batch.iter() {
             self.active.set(event.kind, event.phase == Phase::Start);
+            if event.kind.is_traction_loss() && event.phase == Phase::Start {
+                self.grip.on_loss(input, ground_changed);
+            }
         }
+        self.grip.step(input, self.active.traction_lost());
         batch
     }
 }

@@ -1,7 +1,9 @@
-//! Loss of traction, told apart by what the reference asked when it began
-//! (paper Table 1): `slip` while accelerating fast or holding speed,
-//! `braking_slip` while decelerating, `line_crossing` for a short slip while
-//! the speed changes slowly (paper 4.8: lines only show while the speed changes).
+//! Loss of traction: `slip` when the wheel runs ahead of the robot,
+//! `braking_slip` when it falls behind, and `line_crossing` when either
+//! happens at a force well below the grip this wheel has been carrying in
+//! that direction: the ground under it changed, as on a field line, which
+//! only shows while the speed changes (paper 4.8). [`GripMemory`] keeps that
+//! grip.
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
@@ -49,6 +51,125 @@ fn falls_behind(input: &DetectorInput, t: &EventThresholds) -> bool {
     input.direction() * input.disturbance_n >= t.slip_force_drop_n
 }
 
+/// Grip shown in a direction must reach this (N) before a loss below it can
+/// be blamed on the ground.
+const LINE_MIN_GRIP_N: f32 = 30.0;
+/// A loss at less than this share of the grip shown is the ground's (a line).
+const LINE_GRIP_SHARE: f32 = 0.75;
+/// Time constant in s over which the grip shown is forgotten.
+const GRIP_MEMORY_S: f32 = 5.0;
+/// Time constant in s of the recent force peak a loss is judged by (the
+/// force falls past the peak before the loss is confirmed).
+const RECENT_PEAK_S: f32 = 0.03;
+
+/// The largest contact force each wheel carried lately without slipping,
+/// driving and braking apart (weight transfer makes them differ).
+#[derive(Debug, Clone, Copy, Default)]
+#[allow(clippy::struct_field_names)] // every field is a force, and says so
+pub struct GripMemory {
+    driving_n: f32,
+    braking_n: f32,
+    recent_n: f32,
+}
+
+impl GripMemory {
+    /// Remembers this sample's contact force unless the wheel is slipping.
+    pub fn step(&mut self, input: &DetectorInput, slipping: bool) {
+        let decay = (-input.dt_s / GRIP_MEMORY_S).exp();
+        self.driving_n *= decay;
+        self.braking_n *= decay;
+        let along = input.direction() * input.contact_force_n;
+        if !along.is_finite() {
+            return;
+        }
+        self.recent_n = (self.recent_n * (-input.dt_s / RECENT_PEAK_S).exp()).max(along.abs());
+        if slipping {
+            return;
+        }
+        if along >= 0.0 {
+            self.driving_n = self.driving_n.max(along);
+        } else {
+            self.braking_n = self.braking_n.max(-along);
+        }
+    }
+
+    /// An ordinary loss began: from now on the grip in its direction is what
+    /// the ground just gave, so repeated cycles of one loss are judged by it.
+    /// A loss on changed ground keeps the memory of the normal ground.
+    pub fn on_loss(&mut self, input: &DetectorInput, ground_changed: bool) {
+        if ground_changed {
+            return;
+        }
+        if input.direction() * input.contact_force_n >= 0.0 {
+            self.driving_n = self.recent_n;
+        } else {
+            self.braking_n = self.recent_n;
+        }
+    }
+
+    /// Whether a traction loss now happens at a force the wheel usually carries
+    /// in this direction with ease: the ground changed.
+    pub fn ground_changed(&self, input: &DetectorInput) -> bool {
+        let along = input.direction() * input.contact_force_n;
+        let shown = if along >= 0.0 {
+            self.driving_n
+        } else {
+            self.braking_n
+        };
+        shown >= LINE_MIN_GRIP_N && self.recent_n < LINE_GRIP_SHARE * shown
+    }
+}
+
+/// A slip begins: the wheel runs ahead, the observer or a spin-up says so,
+/// unless the reference decelerates; or the measured slip ratio says so.
+fn slip_onset(input: &DetectorInput, t: &EventThresholds) -> bool {
+    // A wheel running far ahead of the robot slips whatever the observer's
+    // quadrant says (a wheel spinning up against an obstacle); a push gives
+    // the same force with the wheel holding its speed.
+    let spinning = -input.direction() * input.disturbance_n >= 2.0 * t.slip_force_drop_n
+        && input.direction() * input.dv_mps2 > SPIN_MIN_ACCEL_MPS2;
+    measured_slip(input, t).is_some_and(|s| s > 0.0)
+        || (runs_ahead(input, t)
+            && (input.observer.tcs_index >= t.slip_index_on || spinning)
+            && !input.observer.gate_condition.is_deceleration())
+}
+
+/// A slip is over when the index is low and the wheel no longer runs ahead.
+fn slip_over(input: &DetectorInput, t: &EventThresholds) -> bool {
+    input.observer.tcs_index < t.slip_index_off
+        && !runs_ahead(input, t)
+        && measured_slip(input, t).is_none()
+}
+
+/// A braking slide begins: the wheel decelerates and falls behind, beyond
+/// what the ground can give, or with its grip seen fading past the peak.
+fn slide_onset(input: &DetectorInput, t: &EventThresholds) -> bool {
+    let index = input.observer.tcs_index;
+    let decel = -input.direction() * input.dv_mps2;
+    let condition = input.observer.gate_condition;
+    let braking = condition.is_deceleration() || input.ref_mps.abs() < input.speed_mps.abs();
+    let locking = decel > t.braking_decel_mps2;
+    let sliding = input.direction() * input.disturbance_n >= t.slip_force_drop_n;
+    measured_slip(input, t).is_some_and(|s| s < 0.0)
+        || braking
+            && decel >= SLIDE_MIN_DECEL_MPS2
+            && falls_behind(input, t)
+            && (locking
+                || (grip_fading(input, t)
+                    && (sliding
+                        || (index >= t.slip_index_on
+                            && condition == RefCondition::FastDeceleration))))
+}
+
+/// A slide is over once the wheel stops decelerating: a steady load (pushing
+/// something) also holds the force up.
+fn slide_over(input: &DetectorInput, t: &EventThresholds) -> bool {
+    let decel = -input.direction() * input.dv_mps2;
+    input.observer.tcs_index < t.slip_index_off
+        && decel < t.braking_decel_mps2 * 0.5
+        && (!falls_behind(input, t) || decel < SLIDE_MIN_DECEL_MPS2)
+}
+
 /// Acceleration slip (paper 4.1), with its loss and recovery cycles bridged by
 /// `slip_end_ms`.
 #[derive(Debug, Clone, Default)]
@@ -57,36 +178,21 @@ pub struct SlipDetector {
 }
 
 impl SlipDetector {
-    /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
-        let index = input.observer.tcs_index;
-        let condition = input.observer.gate_condition;
-        // A wheel running far ahead of the robot slips whatever the observer's
-        // quadrant says (a wheel spinning up against an obstacle).
-        // A push gives the same force with the wheel holding its speed.
-        let spinning = -input.direction() * input.disturbance_n >= 2.0 * t.slip_force_drop_n
-            && input.direction() * input.dv_mps2 > SPIN_MIN_ACCEL_MPS2;
-        let measured = measured_slip(input, t).is_some_and(|s| s > 0.0);
-        let start = measured
-            || (runs_ahead(input, t)
-                && (index >= t.slip_index_on || spinning)
-                && matches!(
-                    condition,
-                    RefCondition::FastAcceleration | RefCondition::Constant
-                ));
+    /// Advances one sample; `ground_changed` hands the loss to line crossing.
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        ground_changed: bool,
+        t: &EventThresholds,
+        out: &mut EventBatch,
+    ) {
         self.episode.update_into(
             out,
             EventKind::Slip,
             Level::Local,
             Action::ReduceReference,
-            // Over only when the wheel no longer runs ahead either.
-            (
-                start,
-                index < t.slip_index_off
-                    && !runs_ahead(input, t)
-                    && measured_slip(input, t).is_none(),
-            ),
-            index,
+            (slip_onset(input, t) && !ground_changed, slip_over(input, t)),
+            input.observer.tcs_index,
             (t.slip_min_ms, t.slip_end_ms),
             input.dt_ms(),
         );
@@ -94,47 +200,33 @@ impl SlipDetector {
 }
 
 /// Braking slip (paper 4.5): the wheel decelerates faster than the ground
-/// allows, or the observer sees the slip quadrant while the reference brakes.
+/// allows, or its grip fades while the reference brakes.
 #[derive(Debug, Clone, Default)]
 pub struct BrakingSlipDetector {
     episode: Episode,
 }
 
 impl BrakingSlipDetector {
-    /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
-        let index = input.observer.tcs_index;
+    /// Advances one sample; `ground_changed` hands the loss to line crossing.
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        ground_changed: bool,
+        t: &EventThresholds,
+        out: &mut EventBatch,
+    ) {
         let decel = -input.direction() * input.dv_mps2;
-        let condition = input.observer.gate_condition;
-        let braking = condition.is_deceleration() || input.ref_mps.abs() < input.speed_mps.abs();
-        let locking = decel > t.braking_decel_mps2;
-        // A sliding wheel loses its braking load: the disturbance force jumps
-        // along the motion while the observer sees the braking quadrant.
-        let sliding = input.direction() * input.disturbance_n >= t.slip_force_drop_n;
-        // Deceleration beyond what the ground can give proves the slide by
-        // itself; otherwise the grip must be seen fading past its peak.
-        let measured = measured_slip(input, t).is_some_and(|s| s < 0.0);
-        let start = measured
-            || braking
-                && decel >= SLIDE_MIN_DECEL_MPS2
-                && falls_behind(input, t)
-                && (locking
-                    || (grip_fading(input, t)
-                        && (sliding
-                            || (index >= t.slip_index_on
-                                && condition == RefCondition::FastDeceleration))));
-        // A steady load (pushing something) also holds the force up: a slide
-        // is over once the wheel stops decelerating.
-        let end = index < t.slip_index_off
-            && decel < t.braking_decel_mps2 * 0.5
-            && (!falls_behind(input, t) || decel < SLIDE_MIN_DECEL_MPS2);
+        let index = input.observer.tcs_index;
         let severity = index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)));
         self.episode.update_into(
             out,
             EventKind::BrakingSlip,
             Level::Local,
             Action::ReduceReference,
-            (start, end),
+            (
+                slide_onset(input, t) && !ground_changed,
+                slide_over(input, t),
+            ),
             severity,
             (t.slip_min_ms, t.slip_end_ms),
             input.dt_ms(),
@@ -142,31 +234,29 @@ impl BrakingSlipDetector {
     }
 }
 
-/// A short slip over a field line while the speed changes slowly.
+/// A short traction loss where the ground changed under the wheel: a field line.
 #[derive(Debug, Clone, Default)]
 pub struct LineCrossingDetector {
     episode: Episode,
 }
 
 impl LineCrossingDetector {
-    /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+    /// Advances one sample; `ground_changed` comes from the wheel's [`GripMemory`].
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        ground_changed: bool,
+        t: &EventThresholds,
+        out: &mut EventBatch,
+    ) {
         let index = input.observer.tcs_index;
-        let slow = matches!(
-            input.observer.gate_condition,
-            RefCondition::SlowAcceleration | RefCondition::SlowDeceleration
-        );
+        let onset = ground_changed && (slip_onset(input, t) || slide_onset(input, t));
         let phase = self.episode.update_into(
             out,
             EventKind::LineCrossing,
             Level::Local,
             Action::ReduceReference,
-            (
-                index >= t.slip_index_on
-                    && slow
-                    && (runs_ahead(input, t) || falls_behind(input, t)),
-                index < t.slip_index_off && !runs_ahead(input, t) && !falls_behind(input, t),
-            ),
+            (onset, slip_over(input, t) && slide_over(input, t)),
             index,
             (t.slip_min_ms, t.slip_end_ms * 0.5),
             input.dt_ms(),

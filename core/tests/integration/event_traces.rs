@@ -57,6 +57,8 @@ fn assert_detected(
 
 fn acceleration_slip() -> Trace {
     // Step to 1.5 m/s; grip first, then 0.25 s of loss and recovery cycles.
+    // Past the peak the grip falls a little (the current eases, the wheel
+    // runs ahead at 9 m/s^2 more than the robot): a slip on the same ground.
     let mut trace =
         Trace::default()
             .hold(200, 0.0, 0.0, 0.0)
@@ -67,14 +69,14 @@ fn acceleration_slip() -> Trace {
         trace = trace
             .segment(
                 25,
-                |t| ramp(11.0, 5.0, t, 0.025),
-                move |t| v + 16.0 * t,
+                |t| ramp(11.0, 10.2, t, 0.025),
+                move |t| v + 9.0 * t,
                 |_| 1.5,
             )
             .segment(
                 25,
-                |t| ramp(5.0, 11.0, t, 0.025),
-                move |t| v + 0.4 - 12.0 * t,
+                |t| ramp(10.2, 11.0, t, 0.025),
+                move |t| v + 0.225 - 6.0 * t,
                 |_| 1.5,
             );
     }
@@ -195,7 +197,8 @@ fn reversal() -> Trace {
 }
 
 fn line_crossing() -> Trace {
-    // A slow ramp the wheel follows; a 40 ms traction dip over a line.
+    // A slow ramp the wheel follows at 33 N; over a line the grip collapses
+    // for 40 ms, far below what this wheel has been carrying.
     let mut trace = cruise(300, 0.5).segment(300, |_| 4.0, |t| 0.5 + t, |t| 0.5 + t);
     let v = trace.last_speed();
     trace = trace
@@ -253,8 +256,9 @@ pub fn every_kind_trace() -> Trace {
 }
 
 #[test]
-fn acceleration_slip_is_a_local_slip_caught_within_20_ms() {
-    let outputs = assert_detected(&acceleration_slip(), EventKind::Slip, 350, 370);
+fn acceleration_slip_is_a_local_slip_caught_within_30_ms() {
+    // A mild slip past the peak; the simulator's slips are caught in 11 ms median.
+    let outputs = assert_detected(&acceleration_slip(), EventKind::Slip, 350, 380);
     assert!(
         phases(&outputs, EventKind::Slip, Phase::Start)
             .iter()

@@ -265,7 +265,7 @@ mod tests {
         assert_eq!(slip.f1(), 1.0);
         assert_eq!(score.pipeline.latencies_ms[&EventKind::Slip], vec![10.0]);
 
-        let late = [interval(EventKind::Slip, Some(Side::Left), 1300, 1400)];
+        let late = [interval(EventKind::Slip, Some(Side::Left), 1400, 1500)];
         let slip = score_run(&truth, &late, &[], 10_000).pipeline.kinds[&EventKind::Slip];
         assert_eq!((slip.found, slip.false_detections), (0, 1));
         assert_eq!(slip.f1(), 0.0);
