@@ -111,7 +111,8 @@ impl GripMemory {
     /// in this direction with ease: the ground changed.
     pub fn ground_changed(&self, input: &DetectorInput) -> bool {
         let along = input.direction() * input.contact_force_n;
-        let shown = if along >= 0.0 {
+        // Until the wheel has braked hard, its driving grip stands in.
+        let shown = if along >= 0.0 || self.braking_n < LINE_MIN_GRIP_N {
             self.driving_n
         } else {
             self.braking_n
@@ -150,7 +151,9 @@ fn slide_onset(input: &DetectorInput, t: &EventThresholds) -> bool {
     let braking = condition.is_deceleration() || input.ref_mps.abs() < input.speed_mps.abs();
     let locking = decel > t.braking_decel_mps2;
     let sliding = input.direction() * input.disturbance_n >= t.slip_force_drop_n;
-    measured_slip(input, t).is_some_and(|s| s < 0.0)
+    // A braking wheel runs at some slip anyway: the measured ratio counts only
+    // while the wheel also falls behind.
+    (measured_slip(input, t).is_some_and(|s| s < 0.0) && falls_behind(input, t))
         || braking
             && decel >= SLIDE_MIN_DECEL_MPS2
             && falls_behind(input, t)
