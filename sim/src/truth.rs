@@ -11,7 +11,7 @@
 //! | `wheel_lifted` | the wheel carries under 5 % of its load for at least 60 ms |
 //! | `uneven_ground` | the wheel rolls over uneven ground at speed |
 //! | `reversal` | from a reference sign change until the wheel has traction in the new direction |
-//! | `blocking` | an obstacle resists and the robot moves at under 35 % of its reference |
+//! | `blocking` | an obstacle pushes back with 50 N or more, or resists so that the robot moves at under 35 % of its reference |
 //! | `pushed` | another robot pushes along the robot's axis |
 //! | `collision_landmark` | the bumper presses on a wall |
 //! | `collision_robot` | the bumper presses on another robot it ran into (not one it met gently) |
@@ -60,6 +60,8 @@ pub const COLLISION_MIN_CLOSING_MPS: f64 = 0.3;
 pub const COLLISION_MERGE_MS: u64 = 500;
 /// Resisting force that can block the robot, N.
 pub const BLOCKING_FORCE_N: f64 = 60.0;
+/// An obstacle pushing back this hard loads the robot: it blocks, N.
+pub const BLOCKING_LOAD_N: f64 = 50.0;
 /// A blocked robot moves at less than this share of its reference.
 pub const BLOCKING_SPEED_RATIO: f64 = 0.35;
 /// Push force that makes the robot pushed, N.
@@ -381,12 +383,14 @@ impl Labeller {
         if f.side_n.abs() >= SIDE_ON_N {
             set(EventKind::LateralCollision);
         }
+        // Paper 4.2: the load rises against an obstacle the robot holds or
+        // pushes; or it is held back so that it barely moves.
         let ref_mps = 0.5 * f64::from(refs_mps[0] + refs_mps[1]);
-        let against = (f.wall_n + f.robot_n - f.push_n * ref_mps.signum()).max(0.0);
-        if ref_mps.abs() >= MIN_REF_MPS
-            && against >= BLOCKING_FORCE_N
-            && truth.chassis.speed_mps.abs() < BLOCKING_SPEED_RATIO * ref_mps.abs()
-        {
+        let obstacle = f.wall_n + f.robot_n;
+        let against = (obstacle - f.push_n * ref_mps.signum()).max(0.0);
+        let held = against >= BLOCKING_FORCE_N
+            && truth.chassis.speed_mps.abs() < BLOCKING_SPEED_RATIO * ref_mps.abs();
+        if ref_mps.abs() >= MIN_REF_MPS && (obstacle >= BLOCKING_LOAD_N || held) {
             set(EventKind::Blocking);
         }
         bits

@@ -396,7 +396,10 @@ impl EventBank {
         } else {
             self.calm_ms + input.dt_ms()
         };
-        let explained = self.calm_ms < IMPACT_HOLDOFF_MS;
+        // A collision in progress explains its own bumps.
+        let explained = self.calm_ms < IMPACT_HOLDOFF_MS
+            || self.active.contains(EventKind::CollisionLandmark)
+            || self.active.contains(EventKind::CollisionRobot);
         let verdict = self.impact.step(input, explained, t);
         let blocked = self.blocking.is_active();
         self.landmark.step(input, verdict, blocked, t, &mut batch);
