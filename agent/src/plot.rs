@@ -7,7 +7,6 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
-use datcos_core::events::Phase;
 use datcos_core::observer::WheelState;
 use datcos_sim::closed_loop::{Run, WheelTrace};
 use datcos_sim::scenario::Scenario;
@@ -283,14 +282,14 @@ struct Shade {
     label: &'static str,
 }
 
+/// Starts of the detected events of this wheel and of the whole robot.
 fn start_markers(run: &Run, side: Side) -> Vec<Marker> {
-    run.trace
-        .events
+    run.detected
         .iter()
-        .filter(|(_, s, e)| *s == side && e.phase == Phase::Start)
-        .map(|(t, _, e)| Marker {
-            t_s: *t as f64 / 1000.0,
-            label: e.kind.name(),
+        .filter(|d| d.wheel.is_none_or(|w| w == side))
+        .map(|d| Marker {
+            t_s: d.start_ms as f64 / 1000.0,
+            label: d.kind.name(),
         })
         .collect()
 }
