@@ -232,7 +232,7 @@ thresholds! {
         /// Current magnitude in A that a wheel held at a landmark keeps.
         landmark_current_a = 6.0 in 0.0 ..= 500.0;
         /// Change of the disturbance force in N within the lateral window that marks a lateral hit.
-        lateral_force_step_n = 70.0 in 0.0 ..= 10_000.0;
+        lateral_force_step_n = 90.0 in 0.0 ..= 10_000.0;
         /// Window in ms over which the lateral force step is measured.
         lateral_window_ms = 20.0 in 1.0 ..= 1000.0;
         /// Longest lateral collision in ms before it is ended.
