@@ -188,6 +188,32 @@ mod tests {
     }
 
     #[test]
+    fn tracker_reports_15_frames_a_second_with_20_mm_noise() {
+        let mut params = RobotParams::default();
+        params.sensors.pose_enabled = true;
+        let world = World::default();
+        let mut plant = Plant::new(&params, Surface::default(), &world);
+        let mut sensors = Sensors::new(&params, 3);
+        let dt = 1.0 / params.integration_hz;
+        let mut xs = Vec::new();
+        for _ in 0..10_000 {
+            for _ in 0..params.substeps() {
+                plant.step(&world, [0.0, 0.0], dt);
+            }
+            if let (_, Some(pose)) = sensors.sample(&plant) {
+                xs.push(pose.x_m);
+            }
+        }
+        // 10 s at 15 fps.
+        assert!((149..=151).contains(&xs.len()), "{} frames", xs.len());
+        let sd = (xs.iter().map(|x| x * x).sum::<f64>() / xs.len() as f64).sqrt();
+        assert!((0.015..0.025).contains(&sd), "noise {sd} m");
+        let mut off = params;
+        off.sensors.pose_enabled = false;
+        assert!(Sensors::new(&off, 3).sample(&plant).1.is_none());
+    }
+
+    #[test]
     fn same_seed_same_noise() {
         let params = RobotParams::default();
         let world = World::default();
