@@ -9,6 +9,9 @@ use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level};
 use crate::thresholds::EventThresholds;
 
+/// A wheel that kept more than this share of its speed through an impact
+/// broke loose from a body that stopped dead.
+const LOOSE_DIP_SHARE: f32 = 0.5;
 /// Below this wheel speed (m/s) a resisting force is not an impact.
 const IMPACT_MIN_SPEED_MPS: f32 = 0.3;
 /// How long in ms a collision's end condition must hold.
@@ -22,6 +25,8 @@ const ROBOT_RECOVERY_FACTOR: f32 = 1.5;
 pub struct ImpactWindow {
     elapsed_ms: Option<f32>,
     peak_decel_mps2: f32,
+    entry_speed_mps: f32,
+    min_speed_mps: f32,
 }
 
 /// What the wheel did during a collision window that just closed.
@@ -33,6 +38,8 @@ pub struct ImpactVerdict {
     pub speed_mps: f32,
     /// Current magnitude at the window's end, A.
     pub current_a: f32,
+    /// Lowest wheel speed in the window as a share of the speed at impact.
+    pub dip_share: f32,
 }
 
 impl ImpactWindow {
@@ -56,12 +63,15 @@ impl ImpactWindow {
                 if unasked && (decel > t.impact_decel_mps2 || resisted) {
                     self.elapsed_ms = Some(0.0);
                     self.peak_decel_mps2 = decel;
+                    self.entry_speed_mps = input.speed_mps.abs();
+                    self.min_speed_mps = input.speed_mps.abs();
                 }
                 None
             }
             Some(elapsed) => {
                 *elapsed += input.dt_ms();
                 self.peak_decel_mps2 = self.peak_decel_mps2.max(decel);
+                self.min_speed_mps = self.min_speed_mps.min(input.speed_mps.abs());
                 if *elapsed < t.collision_window_ms {
                     return None;
                 }
@@ -70,6 +80,7 @@ impl ImpactWindow {
                     peak_decel_mps2: self.peak_decel_mps2,
                     speed_mps: input.speed_mps.abs(),
                     current_a: input.current_a.abs(),
+                    dip_share: self.min_speed_mps / self.entry_speed_mps.max(f32::EPSILON),
                 })
             }
         }
@@ -108,9 +119,13 @@ impl LandmarkCollisionDetector {
         // Held at zero with current up, or blocked with the wheel spinning at
         // its reference: either way the robot did not move the obstacle.
         let spinning_at_reference = |v: &ImpactVerdict| v.speed_mps >= 0.9 * input.ref_mps.abs();
+        // A wall stops the body so hard that the wheel breaks loose and keeps
+        // turning; a robot that gives way takes the wheel's speed down with it.
+        let broke_loose = |v: &ImpactVerdict| v.dip_share > LOOSE_DIP_SHARE && blocked;
         let stuck = verdict.is_some_and(|v| {
             (v.speed_mps < t.landmark_speed_mps && v.current_a >= t.landmark_current_a)
                 || (blocked && spinning_at_reference(&v))
+                || broke_loose(&v)
         });
         if let Some(v) = verdict.filter(|_| stuck) {
             self.severity = impact_severity(&v, t);
@@ -139,24 +154,28 @@ pub struct RobotCollisionDetector {
 }
 
 impl RobotCollisionDetector {
-    /// Advances one sample; `verdict` is the impact window that closed now.
+    /// Advances one sample; `verdict` is the impact window that closed now,
+    /// `blocked` whether the wheel still pushes a load (the collision lasts
+    /// while it does).
     pub fn step(
         &mut self,
         input: &DetectorInput,
         verdict: Option<ImpactVerdict>,
+        blocked: bool,
         t: &EventThresholds,
         out: &mut EventBatch,
     ) {
         let pushing = verdict.is_some_and(|v| {
-            v.speed_mps >= ROBOT_RECOVERY_FACTOR * t.landmark_speed_mps
+            v.dip_share <= LOOSE_DIP_SHARE
+                && v.speed_mps >= ROBOT_RECOVERY_FACTOR * t.landmark_speed_mps
                 && v.speed_mps < 0.9 * input.ref_mps.abs()
         });
         if let Some(v) = verdict.filter(|_| pushing) {
             self.severity = impact_severity(&v, t);
         }
         let error = (input.speed_mps - input.ref_mps).abs();
-        let released =
-            error < 0.15 * input.ref_mps.abs() + 0.05 || input.ref_mps.abs() < t.landmark_speed_mps;
+        let released = (error < 0.15 * input.ref_mps.abs() + 0.05 && !blocked)
+            || input.ref_mps.abs() < t.landmark_speed_mps;
         self.episode.update_into(
             out,
             EventKind::CollisionRobot,

@@ -347,10 +347,13 @@ pub struct EventBank {
     active: ActiveKinds,
     calm_ms: f32,
     since_reversal_ms: f32,
+    since_collision_ms: f32,
 }
 
 /// Time in ms after a traction loss or a reversal before an impact may be seen.
 const IMPACT_HOLDOFF_MS: f32 = 150.0;
+/// Time in ms after a collision in which a new impact is its rebound.
+const COLLISION_REPEAT_MS: f32 = 500.0;
 /// Time in ms after a reversal before a steady load counts as blocking.
 const SPIN_HOLDOFF_MS: f32 = 300.0;
 
@@ -396,14 +399,21 @@ impl EventBank {
         } else {
             self.calm_ms + input.dt_ms()
         };
-        // A collision in progress explains its own bumps.
-        let explained = self.calm_ms < IMPACT_HOLDOFF_MS
-            || self.active.contains(EventKind::CollisionLandmark)
+        // A collision explains its own bumps, for a while after it too.
+        let colliding = self.active.contains(EventKind::CollisionLandmark)
             || self.active.contains(EventKind::CollisionRobot);
+        self.since_collision_ms = if colliding {
+            0.0
+        } else {
+            self.since_collision_ms + input.dt_ms()
+        };
+        let explained = self.calm_ms < IMPACT_HOLDOFF_MS
+            || (self.since_collision_ms > 0.0 && self.since_collision_ms < COLLISION_REPEAT_MS)
+            || colliding;
         let verdict = self.impact.step(input, explained, t);
         let blocked = self.blocking.is_active();
         self.landmark.step(input, verdict, blocked, t, &mut batch);
-        self.robot.step(input, verdict, t, &mut batch);
+        self.robot.step(input, verdict, blocked, t, &mut batch);
         self.reversal.step(input, t, &mut batch);
         for event in batch.iter() {
             self.active.set(event.kind, event.phase == Phase::Start);
