@@ -242,7 +242,7 @@ thresholds! {
         /// Speed error in m/s within which a reversed wheel has regained traction.
         reversal_tolerance_mps = 0.15 in 0.0 ..= 10.0;
         /// Standard deviation in N of the disturbance force at constant reference that marks uneven ground.
-        uneven_force_std_n = 9.0 in 0.0 ..= 10_000.0;
+        uneven_force_std_n = 7.0 in 0.0 ..= 10_000.0;
         /// Time constant in ms of the uneven-ground variance.
         uneven_window_ms = 120.0 in 1.0 ..= 10_000.0;
         /// Minimum wheel speed in m/s below which uneven ground is not judged.

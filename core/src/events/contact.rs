@@ -10,11 +10,11 @@ use crate::thresholds::EventThresholds;
 /// How long in ms regained contact must last to end a lift.
 const CONTACT_MS: f32 = 10.0;
 /// Below this share of its threshold the force spread counts as calm again.
-const UNEVEN_RELEASE_SHARE: f32 = 0.6;
+const UNEVEN_RELEASE_SHARE: f32 = 0.8;
 /// How long in ms calm ground must last to end unevenness.
 const UNEVEN_RELEASE_MS: f32 = 100.0;
 /// How long in ms the spread must exceed its threshold.
-const UNEVEN_HOLD_MS: f32 = 40.0;
+const UNEVEN_HOLD_MS: f32 = 100.0;
 /// How long in ms the reference must have held before the ground is judged:
 /// the force settling after a speed change is not unevenness.
 const UNEVEN_SETTLE_MS: f32 = 250.0;
