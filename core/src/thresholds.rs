@@ -231,7 +231,7 @@ thresholds! {
         landmark_speed_mps = 0.12 in 0.0 ..= 10.0;
         /// Current magnitude in A that a wheel held at a landmark keeps.
         landmark_current_a = 6.0 in 0.0 ..= 500.0;
-        /// Change of the disturbance force in N within the lateral window that marks a lateral hit.
+        /// Spread in N between the two wheels' opposite disturbance-force steps over the lateral window that marks a side hit (robot level).
         lateral_force_step_n = 90.0 in 0.0 ..= 10_000.0;
         /// Window in ms over which the lateral force step is measured.
         lateral_window_ms = 20.0 in 1.0 ..= 1000.0;

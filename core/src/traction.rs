@@ -1,7 +1,8 @@
 //! Local traction control of one wheel (paper sec. 3 and 4.11): a speed loop
 //! whose reference is rate-limited by an adaptive acceleration limit, reduced
-//! on slip and ramped back, with the current capped while the wheel is
-//! blocked and the motor stopped while it is lifted.
+//! on slip and ramped back no faster than the grip the slip revealed, with
+//! the current capped while the wheel is blocked and the motor stopped while
+//! it is lifted.
 //!
 //! The adaptive limit is the papers' future work made concrete: an estimate
 //! of the recent slip-event rate steers the limit so that the wheel slips

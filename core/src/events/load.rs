@@ -1,6 +1,8 @@
-//! Load on the wheel that the wheel cannot answer alone: `blocking` (load up,
-//! speed down, paper 4.2; persistent blocking goes to the robot) and `pushed`
-//! (speed above the reference with low current, paper 4.3, a robot-level event).
+//! Load on the wheel that the wheel cannot answer alone, read from the paper's
+//! eq. 4 disturbance force: `blocking` (an obstacle loads the wheel, or it
+//! stalls below its reference, paper 4.2; persistent blocking goes to the
+//! robot) and `pushed` (a steady force along the motion that the speed loop
+//! brakes against, paper 4.3, a robot-level event).
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
