@@ -18,6 +18,13 @@ fn main() {
     } else {
         builtin(name).unwrap()
     };
+    let scenario = if args.get(3).is_some_and(|s| s == "grass") {
+        scenario.on_surface(datcos_sim::friction::Surface::Preset(
+            datcos_sim::friction::SurfacePreset::ArtificialGrass,
+        ))
+    } else {
+        scenario
+    };
     let mut thresholds = scenario.thresholds().unwrap();
     if std::env::var_os("TC_OFF").is_some() {
         thresholds.traction.enabled = 0.0;
