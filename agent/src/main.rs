@@ -1,15 +1,13 @@
 //! datcos-agent: the on-robot runtime's command line. For now it hosts the
 //! simulator's evaluation (`eval`) and its paper-style plots (`plot`).
 
-mod eval_cmd;
-mod plot;
-
 use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use datcos_agent::{eval_cmd, plot};
 use datcos_sim::closed_loop::run_scenario;
 
 /// The on-robot DATCOS runtime.

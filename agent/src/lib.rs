@@ -1,0 +1,20 @@
+//! datcos-agent: the on-robot runtime, as a library the binary and the tests
+//! share.
+//!
+//! Layout:
+//! - [`candump`]: can-utils `candump -l` logs, read and written.
+//! - [`can_link`]: the node side of the CAN link and a simulated 1 Mbit/s bus.
+//! - [`eval_cmd`]: `datcos-agent eval`, the simulator's sweep.
+//! - [`plot`]: paper-style SVG plots of a simulated run.
+//!
+//! ```
+//! use datcos_agent::candump::parse_line;
+//!
+//! let record = parse_line("(1767225600.005135) vcan0 041#0000FDFF04000000").unwrap().unwrap();
+//! assert_eq!(record.frame.id(), 0x041);
+//! ```
+
+pub mod can_link;
+pub mod candump;
+pub mod eval_cmd;
+pub mod plot;
