@@ -6,6 +6,7 @@
 //! - [`can_link`]: the node side of the CAN link and a simulated 1 Mbit/s bus.
 //! - [`eval_cmd`]: `datcos-agent eval`, the simulator's sweep.
 //! - [`plot`]: paper-style SVG plots of a simulated run.
+//! - [`rt_loop`]: the 1 kHz loop thread, its bounded hand-off and its timing.
 //!
 //! ```
 //! use datcos_agent::candump::parse_line;
@@ -18,3 +19,4 @@ pub mod can_link;
 pub mod candump;
 pub mod eval_cmd;
 pub mod plot;
+pub mod rt_loop;

@@ -1,0 +1,255 @@
+//! The 1 kHz loop on its own thread: it runs one step per period against
+//! absolute deadlines, hands each step's output to the async side with
+//! `try_send` on a bounded channel and counts what it drops, so the network
+//! never blocks it. It measures its own timing (rate, and lateness of each
+//! wake-up against its deadline) into a fixed histogram, and publishes a
+//! snapshot about once a second without ever waiting for a lock.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::SyncSender;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Lateness is binned in whole microseconds up to this; later wake-ups land
+/// in the last bin.
+const HISTOGRAM_US: usize = 20_000;
+
+/// One step of whatever the loop drives (the simulator and the nodes, or the
+/// CAN bus of a real robot).
+pub trait Step {
+    /// What a step hands to the async side.
+    type Output: Send + 'static;
+
+    /// Runs one period's work.
+    fn step(&mut self) -> Self::Output;
+}
+
+/// Timing of the loop over some window.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LoopTiming {
+    /// Steps run.
+    pub cycles: u64,
+    /// Outputs the async side had no room for.
+    pub dropped: u64,
+    /// Steps per second over the window.
+    pub loop_hz: f64,
+    /// Median lateness of a wake-up after its deadline, µs.
+    pub jitter_p50_us: u32,
+    /// 99th percentile of that lateness, µs.
+    pub jitter_p99_us: u32,
+    /// Largest lateness, µs.
+    pub jitter_max_us: u32,
+}
+
+/// Lateness histogram: percentiles without storing samples or allocating
+/// per step.
+#[derive(Debug, Clone)]
+pub struct LatenessHistogram {
+    bins: Vec<u32>,
+    count: u64,
+    max_us: u32,
+}
+
+impl Default for LatenessHistogram {
+    fn default() -> Self {
+        Self {
+            bins: vec![0; HISTOGRAM_US + 1],
+            count: 0,
+            max_us: 0,
+        }
+    }
+}
+
+impl LatenessHistogram {
+    /// Records one wake-up `late_us` after its deadline.
+    pub fn record(&mut self, late_us: u32) {
+        let bin = (late_us as usize).min(HISTOGRAM_US);
+        self.bins[bin] += 1;
+        self.count += 1;
+        self.max_us = self.max_us.max(late_us);
+    }
+
+    /// The lateness below which `q` (0 to 1) of the wake-ups fall, µs.
+    pub fn percentile_us(&self, q: f64) -> u32 {
+        if self.count == 0 {
+            return 0;
+        }
+        let rank = ((q * self.count as f64).ceil() as u64).max(1);
+        let mut seen = 0;
+        for (us, n) in self.bins.iter().enumerate() {
+            seen += u64::from(*n);
+            if seen >= rank {
+                return us as u32;
+            }
+        }
+        self.max_us
+    }
+
+    /// Largest lateness, µs.
+    pub fn max_us(&self) -> u32 {
+        self.max_us
+    }
+
+    /// Forgets everything.
+    pub fn clear(&mut self) {
+        self.bins.iter_mut().for_each(|b| *b = 0);
+        self.count = 0;
+        self.max_us = 0;
+    }
+}
+
+/// The loop's thread and what it shares.
+#[derive(Debug)]
+pub struct LoopHandle {
+    join: JoinHandle<LoopTiming>,
+    stop: Arc<AtomicBool>,
+    latest: Arc<Mutex<LoopTiming>>,
+}
+
+impl LoopHandle {
+    /// Timing of the last completed window (about a second), for health.
+    pub fn latest(&self) -> LoopTiming {
+        self.latest.lock().map(|t| *t).unwrap_or_default()
+    }
+
+    /// Stops the loop and returns its timing over the whole run.
+    pub fn stop(self) -> LoopTiming {
+        self.stop.store(true, Ordering::Relaxed);
+        self.join.join().unwrap_or_default()
+    }
+}
+
+/// Starts `work` on its own thread, one step every `period`, outputs into `tx`.
+pub fn spawn<W: Step + Send + 'static>(
+    mut work: W,
+    period: Duration,
+    tx: SyncSender<W::Output>,
+) -> std::io::Result<LoopHandle> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let latest = Arc::new(Mutex::new(LoopTiming::default()));
+    let (stop_flag, shared) = (Arc::clone(&stop), Arc::clone(&latest));
+    let join = std::thread::Builder::new()
+        .name("datcos-1khz".into())
+        .spawn(move || {
+            let mut whole = LatenessHistogram::default();
+            let mut window = LatenessHistogram::default();
+            let (mut cycles, mut dropped) = (0_u64, 0_u64);
+            let (mut window_cycles, mut window_dropped) = (0_u64, 0_u64);
+            let start = Instant::now();
+            let mut window_start = start;
+            let mut deadline = start;
+            while !stop_flag.load(Ordering::Relaxed) {
+                deadline += period;
+                let now = Instant::now();
+                if let Some(wait) = deadline.checked_duration_since(now) {
+                    std::thread::sleep(wait);
+                }
+                let late_us = Instant::now()
+                    .saturating_duration_since(deadline)
+                    .as_micros()
+                    .min(u128::from(u32::MAX)) as u32;
+                whole.record(late_us);
+                window.record(late_us);
+                let output = work.step();
+                cycles += 1;
+                window_cycles += 1;
+                // Full or gone: either way the loop must not wait.
+                if tx.try_send(output).is_err() {
+                    dropped += 1;
+                    window_dropped += 1;
+                }
+                let elapsed = window_start.elapsed();
+                if elapsed >= Duration::from_secs(1) {
+                    let timing = timing_of(&window, window_cycles, window_dropped, elapsed);
+                    // Never wait for the reader: skip this update if it holds the lock.
+                    if let Ok(mut slot) = shared.try_lock() {
+                        *slot = timing;
+                    }
+                    window.clear();
+                    (window_cycles, window_dropped) = (0, 0);
+                    window_start = Instant::now();
+                }
+                // Fell far behind (a suspended process): start afresh rather than burst.
+                if Instant::now().saturating_duration_since(deadline) > period * 100 {
+                    deadline = Instant::now();
+                }
+            }
+            timing_of(&whole, cycles, dropped, start.elapsed())
+        })?;
+    Ok(LoopHandle { join, stop, latest })
+}
+
+fn timing_of(h: &LatenessHistogram, cycles: u64, dropped: u64, elapsed: Duration) -> LoopTiming {
+    LoopTiming {
+        cycles,
+        dropped,
+        loop_hz: cycles as f64 / elapsed.as_secs_f64().max(f64::EPSILON),
+        jitter_p50_us: h.percentile_us(0.5),
+        jitter_p99_us: h.percentile_us(0.99),
+        jitter_max_us: h.max_us(),
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    struct Counter(u64);
+
+    impl Step for Counter {
+        type Output = u64;
+        fn step(&mut self) -> u64 {
+            self.0 += 1;
+            self.0
+        }
+    }
+
+    #[test]
+    fn percentiles_come_from_the_histogram() {
+        let mut h = LatenessHistogram::default();
+        for us in 1..=100 {
+            h.record(us);
+        }
+        assert_eq!(h.percentile_us(0.5), 50);
+        assert_eq!(h.percentile_us(0.99), 99);
+        assert_eq!(h.max_us(), 100);
+        h.record(1_000_000);
+        assert_eq!(h.max_us(), 1_000_000);
+        assert_eq!(h.percentile_us(1.0), HISTOGRAM_US as u32);
+    }
+
+    #[test]
+    fn a_full_channel_drops_and_counts_instead_of_blocking() {
+        let (tx, rx) = std::sync::mpsc::sync_channel(8);
+        let handle = spawn(Counter(0), Duration::from_millis(1), tx).unwrap();
+        // Nobody reads: the loop must go on regardless.
+        std::thread::sleep(Duration::from_millis(150));
+        let timing = handle.stop();
+        let received: Vec<u64> = rx.try_iter().collect();
+        assert_eq!(
+            received,
+            (1..=8).collect::<Vec<_>>(),
+            "the first eight got through"
+        );
+        assert!(timing.cycles > 8, "the loop kept stepping: {timing:?}");
+        assert_eq!(timing.dropped, timing.cycles - 8);
+    }
+
+    #[test]
+    fn outputs_arrive_in_order_while_the_reader_keeps_up() {
+        let (tx, rx) = std::sync::mpsc::sync_channel(64);
+        let handle = spawn(Counter(0), Duration::from_millis(1), tx).unwrap();
+        let mut last = 0;
+        for _ in 0..50 {
+            let next = rx.recv_timeout(Duration::from_secs(5)).unwrap();
+            assert_eq!(next, last + 1);
+            last = next;
+        }
+        let timing = handle.stop();
+        assert!(timing.cycles >= 50);
+        assert!(timing.jitter_max_us >= timing.jitter_p99_us);
+        assert!(timing.jitter_p99_us >= timing.jitter_p50_us);
+    }
+}
