@@ -7,6 +7,7 @@
 //! - [`eval_cmd`]: `datcos-agent eval`, the simulator's sweep.
 //! - [`plot`]: paper-style SVG plots of a simulated run.
 //! - [`rt_loop`]: the 1 kHz loop thread, its bounded hand-off and its timing.
+//! - [`socketcan_io`]: real nodes on a Linux CAN interface.
 //!
 //! ```
 //! use datcos_agent::candump::parse_line;
@@ -20,3 +21,4 @@ pub mod candump;
 pub mod eval_cmd;
 pub mod plot;
 pub mod rt_loop;
+pub mod socketcan_io;
