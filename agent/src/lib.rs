@@ -5,6 +5,7 @@
 //! - [`candump`]: can-utils `candump -l` logs, read and written.
 //! - [`can_link`]: the node side of the CAN link and a simulated 1 Mbit/s bus.
 //! - [`eval_cmd`]: `datcos-agent eval`, the simulator's sweep.
+//! - [`motion`]: robot-level kinematics, odometry and reactions to global events.
 //! - [`plot`]: paper-style SVG plots of a simulated run.
 //! - [`rt_loop`]: the 1 kHz loop thread, its bounded hand-off and its timing.
 //! - [`socketcan_io`]: real nodes on a Linux CAN interface.
@@ -19,6 +20,7 @@
 pub mod can_link;
 pub mod candump;
 pub mod eval_cmd;
+pub mod motion;
 pub mod plot;
 pub mod rt_loop;
 pub mod socketcan_io;
