@@ -5,6 +5,7 @@
 //! - [`candump`]: can-utils `candump -l` logs, read and written.
 //! - [`can_link`]: the node side of the CAN link and a simulated 1 Mbit/s bus.
 //! - [`eval_cmd`]: `datcos-agent eval`, the simulator's sweep.
+//! - [`main_side`]: the main computer's end of the CAN link.
 //! - [`motion`]: robot-level kinematics, odometry and reactions to global events.
 //! - [`plot`]: paper-style SVG plots of a simulated run.
 //! - [`rt_loop`]: the 1 kHz loop thread, its bounded hand-off and its timing.
@@ -20,6 +21,7 @@
 pub mod can_link;
 pub mod candump;
 pub mod eval_cmd;
+pub mod main_side;
 pub mod motion;
 pub mod plot;
 pub mod rt_loop;
