@@ -7,7 +7,7 @@
 
 use datcos_core::can::{CanMessage, NodeId, ReferenceCommand};
 use datcos_core::events::robot::RobotEventBank;
-use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline, WheelSample};
+use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 use datcos_sim::scenario::{Scenario, ScenarioError};
 use datcos_sim::simulation::Simulation;
@@ -159,16 +159,8 @@ impl SimRobot {
         let tick = self.sim.step();
         let outputs = Side::BOTH.map(|side| {
             let i = side.index();
-            let reading = tick.nodes[i];
-            let output = self.pipelines[i].step(
-                &WheelSample {
-                    current_a: reading.current_a,
-                    encoder_ticks: reading.encoder_ticks,
-                    ref_mps: self.node_refs_mps[i],
-                    ground_speed_mps: reading.ground_speed_mps,
-                },
-                0.001,
-            );
+            let sample = tick.nodes[i].sample(self.node_refs_mps[i]);
+            let output = self.pipelines[i].step(&sample, 0.001);
             self.sim.set_voltage(side, output.command.voltage_cmd_v);
             self.frames.clear();
             self.links[i].frames(

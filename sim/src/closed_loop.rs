@@ -9,7 +9,7 @@ use datcos_core::baseline::SpeedDifferenceCheck;
 use datcos_core::events::robot::RobotEventBank;
 use datcos_core::events::{EventBatch, EventKind, Phase, WheelEvent};
 use datcos_core::observer::WheelState;
-use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline, WheelSample};
+use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 
 use crate::scenario::{Scenario, ScenarioError};
@@ -85,16 +85,8 @@ impl ClosedLoop {
         let tick = self.sim.step();
         let outputs = [Side::Left, Side::Right].map(|side| {
             let i = side.index();
-            let node = tick.nodes[i];
-            let output = self.pipelines[i].step(
-                &WheelSample {
-                    current_a: node.current_a,
-                    encoder_ticks: node.encoder_ticks,
-                    ref_mps: tick.references_mps[i],
-                    ground_speed_mps: node.ground_speed_mps,
-                },
-                self.dt_s,
-            );
+            let sample = tick.nodes[i].sample(tick.references_mps[i]);
+            let output = self.pipelines[i].step(&sample, self.dt_s);
             self.sim.set_voltage(side, output.command.voltage_cmd_v);
             output
         });

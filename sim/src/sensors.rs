@@ -4,6 +4,7 @@
 //! for ground speed, and an optional external tracker at 15 fps with about
 //! 20 mm of noise. All noise comes from one seeded generator.
 
+use datcos_core::pipeline::WheelSample;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -21,6 +22,19 @@ pub struct NodeReading {
     pub encoder_ticks: i32,
     /// Ground speed from a free measuring wheel, where fitted, m/s.
     pub ground_speed_mps: Option<f32>,
+}
+
+impl NodeReading {
+    /// The pipeline's sample of this reading with the reference the node
+    /// holds now.
+    pub fn sample(&self, ref_mps: f32) -> WheelSample {
+        WheelSample {
+            current_a: self.current_a,
+            encoder_ticks: self.encoder_ticks,
+            ref_mps,
+            ground_speed_mps: self.ground_speed_mps,
+        }
+    }
 }
 
 /// One frame of the external tracker, in the field frame.
