@@ -12,6 +12,7 @@
 //! - [`rt_loop`]: the 1 kHz loop thread, its bounded hand-off and its timing.
 //! - [`sim_robot`]: a simulated robot through the same node, bus and main-side code.
 //! - [`socketcan_io`]: real nodes on a Linux CAN interface.
+//! - [`zenoh_io`]: session configuration, the contract's keys, the robot's publishers.
 //!
 //! ```
 //! use datcos_agent::candump::parse_line;
@@ -30,3 +31,4 @@ pub mod replay;
 pub mod rt_loop;
 pub mod sim_robot;
 pub mod socketcan_io;
+pub mod zenoh_io;

@@ -1,0 +1,361 @@
+//! Zenoh at the edge: the session configuration (explicit endpoints,
+//! multicast scouting off unless asked for), the key expressions of
+//! DESIGN.md section 2, and the robot's publishers. Wheel state drops under
+//! congestion rather than block; events (reliable, as every publication by
+//! default) block for room, so none is lost; everything is JSON with the bytes counted for health.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use datcos_core::telemetry::{EventMsg, HealthMsg, WheelStateMsg};
+use serde::Serialize;
+use zenoh::bytes::Encoding;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Publisher;
+use zenoh::qos::CongestionControl;
+use zenoh::{Config, Session};
+
+/// A Zenoh operation failed.
+#[derive(Debug, thiserror::Error)]
+#[error("zenoh: {0}")]
+pub struct ZenohError(String);
+
+impl ZenohError {
+    fn from_any(e: impl std::fmt::Display) -> Self {
+        Self(e.to_string())
+    }
+}
+
+/// How a session joins the network.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Endpoints {
+    /// Endpoints to listen on (`tcp/127.0.0.1:7447`).
+    pub listen: Vec<String>,
+    /// Endpoints to connect to.
+    pub connect: Vec<String>,
+    /// Whether to find peers by multicast scouting (off on a match field's
+    /// shared wireless network, and in tests).
+    pub multicast_scouting: bool,
+}
+
+/// A peer session's configuration for `endpoints`.
+pub fn peer_config(endpoints: &Endpoints) -> Result<Config, ZenohError> {
+    let mut config = Config::default();
+    let list = |v: &[String]| serde_json::to_string(v).map_err(ZenohError::from_any);
+    config
+        .insert_json5("mode", "\"peer\"")
+        .map_err(ZenohError::from_any)?;
+    config
+        .insert_json5("listen/endpoints", &list(&endpoints.listen)?)
+        .map_err(ZenohError::from_any)?;
+    config
+        .insert_json5("connect/endpoints", &list(&endpoints.connect)?)
+        .map_err(ZenohError::from_any)?;
+    config
+        .insert_json5(
+            "scouting/multicast/enabled",
+            if endpoints.multicast_scouting {
+                "true"
+            } else {
+                "false"
+            },
+        )
+        .map_err(ZenohError::from_any)?;
+    Ok(config)
+}
+
+/// The key expressions of one robot (DESIGN.md section 2).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RobotKeys {
+    prefix: String,
+    team: String,
+    robot: String,
+}
+
+impl RobotKeys {
+    /// Keys of `robot` in `team`.
+    pub fn new(team: &str, robot: &str) -> Self {
+        Self {
+            prefix: format!("datcos/@v1/{team}/{robot}"),
+            team: team.to_owned(),
+            robot: robot.to_owned(),
+        }
+    }
+
+    /// The team's name.
+    pub fn team(&self) -> &str {
+        &self.team
+    }
+
+    /// The robot's name.
+    pub fn robot(&self) -> &str {
+        &self.robot
+    }
+
+    /// Liveliness token while the agent runs.
+    pub fn alive(&self) -> String {
+        format!("{}/@alive", self.prefix)
+    }
+
+    /// Decimated state of one wheel.
+    pub fn wheel_state(&self, wheel: &str) -> String {
+        format!("{}/wheel/{wheel}/state", self.prefix)
+    }
+
+    /// Friction events.
+    pub fn event(&self) -> String {
+        format!("{}/event", self.prefix)
+    }
+
+    /// Raw windows around events.
+    pub fn snapshot(&self) -> String {
+        format!("{}/snapshot", self.prefix)
+    }
+
+    /// Robot health.
+    pub fn health(&self) -> String {
+        format!("{}/health", self.prefix)
+    }
+
+    /// The thresholds queryable.
+    pub fn config(&self) -> String {
+        format!("{}/config", self.prefix)
+    }
+
+    /// Motion commands (teleop).
+    pub fn cmd(&self) -> String {
+        format!("{}/cmd", self.prefix)
+    }
+
+    /// External pose.
+    pub fn pose(&self) -> String {
+        format!("{}/pose", self.prefix)
+    }
+
+    /// The server's queryable a booting agent fetches its thresholds from.
+    pub fn server_thresholds(&self) -> String {
+        format!("datcos/@v1/{}/server/thresholds/{}", self.team, self.robot)
+    }
+}
+
+/// The robot's publishers and its liveliness token.
+pub struct RobotPublisher {
+    keys: RobotKeys,
+    states: Vec<(String, Publisher<'static>)>,
+    event: Publisher<'static>,
+    health: Publisher<'static>,
+    _alive: LivelinessToken,
+    bytes_sent: AtomicU64,
+}
+
+impl RobotPublisher {
+    /// Declares the token and the publishers for `wheels` on `session`.
+    pub async fn declare(
+        session: &Session,
+        keys: RobotKeys,
+        wheels: &[&str],
+    ) -> Result<Self, ZenohError> {
+        let alive = session
+            .liveliness()
+            .declare_token(keys.alive())
+            .await
+            .map_err(ZenohError::from_any)?;
+        let mut states = Vec::with_capacity(wheels.len());
+        for wheel in wheels {
+            let publisher = session
+                .declare_publisher(keys.wheel_state(wheel))
+                .encoding(Encoding::APPLICATION_JSON)
+                .congestion_control(CongestionControl::Drop)
+                .await
+                .map_err(ZenohError::from_any)?;
+            states.push(((*wheel).to_owned(), publisher));
+        }
+        let event = session
+            .declare_publisher(keys.event())
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Block)
+            .await
+            .map_err(ZenohError::from_any)?;
+        let health = session
+            .declare_publisher(keys.health())
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Drop)
+            .await
+            .map_err(ZenohError::from_any)?;
+        Ok(Self {
+            keys,
+            states,
+            event,
+            health,
+            _alive: alive,
+            bytes_sent: AtomicU64::new(0),
+        })
+    }
+
+    /// The robot's keys.
+    pub fn keys(&self) -> &RobotKeys {
+        &self.keys
+    }
+
+    /// Payload bytes put on the network so far.
+    pub fn bytes_sent(&self) -> u64 {
+        self.bytes_sent.load(Ordering::Relaxed)
+    }
+
+    async fn put<T: Serialize>(
+        &self,
+        publisher: &Publisher<'static>,
+        message: &T,
+    ) -> Result<(), ZenohError> {
+        let payload = serde_json::to_vec(message).map_err(ZenohError::from_any)?;
+        self.bytes_sent
+            .fetch_add(payload.len() as u64, Ordering::Relaxed);
+        publisher.put(payload).await.map_err(ZenohError::from_any)
+    }
+
+    /// Publishes one wheel's state.
+    pub async fn state(&self, message: &WheelStateMsg) -> Result<(), ZenohError> {
+        let publisher = self
+            .states
+            .iter()
+            .find(|(wheel, _)| *wheel == message.wheel)
+            .map(|(_, p)| p)
+            .ok_or_else(|| ZenohError(format!("no publisher for wheel '{}'", message.wheel)))?;
+        self.put(publisher, message).await
+    }
+
+    /// Publishes an event, reliably.
+    pub async fn event(&self, message: &EventMsg) -> Result<(), ZenohError> {
+        self.put(&self.event, message).await
+    }
+
+    /// Publishes health.
+    pub async fn health(&self, message: &HealthMsg) -> Result<(), ZenohError> {
+        self.put(&self.health, message).await
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use datcos_core::events::{Action, EventKind, Level, Phase};
+    use datcos_core::telemetry::{SchemaVersion, decode};
+    use std::time::Duration;
+
+    /// A loopback port nobody listens on now.
+    fn free_port() -> u16 {
+        std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port()
+    }
+
+    fn event(seq: u64) -> EventMsg {
+        EventMsg {
+            v: SchemaVersion,
+            team: "t".into(),
+            robot: "r1".into(),
+            wheel: "left".into(),
+            seq,
+            t_unix_us: 1_767_225_600_000_000,
+            kind: EventKind::Slip,
+            phase: Phase::Start,
+            level: Level::Local,
+            action: Action::ReduceReference,
+            severity: 0.5,
+            duration_ms: None,
+        }
+    }
+
+    #[test]
+    fn keys_follow_the_contract() {
+        let keys = RobotKeys::new("isep", "r1");
+        assert_eq!(keys.alive(), "datcos/@v1/isep/r1/@alive");
+        assert_eq!(
+            keys.wheel_state("left"),
+            "datcos/@v1/isep/r1/wheel/left/state"
+        );
+        assert_eq!(keys.event(), "datcos/@v1/isep/r1/event");
+        assert_eq!(keys.snapshot(), "datcos/@v1/isep/r1/snapshot");
+        assert_eq!(keys.health(), "datcos/@v1/isep/r1/health");
+        assert_eq!(keys.config(), "datcos/@v1/isep/r1/config");
+        assert_eq!(keys.cmd(), "datcos/@v1/isep/r1/cmd");
+        assert_eq!(keys.pose(), "datcos/@v1/isep/r1/pose");
+        assert_eq!(
+            keys.server_thresholds(),
+            "datcos/@v1/isep/server/thresholds/r1"
+        );
+    }
+
+    #[test]
+    fn bad_endpoints_are_refused() {
+        let endpoints = Endpoints {
+            listen: vec!["not an endpoint".into()],
+            ..Endpoints::default()
+        };
+        assert!(peer_config(&endpoints).is_err());
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn events_and_liveliness_reach_a_subscriber_on_loopback() {
+        let port = free_port();
+        let robot_side = Endpoints {
+            listen: vec![format!("tcp/127.0.0.1:{port}")],
+            ..Endpoints::default()
+        };
+        let coach_side = Endpoints {
+            connect: vec![format!("tcp/127.0.0.1:{port}")],
+            ..Endpoints::default()
+        };
+        let robot = zenoh::open(peer_config(&robot_side).unwrap())
+            .await
+            .unwrap();
+        let coach = zenoh::open(peer_config(&coach_side).unwrap())
+            .await
+            .unwrap();
+        let events = coach
+            .declare_subscriber("datcos/@v1/t/*/event")
+            .await
+            .unwrap();
+        let publisher =
+            RobotPublisher::declare(&robot, RobotKeys::new("t", "r1"), &["left", "right"])
+                .await
+                .unwrap();
+        // The subscription needs a moment to reach the robot's session.
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        for seq in 1..=20 {
+            publisher.event(&event(seq)).await.unwrap();
+        }
+        let mut seqs = Vec::new();
+        while seqs.len() < 20 {
+            let sample = tokio::time::timeout(Duration::from_secs(5), events.recv_async())
+                .await
+                .unwrap()
+                .unwrap();
+            assert_eq!(sample.key_expr().as_str(), "datcos/@v1/t/r1/event");
+            let message: EventMsg = decode(&sample.payload().to_bytes()).unwrap();
+            assert_eq!(message.kind, EventKind::Slip);
+            seqs.push(message.seq);
+        }
+        assert_eq!(seqs, (1..=20).collect::<Vec<_>>(), "reliable and in order");
+        assert!(publisher.bytes_sent() > 20 * 100);
+
+        let alive = coach
+            .liveliness()
+            .get("datcos/@v1/t/*/@alive")
+            .await
+            .unwrap();
+        let reply = tokio::time::timeout(Duration::from_secs(5), alive.recv_async())
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            reply.result().unwrap().key_expr().as_str(),
+            "datcos/@v1/t/r1/@alive"
+        );
+        drop(publisher);
+        robot.close().await.unwrap();
+        coach.close().await.unwrap();
+    }
+}
