@@ -205,8 +205,6 @@ pub struct Trace {
     pub wheels: [WheelTrace; 2],
     /// Chassis forward speed, m/s.
     pub body_speed_mps: Vec<f32>,
-    /// Every event the nodes reported, with its time and wheel.
-    pub events: Vec<(u64, Side, WheelEvent)>,
 }
 
 impl Trace {
@@ -232,7 +230,6 @@ impl Trace {
             t_ms: Vec::with_capacity(samples),
             wheels: [wheel(), wheel()],
             body_speed_mps: Vec::with_capacity(samples),
-            events: Vec::new(),
         }
     }
 
@@ -259,9 +256,6 @@ impl Trace {
             w.true_slip.push(contact.slip_ratio as f32);
             w.ground_mps.push(contact.ground_mps as f32);
             w.normal_n.push(contact.normal_n as f32);
-            for event in out.events.iter() {
-                self.events.push((step.tick.t_ms, side, *event));
-            }
         }
     }
 

@@ -85,11 +85,6 @@ impl ImpactWindow {
             }
         }
     }
-
-    /// Whether a window is open.
-    pub fn is_open(&self) -> bool {
-        self.elapsed_ms.is_some()
-    }
 }
 
 fn impact_severity(verdict: &ImpactVerdict, t: &EventThresholds) -> f32 {

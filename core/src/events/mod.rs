@@ -345,9 +345,27 @@ pub struct EventBank {
     robot: collision::RobotCollisionDetector,
     reversal: reversal::ReversalDetector,
     active: ActiveKinds,
-    calm_ms: f32,
-    since_reversal_ms: f32,
-    since_collision_ms: f32,
+    after_loss_or_reversal: Holdoff,
+    after_reversal: Holdoff,
+    after_collision: Holdoff,
+}
+
+/// Holds for a while after a condition ends; a fresh bank holds nothing.
+#[derive(Debug, Clone, Copy, Default)]
+struct Holdoff {
+    remaining_ms: f32,
+}
+
+impl Holdoff {
+    /// Whether `active` holds now or ended less than `hold_ms` ago.
+    fn step(&mut self, active: bool, hold_ms: f32, dt_ms: f32) -> bool {
+        self.remaining_ms = if active {
+            hold_ms
+        } else {
+            (self.remaining_ms - dt_ms).max(0.0)
+        };
+        active || self.remaining_ms > 0.0
+    }
 }
 
 /// Time in ms after a traction loss or a reversal before an impact may be seen.
@@ -376,15 +394,12 @@ impl EventBank {
         self.braking_slip.step(input, ground_changed, t, &mut batch);
         self.line_crossing
             .step(input, ground_changed, t, &mut batch);
+        let dt_ms = input.dt_ms();
+        let reversing = self.active.contains(EventKind::Reversal);
         // Just after a reversal the body may still be catching up with a wheel
         // spinning at its new reference: that steady load is not blocking.
-        self.since_reversal_ms = if self.active.contains(EventKind::Reversal) {
-            0.0
-        } else {
-            self.since_reversal_ms + input.dt_ms()
-        };
-        let spinning_explained =
-            self.active.traction_lost() || self.since_reversal_ms < SPIN_HOLDOFF_MS;
+        let after_reversal = self.after_reversal.step(reversing, SPIN_HOLDOFF_MS, dt_ms);
+        let spinning_explained = self.active.traction_lost() || after_reversal;
         self.blocking.step(input, spinning_explained, t, &mut batch);
         self.pushed.step(input, t, &mut batch);
         self.lifted.step(input, t, &mut batch);
@@ -393,23 +408,20 @@ impl EventBank {
             || self.active.contains(EventKind::Blocking);
         self.uneven.step(input, disturbed, t, &mut batch);
         // A wheel regaining grip decelerates too: no impact during a traction
-        // loss, a reversal, or shortly after.
-        self.calm_ms = if self.active.traction_lost() || self.active.contains(EventKind::Reversal) {
-            0.0
-        } else {
-            self.calm_ms + input.dt_ms()
-        };
-        // A collision explains its own bumps, for a while after it too.
-        let colliding = self.active.contains(EventKind::CollisionLandmark)
-            || self.active.contains(EventKind::CollisionRobot);
-        self.since_collision_ms = if colliding {
-            0.0
-        } else {
-            self.since_collision_ms + input.dt_ms()
-        };
-        let explained = self.calm_ms < IMPACT_HOLDOFF_MS
-            || (self.since_collision_ms > 0.0 && self.since_collision_ms < COLLISION_REPEAT_MS)
-            || colliding;
+        // loss or a reversal, or shortly after; and a collision explains its
+        // own bumps, for a while after it too.
+        let regaining = self.after_loss_or_reversal.step(
+            self.active.traction_lost() || reversing,
+            IMPACT_HOLDOFF_MS,
+            dt_ms,
+        );
+        let colliding = self.after_collision.step(
+            self.active.contains(EventKind::CollisionLandmark)
+                || self.active.contains(EventKind::CollisionRobot),
+            COLLISION_REPEAT_MS,
+            dt_ms,
+        );
+        let explained = regaining || colliding;
         let verdict = self.impact.step(input, explained, t);
         let blocked = self.blocking.is_active();
         self.landmark.step(input, verdict, blocked, t, &mut batch);
