@@ -8,10 +8,11 @@ use std::collections::VecDeque;
 
 use datcos_core::can::bus_load::{DATCOS_BITRATE_BPS, frame_bits_worst_case};
 use datcos_core::can::{
-    CanFrame, CanMessage, EventStatusFrame, Heartbeat, NodeId, WheelStateFrame,
+    CanFrame, CanMessage, EventStatusFrame, Heartbeat, NodeId, ThresholdAck, ThresholdAssembler,
+    ThresholdRejection, WheelStateFrame,
 };
 use datcos_core::pipeline::WheelOutput;
-use datcos_core::thresholds::ReportingRates;
+use datcos_core::thresholds::{ReportingRates, Thresholds};
 
 /// Heartbeat rate of a node, Hz.
 pub const HEARTBEAT_HZ: f64 = 10.0;
@@ -25,6 +26,16 @@ pub struct NodeLink {
     state_phase_s: f64,
     heartbeat_phase_s: f64,
     uptime_ms: u32,
+    assembler: ThresholdAssembler,
+}
+
+/// What a frame from the main computer asks of a node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NodeCommand {
+    /// Follow this speed reference, m/s.
+    Reference(f32),
+    /// A thresholds transfer finished: the set to run, or why it was refused.
+    Thresholds(Result<Thresholds, ThresholdRejection>),
 }
 
 impl NodeLink {
@@ -37,7 +48,31 @@ impl NodeLink {
             state_phase_s: 0.0,
             heartbeat_phase_s: 0.0,
             uptime_ms: 0,
+            assembler: ThresholdAssembler::new(),
         }
+    }
+
+    /// Takes a frame seen on the bus; `None` when it is not for this node or
+    /// asks nothing yet (a transfer still open).
+    pub fn receive(&mut self, frame: &CanFrame) -> Option<NodeCommand> {
+        let (node, message) = CanMessage::decode(frame).ok()?;
+        if node != self.node {
+            return None;
+        }
+        match message {
+            CanMessage::Reference(reference) => Some(NodeCommand::Reference(reference.ref_mps())),
+            CanMessage::ThresholdTransfer(transfer) => self
+                .assembler
+                .feed(&transfer)
+                .transpose()
+                .map(NodeCommand::Thresholds),
+            _ => None,
+        }
+    }
+
+    /// The frame answering a thresholds transfer.
+    pub fn ack(&self, ack: ThresholdAck) -> CanFrame {
+        CanMessage::ThresholdAck(ack).encode(self.node)
     }
 
     /// The frames this sample sends, in the order the node queues them.

@@ -4,7 +4,8 @@
 //! not decode is reported with its reason and counted, never fatal.
 
 use datcos_core::can::{
-    CanError, CanFrame, CanMessage, EventStatusFrame, Heartbeat, NodeId, WheelStateFrame,
+    CanError, CanFrame, CanMessage, EventStatusFrame, Heartbeat, NodeId, ReferenceCommand,
+    ThresholdAck, WheelStateFrame,
 };
 
 /// What one frame from a node said.
@@ -16,6 +17,11 @@ pub enum NodeMessage {
     Event(EventStatusFrame),
     /// The node is alive.
     Heartbeat(Heartbeat),
+    /// The node's answer to a thresholds transfer.
+    ThresholdAck(ThresholdAck),
+    /// A reference to the node seen on the bus (a recorded log holds the
+    /// main computer's own frames too).
+    Reference(ReferenceCommand),
 }
 
 /// A frame the main side could not use.
@@ -44,6 +50,8 @@ pub struct LinkCounters {
     pub frames: u64,
     /// Wheel-state frames missing from the counters' sequence.
     pub lost_state_frames: u64,
+    /// Event frames missing from the nodes' event counters.
+    pub lost_event_frames: u64,
     /// Frames refused.
     pub bad_frames: u64,
 }
@@ -53,6 +61,7 @@ pub struct LinkCounters {
 pub struct MainSide {
     nodes: Vec<NodeId>,
     last_state_seq: Vec<Option<u8>>,
+    last_event_seq: Vec<Option<u16>>,
     counters: LinkCounters,
 }
 
@@ -62,6 +71,7 @@ impl MainSide {
         Self {
             nodes: nodes.to_vec(),
             last_state_seq: vec![None; nodes.len()],
+            last_event_seq: vec![None; nodes.len()],
             counters: LinkCounters::default(),
         }
     }
@@ -100,12 +110,20 @@ impl MainSide {
                 self.last_state_seq[wheel] = Some(state.seq);
                 NodeMessage::State(state)
             }
-            CanMessage::EventStatus(event) => NodeMessage::Event(event),
+            CanMessage::EventStatus(event) => {
+                if let Some(last) = self.last_event_seq[wheel] {
+                    let gap = event.seq.wrapping_sub(last).wrapping_sub(1);
+                    self.counters.lost_event_frames += u64::from(gap);
+                }
+                self.last_event_seq[wheel] = Some(event.seq);
+                NodeMessage::Event(event)
+            }
             CanMessage::Heartbeat(heartbeat) => NodeMessage::Heartbeat(heartbeat),
-            CanMessage::Reference(_)
-            | CanMessage::Mode(_)
-            | CanMessage::ThresholdTransfer(_)
-            | CanMessage::ThresholdAck(_) => return Err(LinkError::NotFromNode(frame.id())),
+            CanMessage::ThresholdAck(ack) => NodeMessage::ThresholdAck(ack),
+            CanMessage::Reference(reference) => NodeMessage::Reference(reference),
+            CanMessage::Mode(_) | CanMessage::ThresholdTransfer(_) => {
+                return Err(LinkError::NotFromNode(frame.id()));
+            }
         };
         Ok((wheel, message))
     }
@@ -115,7 +133,6 @@ impl MainSide {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use datcos_core::can::ReferenceCommand;
     use datcos_core::observer::WheelState;
 
     fn nodes() -> [NodeId; 2] {
@@ -154,8 +171,13 @@ mod tests {
         let mut main = MainSide::new(&[left]);
         let err = main.receive(&state(right, 0)).unwrap_err();
         assert_eq!(err, LinkError::UnknownNode(2));
-        let reference = CanMessage::Reference(ReferenceCommand::from_physical(1.0, 0.0, 0));
-        let err = main.receive(&reference.encode(left)).unwrap_err();
+        let transfer = datcos_core::can::threshold_frames(
+            &datcos_core::thresholds::Thresholds::default(),
+            left,
+        )
+        .next()
+        .unwrap();
+        let err = main.receive(&transfer).unwrap_err();
         assert!(err.to_string().contains("main computer sends"), "{err}");
         let short = CanFrame::new(state(left, 0).id(), &[1, 2]).unwrap();
         assert!(matches!(

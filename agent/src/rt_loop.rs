@@ -1,12 +1,14 @@
 //! The 1 kHz loop on its own thread: it runs one step per period against
-//! absolute deadlines, hands each step's output to the async side with
-//! `try_send` on a bounded channel and counts what it drops, so the network
-//! never blocks it. It measures its own timing (rate, and lateness of each
+//! absolute deadlines, takes the async side's commands with `try_recv`,
+//! hands each step's output back with `try_send` on a bounded channel and
+//! counts what it drops, so the network never blocks it. (At the fastest
+//! pace, for replays and measurements, it waits for room instead: nothing
+//! is real-time there and nothing should be lost.) It measures its own timing (rate, and lateness of each
 //! wake-up against its deadline) into a fixed histogram, and publishes a
 //! snapshot about once a second without ever waiting for a lock.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::SyncSender;
+use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -20,9 +22,28 @@ const HISTOGRAM_US: usize = 20_000;
 pub trait Step {
     /// What a step hands to the async side.
     type Output: Send + 'static;
+    /// What the async side asks of the work.
+    type Command: Send + 'static;
+
+    /// Takes one command, before the next step.
+    fn command(&mut self, command: Self::Command);
 
     /// Runs one period's work.
     fn step(&mut self) -> Self::Output;
+
+    /// Whether the work has come to its end (a replayed log).
+    fn finished(&self) -> bool {
+        false
+    }
+}
+
+/// How fast the loop runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoopPace {
+    /// One step per period, against absolute deadlines.
+    Every(Duration),
+    /// Step after step, waiting for room in the channel rather than dropping.
+    Fastest,
 }
 
 /// Timing of the loop over some window.
@@ -113,6 +134,12 @@ impl LoopHandle {
         self.latest.lock().map(|t| *t).unwrap_or_default()
     }
 
+    /// Whether the loop has ended by itself (its work finished, or the
+    /// receiving side went away at the fastest pace).
+    pub fn is_finished(&self) -> bool {
+        self.join.is_finished()
+    }
+
     /// Stops the loop and returns its timing over the whole run.
     pub fn stop(self) -> LoopTiming {
         self.stop.store(true, Ordering::Relaxed);
@@ -120,12 +147,18 @@ impl LoopHandle {
     }
 }
 
-/// Starts `work` on its own thread, one step every `period`, outputs into `tx`.
+/// Starts `work` on its own thread at `pace`, commands from `commands`,
+/// outputs into `tx`.
 pub fn spawn<W: Step + Send + 'static>(
     mut work: W,
-    period: Duration,
+    pace: LoopPace,
     tx: SyncSender<W::Output>,
+    commands: Receiver<W::Command>,
 ) -> std::io::Result<LoopHandle> {
+    let period = match pace {
+        LoopPace::Every(period) => period,
+        LoopPace::Fastest => Duration::ZERO,
+    };
     let stop = Arc::new(AtomicBool::new(false));
     let latest = Arc::new(Mutex::new(LoopTiming::default()));
     let (stop_flag, shared) = (Arc::clone(&stop), Arc::clone(&latest));
@@ -139,7 +172,7 @@ pub fn spawn<W: Step + Send + 'static>(
             let start = Instant::now();
             let mut window_start = start;
             let mut deadline = start;
-            while !stop_flag.load(Ordering::Relaxed) {
+            while !stop_flag.load(Ordering::Relaxed) && !work.finished() {
                 deadline += period;
                 let now = Instant::now();
                 if let Some(wait) = deadline.checked_duration_since(now) {
@@ -151,11 +184,18 @@ pub fn spawn<W: Step + Send + 'static>(
                     .min(u128::from(u32::MAX)) as u32;
                 whole.record(late_us);
                 window.record(late_us);
+                while let Ok(command) = commands.try_recv() {
+                    work.command(command);
+                }
                 let output = work.step();
                 cycles += 1;
                 window_cycles += 1;
-                // Full or gone: either way the loop must not wait.
-                if tx.try_send(output).is_err() {
+                if pace == LoopPace::Fastest {
+                    if tx.send(output).is_err() {
+                        break;
+                    }
+                } else if tx.try_send(output).is_err() {
+                    // Full or gone: either way the loop must not wait.
                     dropped += 1;
                     window_dropped += 1;
                 }
@@ -198,8 +238,28 @@ mod tests {
 
     struct Counter(u64);
 
+    fn every_ms() -> LoopPace {
+        LoopPace::Every(Duration::from_millis(1))
+    }
+
+    #[test]
+    fn at_the_fastest_pace_nothing_is_dropped() {
+        let (tx, rx) = std::sync::mpsc::sync_channel(4);
+        let (_commands, commands_rx) = std::sync::mpsc::channel();
+        let handle = spawn(Counter(0), LoopPace::Fastest, tx, commands_rx).unwrap();
+        let received: Vec<u64> = rx.iter().take(1000).collect();
+        assert_eq!(received, (1..=1000).collect::<Vec<_>>());
+        drop(rx);
+        let timing = handle.stop();
+        assert_eq!(timing.dropped, 0);
+    }
+
     impl Step for Counter {
         type Output = u64;
+        type Command = u64;
+        fn command(&mut self, jump: u64) {
+            self.0 += jump;
+        }
         fn step(&mut self) -> u64 {
             self.0 += 1;
             self.0
@@ -223,7 +283,8 @@ mod tests {
     #[test]
     fn a_full_channel_drops_and_counts_instead_of_blocking() {
         let (tx, rx) = std::sync::mpsc::sync_channel(8);
-        let handle = spawn(Counter(0), Duration::from_millis(1), tx).unwrap();
+        let (_commands, commands_rx) = std::sync::mpsc::channel();
+        let handle = spawn(Counter(0), every_ms(), tx, commands_rx).unwrap();
         // Nobody reads: the loop must go on regardless.
         std::thread::sleep(Duration::from_millis(150));
         let timing = handle.stop();
@@ -240,13 +301,19 @@ mod tests {
     #[test]
     fn outputs_arrive_in_order_while_the_reader_keeps_up() {
         let (tx, rx) = std::sync::mpsc::sync_channel(64);
-        let handle = spawn(Counter(0), Duration::from_millis(1), tx).unwrap();
+        let (commands, commands_rx) = std::sync::mpsc::channel();
+        let handle = spawn(Counter(0), every_ms(), tx, commands_rx).unwrap();
         let mut last = 0;
         for _ in 0..50 {
             let next = rx.recv_timeout(Duration::from_secs(5)).unwrap();
             assert_eq!(next, last + 1);
             last = next;
         }
+        commands.send(1000).unwrap();
+        let jumped = (0..100)
+            .map(|_| rx.recv_timeout(Duration::from_secs(5)).unwrap())
+            .find(|n| *n > 1000);
+        assert!(jumped.is_some(), "the command reached the work");
         let timing = handle.stop();
         assert!(timing.cycles >= 50);
         assert!(timing.jitter_max_us >= timing.jitter_p99_us);

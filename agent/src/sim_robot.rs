@@ -5,18 +5,19 @@
 //! references back over the bus. The scenario repeats with a new seed when it
 //! ends, for as long as the agent runs.
 
-use datcos_core::can::{CanMessage, NodeId, ReferenceCommand};
+use datcos_core::can::{CanFrame, CanMessage, NodeId, RejectReason, ThresholdAck};
 use datcos_core::events::robot::RobotEventBank;
-use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
+use datcos_core::pipeline::{PipelineError, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 use datcos_sim::scenario::{Scenario, ScenarioError};
 use datcos_sim::simulation::Simulation;
 use datcos_sim::world::Side;
 
-use crate::can_link::{Delivered, NodeLink, SimBus};
-use crate::main_side::{LinkCounters, MainSide, NodeMessage};
-use crate::motion::{BodyCommand, MotionControl};
+use crate::can_link::{Delivered, NodeCommand, NodeLink, SimBus};
+use crate::main_computer::MainComputer;
+use crate::motion::BodyCommand;
 use crate::rt_loop::Step;
+use crate::tick::{ApplyOutcome, EventSite, LoopCommand, Tick, WheelRow};
 
 /// The simulated robot could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -29,53 +30,35 @@ pub enum SimRobotError {
     Pipeline(#[from] PipelineError),
 }
 
-/// What one millisecond of the simulated robot produced for the main
-/// computer's async side.
-#[derive(Debug, Clone)]
-pub struct SimTick {
-    /// Milliseconds since the agent started.
-    pub t_ms: u64,
-    /// Messages the main side received from the nodes, by wheel.
-    pub messages: Vec<(usize, NodeMessage)>,
-    /// Robot-level events of this millisecond (both wheels).
-    pub robot_events: Vec<datcos_core::events::WheelEvent>,
-    /// Each node's full pipeline output, for event snapshots.
-    pub outputs: [WheelOutput; 2],
-    /// Link counters so far.
-    pub link: LinkCounters,
-    /// Bits on the bus so far.
-    pub bus_bits: u64,
-    /// Seed of the scenario run in progress.
-    pub seed: u64,
-}
+/// Frames the bus may complete in one millisecond (1 Mbit/s, short frames).
+const FRAMES_PER_MS: usize = 32;
 
 /// The simulated robot.
 pub struct SimRobot {
     scenario: Scenario,
-    thresholds: Thresholds,
     seed: u64,
     sim: Simulation,
     pipelines: [WheelPipeline; 2],
     node_refs_mps: [f32; 2],
     links: [NodeLink; 2],
-    nodes: [NodeId; 2],
     bus: SimBus,
-    main: MainSide,
-    motion: MotionControl,
+    main: MainComputer,
     robot: RobotEventBank,
-    measured_mps: [f64; 2],
-    ref_seq: u8,
+    epoch_unix_us: i64,
     t_ms: u64,
-    frames: Vec<datcos_core::can::CanFrame>,
+    refused: Option<ApplyOutcome>,
+    frames: Vec<CanFrame>,
     delivered: Vec<Delivered>,
 }
 
 impl SimRobot {
-    /// Builds the robot for `scenario`, first run with `seed`.
+    /// Builds the robot for `scenario`, first run with `seed`; its clock
+    /// reads `epoch_unix_us` at the start.
     pub fn new(
         scenario: &Scenario,
         thresholds: &Thresholds,
         seed: u64,
+        epoch_unix_us: i64,
     ) -> Result<Self, SimRobotError> {
         let sim = Simulation::new(scenario, seed)?;
         let wheel = sim.params().wheel_config();
@@ -87,29 +70,26 @@ impl SimRobot {
         };
         let nodes = [left, right];
         Ok(Self {
-            motion: MotionControl::new(sim.params().chassis.track_width_m),
+            main: MainComputer::new(nodes, sim.params().chassis.track_width_m, thresholds),
             scenario: scenario.clone(),
-            thresholds: *thresholds,
             seed,
             sim,
             pipelines: [pipeline.clone(), pipeline],
             node_refs_mps: [0.0; 2],
             links: nodes.map(NodeLink::new),
-            nodes,
             bus: SimBus::new(),
-            main: MainSide::new(&nodes),
             robot: RobotEventBank::new(),
-            measured_mps: [0.0; 2],
-            ref_seq: 0,
+            epoch_unix_us,
             t_ms: 0,
-            frames: Vec::with_capacity(16),
-            delivered: Vec::with_capacity(16),
+            refused: None,
+            frames: Vec::with_capacity(FRAMES_PER_MS),
+            delivered: Vec::with_capacity(FRAMES_PER_MS),
         })
     }
 
-    /// The thresholds the nodes run.
+    /// The thresholds both nodes run.
     pub fn thresholds(&self) -> &Thresholds {
-        &self.thresholds
+        self.main.running()
     }
 
     /// The simulation in progress.
@@ -117,56 +97,56 @@ impl SimRobot {
         &self.sim
     }
 
-    /// The motion control in progress.
-    pub fn motion(&self) -> &MotionControl {
-        &self.motion
+    /// The main computer.
+    pub fn main_computer(&self) -> &MainComputer {
+        &self.main
     }
 
     fn restart(&mut self) -> Result<(), SimRobotError> {
         self.seed += 1;
         self.sim = Simulation::new(&self.scenario, self.seed)?;
         let wheel = self.sim.params().wheel_config();
-        let pipeline = WheelPipeline::new(&wheel, &self.thresholds)?;
-        self.pipelines = [pipeline.clone(), pipeline];
+        for pipeline in &mut self.pipelines {
+            *pipeline = WheelPipeline::new(&wheel, pipeline.thresholds())?;
+        }
         self.node_refs_mps = [0.0; 2];
         Ok(())
     }
 
-    /// One millisecond: main side, bus, plant and nodes.
-    pub fn tick(&mut self) -> SimTick {
+    /// One millisecond: main computer, bus, plant and nodes.
+    pub fn tick(&mut self) -> Tick {
         if self.sim.is_finished() && self.restart().is_err() {
             // The scenario built once, so it builds again; hold still if not.
             self.node_refs_mps = [0.0; 2];
         }
         let now_us = self.t_ms * 1000;
+        let mut tick = Tick::new(self.t_ms, self.epoch_unix_us + now_us as i64);
+        tick.applied = self.refused.take();
+
         // Main computer: the script's command through motion control, out on the bus.
         let t_s = self.sim.t_ms() as f64 / 1000.0;
         let [left, right] = self.scenario.references(t_s);
         let track = self.sim.params().chassis.track_width_m;
-        let command = BodyCommand {
+        let script = BodyCommand {
             speed_mps: 0.5 * (left + right),
             yaw_rate_rad_s: (right - left) / track,
         };
-        let refs = self.motion.step(command, self.measured_mps, 0.001);
-        for (i, node) in self.nodes.iter().enumerate() {
-            let reference = ReferenceCommand::from_physical(refs[i] as f32, 0.0, self.ref_seq);
-            self.bus
-                .send(now_us, CanMessage::Reference(reference).encode(*node));
-        }
-        self.ref_seq = self.ref_seq.wrapping_add(1);
+        let bus = &mut self.bus;
+        self.main.drive(script, &mut |frame| bus.send(now_us, frame));
 
         // The plant and the nodes.
-        let tick = self.sim.step();
+        let step = self.sim.step();
         let outputs = Side::BOTH.map(|side| {
             let i = side.index();
-            let sample = tick.nodes[i].sample(self.node_refs_mps[i]);
+            let sample = step.nodes[i].sample(self.node_refs_mps[i]);
             let output = self.pipelines[i].step(&sample, 0.001);
             self.sim.set_voltage(side, output.command.voltage_cmd_v);
             self.frames.clear();
+            let thresholds = self.pipelines[i].thresholds();
             self.links[i].frames(
                 &output,
-                &self.thresholds.reporting,
-                self.thresholds.version,
+                &thresholds.reporting,
+                thresholds.version,
                 0.001,
                 &mut self.frames,
             );
@@ -175,61 +155,84 @@ impl SimRobot {
             }
             output
         });
-        let robot_events: Vec<_> = self
+        let running = *self.main.running();
+        for event in self
             .robot
             .step(
                 [&outputs[0].detector_input, &outputs[1].detector_input],
                 [outputs[0].active, outputs[1].active],
-                &self.thresholds.events,
+                &running.events,
             )
             .iter()
-            .copied()
-            .collect();
+        {
+            tick.push_event(EventSite::Both, *event);
+        }
 
         // The bus delivers what completed this millisecond to its receivers.
         self.delivered.clear();
         self.bus.deliver_until(now_us + 1000, &mut self.delivered);
-        let mut messages = Vec::new();
         for d in &self.delivered {
-            match CanMessage::decode(&d.frame) {
-                Ok((node, CanMessage::Reference(reference))) => {
-                    if let Some(i) = self.nodes.iter().position(|n| *n == node) {
-                        self.node_refs_mps[i] = reference.ref_mps();
-                    }
-                }
-                _ => {
-                    if let Ok((wheel, message)) = self.main.receive(&d.frame) {
-                        match message {
-                            NodeMessage::State(state) => {
-                                self.measured_mps[wheel] = f64::from(state.speed_mmps) / 1000.0;
-                            }
-                            NodeMessage::Event(event) => {
-                                self.motion.on_event(wheel, &event.to_event());
-                            }
-                            NodeMessage::Heartbeat(_) => {}
+            if is_for_nodes(&d.frame) {
+                for (i, link) in self.links.iter_mut().enumerate() {
+                    match link.receive(&d.frame) {
+                        Some(NodeCommand::Reference(ref_mps)) => self.node_refs_mps[i] = ref_mps,
+                        Some(NodeCommand::Thresholds(result)) => {
+                            let ack = match result {
+                                Ok(set) => match self.pipelines[i].set_thresholds(&set) {
+                                    Ok(()) => ThresholdAck::applied(set.version),
+                                    Err(_) => ThresholdAck {
+                                        version: set.version,
+                                        result: datcos_core::can::ThresholdResult::Rejected {
+                                            reason: RejectReason::InvalidValue,
+                                            field_index: datcos_core::can::NO_FIELD,
+                                        },
+                                    },
+                                },
+                                Err(rejection) => rejection.ack(),
+                            };
+                            self.bus.send(d.t_us, link.ack(ack));
                         }
-                        messages.push((wheel, message));
+                        None => {}
                     }
                 }
+            } else {
+                self.main.receive(&d.frame, &mut tick);
             }
         }
+        self.main.finish(&mut tick);
+        // The simulated nodes' own 1 kHz signals stand in for what a real
+        // node would keep for a snapshot.
+        tick.rows = outputs.map(|o| Some(WheelRow::from_output(&o)));
+        tick.row_period_us = 1000;
+        tick.bus_bits = self.bus.bits_sent();
+        tick.seed = Some(self.seed);
         self.t_ms += 1;
-        SimTick {
-            t_ms: self.t_ms,
-            messages,
-            robot_events,
-            outputs,
-            link: self.main.counters(),
-            bus_bits: self.bus.bits_sent(),
-            seed: self.seed,
-        }
+        tick
     }
 }
 
-impl Step for SimRobot {
-    type Output = SimTick;
+/// Whether a frame goes from the main computer to the nodes.
+fn is_for_nodes(frame: &CanFrame) -> bool {
+    matches!(
+        CanMessage::decode(frame),
+        Ok((
+            _,
+            CanMessage::Reference(_) | CanMessage::Mode(_) | CanMessage::ThresholdTransfer(_)
+        ))
+    )
+}
 
-    fn step(&mut self) -> SimTick {
+impl Step for SimRobot {
+    type Output = Tick;
+    type Command = LoopCommand;
+
+    fn command(&mut self, command: LoopCommand) {
+        if let Some(outcome) = self.main.command(command) {
+            self.refused = Some(outcome);
+        }
+    }
+
+    fn step(&mut self) -> Tick {
         self.tick()
     }
 }
@@ -244,29 +247,24 @@ mod tests {
     #[test]
     fn the_braking_scenario_runs_over_the_bus_and_its_events_reach_the_main_side() {
         let scenario = builtin("braking").unwrap();
-        let mut robot = SimRobot::new(&scenario, &Thresholds::default(), 1).unwrap();
-        let mut states = [0; 2];
+        let mut robot = SimRobot::new(&scenario, &Thresholds::default(), 1, 0).unwrap();
         let mut braking_starts = 0;
         let mut last = None;
         for _ in 0..2500 {
             let tick = robot.tick();
-            for (wheel, message) in &tick.messages {
-                match message {
-                    NodeMessage::State(_) => states[*wheel] += 1,
-                    NodeMessage::Event(e)
-                        if e.kind == EventKind::BrakingSlip && e.phase == Phase::Start =>
-                    {
-                        braking_starts += 1;
-                    }
-                    _ => {}
-                }
-            }
+            braking_starts += tick
+                .events()
+                .filter(|(_, e)| e.kind == EventKind::BrakingSlip && e.phase == Phase::Start)
+                .count();
+            assert!(tick.rows.iter().all(Option::is_some));
             last = Some(tick);
         }
         let last = last.unwrap();
-        // 200 Hz wheel state from each node, none lost on a bus at 11 % load.
-        assert!(states.iter().all(|n| (495..=500).contains(n)), "{states:?}");
+        // 200 Hz wheel state and 10 Hz heartbeats from each node, and the
+        // events, none lost on a bus at 11 % load.
+        assert!((1050..=1100).contains(&last.link.frames), "{:?}", last.link);
         assert_eq!(last.link.lost_state_frames, 0);
+        assert_eq!(last.link.lost_event_frames, 0);
         assert_eq!(last.link.bad_frames, 0);
         assert!(braking_starts >= 1, "the stop slides the wheels");
         // The robot followed its references through the bus: it stopped.
@@ -280,9 +278,31 @@ mod tests {
     fn the_scenario_repeats_with_a_new_seed() {
         let mut scenario = builtin("braking").unwrap();
         scenario.duration_s = 0.2;
-        let mut robot = SimRobot::new(&scenario, &Thresholds::default(), 7).unwrap();
-        let seeds: Vec<u64> = (0..450).map(|_| robot.tick().seed).collect();
-        assert_eq!(seeds[0], 7);
-        assert_eq!(seeds[449], 9);
+        let mut robot = SimRobot::new(&scenario, &Thresholds::default(), 7, 0).unwrap();
+        let seeds: Vec<Option<u64>> = (0..450).map(|_| robot.tick().seed).collect();
+        assert_eq!(seeds[0], Some(7));
+        assert_eq!(seeds[449], Some(9));
+    }
+
+    #[test]
+    fn thresholds_reach_both_nodes_over_the_bus_and_are_acked() {
+        let scenario = builtin("acceleration").unwrap();
+        let mut robot = SimRobot::new(&scenario, &Thresholds::default(), 1, 0).unwrap();
+        let mut set = Thresholds::default();
+        set.version = 5;
+        set.reporting.can_state_rate_hz = 100.0;
+        robot.command(LoopCommand::ApplyThresholds(set));
+        let outcome = (0..200).find_map(|_| robot.tick().applied);
+        assert_eq!(outcome, Some(ApplyOutcome::Applied { version: 5 }));
+        assert_eq!(robot.thresholds().version, 5);
+        assert!(robot.pipelines.iter().all(|p| p.thresholds() == &set));
+        // The nodes now send state at their new rate.
+        let before = robot.tick().link.frames;
+        let mut last = before;
+        for _ in 0..1000 {
+            last = robot.tick().link.frames;
+        }
+        let per_s = last - before;
+        assert!((215..=225).contains(&per_s), "{per_s} frames in 1 s");
     }
 }
