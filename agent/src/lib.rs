@@ -10,6 +10,7 @@
 //! - [`motion`]: robot-level kinematics, odometry and reactions to global events.
 //! - [`plot`]: paper-style SVG plots of a simulated run.
 //! - [`replay`]: candump logs replayed at their pace or as fast as possible.
+//! - [`report`]: ticks into the robot's messages: decimated state, events with `seq`, snapshots.
 //! - [`rt_loop`]: the 1 kHz loop thread, its bounded hand-off and its timing.
 //! - [`sim_robot`]: a simulated robot through the same node, bus and main-side code.
 //! - [`socketcan_io`]: real nodes on a Linux CAN interface.
@@ -31,6 +32,7 @@ pub mod main_side;
 pub mod motion;
 pub mod plot;
 pub mod replay;
+pub mod report;
 pub mod rt_loop;
 pub mod sim_robot;
 pub mod socketcan_io;

@@ -45,6 +45,17 @@ pub enum Reaction {
     Yielding,
 }
 
+impl Reaction {
+    /// Its name in health messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::BackingOff => "backing_off",
+            Self::Yielding => "yielding",
+        }
+    }
+}
+
 /// Kinematics, odometry and the reactions to robot-level events.
 #[derive(Debug, Clone)]
 pub struct MotionControl {

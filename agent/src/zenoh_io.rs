@@ -265,6 +265,7 @@ mod tests {
             action: Action::ReduceReference,
             severity: 0.5,
             duration_ms: None,
+            boot_unix_us: None,
         }
     }
 

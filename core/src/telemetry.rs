@@ -1,5 +1,6 @@
 //! The JSON messages of the DATCOS contract (wheel state, event, snapshot,
-//! health), their JSON Schemas, and one decoder that names the field at fault.
+//! health, teleop command, the `config` queryable's reply), their JSON
+//! Schemas, and one decoder that names the field at fault.
 //!
 //! Every message carries `"v": 1`. Readers accept fields they do not know,
 //! since the contract may be extended; they refuse any other `v`.
@@ -145,6 +146,10 @@ pub struct EventMsg {
     /// At `end`: how long the event lasted, in ms.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub duration_ms: Option<f32>,
+    /// When the agent that counts `seq` started, microseconds since the Unix
+    /// epoch: `seq` starts again at 1 with each start.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boot_unix_us: Option<i64>,
 }
 
 /// The raw 1 kHz signals around an event (key `.../snapshot`).
@@ -175,7 +180,7 @@ pub struct SnapshotMsg {
 }
 
 /// Robot summary (key `.../health`, 1 Hz).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct HealthMsg {
     /// Message format version.
     pub v: SchemaVersion,
@@ -198,6 +203,128 @@ pub struct HealthMsg {
     /// Version of the thresholds in force.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thresholds_version: Option<u32>,
+    /// When the agent started, microseconds since the Unix epoch.
+    #[serde(default)]
+    pub boot_unix_us: i64,
+    /// Median of the loop period's deviation, microseconds.
+    #[serde(default)]
+    pub loop_jitter_p50_us: f32,
+    /// Largest deviation of the loop period, microseconds.
+    #[serde(default)]
+    pub loop_jitter_max_us: f32,
+    /// Last event `seq` issued (0 before the first).
+    #[serde(default)]
+    pub last_event_seq: u64,
+    /// Events below `reporting.min_event_severity`: counted, not sent.
+    #[serde(default)]
+    pub events_suppressed: u64,
+    /// Events the agent keeps for the coach to recover.
+    #[serde(default)]
+    pub events_buffered: u64,
+    /// Snapshots sent.
+    #[serde(default)]
+    pub snapshots_sent: u64,
+    /// Snapshots over `reporting.snapshots_per_min`: counted, not sent.
+    #[serde(default)]
+    pub snapshots_dropped: u64,
+    /// CAN frames received from the nodes.
+    #[serde(default)]
+    pub can_frames: u64,
+    /// Node frames missing from their sequence counters.
+    #[serde(default)]
+    pub can_lost_frames: u64,
+    /// Frames that did not decode or came from an unknown node.
+    #[serde(default)]
+    pub can_bad_frames: u64,
+    /// Share of the CAN bus in use over the last period, 0 to 1, where known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub can_bus_load: Option<f32>,
+    /// Whether odometry is degraded now (a wheel off the ground).
+    #[serde(default)]
+    pub odometry_degraded: bool,
+    /// Distance driven while odometry was degraded, m.
+    #[serde(default)]
+    pub odometry_degraded_m: f32,
+    /// What the robot does about its events: `none`, `backing_off`, `yielding`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reaction: Option<String>,
+    /// Whether a teleop command drives the robot.
+    #[serde(default)]
+    pub teleop: bool,
+}
+
+/// Most a teleop command may hold without a new one, ms.
+pub const MAX_TELEOP_HOLD_MS: u32 = 5000;
+
+/// A motion command to the robot (key `.../cmd`, teleop). The robot follows
+/// it for `hold_ms`, then goes back to its own command source.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CommandMsg {
+    /// Message format version.
+    pub v: SchemaVersion,
+    /// Forward speed, m/s.
+    pub speed_mps: f64,
+    /// Yaw rate, rad/s, positive turning left.
+    #[serde(default)]
+    pub yaw_rate_rad_s: f64,
+    /// How long the command holds, ms (at most 5000).
+    #[serde(default = "default_hold_ms")]
+    pub hold_ms: u32,
+}
+
+fn default_hold_ms() -> u32 {
+    500
+}
+
+impl CommandMsg {
+    /// Checks the command's values, naming the field at fault.
+    pub fn validate(&self) -> Result<(), DecodeError> {
+        let bad = |field: &str, reason: &str| DecodeError {
+            field: field.to_owned(),
+            reason: reason.to_owned(),
+        };
+        if !self.speed_mps.is_finite() || self.speed_mps.abs() > 10.0 {
+            return Err(bad("speed_mps", "must be finite and within ±10 m/s"));
+        }
+        if !self.yaw_rate_rad_s.is_finite() || self.yaw_rate_rad_s.abs() > 50.0 {
+            return Err(bad(
+                "yaw_rate_rad_s",
+                "must be finite and within ±50 rad/s",
+            ));
+        }
+        if self.hold_ms > MAX_TELEOP_HOLD_MS {
+            return Err(bad("hold_ms", "must be at most 5000 ms"));
+        }
+        Ok(())
+    }
+}
+
+/// Whether a thresholds set was taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ConfigResult {
+    /// The set runs on every wheel.
+    Applied,
+    /// The set was refused; the previous one still runs.
+    Rejected,
+}
+
+/// The agent's reply to a `config` query that carried a thresholds set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ConfigReply {
+    /// Message format version.
+    pub v: SchemaVersion,
+    /// Applied or rejected.
+    pub result: ConfigResult,
+    /// Version of the set now running.
+    pub version: u32,
+    /// Why the set was refused.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// The field at fault, where one is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
 }
 
 /// A JSON message could not be read; `field` is the JSON path at fault.
@@ -253,6 +380,8 @@ pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
         ("datcos.Snapshot", schema::<SnapshotMsg>()),
         ("datcos.Health", schema::<HealthMsg>()),
         ("datcos.Thresholds", schema::<Thresholds>()),
+        ("datcos.Command", schema::<CommandMsg>()),
+        ("datcos.ConfigReply", schema::<ConfigReply>()),
     ]
 }
 
@@ -274,6 +403,7 @@ mod tests {
             action: Action::ReduceReference,
             severity: 0.5,
             duration_ms: None,
+            boot_unix_us: None,
         }
     }
 
@@ -332,12 +462,26 @@ mod tests {
             bytes_sent: 1000,
             dropped_samples: 0,
             thresholds_version: Some(3),
+            ..HealthMsg::default()
         };
         let json = serde_json::to_value(&health).expect("serialises");
         assert_eq!(json["events_by_kind"]["wheel_lifted"], 2);
         assert_eq!(json["events_by_kind"]["slip"], 5);
         let back: HealthMsg = decode(json.to_string().as_bytes()).expect("decodes");
         assert_eq!(back, health);
+    }
+
+    #[test]
+    fn teleop_commands_are_checked_field_by_field() {
+        let ok: CommandMsg = decode(br#"{"v":1,"speed_mps":1.5}"#).expect("decodes");
+        assert_eq!(ok.hold_ms, 500);
+        assert!(ok.validate().is_ok());
+        let err = decode::<CommandMsg>(br#"{"v":1,"speed_mps":1,"turbo":true}"#).expect_err("x");
+        assert_eq!(err.field, "turbo");
+        let fast: CommandMsg = decode(br#"{"v":1,"speed_mps":1e9}"#).expect("decodes");
+        assert_eq!(fast.validate().expect_err("too fast").field, "speed_mps");
+        let long: CommandMsg = decode(br#"{"v":1,"speed_mps":1,"hold_ms":60000}"#).expect("d");
+        assert_eq!(long.validate().expect_err("too long").field, "hold_ms");
     }
 
     #[test]
@@ -369,7 +513,7 @@ mod tests {
     #[test]
     fn schemas_describe_the_contract_fields() {
         let schemas = schemas();
-        assert_eq!(schemas.len(), 5);
+        assert_eq!(schemas.len(), 7);
         let (_, event) = schemas
             .iter()
             .find(|(name, _)| *name == "datcos.Event")
