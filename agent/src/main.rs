@@ -1,5 +1,7 @@
-//! datcos-agent: the on-robot runtime's command line. For now it hosts the
-//! simulator's evaluation (`eval`) and its paper-style plots (`plot`).
+//! datcos-agent: the on-robot runtime's command line. With no subcommand it
+//! runs the robot (`--robot NAME`, from the simulator, a CAN interface or a
+//! candump log) until SIGINT or SIGTERM; `eval` and `plot` study the
+//! simulator; `load` generates many robots' traffic for sizing a coach.
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -7,15 +9,25 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use datcos_agent::can_robot::CanRobot;
+use datcos_agent::replay_robot::ReplayRobot;
+use datcos_agent::runtime::{self, RunSummary};
+use datcos_agent::settings::{self, RunArgs, Settings, Source};
+use datcos_agent::sim_robot::SimRobot;
 use datcos_agent::{eval_cmd, plot};
 use datcos_sim::closed_loop::run_scenario;
+use tokio_util::sync::CancellationToken;
+use tracing::info;
 
-/// The on-robot DATCOS runtime.
+/// The on-robot DATCOS runtime: runs a robot's traction telemetry and
+/// publishes it over Zenoh (`datcos-agent --robot r1`).
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version, about, args_conflicts_with_subcommands = true)]
 struct Cli {
+    #[command(flatten)]
+    run: RunArgs,
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -52,8 +64,101 @@ fn plot(args: &PlotArgs) -> Result<()> {
     Ok(())
 }
 
+fn unix_now_us() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as i64)
+}
+
+/// Cancels `token` on the first SIGINT or SIGTERM.
+fn cancel_on_signals(token: CancellationToken) {
+    tokio::spawn(async move {
+        let terminate = async {
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(mut sigterm) => {
+                    sigterm.recv().await;
+                }
+                Err(_) => std::future::pending().await,
+            }
+        };
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            () = terminate => {}
+        }
+        info!("signal received: shutting down");
+        token.cancel();
+    });
+}
+
+async fn run_robot(settings: Settings) -> Result<RunSummary> {
+    let shutdown = CancellationToken::new();
+    cancel_on_signals(shutdown.clone());
+    let config = settings.runtime.clone();
+    let summary = match settings.source {
+        Source::Sim { name, scenario } => {
+            info!("simulated robot, scenario {name}");
+            let seed = settings.seed;
+            runtime::run(
+                config,
+                |t| SimRobot::new(&scenario, t, seed, unix_now_us()),
+                shutdown,
+            )
+            .await?
+        }
+        Source::Can { interface } => {
+            let (nodes, track) = (settings.nodes, settings.track_width_m);
+            // Open now, so a wrong interface is said before anything else.
+            drop(datcos_agent::socketcan_io::SocketCanPort::open(
+                &interface,
+                std::time::Duration::ZERO,
+            )?);
+            runtime::run(
+                config,
+                |t| CanRobot::open(&interface, nodes, track, t, unix_now_us()),
+                shutdown,
+            )
+            .await?
+        }
+        Source::Candump { path } => {
+            let file = std::fs::File::open(&path)
+                .with_context(|| format!("opening {}", path.display()))?;
+            let nodes = settings.nodes;
+            runtime::run(
+                config,
+                |t| {
+                    Ok::<_, std::io::Error>(ReplayRobot::new(
+                        std::io::BufReader::new(file),
+                        nodes,
+                        t,
+                    ))
+                },
+                shutdown,
+            )
+            .await?
+        }
+    };
+    Ok(summary)
+}
+
 fn run(cli: &Cli) -> Result<()> {
-    match &cli.command {
+    let Some(command) = &cli.command else {
+        let settings = settings::resolve(&cli.run)?;
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .enable_all()
+            .build()
+            .context("starting the async runtime")?;
+        let summary = runtime.block_on(run_robot(settings))?;
+        info!(
+            ticks = summary.ticks,
+            events = summary.events_sent,
+            bytes = summary.bytes_sent,
+            loop_hz = summary.timing.loop_hz,
+            jitter_p99_us = summary.timing.jitter_p99_us,
+            "stopped"
+        );
+        return Ok(());
+    };
+    match command {
         Command::Eval(args) => {
             let report = eval_cmd::evaluate(args)?;
             let text = if args.json {
@@ -70,6 +175,14 @@ fn run(cli: &Cli) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,zenoh=warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -76,6 +76,12 @@ impl MainComputer {
         &self.running
     }
 
+    /// Takes `thresholds` as running without a transfer: for a source whose
+    /// nodes cannot be told (a replayed log).
+    pub fn assume_running(&mut self, thresholds: &Thresholds) {
+        self.running = *thresholds;
+    }
+
     /// The motion control.
     pub fn motion(&self) -> &MotionControl {
         &self.motion

@@ -33,6 +33,7 @@ pub struct Replay<R> {
     first_us: Option<i64>,
     started: Instant,
     bad_lines: Vec<CandumpError>,
+    bad_line_count: u64,
 }
 
 /// Bad lines kept with their reasons; more are only counted.
@@ -47,12 +48,18 @@ impl<R: BufRead> Replay<R> {
             first_us: None,
             started: Instant::now(),
             bad_lines: Vec::new(),
+            bad_line_count: 0,
         }
     }
 
     /// The first bad lines, with their reasons.
     pub fn bad_lines(&self) -> &[CandumpError] {
         &self.bad_lines
+    }
+
+    /// Bad lines so far, kept or not.
+    pub fn bad_line_count(&self) -> u64 {
+        self.bad_line_count
     }
 
     fn wait_for(&self, offset_us: i64) {
@@ -80,6 +87,7 @@ impl<R: BufRead> Iterator for Replay<R> {
                     return Some(Replayed { offset_us, record });
                 }
                 Err(e) => {
+                    self.bad_line_count += 1;
                     if self.bad_lines.len() < KEPT_ERRORS {
                         self.bad_lines.push(e);
                     }

@@ -7,7 +7,7 @@
 //! wake-up against its deadline) into a fixed histogram, and publishes a
 //! snapshot about once a second without ever waiting for a lock.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -125,13 +125,37 @@ impl LatenessHistogram {
 pub struct LoopHandle {
     join: JoinHandle<LoopTiming>,
     stop: Arc<AtomicBool>,
+    timing: TimingReader,
+}
+
+/// A reader of the loop's timing for another thread.
+#[derive(Debug, Clone)]
+pub struct TimingReader {
     latest: Arc<Mutex<LoopTiming>>,
+    dropped: Arc<AtomicU64>,
+}
+
+impl TimingReader {
+    /// Timing of the last completed window (about a second), for health.
+    pub fn latest(&self) -> LoopTiming {
+        self.latest.lock().map(|t| *t).unwrap_or_default()
+    }
+
+    /// Outputs dropped since the loop started.
+    pub fn dropped_total(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
 }
 
 impl LoopHandle {
     /// Timing of the last completed window (about a second), for health.
     pub fn latest(&self) -> LoopTiming {
-        self.latest.lock().map(|t| *t).unwrap_or_default()
+        self.timing.latest()
+    }
+
+    /// A reader of the timing that outlives this handle's borrow.
+    pub fn timing_reader(&self) -> TimingReader {
+        self.timing.clone()
     }
 
     /// Whether the loop has ended by itself (its work finished, or the
@@ -161,7 +185,9 @@ pub fn spawn<W: Step + Send + 'static>(
     };
     let stop = Arc::new(AtomicBool::new(false));
     let latest = Arc::new(Mutex::new(LoopTiming::default()));
+    let dropped_total = Arc::new(AtomicU64::new(0));
     let (stop_flag, shared) = (Arc::clone(&stop), Arc::clone(&latest));
+    let dropped_shared = Arc::clone(&dropped_total);
     let join = std::thread::Builder::new()
         .name("datcos-1khz".into())
         .spawn(move || {
@@ -198,6 +224,7 @@ pub fn spawn<W: Step + Send + 'static>(
                     // Full or gone: either way the loop must not wait.
                     dropped += 1;
                     window_dropped += 1;
+                    dropped_shared.store(dropped, Ordering::Relaxed);
                 }
                 let elapsed = window_start.elapsed();
                 if elapsed >= Duration::from_secs(1) {
@@ -217,7 +244,14 @@ pub fn spawn<W: Step + Send + 'static>(
             }
             timing_of(&whole, cycles, dropped, start.elapsed())
         })?;
-    Ok(LoopHandle { join, stop, latest })
+    Ok(LoopHandle {
+        join,
+        stop,
+        timing: TimingReader {
+            latest,
+            dropped: dropped_total,
+        },
+    })
 }
 
 fn timing_of(h: &LatenessHistogram, cycles: u64, dropped: u64, elapsed: Duration) -> LoopTiming {

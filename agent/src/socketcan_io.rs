@@ -55,10 +55,20 @@ pub struct SocketCanPort {
 }
 
 impl SocketCanPort {
-    /// Opens interface `name` (`can0`); reads wait at most `timeout`.
+    /// Opens interface `name` (`can0`); reads wait at most `timeout`, or not
+    /// at all when it is zero.
     pub fn open(name: &str, timeout: Duration) -> std::io::Result<Self> {
-        let socket = socketcan::CanSocket::open(name)?;
-        socket.set_read_timeout(timeout)?;
+        let socket = socketcan::CanSocket::open(name).map_err(|e| {
+            std::io::Error::new(
+                e.kind(),
+                format!("CAN interface '{name}': {e} (is it there and up? `ip link show {name}`)"),
+            )
+        })?;
+        if timeout.is_zero() {
+            socket.set_nonblocking(true)?;
+        } else {
+            socket.set_read_timeout(timeout)?;
+        }
         Ok(Self {
             socket,
             name: name.to_owned(),
@@ -134,6 +144,8 @@ mod tests {
         let err = SocketCanPort::open("datcos-none0", Duration::from_millis(10))
             .err()
             .unwrap();
-        assert!(!err.to_string().is_empty());
+        let text = err.to_string();
+        assert!(text.contains("CAN interface 'datcos-none0'"), "{text}");
+        assert!(text.contains("ip link show datcos-none0"), "{text}");
     }
 }

@@ -1,17 +1,20 @@
 //! Zenoh at the edge: the session configuration (explicit endpoints,
-//! multicast scouting off unless asked for), the key expressions of
-//! DESIGN.md section 2, and the robot's publishers. Wheel state drops under
-//! congestion rather than block; events (reliable, as every publication by
-//! default) block for room, so none is lost; everything is JSON with the bytes counted for health.
+//! multicast scouting off unless asked for, a short lease so the coach sees
+//! a robot go within two seconds, compression negotiated with the router),
+//! the key expressions of DESIGN.md section 2, and the robot's publishers.
+//! Wheel state, snapshots and health drop under congestion rather than
+//! block; events (reliable, as every publication by default) block for
+//! room, so none is lost; everything is JSON with the bytes counted for
+//! health.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use datcos_core::telemetry::{EventMsg, HealthMsg, WheelStateMsg};
+use datcos_core::telemetry::{EventMsg, HealthMsg, SnapshotMsg, WheelStateMsg};
 use serde::Serialize;
 use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Publisher;
-use zenoh::qos::CongestionControl;
+use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Config, Session};
 
 /// A Zenoh operation failed.
@@ -23,43 +26,66 @@ impl ZenohError {
     fn from_any(e: impl std::fmt::Display) -> Self {
         Self(e.to_string())
     }
+
+    /// The error of anything Zenoh returns.
+    pub fn from_display(e: &dyn std::fmt::Display) -> Self {
+        Self(e.to_string())
+    }
 }
 
 /// How a session joins the network.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub struct Endpoints {
-    /// Endpoints to listen on (`tcp/127.0.0.1:7447`).
+pub struct SessionOptions {
+    /// Endpoints to listen on (`tcp/127.0.0.1:7447`); none for a robot.
     pub listen: Vec<String>,
-    /// Endpoints to connect to.
+    /// Endpoints to connect to, retried until they answer.
     pub connect: Vec<String>,
     /// Whether to find peers by multicast scouting (off on a match field's
     /// shared wireless network, and in tests).
     pub multicast_scouting: bool,
+    /// Link lease, ms: how soon the other side notices this one is gone.
+    /// `None` keeps Zenoh's 10 s.
+    pub lease_ms: Option<u64>,
+    /// Whether to offer compression of the link (used when the other side
+    /// offers it too).
+    pub compression: bool,
 }
 
-/// A peer session's configuration for `endpoints`.
-pub fn peer_config(endpoints: &Endpoints) -> Result<Config, ZenohError> {
+/// A peer session's configuration for `options`. A peer, unlike a client,
+/// opens with its router unreachable and keeps trying to reach it.
+pub fn peer_config(options: &SessionOptions) -> Result<Config, ZenohError> {
     let mut config = Config::default();
     let list = |v: &[String]| serde_json::to_string(v).map_err(ZenohError::from_any);
     config
         .insert_json5("mode", "\"peer\"")
         .map_err(ZenohError::from_any)?;
-    config
-        .insert_json5("listen/endpoints", &list(&endpoints.listen)?)
-        .map_err(ZenohError::from_any)?;
-    config
-        .insert_json5("connect/endpoints", &list(&endpoints.connect)?)
-        .map_err(ZenohError::from_any)?;
-    config
-        .insert_json5(
-            "scouting/multicast/enabled",
-            if endpoints.multicast_scouting {
-                "true"
-            } else {
-                "false"
-            },
-        )
-        .map_err(ZenohError::from_any)?;
+    let set = |config: &mut Config, key: &str, value: &str| {
+        config
+            .insert_json5(key, value)
+            .map_err(|e| ZenohError(format!("{key}: {e}")))
+    };
+    set(&mut config, "listen/endpoints", &list(&options.listen)?)?;
+    set(&mut config, "connect/endpoints", &list(&options.connect)?)?;
+    let flag = |on: bool| if on { "true" } else { "false" };
+    set(
+        &mut config,
+        "scouting/multicast/enabled",
+        flag(options.multicast_scouting),
+    )?;
+    set(
+        &mut config,
+        "transport/unicast/compression/enabled",
+        flag(options.compression),
+    )?;
+    // A robot back in reach rejoins within a second, not Zenoh's 4 s.
+    set(
+        &mut config,
+        "connect/retry",
+        "{period_init_ms: 250, period_max_ms: 1000, period_increase_factor: 2}",
+    )?;
+    if let Some(lease_ms) = options.lease_ms {
+        set(&mut config, "transport/link/tx/lease", &lease_ms.to_string())?;
+    }
     Ok(config)
 }
 
@@ -106,6 +132,12 @@ impl RobotKeys {
         format!("{}/event", self.prefix)
     }
 
+    /// The queryable of the events the agent keeps: `?since_seq=N` returns
+    /// every kept event after `N`, oldest first.
+    pub fn event_history(&self) -> String {
+        format!("{}/event/history", self.prefix)
+    }
+
     /// Raw windows around events.
     pub fn snapshot(&self) -> String {
         format!("{}/snapshot", self.prefix)
@@ -142,8 +174,9 @@ pub struct RobotPublisher {
     keys: RobotKeys,
     states: Vec<(String, Publisher<'static>)>,
     event: Publisher<'static>,
+    snapshot: Publisher<'static>,
     health: Publisher<'static>,
-    _alive: LivelinessToken,
+    alive: LivelinessToken,
     bytes_sent: AtomicU64,
 }
 
@@ -173,6 +206,14 @@ impl RobotPublisher {
             .declare_publisher(keys.event())
             .encoding(Encoding::APPLICATION_JSON)
             .congestion_control(CongestionControl::Block)
+            .priority(Priority::DataHigh)
+            .await
+            .map_err(ZenohError::from_any)?;
+        let snapshot = session
+            .declare_publisher(keys.snapshot())
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Drop)
+            .priority(Priority::DataLow)
             .await
             .map_err(ZenohError::from_any)?;
         let health = session
@@ -185,10 +226,30 @@ impl RobotPublisher {
             keys,
             states,
             event,
+            snapshot,
             health,
-            _alive: alive,
+            alive,
             bytes_sent: AtomicU64::new(0),
         })
+    }
+
+    /// The event publisher, whose matching status tells whether anyone
+    /// (the coach) listens.
+    pub fn event_publisher(&self) -> &Publisher<'static> {
+        &self.event
+    }
+
+    /// Undeclares the liveliness token and the publishers, so the coach
+    /// sees the robot leave at once rather than at the lease's end.
+    pub async fn undeclare(self) -> Result<(), ZenohError> {
+        self.alive.undeclare().await.map_err(ZenohError::from_any)?;
+        for (_, publisher) in self.states {
+            publisher.undeclare().await.map_err(ZenohError::from_any)?;
+        }
+        for publisher in [self.event, self.snapshot, self.health] {
+            publisher.undeclare().await.map_err(ZenohError::from_any)?;
+        }
+        Ok(())
     }
 
     /// The robot's keys.
@@ -226,6 +287,11 @@ impl RobotPublisher {
     /// Publishes an event, reliably.
     pub async fn event(&self, message: &EventMsg) -> Result<(), ZenohError> {
         self.put(&self.event, message).await
+    }
+
+    /// Publishes a snapshot; dropped rather than queued under congestion.
+    pub async fn snapshot(&self, message: &SnapshotMsg) -> Result<(), ZenohError> {
+        self.put(&self.snapshot, message).await
     }
 
     /// Publishes health.
@@ -278,6 +344,7 @@ mod tests {
             "datcos/@v1/isep/r1/wheel/left/state"
         );
         assert_eq!(keys.event(), "datcos/@v1/isep/r1/event");
+        assert_eq!(keys.event_history(), "datcos/@v1/isep/r1/event/history");
         assert_eq!(keys.snapshot(), "datcos/@v1/isep/r1/snapshot");
         assert_eq!(keys.health(), "datcos/@v1/isep/r1/health");
         assert_eq!(keys.config(), "datcos/@v1/isep/r1/config");
@@ -291,9 +358,9 @@ mod tests {
 
     #[test]
     fn bad_endpoints_are_refused() {
-        let endpoints = Endpoints {
+        let endpoints = SessionOptions {
             listen: vec!["not an endpoint".into()],
-            ..Endpoints::default()
+            ..SessionOptions::default()
         };
         assert!(peer_config(&endpoints).is_err());
     }
@@ -301,13 +368,13 @@ mod tests {
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn events_and_liveliness_reach_a_subscriber_on_loopback() {
         let port = free_port();
-        let robot_side = Endpoints {
+        let robot_side = SessionOptions {
             listen: vec![format!("tcp/127.0.0.1:{port}")],
-            ..Endpoints::default()
+            ..SessionOptions::default()
         };
-        let coach_side = Endpoints {
+        let coach_side = SessionOptions {
             connect: vec![format!("tcp/127.0.0.1:{port}")],
-            ..Endpoints::default()
+            ..SessionOptions::default()
         };
         let robot = zenoh::open(peer_config(&robot_side).unwrap())
             .await

@@ -1,0 +1,180 @@
+//! A robot replayed from a candump log: the logged frames go through the
+//! main computer's code millisecond by millisecond on the log's own clock,
+//! and the run ends with the log. Nothing can reach the recorded nodes, so
+//! a thresholds set applies to the agent's reporting alone.
+
+use std::io::BufRead;
+
+use datcos_core::can::NodeId;
+use tracing::warn;
+
+use crate::main_computer::MainComputer;
+use crate::motion::BodyCommand;
+use crate::replay::{Pace, Replay, Replayed};
+use crate::rt_loop::Step;
+use crate::tick::{ApplyOutcome, LoopCommand, Tick};
+
+/// Track width assumed for a replayed robot's odometry, m.
+pub const REPLAY_TRACK_WIDTH_M: f64 = 0.4;
+
+/// The replayed robot.
+pub struct ReplayRobot<R: BufRead> {
+    replay: Replay<R>,
+    next: Option<Replayed>,
+    main: MainComputer,
+    t_ms: u64,
+    first_unix_us: Option<i64>,
+    applied: Option<ApplyOutcome>,
+    bad_lines_told: u64,
+    ended: bool,
+}
+
+impl<R: BufRead> ReplayRobot<R> {
+    /// The robot of `log`, whose wheels (left, right) are `nodes`.
+    pub fn new(
+        log: R,
+        nodes: [NodeId; 2],
+        thresholds: &datcos_core::thresholds::Thresholds,
+    ) -> Self {
+        Self {
+            // The loop keeps the pace; the replay only hands frames out.
+            replay: Replay::new(log, Pace::Fastest),
+            next: None,
+            main: MainComputer::new(nodes, REPLAY_TRACK_WIDTH_M, thresholds),
+            t_ms: 0,
+            first_unix_us: None,
+            applied: None,
+            bad_lines_told: 0,
+            ended: false,
+        }
+    }
+
+    /// Says which lines were damaged, once each (the first few with their
+    /// reason, the rest counted).
+    fn tell_bad_lines(&mut self) {
+        let count = self.replay.bad_line_count();
+        if count == self.bad_lines_told {
+            return;
+        }
+        let kept = self.replay.bad_lines();
+        for error in kept.iter().skip(self.bad_lines_told as usize) {
+            warn!("candump line {}: {}; skipped", error.line, error.reason);
+        }
+        if count > kept.len() as u64 {
+            warn!("{count} damaged candump lines skipped so far");
+        }
+        self.bad_lines_told = count;
+    }
+}
+
+impl<R: BufRead> Step for ReplayRobot<R> {
+    type Output = Tick;
+    type Command = LoopCommand;
+
+    fn command(&mut self, command: LoopCommand) {
+        if let LoopCommand::ApplyThresholds(set) = command {
+            self.main.assume_running(&set);
+            self.applied = Some(ApplyOutcome::Applied {
+                version: set.version,
+            });
+        }
+    }
+
+    fn step(&mut self) -> Tick {
+        let end_us = (self.t_ms as i64 + 1) * 1000;
+        if self.next.is_none() {
+            self.next = self.replay.next();
+        }
+        let first = self
+            .first_unix_us
+            .or_else(|| self.next.as_ref().map(|r| r.record.t_unix_us));
+        self.first_unix_us = first;
+        let mut tick = Tick::new(self.t_ms, first.unwrap_or(0) + self.t_ms as i64 * 1000);
+        tick.applied = self.applied.take();
+        // What the logged main computer sent is in the log; ours goes nowhere.
+        self.main.drive(BodyCommand::default(), &mut |_| {});
+        while let Some(next) = self.next.take_if(|r| r.offset_us < end_us) {
+            self.main.receive(&next.record.frame, &mut tick);
+            self.next = self.replay.next();
+        }
+        self.ended = self.next.is_none();
+        self.main.finish(&mut tick);
+        self.tell_bad_lines();
+        self.t_ms += 1;
+        tick
+    }
+
+    fn finished(&self) -> bool {
+        self.ended
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use datcos_core::events::{EventKind, Phase};
+    use datcos_core::thresholds::Thresholds;
+
+    fn nodes() -> [NodeId; 2] {
+        [NodeId::new(1).unwrap(), NodeId::new(2).unwrap()]
+    }
+
+    fn fixture() -> std::io::BufReader<std::fs::File> {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/braking.candump");
+        std::io::BufReader::new(std::fs::File::open(path).unwrap())
+    }
+
+    #[test]
+    fn the_fixture_replays_on_its_own_clock_to_its_end() {
+        let mut robot = ReplayRobot::new(fixture(), nodes(), &Thresholds::default());
+        let mut rows = [0; 2];
+        let mut braking = 0;
+        let mut ticks = Vec::new();
+        while !robot.finished() {
+            let tick = robot.step();
+            for (i, row) in tick.rows.iter().enumerate() {
+                rows[i] += usize::from(row.is_some());
+            }
+            braking += tick
+                .events()
+                .filter(|(_, e)| e.kind == EventKind::BrakingSlip && e.phase == Phase::Start)
+                .count();
+            ticks.push(tick);
+        }
+        assert_eq!(rows, [500, 500]);
+        assert!(braking >= 2);
+        // 2.5 s of log, on the log's clock: 2026-01-01T00:00:00Z onwards.
+        assert!((2495..=2501).contains(&ticks.len()), "{}", ticks.len());
+        assert!(ticks[0].t_unix_us >= 1_767_225_600_000_000);
+        let last = ticks.last().unwrap();
+        assert_eq!(last.t_unix_us - ticks[0].t_unix_us, last.t_ms as i64 * 1000);
+        assert_eq!(last.row_period_us, 5000);
+        assert_eq!(last.link.bad_frames, 0);
+    }
+
+    #[test]
+    fn damaged_lines_are_skipped_and_the_rest_replays() {
+        let log = "(10.000000) can0 041#0000000004000000\nnot a frame\n(10.005000) can0 041#0000000004000100\n";
+        let mut robot = ReplayRobot::new(log.as_bytes(), nodes(), &Thresholds::default());
+        let mut rows = 0;
+        while !robot.finished() {
+            rows += robot.step().rows.iter().flatten().count();
+        }
+        assert_eq!(rows, 2);
+        assert_eq!(robot.replay.bad_line_count(), 1);
+        assert_eq!(robot.bad_lines_told, 1);
+    }
+
+    #[test]
+    fn thresholds_apply_to_the_reporting_at_once() {
+        let mut robot = ReplayRobot::new(fixture(), nodes(), &Thresholds::default());
+        let mut set = Thresholds::default();
+        set.version = 4;
+        robot.command(LoopCommand::ApplyThresholds(set));
+        let tick = robot.step();
+        assert_eq!(tick.applied, Some(ApplyOutcome::Applied { version: 4 }));
+        assert_eq!(tick.thresholds_version, 4);
+    }
+}
