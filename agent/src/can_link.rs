@@ -29,7 +29,9 @@ pub struct NodeLink {
     assembler: ThresholdAssembler,
 }
 
-/// What a frame from the main computer asks of a node.
+/// What a frame from the main computer asks of a node. The set travels by
+/// value: a transfer ends rarely, and boxing would allocate in the loop.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum NodeCommand {
     /// Follow this speed reference, m/s.

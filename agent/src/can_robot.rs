@@ -85,7 +85,10 @@ impl Step for CanRobot {
         if let Some(e) = first_write_error
             && !self.told_write
         {
-            warn!("CAN {}: writes refused: {e}; counting them", self.port.name());
+            warn!(
+                "CAN {}: writes refused: {e}; counting them",
+                self.port.name()
+            );
             self.told_write = true;
         }
         for _ in 0..MAX_FRAMES_PER_MS {

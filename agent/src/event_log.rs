@@ -1,7 +1,7 @@
 //! The events the agent keeps for the coach: a bounded store-and-forward
 //! buffer in `seq` order. While the coach is unreachable events pile up
 //! here; when it returns they are sent again, and the coach can ask for any
-//! it missed (`.../event/history?since_seq=N`). When full, the oldest go
+//! it missed (`.../event/history?since_seq=N` answers a JSON array). When full, the oldest go
 //! first, counted.
 
 use std::collections::VecDeque;

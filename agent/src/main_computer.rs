@@ -8,8 +8,7 @@
 use std::collections::VecDeque;
 
 use datcos_core::can::{
-    CanFrame, CanMessage, NodeId, ReferenceCommand, ThresholdAck, ThresholdResult,
-    threshold_frames,
+    CanFrame, CanMessage, NodeId, ReferenceCommand, ThresholdAck, ThresholdResult, threshold_frames,
 };
 use datcos_core::thresholds::{FIELD_COUNT, Thresholds};
 
@@ -307,6 +306,7 @@ mod tests {
         outcomes
     }
 
+    #[allow(clippy::large_types_passed_by_value)]
     fn ack_of(result: Result<Thresholds, ThresholdRejection>) -> ThresholdAck {
         match result {
             Ok(t) => ThresholdAck::applied(t.version),

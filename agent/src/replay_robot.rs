@@ -170,8 +170,10 @@ mod tests {
     #[test]
     fn thresholds_apply_to_the_reporting_at_once() {
         let mut robot = ReplayRobot::new(fixture(), nodes(), &Thresholds::default());
-        let mut set = Thresholds::default();
-        set.version = 4;
+        let set = Thresholds {
+            version: 4,
+            ..Thresholds::default()
+        };
         robot.command(LoopCommand::ApplyThresholds(set));
         let tick = robot.step();
         assert_eq!(tick.applied, Some(ApplyOutcome::Applied { version: 4 }));

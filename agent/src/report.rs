@@ -19,7 +19,7 @@ use crate::tick::{EventSite, Tick, WHEELS, WheelRow};
 const MAX_WINDOW_MS: u64 = 2000;
 
 /// `x` to `1 / per_unit`: values go out at the sensors' resolution, not
-/// f32's nine digits, which keeps the JSON short on the WiFi. Dividing by
+/// `f32`'s nine digits, which keeps the JSON short on the wireless. Dividing by
 /// the integer scale gives the f32 nearest the decimal, which prints short.
 fn quantised(x: f32, per_unit: f32) -> f32 {
     (x * per_unit).round() / per_unit
@@ -255,14 +255,16 @@ impl Reporter {
             if self.pending[i].until_unix_us <= t_unix_us {
                 let pending = self.pending.swap_remove(i);
                 self.counters.snapshots_sent += 1;
-                out.push(Outgoing::Snapshot(self.snapshot_msg(pending, row_period_us)));
+                out.push(Outgoing::Snapshot(
+                    self.snapshot_msg(&pending, row_period_us),
+                ));
             } else {
                 i += 1;
             }
         }
     }
 
-    fn snapshot_msg(&self, pending: PendingSnapshot, dt_us: u32) -> SnapshotMsg {
+    fn snapshot_msg(&self, pending: &PendingSnapshot, dt_us: u32) -> SnapshotMsg {
         let rows = &pending.rows;
         SnapshotMsg {
             v: SchemaVersion,
@@ -275,7 +277,10 @@ impl Reporter {
             current_a: rows.iter().map(|(_, r)| amps(r.current_a)).collect(),
             speed_mps: rows.iter().map(|(_, r)| milli(r.speed_mps)).collect(),
             ref_mps: rows.iter().map(|(_, r)| milli(r.ref_mps)).collect(),
-            state: rows.iter().map(|(_, r)| r.state).collect::<Vec<WheelState>>(),
+            state: rows
+                .iter()
+                .map(|(_, r)| r.state)
+                .collect::<Vec<WheelState>>(),
         }
     }
 
@@ -381,11 +386,7 @@ mod tests {
     }
 
     /// Runs `ms` ticks; `events` puts events on the ticks it names.
-    fn run(
-        reporter: &mut Reporter,
-        ms: u64,
-        events: impl Fn(u64, &mut Tick),
-    ) -> Vec<Outgoing> {
+    fn run(reporter: &mut Reporter, ms: u64, events: impl Fn(u64, &mut Tick)) -> Vec<Outgoing> {
         let mut out = Vec::new();
         for t in 0..ms {
             let mut tick = tick(t);

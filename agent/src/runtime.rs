@@ -123,7 +123,7 @@ struct Shared {
     publisher: RobotPublisher,
     log: Mutex<EventLog>,
     active: Mutex<Thresholds>,
-    commands: Mutex<Sender<LoopCommand>>,
+    commands: Sender<LoopCommand>,
     pending: Mutex<Option<PendingApply>>,
     store: ThresholdsStore,
     events_sent: AtomicU64,
@@ -131,14 +131,14 @@ struct Shared {
 
 impl Shared {
     fn active(&self) -> Thresholds {
-        *self.active.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+        *self
+            .active
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 
-    fn send_command(&self, command: LoopCommand) -> bool {
-        self.commands
-            .lock()
-            .map(|tx| tx.send(command).is_ok())
-            .unwrap_or(false)
+    fn send_command(&self, command: &LoopCommand) -> bool {
+        self.commands.send(*command).is_ok()
     }
 }
 
@@ -176,7 +176,7 @@ where
         publisher,
         log: Mutex::new(EventLog::new(config.event_buffer)),
         active: Mutex::new(thresholds),
-        commands: Mutex::new(command_tx),
+        commands: command_tx,
         pending: Mutex::new(None),
         store,
         events_sent: AtomicU64::new(0),
@@ -200,23 +200,13 @@ where
         config.session.lease_ms.unwrap_or(10_000),
     ));
     tracker.spawn(snapshot_task(Arc::clone(&shared), snapshot_rx));
-    tracker.spawn(config_task(
-        session.clone(),
-        Arc::clone(&shared),
-        services.clone(),
-    ));
-    tracker.spawn(history_task(
-        session.clone(),
-        Arc::clone(&shared),
-        services.clone(),
-    ));
-    tracker.spawn(cmd_task(session.clone(), Arc::clone(&shared), services.clone()));
-    tracker.spawn(watch_connectivity(
-        session.clone(),
-        config.session.connect.clone(),
-        services.clone(),
-    ));
-    let reporter = Reporter::new(keys.team(), keys.robot(), boot_unix_us, &thresholds.reporting);
+    spawn_services(&tracker, &session, &shared, &config, &services);
+    let reporter = Reporter::new(
+        keys.team(),
+        keys.robot(),
+        boot_unix_us,
+        &thresholds.reporting,
+    );
     let pump = tokio::spawn(pump(
         Arc::clone(&shared),
         tick_rx,
@@ -232,11 +222,7 @@ where
     let finished = wait_for_end(&loop_handle, &shutdown).await;
     info!(
         "{}: stopping",
-        if finished {
-            "source ended"
-        } else {
-            "shutdown"
-        }
+        if finished { "source ended" } else { "shutdown" }
     );
     let timing = tokio::task::spawn_blocking(move || loop_handle.stop())
         .await
@@ -245,7 +231,9 @@ where
     // which closes the event channel, which lets the event task drain.
     let ticks = pump.await.unwrap_or(0);
     if tokio::time::timeout(FLUSH_TIMEOUT, events).await.is_err() {
-        warn!("pending events not flushed within {FLUSH_TIMEOUT:?}; the coach can recover them from the log while it sees the robot");
+        warn!(
+            "pending events not flushed within {FLUSH_TIMEOUT:?}; the coach can recover them from the log while it sees the robot"
+        );
     }
     services.cancel();
     tracker.close();
@@ -256,15 +244,42 @@ where
         events_sent: shared.events_sent.load(Ordering::Relaxed),
         bytes_sent: shared.publisher.bytes_sent(),
     };
-    match Arc::try_unwrap(shared) {
-        Ok(shared) => shared.publisher.undeclare().await?,
-        Err(_) => warn!("a task still holds the publishers; the token goes with the session"),
+    if let Ok(shared) = Arc::try_unwrap(shared) {
+        shared.publisher.undeclare().await?;
+    } else {
+        warn!("a task still holds the publishers; the token goes with the session");
     }
     session
         .close()
         .await
         .map_err(|e| ZenohError::from_display(&e))?;
     Ok(summary)
+}
+
+/// The queryables, the teleop subscription and the connectivity watch.
+fn spawn_services(
+    tracker: &TaskTracker,
+    session: &Session,
+    shared: &Arc<Shared>,
+    config: &RuntimeConfig,
+    stop: &CancellationToken,
+) {
+    tracker.spawn(config_task(
+        session.clone(),
+        Arc::clone(shared),
+        stop.clone(),
+    ));
+    tracker.spawn(history_task(
+        session.clone(),
+        Arc::clone(shared),
+        stop.clone(),
+    ));
+    tracker.spawn(cmd_task(session.clone(), Arc::clone(shared), stop.clone()));
+    tracker.spawn(watch_connectivity(
+        session.clone(),
+        config.session.connect.clone(),
+        stop.clone(),
+    ));
 }
 
 async fn wait_for_end(loop_handle: &LoopHandle, shutdown: &CancellationToken) -> bool {
@@ -318,7 +333,10 @@ async fn fetch_from_server(
     while let Ok(reply) = replies.recv_async().await {
         match reply.result() {
             Ok(sample) => {
-                let text = sample.payload().try_to_string().map_err(|e| e.to_string())?;
+                let text = sample
+                    .payload()
+                    .try_to_string()
+                    .map_err(|e| e.to_string())?;
                 return Thresholds::from_json(&text)
                     .map(Some)
                     .map_err(|e| e.to_string());
@@ -445,11 +463,7 @@ async fn publish_states(shared: &Shared, states: &mut Vec<WheelStateMsg>) {
 /// A thresholds transfer ended: answer whoever waits, and let the reporter
 /// follow an applied set's rates.
 fn settle_apply(shared: &Shared, reporter: &mut Reporter, outcome: ApplyOutcome) {
-    let pending = shared
-        .pending
-        .lock()
-        .ok()
-        .and_then(|mut slot| slot.take());
+    let pending = shared.pending.lock().ok().and_then(|mut slot| slot.take());
     let Some(pending) = pending else { return };
     if let ApplyOutcome::Applied { version } = outcome
         && version == pending.set.version
@@ -580,9 +594,8 @@ async fn config_task(session: Session, shared: Arc<Shared>, stop: CancellationTo
 
 async fn apply(shared: &Shared, body: &[u8]) -> ConfigReply {
     let running = shared.active().version;
-    let text = match std::str::from_utf8(body) {
-        Ok(text) => text,
-        Err(_) => return rejected(running, "the body is not UTF-8 JSON".into(), None),
+    let Ok(text) = std::str::from_utf8(body) else {
+        return rejected(running, "the body is not UTF-8 JSON".into(), None);
     };
     let set = match Thresholds::from_json(text) {
         Ok(set) => set,
@@ -595,18 +608,15 @@ async fn apply(shared: &Shared, body: &[u8]) -> ConfigReply {
     if let Ok(mut slot) = shared.pending.lock() {
         *slot = Some(PendingApply { set, reply });
     }
-    if !shared.send_command(LoopCommand::ApplyThresholds(set)) {
+    if !shared.send_command(&LoopCommand::ApplyThresholds(set)) {
         return rejected(running, "the control loop has stopped".into(), None);
     }
-    let outcome = match tokio::time::timeout(APPLY_TIMEOUT, outcome).await {
-        Ok(Ok(outcome)) => outcome,
-        _ => {
-            return rejected(
-                running,
-                "the control loop did not answer in time".into(),
-                None,
-            );
-        }
+    let Ok(Ok(outcome)) = tokio::time::timeout(APPLY_TIMEOUT, outcome).await else {
+        return rejected(
+            running,
+            "the control loop did not answer in time".into(),
+            None,
+        );
     };
     match outcome {
         ApplyOutcome::Applied { version } => {
@@ -638,7 +648,8 @@ async fn apply(shared: &Shared, body: &[u8]) -> ConfigReply {
     }
 }
 
-/// Answers `event/history?since_seq=N` from the log, oldest first.
+/// Answers `event/history?since_seq=N` from the log: one JSON array of the
+/// kept events after `N`, oldest first.
 async fn history_task(session: Session, shared: Arc<Shared>, stop: CancellationToken) {
     let key = shared.keys.event_history();
     let queryable = match session.declare_queryable(&key).await {
@@ -660,24 +671,20 @@ async fn history_task(session: Session, shared: Arc<Shared>, stop: CancellationT
                 continue;
             }
         };
-        let events: Vec<Vec<u8>> = shared
+        // One reply holding the array: replies on one key would be
+        // consolidated into the last by a default query.
+        let kept: Vec<EventMsg> = shared
             .log
             .lock()
-            .map(|log| {
-                log.since_seq(since)
-                    .filter_map(|e| serde_json::to_vec(e).ok())
-                    .collect()
-            })
+            .map(|log| log.since_seq(since).cloned().collect())
             .unwrap_or_default();
-        for payload in events {
-            if let Err(e) = query
-                .reply(&key, payload)
-                .encoding(Encoding::APPLICATION_JSON)
-                .await
-            {
-                warn!("event history reply not sent: {e}");
-                break;
-            }
+        let payload = serde_json::to_vec(&kept).unwrap_or_default();
+        if let Err(e) = query
+            .reply(&key, payload)
+            .encoding(Encoding::APPLICATION_JSON)
+            .await
+        {
+            warn!("event history reply not sent: {e}");
         }
     }
 }
@@ -700,7 +707,7 @@ async fn cmd_task(session: Session, shared: Arc<Shared>, stop: CancellationToken
             .and_then(|c| c.validate().map(|()| c));
         match command {
             Ok(c) => {
-                shared.send_command(LoopCommand::Teleop {
+                shared.send_command(&LoopCommand::Teleop {
                     speed_mps: c.speed_mps,
                     yaw_rate_rad_s: c.yaw_rate_rad_s,
                     hold_ms: c.hold_ms,

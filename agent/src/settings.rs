@@ -251,17 +251,61 @@ fn parse_pace(text: &str) -> Result<LoopPace, SettingsError> {
     }
 }
 
+/// The numeric settings, checked against their ranges.
+struct Numbers {
+    lease_ms: u64,
+    state_batch_ms: u64,
+    event_buffer: usize,
+    boot_timeout_ms: u64,
+}
+
+fn numbers(args: &RunArgs, file: &FileSettings) -> Result<Numbers, SettingsError> {
+    let lease_ms = args.lease_ms.or(file.lease_ms).unwrap_or(DEFAULT_LEASE_MS);
+    if !(100..=60_000).contains(&lease_ms) {
+        return Err(invalid("lease_ms", "must be within 100..=60000"));
+    }
+    let state_batch_ms = args
+        .state_batch_ms
+        .or(file.state_batch_ms)
+        .unwrap_or(DEFAULT_STATE_BATCH_MS);
+    if state_batch_ms > 5000 {
+        return Err(invalid("state_batch_ms", "must be at most 5000"));
+    }
+    let event_buffer = args
+        .event_buffer
+        .or(file.event_buffer)
+        .unwrap_or(event_log::DEFAULT_CAPACITY);
+    if !(1..=10_000_000).contains(&event_buffer) {
+        return Err(invalid("event_buffer", "must be within 1..=10000000"));
+    }
+    let boot_timeout_ms = args
+        .boot_timeout_ms
+        .or(file.boot_timeout_ms)
+        .unwrap_or(DEFAULT_BOOT_TIMEOUT_MS);
+    if boot_timeout_ms > 60_000 {
+        return Err(invalid("boot_timeout_ms", "must be at most 60000"));
+    }
+    Ok(Numbers {
+        lease_ms,
+        state_batch_ms,
+        event_buffer,
+        boot_timeout_ms,
+    })
+}
+
 /// Flags (and environment) over the file over the defaults, validated.
 pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
     let file = match &args.config {
         Some(path) => read_file(path)?,
         None => FileSettings::default(),
     };
-    let robot = args
-        .robot
-        .clone()
-        .or(file.robot)
-        .ok_or_else(|| invalid("robot", "required: --robot NAME, DATCOS_ROBOT or `robot` in the file"))?;
+    let numbers = numbers(args, &file)?;
+    let robot = args.robot.clone().or(file.robot).ok_or_else(|| {
+        invalid(
+            "robot",
+            "required: --robot NAME, DATCOS_ROBOT or `robot` in the file",
+        )
+    })?;
     check_name("robot", &robot)?;
     let team = args
         .team
@@ -291,30 +335,18 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
             ));
         }
     }
-    let source = parse_source(args.source.as_deref().or(file.source.as_deref()).unwrap_or("sim"))?;
-    let pace = parse_pace(args.pace.as_deref().or(file.pace.as_deref()).unwrap_or("realtime"))?;
-    let lease_ms = args.lease_ms.or(file.lease_ms).unwrap_or(DEFAULT_LEASE_MS);
-    if !(100..=60_000).contains(&lease_ms) {
-        return Err(invalid("lease_ms", "must be within 100..=60000"));
-    }
-    let state_batch_ms = args
-        .state_batch_ms
-        .or(file.state_batch_ms)
-        .unwrap_or(DEFAULT_STATE_BATCH_MS);
-    if state_batch_ms > 5000 {
-        return Err(invalid("state_batch_ms", "must be at most 5000"));
-    }
-    let event_buffer = args
-        .event_buffer
-        .or(file.event_buffer)
-        .unwrap_or(event_log::DEFAULT_CAPACITY);
-    if !(1..=10_000_000).contains(&event_buffer) {
-        return Err(invalid("event_buffer", "must be within 1..=10000000"));
-    }
-    let boot_timeout_ms = args
-        .boot_timeout_ms
-        .or(file.boot_timeout_ms)
-        .unwrap_or(DEFAULT_BOOT_TIMEOUT_MS);
+    let source = parse_source(
+        args.source
+            .as_deref()
+            .or(file.source.as_deref())
+            .unwrap_or("sim"),
+    )?;
+    let pace = parse_pace(
+        args.pace
+            .as_deref()
+            .or(file.pace.as_deref())
+            .unwrap_or("realtime"),
+    )?;
     let nodes = file.nodes.unwrap_or(DEFAULT_NODES);
     let nodes = [0, 1].map(|i| NodeId::new(nodes[i]));
     let [Ok(left), Ok(right)] = nodes else {
@@ -334,12 +366,12 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
                 listen,
                 connect,
                 multicast_scouting: false,
-                lease_ms: Some(lease_ms),
+                lease_ms: Some(numbers.lease_ms),
                 compression: args.compression.or(file.compression).unwrap_or(true),
             },
-            state_batch: Duration::from_millis(state_batch_ms),
-            event_buffer,
-            boot_timeout: Duration::from_millis(boot_timeout_ms),
+            state_batch: Duration::from_millis(numbers.state_batch_ms),
+            event_buffer: numbers.event_buffer,
+            boot_timeout: Duration::from_millis(numbers.boot_timeout_ms),
             state_dir: args
                 .state_dir
                 .clone()
@@ -367,7 +399,10 @@ mod tests {
     }
 
     fn file(name: &str, text: &str) -> PathBuf {
-        let path = std::env::temp_dir().join(format!("datcos-settings-{name}-{}.toml", std::process::id()));
+        let path = std::env::temp_dir().join(format!(
+            "datcos-settings-{name}-{}.toml",
+            std::process::id()
+        ));
         std::fs::write(&path, text).unwrap();
         path
     }

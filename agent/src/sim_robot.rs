@@ -132,7 +132,8 @@ impl SimRobot {
             yaw_rate_rad_s: (right - left) / track,
         };
         let bus = &mut self.bus;
-        self.main.drive(script, &mut |frame| bus.send(now_us, frame));
+        self.main
+            .drive(script, &mut |frame| bus.send(now_us, frame));
 
         // The plant and the nodes.
         let step = self.sim.step();
@@ -288,8 +289,10 @@ mod tests {
     fn thresholds_reach_both_nodes_over_the_bus_and_are_acked() {
         let scenario = builtin("acceleration").unwrap();
         let mut robot = SimRobot::new(&scenario, &Thresholds::default(), 1, 0).unwrap();
-        let mut set = Thresholds::default();
-        set.version = 5;
+        let mut set = Thresholds {
+            version: 5,
+            ..Thresholds::default()
+        };
         set.reporting.can_state_rate_hz = 100.0;
         robot.command(LoopCommand::ApplyThresholds(set));
         let outcome = (0..200).find_map(|_| robot.tick().applied);

@@ -101,8 +101,10 @@ mod tests {
         let dir = temp_dir("roundtrip");
         let store = ThresholdsStore::new(&dir, "t", "r1");
         assert!(store.load().unwrap().is_none());
-        let mut set = Thresholds::default();
-        set.version = 9;
+        let mut set = Thresholds {
+            version: 9,
+            ..Thresholds::default()
+        };
         set.events.slip_index_on = 0.4;
         store.save(&set).unwrap();
         assert_eq!(store.load().unwrap(), Some(set));

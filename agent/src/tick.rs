@@ -105,7 +105,9 @@ pub enum ApplyOutcome {
     },
 }
 
-/// What the network side sends into the loop.
+/// What the network side sends into the loop. A thresholds set travels by
+/// value: commands are rare, and boxing would free memory in the loop.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LoopCommand {
     /// Transfer a validated thresholds set to the nodes.

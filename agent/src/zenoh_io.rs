@@ -84,7 +84,11 @@ pub fn peer_config(options: &SessionOptions) -> Result<Config, ZenohError> {
         "{period_init_ms: 250, period_max_ms: 1000, period_increase_factor: 2}",
     )?;
     if let Some(lease_ms) = options.lease_ms {
-        set(&mut config, "transport/link/tx/lease", &lease_ms.to_string())?;
+        set(
+            &mut config,
+            "transport/link/tx/lease",
+            &lease_ms.to_string(),
+        )?;
     }
     Ok(config)
 }
@@ -132,8 +136,8 @@ impl RobotKeys {
         format!("{}/event", self.prefix)
     }
 
-    /// The queryable of the events the agent keeps: `?since_seq=N` returns
-    /// every kept event after `N`, oldest first.
+    /// The queryable of the events the agent keeps: `?since_seq=N` answers
+    /// one JSON array of every kept event after `N`, oldest first.
     pub fn event_history(&self) -> String {
         format!("{}/event/history", self.prefix)
     }

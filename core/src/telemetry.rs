@@ -288,10 +288,7 @@ impl CommandMsg {
             return Err(bad("speed_mps", "must be finite and within ±10 m/s"));
         }
         if !self.yaw_rate_rad_s.is_finite() || self.yaw_rate_rad_s.abs() > 50.0 {
-            return Err(bad(
-                "yaw_rate_rad_s",
-                "must be finite and within ±50 rad/s",
-            ));
+            return Err(bad("yaw_rate_rad_s", "must be finite and within ±50 rad/s"));
         }
         if self.hold_ms > MAX_TELEOP_HOLD_MS {
             return Err(bad("hold_ms", "must be at most 5000 ms"));

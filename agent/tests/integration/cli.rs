@@ -1,4 +1,5 @@
-//! datcos-agent's command line as a user runs it: `eval --json` and `plot`.
+//! datcos-agent's command line as a user runs it: `eval --json`, `plot`,
+//! and the run's flags and errors.
 
 use std::process::Command;
 

@@ -1,0 +1,519 @@
+//! The agent's runtime against real Zenoh sessions on loopback: a router
+//! standing in for the coach, explicit endpoints, multicast scouting off,
+//! a multi-thread runtime.
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use datcos_agent::rt_loop::LoopPace;
+use datcos_agent::runtime::{self, RunSummary, RuntimeConfig, RuntimeError};
+use datcos_agent::sim_robot::SimRobot;
+use datcos_agent::zenoh_io::{RobotKeys, SessionOptions};
+use datcos_core::telemetry::{
+    ConfigReply, ConfigResult, EventMsg, HealthMsg, SnapshotMsg, WheelStateMsg, decode, schemas,
+};
+use datcos_core::thresholds::Thresholds;
+use datcos_sim::scenario::builtin;
+use tokio::task::JoinHandle;
+use tokio_util::sync::CancellationToken;
+use zenoh::Session;
+
+/// A loopback port nobody listens on now.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// The coach's router on `port`.
+async fn coach(port: u16) -> Session {
+    let mut config = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", "\"router\"".to_owned()),
+        ("listen/endpoints", format!("[\"{}\"]", endpoint(port))),
+        ("scouting/multicast/enabled", "false".to_owned()),
+        ("transport/unicast/compression/enabled", "true".to_owned()),
+    ] {
+        config.insert_json5(key, &value).expect("router config");
+    }
+    zenoh::open(config).await.expect("router opens")
+}
+
+fn state_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("datcos-agent-it-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn config(robot: &str, port: u16, dir: &std::path::Path) -> RuntimeConfig {
+    RuntimeConfig {
+        keys: RobotKeys::new("t", robot),
+        session: SessionOptions {
+            listen: Vec::new(),
+            connect: vec![endpoint(port)],
+            multicast_scouting: false,
+            lease_ms: Some(1000),
+            compression: true,
+        },
+        state_batch: Duration::from_millis(100),
+        event_buffer: 10_000,
+        boot_timeout: Duration::from_millis(500),
+        state_dir: dir.to_owned(),
+        pace: LoopPace::Every(Duration::from_millis(1)),
+    }
+}
+
+/// A simulated robot playing `scenario` until the token is cancelled.
+fn start_robot(
+    config: RuntimeConfig,
+    scenario: &str,
+) -> (
+    CancellationToken,
+    JoinHandle<Result<RunSummary, RuntimeError>>,
+) {
+    let scenario = builtin(scenario).expect("built-in scenario");
+    let token = CancellationToken::new();
+    let task = tokio::spawn(runtime::run(
+        config,
+        move |t| SimRobot::new(&scenario, t, 1, 1_767_225_600_000_000),
+        token.clone(),
+    ));
+    (token, task)
+}
+
+async fn stop(
+    token: CancellationToken,
+    task: JoinHandle<Result<RunSummary, RuntimeError>>,
+) -> RunSummary {
+    token.cancel();
+    tokio::time::timeout(Duration::from_secs(10), task)
+        .await
+        .expect("shuts down in time")
+        .expect("task")
+        .expect("ran cleanly")
+}
+
+fn validator(name: &str) -> jsonschema::Validator {
+    let (_, schema) = schemas()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .expect("schema");
+    jsonschema::validator_for(&schema).expect("a valid schema")
+}
+
+fn conforms(validator: &jsonschema::Validator, payload: &[u8]) {
+    let json: serde_json::Value = serde_json::from_slice(payload).expect("JSON");
+    if let Err(e) = validator.validate(&json) {
+        panic!("{e}: {json}");
+    }
+}
+
+/// Asks `config` with `body` and reads the one reply.
+async fn ask_config(session: &Session, robot: &str, body: Option<String>) -> Vec<u8> {
+    let key = RobotKeys::new("t", robot).config();
+    let get = session.get(&key).timeout(Duration::from_secs(5));
+    let replies = match body {
+        Some(body) => get.payload(body).await,
+        None => get.await,
+    }
+    .expect("query");
+    let reply = replies.recv_async().await.expect("a reply");
+    reply
+        .result()
+        .expect("an answer, not an error")
+        .payload()
+        .to_bytes()
+        .into_owned()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn every_key_carries_json_matching_its_schema() {
+    let port = free_port();
+    let router = coach(port).await;
+    let states = router
+        .declare_subscriber("datcos/@v1/t/*/wheel/*/state")
+        .await
+        .unwrap();
+    let events = router
+        .declare_subscriber("datcos/@v1/t/*/event")
+        .await
+        .unwrap();
+    let snapshots = router
+        .declare_subscriber("datcos/@v1/t/*/snapshot")
+        .await
+        .unwrap();
+    let health = router
+        .declare_subscriber("datcos/@v1/t/*/health")
+        .await
+        .unwrap();
+    let dir = state_dir("schema");
+    let (token, task) = start_robot(config("r1", port, &dir), "braking");
+
+    // Braking slides both wheels within the scenario's 2.5 s; it repeats.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let (mut wheels, mut n_states, mut n_events, mut n_snapshots, mut n_health) =
+        (BTreeSet::new(), 0, 0, 0, 0);
+    let (state_v, event_v, snapshot_v, health_v) = (
+        validator("datcos.WheelState"),
+        validator("datcos.Event"),
+        validator("datcos.Snapshot"),
+        validator("datcos.Health"),
+    );
+    while Instant::now() < deadline
+        && (n_states < 50 || n_events < 2 || n_snapshots < 1 || n_health < 2)
+    {
+        tokio::select! {
+            Ok(s) = states.recv_async() => {
+                let payload = s.payload().to_bytes();
+                conforms(&state_v, &payload);
+                let m: WheelStateMsg = decode(&payload).unwrap();
+                assert_eq!(s.key_expr().as_str(), format!("datcos/@v1/t/r1/wheel/{}/state", m.wheel));
+                assert_eq!(s.encoding(), &zenoh::bytes::Encoding::APPLICATION_JSON);
+                wheels.insert(m.wheel);
+                n_states += 1;
+            }
+            Ok(s) = events.recv_async() => {
+                let payload = s.payload().to_bytes();
+                conforms(&event_v, &payload);
+                let m: EventMsg = decode(&payload).unwrap();
+                assert_eq!((m.team.as_str(), m.robot.as_str()), ("t", "r1"));
+                assert!(m.boot_unix_us.is_some());
+                n_events += 1;
+            }
+            Ok(s) = snapshots.recv_async() => {
+                let payload = s.payload().to_bytes();
+                conforms(&snapshot_v, &payload);
+                let m: SnapshotMsg = decode(&payload).unwrap();
+                assert_eq!(m.dt_us, 1000);
+                assert!(m.current_a.len() > 400, "a 1 kHz window: {}", m.current_a.len());
+                assert_eq!(m.current_a.len(), m.state.len());
+                n_snapshots += 1;
+            }
+            Ok(s) = health.recv_async() => {
+                let payload = s.payload().to_bytes();
+                conforms(&health_v, &payload);
+                let m: HealthMsg = decode(&payload).unwrap();
+                assert!(m.loop_hz > 900.0 || n_health == 0, "{}", m.loop_hz);
+                n_health += 1;
+            }
+            () = tokio::time::sleep(Duration::from_millis(100)) => {}
+        }
+    }
+    assert_eq!(
+        wheels,
+        BTreeSet::from(["left".to_owned(), "right".to_owned()])
+    );
+    assert!(
+        n_states >= 50 && n_events >= 2 && n_snapshots >= 1 && n_health >= 2,
+        "states {n_states}, events {n_events}, snapshots {n_snapshots}, health {n_health}"
+    );
+
+    // The liveliness token is there while the agent runs, and gone after.
+    let alive = router
+        .liveliness()
+        .get("datcos/@v1/t/*/@alive")
+        .await
+        .unwrap();
+    let token_key = alive
+        .recv_async()
+        .await
+        .unwrap()
+        .result()
+        .unwrap()
+        .key_expr()
+        .to_string();
+    assert_eq!(token_key, "datcos/@v1/t/r1/@alive");
+    let watch = router
+        .liveliness()
+        .declare_subscriber("datcos/@v1/t/*/@alive")
+        .await
+        .unwrap();
+    let summary = stop(token, task).await;
+    let gone = tokio::time::timeout(Duration::from_secs(3), watch.recv_async())
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(
+        gone.kind(),
+        zenoh::sample::SampleKind::Delete,
+        "undeclared at shutdown"
+    );
+    assert!(summary.timing.loop_hz > 900.0, "{:?}", summary.timing);
+    router.close().await.unwrap();
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn thresholds_are_applied_or_rejected_through_the_queryable() {
+    let port = free_port();
+    let router = coach(port).await;
+    let health = router
+        .declare_subscriber("datcos/@v1/t/r2/health")
+        .await
+        .unwrap();
+    let dir = state_dir("config");
+    let (token, task) = start_robot(config("r2", port, &dir), "acceleration");
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+
+    // No body: the active set.
+    let active: Thresholds =
+        serde_json::from_slice(&ask_config(&router, "r2", None).await).unwrap();
+    assert_eq!(active, Thresholds::default());
+
+    // A valid set reaches both nodes over the simulated bus and is acked.
+    let mut set = Thresholds {
+        version: 7,
+        ..Thresholds::default()
+    };
+    set.events.slip_index_on = 0.35;
+    let body = serde_json::to_string(&set).unwrap();
+    let reply: ConfigReply = decode(&ask_config(&router, "r2", Some(body)).await).unwrap();
+    assert_eq!(
+        (reply.result, reply.version),
+        (ConfigResult::Applied, 7),
+        "{reply:?}"
+    );
+    let active: Thresholds =
+        serde_json::from_slice(&ask_config(&router, "r2", None).await).unwrap();
+    assert_eq!(active, set);
+    // ... and shows in the robot's next health.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        let s = tokio::time::timeout_at(deadline.into(), health.recv_async())
+            .await
+            .unwrap()
+            .unwrap();
+        let m: HealthMsg = decode(&s.payload().to_bytes()).unwrap();
+        if m.thresholds_version == Some(7) {
+            break;
+        }
+    }
+    // ... and is kept for the next boot.
+    let saved = std::fs::read_to_string(dir.join("thresholds-t-r2.json")).unwrap();
+    assert_eq!(Thresholds::from_json(&saved).unwrap(), set);
+
+    // Bad sets are refused with the field at fault; the running set stays.
+    let mut json = serde_json::to_value(Thresholds::default()).unwrap();
+    json["version"] = 8.into();
+    json["events"]["slip_index_on"] = (-1.0).into();
+    let reply: ConfigReply =
+        decode(&ask_config(&router, "r2", Some(json.to_string())).await).unwrap();
+    assert_eq!(reply.result, ConfigResult::Rejected);
+    assert_eq!(reply.field.as_deref(), Some("events.slip_index_on"));
+    assert_eq!(reply.version, 7);
+    json["events"]["slip_index_on"] = 0.3.into();
+    json["events"]["turbo"] = 1.into();
+    let reply: ConfigReply =
+        decode(&ask_config(&router, "r2", Some(json.to_string())).await).unwrap();
+    assert_eq!(reply.field.as_deref(), Some("events.turbo"), "{reply:?}");
+    let reply: ConfigReply =
+        decode(&ask_config(&router, "r2", Some("{\"version\": NaN".into())).await).unwrap();
+    assert_eq!(reply.result, ConfigResult::Rejected);
+    let active: Thresholds =
+        serde_json::from_slice(&ask_config(&router, "r2", None).await).unwrap();
+    assert_eq!(active.version, 7);
+
+    stop(token, task).await;
+    router.close().await.unwrap();
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_booting_agent_takes_the_servers_thresholds_and_else_its_saved_ones() {
+    let port = free_port();
+    let router = coach(port).await;
+    let dir = state_dir("boot");
+    let served = Thresholds {
+        version: 42,
+        ..Thresholds::default()
+    };
+    let queryable = router
+        .declare_queryable("datcos/@v1/t/server/thresholds/r3")
+        .await
+        .unwrap();
+    let body = serde_json::to_string(&served).unwrap();
+    let server = tokio::spawn(async move {
+        while let Ok(query) = queryable.recv_async().await {
+            query
+                .reply(query.key_expr().clone(), body.clone())
+                .await
+                .unwrap();
+        }
+    });
+    let mut cfg = config("r3", port, &dir);
+    cfg.boot_timeout = Duration::from_secs(3);
+    let (token, task) = start_robot(cfg.clone(), "acceleration");
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    let active: Thresholds =
+        serde_json::from_slice(&ask_config(&router, "r3", None).await).unwrap();
+    assert_eq!(active.version, 42);
+    stop(token, task).await;
+    server.abort();
+    router.close().await.unwrap();
+
+    // No server now: the robot boots with what it last had.
+    let port = free_port();
+    let router = coach(port).await;
+    cfg.session.connect = vec![endpoint(port)];
+    cfg.boot_timeout = Duration::from_millis(300);
+    let (token, task) = start_robot(cfg, "acceleration");
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let active: Thresholds =
+        serde_json::from_slice(&ask_config(&router, "r3", None).await).unwrap();
+    assert_eq!(active.version, 42, "from disk");
+    stop(token, task).await;
+    router.close().await.unwrap();
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Collects event seqs from `subscriber` for `span`.
+async fn collect_seqs(
+    subscriber: &zenoh::pubsub::Subscriber<
+        zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
+    >,
+    span: Duration,
+    into: &mut Vec<u64>,
+) {
+    let deadline = tokio::time::Instant::now() + span;
+    while let Ok(Ok(sample)) = tokio::time::timeout_at(deadline, subscriber.recv_async()).await {
+        let event: EventMsg = decode(&sample.payload().to_bytes()).unwrap();
+        into.push(event.seq);
+    }
+}
+
+/// First occurrences of `seqs`, which must come in rising order.
+fn first_seen(seqs: &[u64]) -> Vec<u64> {
+    let mut seen = BTreeSet::new();
+    let firsts: Vec<u64> = seqs.iter().copied().filter(|s| seen.insert(*s)).collect();
+    assert!(
+        firsts.windows(2).all(|w| w[0] < w[1]),
+        "in order: {firsts:?}"
+    );
+    firsts
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_coach_out_of_reach_for_ten_seconds_misses_no_event() {
+    let port = free_port();
+    let router = coach(port).await;
+    let events = router
+        .declare_subscriber("datcos/@v1/t/*/event")
+        .await
+        .unwrap();
+    let dir = state_dir("outage");
+    let (token, task) = start_robot(config("r4", port, &dir), "match");
+    let mut before = Vec::new();
+    collect_seqs(&events, Duration::from_secs(5), &mut before).await;
+    drop(events);
+    router.close().await.unwrap();
+
+    // Ten seconds with nobody in reach; the robot plays on.
+    tokio::time::sleep(Duration::from_secs(10)).await;
+    let router = coach(port).await;
+    let events = router
+        .declare_subscriber("datcos/@v1/t/*/event")
+        .await
+        .unwrap();
+    let mut after = Vec::new();
+    collect_seqs(&events, Duration::from_secs(6), &mut after).await;
+    // What else the coach may lack, it can ask for.
+    let last_after = after.iter().max().copied().unwrap_or(0);
+    let summary = stop(token, task).await;
+    collect_seqs(&events, Duration::from_millis(500), &mut after).await;
+
+    let before = first_seen(&before);
+    let after = first_seen(&after);
+    let got: BTreeSet<u64> = before.iter().chain(&after).copied().collect();
+    let sent = summary.events_sent;
+    assert!(sent >= 10, "the match makes events: {sent}");
+    assert!(
+        after.first().copied().unwrap_or(u64::MAX) <= before.last().copied().unwrap_or(0) + 1,
+        "nothing of the outage skipped: before ends {:?}, after starts {:?}",
+        before.last(),
+        after.first()
+    );
+    assert_eq!(
+        got,
+        (1..=sent).collect(),
+        "every event, no seq gap (last seen live {last_after})"
+    );
+    router.close().await.unwrap();
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn an_agent_started_before_the_router_delivers_everything_once_it_is_up() {
+    let port = free_port();
+    let dir = state_dir("early");
+    let (token, task) = start_robot(config("r5", port, &dir), "match");
+    tokio::time::sleep(Duration::from_secs(4)).await;
+    let router = coach(port).await;
+    let events = router
+        .declare_subscriber("datcos/@v1/t/*/event")
+        .await
+        .unwrap();
+    let mut seqs = Vec::new();
+    collect_seqs(&events, Duration::from_secs(4), &mut seqs).await;
+    // The history queryable has every kept event too.
+    let replies = router
+        .get("datcos/@v1/t/r5/event/history?since_seq=0")
+        .timeout(Duration::from_secs(5))
+        .await
+        .unwrap();
+    let reply = replies.recv_async().await.unwrap();
+    let kept: Vec<EventMsg> = decode(&reply.result().unwrap().payload().to_bytes()).unwrap();
+    let history: Vec<u64> = kept.iter().map(|e| e.seq).collect();
+    let summary = stop(token, task).await;
+    collect_seqs(&events, Duration::from_millis(500), &mut seqs).await;
+    let firsts = first_seen(&seqs);
+    assert!(summary.events_sent >= 3, "{summary:?}");
+    assert_eq!(firsts, (1..=summary.events_sent).collect::<Vec<_>>());
+    assert!(!history.is_empty());
+    assert_eq!(history, (1..=history.len() as u64).collect::<Vec<_>>());
+    router.close().await.unwrap();
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn teleop_drives_the_robot_and_bad_commands_are_ignored() {
+    let port = free_port();
+    let router = coach(port).await;
+    let states = router
+        .declare_subscriber("datcos/@v1/t/r6/wheel/left/state")
+        .await
+        .unwrap();
+    let dir = state_dir("teleop");
+    // `braking` holds still after its stop: teleop is all that moves it then.
+    let (token, task) = start_robot(config("r6", port, &dir), "braking");
+    tokio::time::sleep(Duration::from_millis(2500)).await;
+    let cmd = router
+        .declare_publisher("datcos/@v1/t/r6/cmd")
+        .await
+        .unwrap();
+    cmd.put("{\"v\":1,\"speed_mps\":1e9}").await.unwrap();
+    cmd.put("not json").await.unwrap();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let mut seen = false;
+    while Instant::now() < deadline && !seen {
+        cmd.put("{\"v\":1,\"speed_mps\":0.8,\"hold_ms\":300}")
+            .await
+            .unwrap();
+        let s = tokio::time::timeout(Duration::from_secs(1), states.recv_async())
+            .await
+            .unwrap()
+            .unwrap();
+        let m: WheelStateMsg = decode(&s.payload().to_bytes()).unwrap();
+        seen = (m.ref_mps - 0.8).abs() < 0.05;
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert!(seen, "the wheel's reference followed the teleop command");
+    stop(token, task).await;
+    router.close().await.unwrap();
+    let _ = std::fs::remove_dir_all(dir);
+}
