@@ -7,6 +7,7 @@
 //! - [`can_link`]: the node side of the CAN link and a simulated 1 Mbit/s bus.
 //! - [`event_log`]: the bounded store-and-forward buffer of events, by `seq`.
 //! - [`eval_cmd`]: `datcos-agent eval`, the simulator's sweep.
+//! - [`load`]: `datcos-agent load`, many virtual robots' traffic for sizing a coach.
 //! - [`main_computer`]: the main computer's loop share: motion, references, thresholds transfers.
 //! - [`main_side`]: the main computer's end of the CAN link.
 //! - [`motion`]: robot-level kinematics, odometry and reactions to global events.
@@ -35,6 +36,7 @@ pub mod can_robot;
 pub mod candump;
 pub mod eval_cmd;
 pub mod event_log;
+pub mod load;
 pub mod main_computer;
 pub mod main_side;
 pub mod motion;

@@ -36,6 +36,8 @@ enum Command {
     Eval(eval_cmd::EvalArgs),
     /// Paper-style plots of one scenario: signals with the observer state, and the dI/dt-dV/dt quadrants.
     Plot(PlotArgs),
+    /// Many virtual robots' realistic traffic, for sizing a coach's machine.
+    Load(datcos_agent::load::LoadArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -170,6 +172,24 @@ fn run(cli: &Cli) -> Result<()> {
             Ok(())
         }
         Command::Plot(args) => plot(args),
+        Command::Load(args) => {
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+                .context("starting the async runtime")?;
+            let report = runtime.block_on(async {
+                let stop = CancellationToken::new();
+                cancel_on_signals(stop.clone());
+                datcos_agent::load::run(args, stop).await
+            })?;
+            let text = if args.json {
+                serde_json::to_string_pretty(&report)?
+            } else {
+                datcos_agent::load::render(&report)
+            };
+            writeln!(std::io::stdout().lock(), "{text}")?;
+            Ok(())
+        }
     }
 }
 

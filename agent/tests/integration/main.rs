@@ -1,7 +1,9 @@
 //! datcos-agent's integration tests, one binary: the command line as a user
-//! runs it, and the runtime against real Zenoh sessions on loopback.
+//! runs it, the runtime against real Zenoh sessions on loopback, and the
+//! 1 kHz path's allocations.
 
 #![allow(clippy::unwrap_used)]
 
+mod allocations;
 mod cli;
 mod zenoh_robot;
