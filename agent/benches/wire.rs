@@ -1,0 +1,197 @@
+//! What one agent costs on the wire and on its computer, measured over the
+//! match scenario in real time: two `datcos-agent` processes side by side,
+//! one offering link compression and one not, each reaching a router
+//! through its own byte-counting TCP proxy on loopback. Reports wire and
+//! payload kbit/s per robot, the loop's jitter from the agent's own health
+//! messages, and each agent's CPU share and peak memory from `/proc`.
+//!
+//! `cargo bench -p datcos-agent --bench wire -- [SECONDS]` (default 120, one match).
+
+#![allow(clippy::unwrap_used, clippy::print_stdout)]
+
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use datcos_core::telemetry::{HealthMsg, decode};
+use tokio::net::{TcpListener, TcpStream};
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Forwards every connection on `listen` to `upstream`, counting the bytes
+/// the agent sends (`up`) and receives (`down`).
+async fn proxy(listen: u16, upstream: u16, up: Arc<AtomicU64>, down: Arc<AtomicU64>) {
+    let listener = TcpListener::bind(("127.0.0.1", listen)).await.unwrap();
+    loop {
+        let Ok((mut agent, _)) = listener.accept().await else {
+            return;
+        };
+        let (up, down) = (Arc::clone(&up), Arc::clone(&down));
+        tokio::spawn(async move {
+            let Ok(mut router) = TcpStream::connect(("127.0.0.1", upstream)).await else {
+                return;
+            };
+            if let Ok((to_router, to_agent)) =
+                tokio::io::copy_bidirectional(&mut agent, &mut router).await
+            {
+                up.fetch_add(to_router, Ordering::Relaxed);
+                down.fetch_add(to_agent, Ordering::Relaxed);
+            }
+        });
+    }
+}
+
+/// CPU seconds (user + system) of a process, from `/proc/<pid>/stat`.
+fn cpu_s(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    // Fields after the command's closing parenthesis; utime and stime are 14 and 15.
+    let after = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    let ticks: f64 = fields
+        .get(11..13)
+        .map_or(0.0, |f| f.iter().filter_map(|v| v.parse::<f64>().ok()).sum());
+    // Linux's USER_HZ is 100 on every architecture it supports.
+    ticks / 100.0
+}
+
+/// Peak resident memory of a process, MiB, from `/proc/<pid>/status`.
+fn peak_rss_mib(pid: u32) -> f64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+struct Agent {
+    name: &'static str,
+    child: Child,
+    up: Arc<AtomicU64>,
+    down: Arc<AtomicU64>,
+}
+
+fn spawn_agent(name: &'static str, port: u16, compression: bool, dir: &std::path::Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_datcos-agent"))
+        .args(["--robot", name, "--team", "bench", "--source", "sim:match"])
+        .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--compression", if compression { "true" } else { "false" }])
+        .arg("--state-dir")
+        .arg(dir)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn median(values: &mut [f32]) -> f32 {
+    values.sort_by(f32::total_cmp);
+    values.get(values.len() / 2).copied().unwrap_or(0.0)
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() {
+    let seconds: u64 = std::env::args()
+        .skip(1)
+        .find_map(|a| a.parse().ok())
+        .unwrap_or(120);
+    let router_port = free_port();
+    let mut config = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", "\"router\"".to_owned()),
+        (
+            "listen/endpoints",
+            format!("[\"tcp/127.0.0.1:{router_port}\"]"),
+        ),
+        ("scouting/multicast/enabled", "false".to_owned()),
+        ("transport/unicast/compression/enabled", "true".to_owned()),
+    ] {
+        config.insert_json5(key, &value).unwrap();
+    }
+    let router = zenoh::open(config).await.unwrap();
+    // A coach listening to everything, so that everything is sent.
+    let all = router.declare_subscriber("datcos/@v1/bench/**").await.unwrap();
+    let health = router
+        .declare_subscriber("datcos/@v1/bench/*/health")
+        .await
+        .unwrap();
+    let drain = tokio::spawn(async move { while all.recv_async().await.is_ok() {} });
+    let dir = std::env::temp_dir().join(format!("datcos-wire-bench-{}", std::process::id()));
+    let mut agents = Vec::new();
+    for (name, compression) in [("compressed", true), ("plain", false)] {
+        let (up, down) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
+        let port = free_port();
+        tokio::spawn(proxy(port, router_port, Arc::clone(&up), Arc::clone(&down)));
+        agents.push(Agent {
+            name,
+            child: spawn_agent(name, port, compression, &dir),
+            up,
+            down,
+        });
+    }
+    println!("measuring {seconds} s of the match scenario in real time ...");
+    let start = Instant::now();
+    let mut healths: Vec<HealthMsg> = Vec::new();
+    while start.elapsed() < Duration::from_secs(seconds) {
+        if let Ok(Ok(sample)) =
+            tokio::time::timeout(Duration::from_millis(200), health.recv_async()).await
+            && let Ok(h) = decode::<HealthMsg>(&sample.payload().to_bytes())
+        {
+            healths.push(h);
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    println!(
+        "| agent | wire up kbit/s | wire down kbit/s | payload kbit/s | loop Hz | jitter p50 / p99 µs (median of 1 s windows) | jitter max µs | CPU % of one core | peak RSS MiB |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for agent in &mut agents {
+        let pid = agent.child.id();
+        let cpu = cpu_s(pid) / wall_s * 100.0;
+        let rss = peak_rss_mib(pid);
+        Command::new("kill")
+            .args(["-TERM", &pid.to_string()])
+            .status()
+            .unwrap();
+        agent.child.wait().unwrap();
+        // The proxy counts a connection when it closes.
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        let mine: Vec<&HealthMsg> = healths
+            .iter()
+            .filter(|h| h.robot == agent.name)
+            .skip(2)
+            .collect();
+        let last = mine.last().copied().cloned().unwrap_or_default();
+        let mut p50: Vec<f32> = mine.iter().map(|h| h.loop_jitter_p50_us).collect();
+        let mut p99: Vec<f32> = mine.iter().map(|h| h.loop_jitter_p99_us).collect();
+        let mut hz: Vec<f32> = mine.iter().map(|h| h.loop_hz).collect();
+        let max = mine
+            .iter()
+            .map(|h| h.loop_jitter_max_us)
+            .fold(0.0_f32, f32::max);
+        let kbit = |bytes: u64| bytes as f64 * 8.0 / 1000.0 / wall_s;
+        println!(
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} / {:.0} | {:.0} | {:.1} | {:.1} |",
+            agent.name,
+            kbit(agent.up.load(Ordering::Relaxed)),
+            kbit(agent.down.load(Ordering::Relaxed)),
+            kbit(last.bytes_sent),
+            median(&mut hz),
+            median(&mut p50),
+            median(&mut p99),
+            max,
+            cpu,
+            rss,
+        );
+    }
+    drain.abort();
+    router.close().await.unwrap();
+    let _ = std::fs::remove_dir_all(dir);
+}
