@@ -35,3 +35,10 @@ done
 
 step "tests"
 cargo test --workspace --locked
+
+step "third-party clients: eclipse-zenoh for Python reads the agent"
+venv="$CARGO_TARGET_DIR/python-venv"
+[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+"$venv/bin/pip" install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+cargo build --locked -p datcos-agent
+"$venv/bin/python" tests/python/agent_payloads.py "$CARGO_TARGET_DIR/debug/datcos-agent"

@@ -54,9 +54,9 @@ fn cpu_s(pid: u32) -> f64 {
     // Fields after the command's closing parenthesis; utime and stime are 14 and 15.
     let after = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
     let fields: Vec<&str> = after.split_whitespace().collect();
-    let ticks: f64 = fields
-        .get(11..13)
-        .map_or(0.0, |f| f.iter().filter_map(|v| v.parse::<f64>().ok()).sum());
+    let ticks: f64 = fields.get(11..13).map_or(0.0, |f| {
+        f.iter().filter_map(|v| v.parse::<f64>().ok()).sum()
+    });
     // Linux's USER_HZ is 100 on every architecture it supports.
     ticks / 100.0
 }
@@ -117,7 +117,10 @@ async fn main() {
     }
     let router = zenoh::open(config).await.unwrap();
     // A coach listening to everything, so that everything is sent.
-    let all = router.declare_subscriber("datcos/@v1/bench/**").await.unwrap();
+    let all = router
+        .declare_subscriber("datcos/@v1/bench/**")
+        .await
+        .unwrap();
     let health = router
         .declare_subscriber("datcos/@v1/bench/*/health")
         .await

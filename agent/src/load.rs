@@ -166,8 +166,12 @@ async fn play(
                 Outgoing::State(mut m) => {
                     let w = usize::from(m.wheel != WHEELS[0]);
                     state_seq[w] += 1;
-                    (m.robot, m.team, m.seq, m.t_unix_us) =
-                        (keys.robot().into(), keys.team().into(), state_seq[w], t_unix_us);
+                    (m.robot, m.team, m.seq, m.t_unix_us) = (
+                        keys.robot().into(),
+                        keys.team().into(),
+                        state_seq[w],
+                        t_unix_us,
+                    );
                     sent.states += 1;
                     publisher.state(&m).await
                 }
@@ -314,8 +318,15 @@ mod tests {
             .count();
         // 2 s at 20 Hz, two wheels.
         assert_eq!(states, 80);
-        assert!(timed.iter().any(|m| matches!(m.message, Outgoing::Event(_))));
+        assert!(
+            timed
+                .iter()
+                .any(|m| matches!(m.message, Outgoing::Event(_)))
+        );
         assert!(timed.windows(2).all(|w| w[0].t_ms <= w[1].t_ms));
-        assert!(matches!(script("braking", 0.0, 10), Err(LoadError::Flag(_))));
+        assert!(matches!(
+            script("braking", 0.0, 10),
+            Err(LoadError::Flag(_))
+        ));
     }
 }

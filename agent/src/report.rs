@@ -213,7 +213,7 @@ impl Reporter {
             phase: event.phase,
             level: event.level,
             action: event.action,
-            severity: event.severity,
+            severity: milli(event.severity),
             duration_ms: (event.phase == Phase::End).then_some(event.duration_ms),
             boot_unix_us: Some(self.boot_unix_us),
         }));

@@ -376,7 +376,8 @@ async fn pump(
     let mut messages = Vec::new();
     let mut states: Vec<WheelStateMsg> = Vec::new();
     let mut next_flush_ms = 0;
-    let mut next_health_ms = 0;
+    // The first health waits for the loop's first timing window.
+    let mut next_health_ms = 1000;
     let mut last_health: Option<(u64, u64)> = None;
     let mut seen = 0_u64;
     let mut snapshots_refused = 0_u64;

@@ -29,6 +29,9 @@ pub const DEFAULT_LEASE_MS: u64 = 1000;
 pub const DEFAULT_STATE_BATCH_MS: u64 = 200;
 /// How long a booting agent waits for the server's thresholds, ms.
 pub const DEFAULT_BOOT_TIMEOUT_MS: u64 = 2000;
+/// The link protocols this build of Zenoh speaks.
+const LINK_PROTOCOLS: [&str; 6] = ["tcp", "udp", "tls", "quic", "ws", "unixsock-stream"];
+
 /// Node ids of the left and right wheels.
 pub const DEFAULT_NODES: [u8; 2] = [1, 2];
 /// Track width of a real robot when none is configured, m.
@@ -328,7 +331,10 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
         return Err(invalid("connect", "no endpoint to connect to or listen on"));
     }
     for endpoint in connect.iter().chain(&listen) {
-        if endpoint.parse::<zenoh::config::EndPoint>().is_err() {
+        let protocol = endpoint.split('/').next().unwrap_or_default();
+        if endpoint.parse::<zenoh::config::EndPoint>().is_err()
+            || !LINK_PROTOCOLS.contains(&protocol)
+        {
             return Err(invalid(
                 "connect",
                 format!("'{endpoint}' is not a Zenoh endpoint (like tcp/192.168.1.10:7447)"),

@@ -36,7 +36,10 @@ fn the_simulated_robot_allocates_nothing_per_millisecond() {
     });
     assert!(events > 10, "the match went through events ({events})");
     assert_eq!(applied, Some(ApplyOutcome::Applied { version: 2 }));
-    assert_eq!(info.count_total, 0, "allocations in the 1 kHz path: {info:?}");
-    let control = allocation_counter::measure(|| drop(vec![0_u8; 16]));
+    assert_eq!(
+        info.count_total, 0,
+        "allocations in the 1 kHz path: {info:?}"
+    );
+    let control = allocation_counter::measure(|| drop(std::hint::black_box(vec![0_u8; 16])));
     assert_eq!(control.count_total, 1, "the counter counts on this thread");
 }

@@ -108,3 +108,145 @@ fn plot_writes_both_pictures() {
     }
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
+
+/// A run's flags with no router in reach, so nothing waits long for one.
+fn robot_run(extra: &[&str]) -> Command {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let dir = std::env::temp_dir().join(format!("datcos-cli-state-{}-{port}", std::process::id()));
+    let mut cmd = agent();
+    cmd.args(["--robot", "r1", "--boot-timeout-ms", "200"])
+        .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
+        .arg("--state-dir")
+        .arg(dir)
+        .args(extra)
+        .env("RUST_LOG", "info");
+    cmd
+}
+
+fn fixture(name: &str) -> String {
+    format!("{}/../tests/data/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn help_documents_every_flag_and_command() {
+    let out = agent().arg("--help").output().unwrap();
+    let help = String::from_utf8_lossy(&out.stdout);
+    for flag in [
+        "--robot",
+        "--team",
+        "--connect",
+        "--listen",
+        "--config",
+        "--source",
+        "--pace",
+        "--state-dir",
+        "--seed",
+        "--lease-ms",
+        "--state-batch-ms",
+        "--event-buffer",
+        "--boot-timeout-ms",
+        "--compression",
+        "eval",
+        "plot",
+        "load",
+        "DATCOS_ROBOT",
+    ] {
+        assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
+    }
+    let out = agent().args(["load", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&out.stdout);
+    for flag in ["--robots", "--rate", "--seconds", "--connect"] {
+        assert!(help.contains(flag), "load --help lacks {flag}");
+    }
+}
+
+#[test]
+fn bad_runs_say_what_is_wrong() {
+    let failing = |cmd: &mut Command| {
+        let out = cmd.output().unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let stderr = failing(agent().args(["--team", "t"]).env_remove("DATCOS_ROBOT"));
+    assert!(stderr.contains("robot: required"), "{stderr}");
+    let stderr = failing(&mut robot_run(&["--source", "sim:/no/such/scenario.toml"]));
+    assert!(stderr.contains("/no/such/scenario.toml"), "{stderr}");
+    let stderr = failing(&mut robot_run(&["--source", "can:datcos-none0"]));
+    assert!(stderr.contains("CAN interface 'datcos-none0'"), "{stderr}");
+    let stderr = failing(&mut robot_run(&["--connect", "pigeon://loft"]));
+    assert!(stderr.contains("connect: 'pigeon://loft'"), "{stderr}");
+}
+
+#[test]
+fn a_candump_log_replays_to_its_end_and_damaged_lines_are_named() {
+    let dir = std::env::temp_dir().join(format!("datcos-cli-candump-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = std::fs::read_to_string(fixture("braking.candump")).unwrap();
+    let mut lines: Vec<&str> = log.lines().collect();
+    lines.insert(3, "(1767225600.002000) vcan0 041#XYZ");
+    let damaged = dir.join("damaged.candump");
+    std::fs::write(&damaged, lines.join("\n")).unwrap();
+    let source = format!("candump:{}", damaged.display());
+    let out = robot_run(&["--source", &source, "--pace", "fastest"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("candump line 4:"), "{stderr}");
+    assert!(stderr.contains("source ended"), "{stderr}");
+    // The whole 2.5 s log went through, a tick per logged millisecond.
+    let ticks: u64 = stderr
+        .split("ticks=")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    assert!((2490..=2501).contains(&ticks), "{ticks}");
+    assert!(
+        stderr.contains("events=8"),
+        "the braking log's events: {stderr}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn sigterm_stops_the_agent_cleanly() {
+    let child = robot_run(&["--source", "sim:braking"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("shutting down"), "{stderr}");
+    assert!(stderr.contains("stopped"), "{stderr}");
+}
+
+#[test]
+fn the_example_settings_file_is_valid_and_flags_override_it() {
+    let example = format!(
+        "{}/../deploy/agent.example.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let source = format!("candump:{}", fixture("braking.candump"));
+    // The file names r1 and a sim source; the flags replay a log instead.
+    let out = robot_run(&[
+        "--config", &example, "--source", &source, "--pace", "fastest",
+    ])
+    .output()
+    .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("robot datcos/r1 starts"), "{stderr}");
+    assert!(stderr.contains("source ended"), "{stderr}");
+}

@@ -522,8 +522,14 @@ async fn teleop_drives_the_robot_and_bad_commands_are_ignored() {
 async fn the_load_generator_sends_every_robots_traffic() {
     let port = free_port();
     let router = coach(port).await;
-    let states = router.declare_subscriber("datcos/@v1/t/*/wheel/*/state").await.unwrap();
-    let health = router.declare_subscriber("datcos/@v1/t/*/health").await.unwrap();
+    let states = router
+        .declare_subscriber("datcos/@v1/t/*/wheel/*/state")
+        .await
+        .unwrap();
+    let health = router
+        .declare_subscriber("datcos/@v1/t/*/health")
+        .await
+        .unwrap();
     let args = datcos_agent::load::LoadArgs {
         robots: 3,
         rate: 50.0,
@@ -538,16 +544,23 @@ async fn the_load_generator_sends_every_robots_traffic() {
     let reader = tokio::spawn(async move {
         let mut robots = BTreeSet::new();
         let mut received = 0_u64;
-        while let Ok(Ok(s)) = tokio::time::timeout(Duration::from_secs(2), states.recv_async()).await {
+        while let Ok(Ok(s)) =
+            tokio::time::timeout(Duration::from_secs(2), states.recv_async()).await
+        {
             let m: WheelStateMsg = decode(&s.payload().to_bytes()).unwrap();
             robots.insert(m.robot);
             received += 1;
         }
         (robots, received)
     });
-    let report = datcos_agent::load::run(&args, CancellationToken::new()).await.unwrap();
+    let report = datcos_agent::load::run(&args, CancellationToken::new())
+        .await
+        .unwrap();
     let (robots, received) = reader.await.unwrap();
-    assert_eq!(robots, BTreeSet::from(["v1".into(), "v2".into(), "v3".into()]));
+    assert_eq!(
+        robots,
+        BTreeSet::from(["v1".into(), "v2".into(), "v3".into()])
+    );
     // 3 robots x 2 wheels x 50 Hz x 3 s, give or take the session start.
     assert!((700..=950).contains(&report.states), "{report:?}");
     assert_eq!(received, report.states, "none lost on loopback");

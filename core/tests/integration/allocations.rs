@@ -48,6 +48,6 @@ fn pipeline_allocates_nothing_in_100k_steps() {
         "allocations in the 1 kHz path: {info:?}"
     );
     // The counter really counts on this thread.
-    let control = allocation_counter::measure(|| drop(vec![0u8; 16]));
+    let control = allocation_counter::measure(|| drop(std::hint::black_box(vec![0u8; 16])));
     assert_eq!(control.count_total, 1);
 }
