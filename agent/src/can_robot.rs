@@ -12,7 +12,7 @@ use crate::main_computer::MainComputer;
 use crate::motion::BodyCommand;
 use crate::rt_loop::Step;
 use crate::socketcan_io::SocketCanPort;
-use crate::tick::{ApplyOutcome, LoopCommand, Tick};
+use crate::tick::{LoopCommand, Tick};
 
 /// Frames read per millisecond at most: more than a 1 Mbit/s bus carries.
 const MAX_FRAMES_PER_MS: usize = 16;
@@ -23,7 +23,6 @@ pub struct CanRobot {
     main: MainComputer,
     epoch_unix_us: i64,
     t_ms: u64,
-    refused: Option<ApplyOutcome>,
     foreign_frames: u64,
     write_errors: u64,
     read_errors: u64,
@@ -47,7 +46,6 @@ impl CanRobot {
             main: MainComputer::new(nodes, track_width_m, thresholds),
             epoch_unix_us,
             t_ms: 0,
-            refused: None,
             foreign_frames: 0,
             write_errors: 0,
             read_errors: 0,
@@ -63,14 +61,11 @@ impl Step for CanRobot {
     type Command = LoopCommand;
 
     fn command(&mut self, command: LoopCommand) {
-        if let Some(outcome) = self.main.command(command) {
-            self.refused = Some(outcome);
-        }
+        self.main.command(command);
     }
 
     fn step(&mut self) -> Tick {
         let mut tick = Tick::new(self.t_ms, self.epoch_unix_us + self.t_ms as i64 * 1000);
-        tick.applied = self.refused.take();
         let port = &self.port;
         let mut write_errors = 0;
         let mut first_write_error = None;

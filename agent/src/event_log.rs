@@ -94,26 +94,10 @@ pub fn parse_since_seq(parameters: &str) -> Result<u64, String> {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use datcos_core::events::{Action, EventKind, Level, Phase};
-    use datcos_core::telemetry::SchemaVersion;
     use std::time::Duration;
 
     fn event(seq: u64) -> EventMsg {
-        EventMsg {
-            v: SchemaVersion,
-            team: "t".into(),
-            robot: "r".into(),
-            wheel: "left".into(),
-            seq,
-            t_unix_us: 0,
-            kind: EventKind::Slip,
-            phase: Phase::Start,
-            level: Level::Local,
-            action: Action::ReduceReference,
-            severity: 0.5,
-            duration_ms: None,
-            boot_unix_us: None,
-        }
+        crate::zenoh_io::tests::event(seq)
     }
 
     #[test]

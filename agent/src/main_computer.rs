@@ -46,6 +46,7 @@ pub struct MainComputer {
     teleop: Option<(BodyCommand, u64)>,
     running: Thresholds,
     transfer: Option<Transfer>,
+    refused: Option<ApplyOutcome>,
     outbox: VecDeque<CanFrame>,
     t_ms: u64,
 }
@@ -64,6 +65,7 @@ impl MainComputer {
             teleop: None,
             running: *thresholds,
             transfer: None,
+            refused: None,
             // A transfer to both nodes and a rollback to one fit without growing.
             outbox: VecDeque::with_capacity(3 * FRAMES_PER_TRANSFER),
             t_ms: 0,
@@ -91,17 +93,18 @@ impl MainComputer {
         self.transfer.is_some()
     }
 
-    /// Takes a command from the network side; an outcome comes back at once
-    /// only when the command cannot start.
-    pub fn command(&mut self, command: LoopCommand) -> Option<ApplyOutcome> {
+    /// Takes a command from the network side. A transfer that cannot start
+    /// is answered in the next tick.
+    pub fn command(&mut self, command: LoopCommand) {
         match command {
             LoopCommand::ApplyThresholds(thresholds) => {
                 if self.transfer.is_some() {
-                    return Some(ApplyOutcome::Rejected {
+                    self.refused = Some(ApplyOutcome::Rejected {
                         version: thresholds.version,
                         wheel: None,
                         failure: ApplyFailure::Busy,
                     });
+                    return;
                 }
                 for node in self.nodes {
                     self.outbox.extend(threshold_frames(&thresholds, node));
@@ -111,7 +114,6 @@ impl MainComputer {
                     started_ms: self.t_ms,
                     acks: [None; 2],
                 });
-                None
             }
             LoopCommand::Teleop {
                 speed_mps,
@@ -123,7 +125,6 @@ impl MainComputer {
                     yaw_rate_rad_s,
                 };
                 self.teleop = Some((command, self.t_ms + u64::from(hold_ms)));
-                None
             }
         }
     }
@@ -252,6 +253,9 @@ impl MainComputer {
     /// Closes the millisecond: a transfer's timeout, the counters and the
     /// robot's state go into `tick`.
     pub fn finish(&mut self, tick: &mut Tick) {
+        if let Some(refused) = self.refused.take() {
+            tick.applied = Some(refused);
+        }
         if let Some(transfer) = self.transfer
             && self.t_ms >= transfer.started_ms + TRANSFER_TIMEOUT_MS
         {
@@ -325,7 +329,7 @@ mod tests {
     fn a_set_runs_once_both_nodes_ack_it() {
         let mut main = MainComputer::new(nodes(), 0.4, &version(1));
         let mut links = nodes().map(NodeLink::new);
-        assert_eq!(main.command(LoopCommand::ApplyThresholds(version(2))), None);
+        main.command(LoopCommand::ApplyThresholds(version(2)));
         let outcomes = run(&mut main, &mut links, 100, |_, r| Some(ack_of(r)));
         assert_eq!(outcomes, vec![ApplyOutcome::Applied { version: 2 }]);
         assert_eq!(main.running().version, 2);
@@ -359,7 +363,8 @@ mod tests {
         );
         assert_eq!(main.running().version, 1);
         // The left node got version 1 again: a second transfer is accepted.
-        assert_eq!(main.command(LoopCommand::ApplyThresholds(version(3))), None);
+        main.command(LoopCommand::ApplyThresholds(version(3)));
+        assert!(main.transfer_open());
     }
 
     #[test]
@@ -367,24 +372,24 @@ mod tests {
         let mut main = MainComputer::new(nodes(), 0.4, &version(1));
         let mut links = nodes().map(NodeLink::new);
         main.command(LoopCommand::ApplyThresholds(version(2)));
-        assert!(matches!(
-            main.command(LoopCommand::ApplyThresholds(version(3))),
-            Some(ApplyOutcome::Rejected {
-                version: 3,
-                failure: ApplyFailure::Busy,
-                ..
-            })
-        ));
+        main.command(LoopCommand::ApplyThresholds(version(3)));
         let outcomes = run(&mut main, &mut links, 1100, |wheel, r| {
             (wheel == 0).then(|| ack_of(r))
         });
         assert_eq!(
             outcomes,
-            vec![ApplyOutcome::Rejected {
-                version: 2,
-                wheel: Some(1),
-                failure: ApplyFailure::NoAnswer,
-            }]
+            vec![
+                ApplyOutcome::Rejected {
+                    version: 3,
+                    wheel: None,
+                    failure: ApplyFailure::Busy,
+                },
+                ApplyOutcome::Rejected {
+                    version: 2,
+                    wheel: Some(1),
+                    failure: ApplyFailure::NoAnswer,
+                }
+            ]
         );
         assert_eq!(main.running().version, 1);
     }

@@ -549,6 +549,18 @@ async fn snapshot_task(shared: Arc<Shared>, mut snapshots: mpsc::Receiver<Snapsh
     }
 }
 
+/// The next item a Zenoh handler gives, or `None` once `stop` fires or the
+/// handler closes.
+async fn next_or_stop<T, E>(
+    stop: &CancellationToken,
+    next: impl Future<Output = Result<T, E>>,
+) -> Option<T> {
+    tokio::select! {
+        () = stop.cancelled() => None,
+        item = next => item.ok(),
+    }
+}
+
 fn json_reply(reply: &ConfigReply) -> Vec<u8> {
     serde_json::to_vec(reply).unwrap_or_default()
 }
@@ -574,9 +586,8 @@ async fn config_task(session: Session, shared: Arc<Shared>, stop: CancellationTo
         }
     };
     loop {
-        let query = tokio::select! {
-            () = stop.cancelled() => return,
-            query = queryable.recv_async() => match query { Ok(q) => q, Err(_) => return },
+        let Some(query) = next_or_stop(&stop, queryable.recv_async()).await else {
+            return;
         };
         let body = query.payload().map(|p| p.to_bytes().into_owned());
         let payload = match body {
@@ -661,9 +672,8 @@ async fn history_task(session: Session, shared: Arc<Shared>, stop: CancellationT
         }
     };
     loop {
-        let query = tokio::select! {
-            () = stop.cancelled() => return,
-            query = queryable.recv_async() => match query { Ok(q) => q, Err(_) => return },
+        let Some(query) = next_or_stop(&stop, queryable.recv_async()).await else {
+            return;
         };
         let since = match parse_since_seq(query.parameters().as_str()) {
             Ok(since) => since,
@@ -700,9 +710,8 @@ async fn cmd_task(session: Session, shared: Arc<Shared>, stop: CancellationToken
         }
     };
     loop {
-        let sample = tokio::select! {
-            () = stop.cancelled() => return,
-            sample = subscriber.recv_async() => match sample { Ok(s) => s, Err(_) => return },
+        let Some(sample) = next_or_stop(&stop, subscriber.recv_async()).await else {
+            return;
         };
         let command = decode::<CommandMsg>(&sample.payload().to_bytes())
             .and_then(|c| c.validate().map(|()| c));

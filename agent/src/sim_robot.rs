@@ -17,7 +17,7 @@ use crate::can_link::{Delivered, NodeCommand, NodeLink, SimBus};
 use crate::main_computer::MainComputer;
 use crate::motion::BodyCommand;
 use crate::rt_loop::Step;
-use crate::tick::{ApplyOutcome, EventSite, LoopCommand, Tick, WheelRow};
+use crate::tick::{EventSite, LoopCommand, Tick, WheelRow};
 
 /// The simulated robot could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -46,7 +46,6 @@ pub struct SimRobot {
     robot: RobotEventBank,
     epoch_unix_us: i64,
     t_ms: u64,
-    refused: Option<ApplyOutcome>,
     frames: Vec<CanFrame>,
     delivered: Vec<Delivered>,
 }
@@ -81,7 +80,6 @@ impl SimRobot {
             robot: RobotEventBank::new(),
             epoch_unix_us,
             t_ms: 0,
-            refused: None,
             frames: Vec::with_capacity(FRAMES_PER_MS),
             delivered: Vec::with_capacity(FRAMES_PER_MS),
         })
@@ -121,7 +119,6 @@ impl SimRobot {
         }
         let now_us = self.t_ms * 1000;
         let mut tick = Tick::new(self.t_ms, self.epoch_unix_us + now_us as i64);
-        tick.applied = self.refused.take();
 
         // Main computer: the script's command through motion control, out on the bus.
         let t_s = self.sim.t_ms() as f64 / 1000.0;
@@ -228,9 +225,7 @@ impl Step for SimRobot {
     type Command = LoopCommand;
 
     fn command(&mut self, command: LoopCommand) {
-        if let Some(outcome) = self.main.command(command) {
-            self.refused = Some(outcome);
-        }
+        self.main.command(command);
     }
 
     fn step(&mut self) -> Tick {
@@ -242,6 +237,7 @@ impl Step for SimRobot {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::tick::ApplyOutcome;
     use datcos_core::events::{EventKind, Phase};
     use datcos_sim::scenario::builtin;
 

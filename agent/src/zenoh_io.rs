@@ -306,7 +306,7 @@ impl RobotPublisher {
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use datcos_core::events::{Action, EventKind, Level, Phase};
     use datcos_core::telemetry::{SchemaVersion, decode};
@@ -321,7 +321,8 @@ mod tests {
             .port()
     }
 
-    fn event(seq: u64) -> EventMsg {
+    /// A slip start of robot `r1` of team `t`, numbered `seq`.
+    pub(crate) fn event(seq: u64) -> EventMsg {
         EventMsg {
             v: SchemaVersion,
             team: "t".into(),

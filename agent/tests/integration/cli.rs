@@ -214,12 +214,12 @@ fn a_candump_log_replays_to_its_end_and_damaged_lines_are_named() {
 }
 
 #[test]
-fn sigterm_stops_the_agent_cleanly() {
+fn with_no_router_it_says_so_keeps_going_and_stops_cleanly_on_sigterm() {
     let child = robot_run(&["--source", "sim:braking"])
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_secs(2));
+    std::thread::sleep(std::time::Duration::from_millis(3500));
     let status = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
@@ -228,8 +228,15 @@ fn sigterm_stops_the_agent_cleanly() {
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("no router reachable at tcp/127.0.0.1:"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("retrying"), "{stderr}");
     assert!(stderr.contains("shutting down"), "{stderr}");
-    assert!(stderr.contains("stopped"), "{stderr}");
+    // The loop ran all along: some 3 s of ticks.
+    assert!(stderr.contains("stopped ticks="), "{stderr}");
+    assert!(!stderr.contains("stopped ticks=0 "), "{stderr}");
 }
 
 #[test]

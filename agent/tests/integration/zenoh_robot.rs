@@ -45,6 +45,13 @@ async fn coach(port: u16) -> Session {
     zenoh::open(config).await.expect("router opens")
 }
 
+type Subscriber =
+    zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
+
+async fn subscribe(session: &Session, key: &str) -> Subscriber {
+    session.declare_subscriber(key.to_owned()).await.unwrap()
+}
+
 fn state_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("datcos-agent-it-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -136,22 +143,10 @@ async fn ask_config(session: &Session, robot: &str, body: Option<String>) -> Vec
 async fn every_key_carries_json_matching_its_schema() {
     let port = free_port();
     let router = coach(port).await;
-    let states = router
-        .declare_subscriber("datcos/@v1/t/*/wheel/*/state")
-        .await
-        .unwrap();
-    let events = router
-        .declare_subscriber("datcos/@v1/t/*/event")
-        .await
-        .unwrap();
-    let snapshots = router
-        .declare_subscriber("datcos/@v1/t/*/snapshot")
-        .await
-        .unwrap();
-    let health = router
-        .declare_subscriber("datcos/@v1/t/*/health")
-        .await
-        .unwrap();
+    let states = subscribe(&router, "datcos/@v1/t/*/wheel/*/state").await;
+    let events = subscribe(&router, "datcos/@v1/t/*/event").await;
+    let snapshots = subscribe(&router, "datcos/@v1/t/*/snapshot").await;
+    let health = subscribe(&router, "datcos/@v1/t/*/health").await;
     let dir = state_dir("schema");
     let (token, task) = start_robot(config("r1", port, &dir), "braking");
 
@@ -253,10 +248,7 @@ async fn every_key_carries_json_matching_its_schema() {
 async fn thresholds_are_applied_or_rejected_through_the_queryable() {
     let port = free_port();
     let router = coach(port).await;
-    let health = router
-        .declare_subscriber("datcos/@v1/t/r2/health")
-        .await
-        .unwrap();
+    let health = subscribe(&router, "datcos/@v1/t/r2/health").await;
     let dir = state_dir("config");
     let (token, task) = start_robot(config("r2", port, &dir), "acceleration");
     tokio::time::sleep(Duration::from_millis(1500)).await;
@@ -373,13 +365,7 @@ async fn a_booting_agent_takes_the_servers_thresholds_and_else_its_saved_ones() 
 }
 
 /// Collects event seqs from `subscriber` for `span`.
-async fn collect_seqs(
-    subscriber: &zenoh::pubsub::Subscriber<
-        zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
-    >,
-    span: Duration,
-    into: &mut Vec<u64>,
-) {
+async fn collect_seqs(subscriber: &Subscriber, span: Duration, into: &mut Vec<u64>) {
     let deadline = tokio::time::Instant::now() + span;
     while let Ok(Ok(sample)) = tokio::time::timeout_at(deadline, subscriber.recv_async()).await {
         let event: EventMsg = decode(&sample.payload().to_bytes()).unwrap();
@@ -402,10 +388,7 @@ fn first_seen(seqs: &[u64]) -> Vec<u64> {
 async fn the_coach_out_of_reach_for_ten_seconds_misses_no_event() {
     let port = free_port();
     let router = coach(port).await;
-    let events = router
-        .declare_subscriber("datcos/@v1/t/*/event")
-        .await
-        .unwrap();
+    let events = subscribe(&router, "datcos/@v1/t/*/event").await;
     let dir = state_dir("outage");
     let (token, task) = start_robot(config("r4", port, &dir), "match");
     let mut before = Vec::new();
@@ -416,10 +399,7 @@ async fn the_coach_out_of_reach_for_ten_seconds_misses_no_event() {
     // Ten seconds with nobody in reach; the robot plays on.
     tokio::time::sleep(Duration::from_secs(10)).await;
     let router = coach(port).await;
-    let events = router
-        .declare_subscriber("datcos/@v1/t/*/event")
-        .await
-        .unwrap();
+    let events = subscribe(&router, "datcos/@v1/t/*/event").await;
     let mut after = Vec::new();
     collect_seqs(&events, Duration::from_secs(6), &mut after).await;
     // What else the coach may lack, it can ask for.
@@ -454,10 +434,7 @@ async fn an_agent_started_before_the_router_delivers_everything_once_it_is_up() 
     let (token, task) = start_robot(config("r5", port, &dir), "match");
     tokio::time::sleep(Duration::from_secs(4)).await;
     let router = coach(port).await;
-    let events = router
-        .declare_subscriber("datcos/@v1/t/*/event")
-        .await
-        .unwrap();
+    let events = subscribe(&router, "datcos/@v1/t/*/event").await;
     let mut seqs = Vec::new();
     collect_seqs(&events, Duration::from_secs(4), &mut seqs).await;
     // The history queryable has every kept event too.
@@ -484,10 +461,7 @@ async fn an_agent_started_before_the_router_delivers_everything_once_it_is_up() 
 async fn teleop_drives_the_robot_and_bad_commands_are_ignored() {
     let port = free_port();
     let router = coach(port).await;
-    let states = router
-        .declare_subscriber("datcos/@v1/t/r6/wheel/left/state")
-        .await
-        .unwrap();
+    let states = subscribe(&router, "datcos/@v1/t/r6/wheel/left/state").await;
     let dir = state_dir("teleop");
     // `braking` holds still after its stop: teleop is all that moves it then.
     let (token, task) = start_robot(config("r6", port, &dir), "braking");
@@ -522,14 +496,8 @@ async fn teleop_drives_the_robot_and_bad_commands_are_ignored() {
 async fn the_load_generator_sends_every_robots_traffic() {
     let port = free_port();
     let router = coach(port).await;
-    let states = router
-        .declare_subscriber("datcos/@v1/t/*/wheel/*/state")
-        .await
-        .unwrap();
-    let health = router
-        .declare_subscriber("datcos/@v1/t/*/health")
-        .await
-        .unwrap();
+    let states = subscribe(&router, "datcos/@v1/t/*/wheel/*/state").await;
+    let health = subscribe(&router, "datcos/@v1/t/*/health").await;
     let args = datcos_agent::load::LoadArgs {
         robots: 3,
         rate: 50.0,
