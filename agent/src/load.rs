@@ -184,6 +184,11 @@ async fn play(
                     sent.events += 1;
                     publisher.event(&m).await
                 }
+                Outgoing::Pose(mut m) => {
+                    (m.robot, m.team, m.t_unix_us) =
+                        (keys.robot().into(), keys.team().into(), t_unix_us);
+                    publisher.pose(&m).await
+                }
                 Outgoing::Snapshot(mut m) => {
                     let event_seq = seq_of.get(&m.event_seq).copied().unwrap_or(seq);
                     let span_us = i64::from(m.dt_us) * m.current_a.len() as i64;

@@ -97,8 +97,10 @@ async fn run_robot(settings: Settings) -> Result<RunSummary> {
     cancel_on_signals(shutdown.clone());
     let config = settings.runtime.clone();
     let summary = match settings.source {
-        Source::Sim { name, scenario } => {
+        Source::Sim { name, mut scenario } => {
             info!("simulated robot, scenario {name}");
+            // The simulator's tracker runs when its fixes are published.
+            scenario.robot.sensors.pose_enabled |= config.tracker_pose;
             let seed = settings.seed;
             runtime::run(
                 config,

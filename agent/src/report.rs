@@ -9,7 +9,9 @@ use std::collections::{BTreeMap, HashSet, VecDeque};
 
 use datcos_core::events::{EventKind, Phase};
 use datcos_core::observer::WheelState;
-use datcos_core::telemetry::{EventMsg, HealthMsg, SchemaVersion, SnapshotMsg, WheelStateMsg};
+use datcos_core::telemetry::{
+    EventMsg, HealthMsg, PoseMsg, SchemaVersion, SnapshotMsg, WheelStateMsg,
+};
 use datcos_core::thresholds::ReportingRates;
 
 use crate::rt_loop::LoopTiming;
@@ -44,6 +46,8 @@ pub enum Outgoing {
     Event(EventMsg),
     /// A window of raw signals around an event.
     Snapshot(SnapshotMsg),
+    /// The external tracker's fix, when the reporter passes them on.
+    Pose(PoseMsg),
 }
 
 #[derive(Debug, Clone)]
@@ -84,6 +88,7 @@ pub struct Reporter {
     last_t_ms: Option<u64>,
     suppressed_open: HashSet<(usize, EventKind)>,
     counters: ReportCounters,
+    poses: bool,
 }
 
 impl Reporter {
@@ -106,7 +111,16 @@ impl Reporter {
             last_t_ms: None,
             suppressed_open: HashSet::new(),
             counters: ReportCounters::default(),
+            poses: false,
         }
+    }
+
+    /// Passes the tracker's fixes on as `pose` messages (the simulator's
+    /// tracker standing in for a field camera).
+    #[must_use]
+    pub fn with_poses(mut self, poses: bool) -> Self {
+        self.poses = poses;
+        self
     }
 
     /// New reporting rates, from the next tick on.
@@ -152,6 +166,19 @@ impl Reporter {
         }
         for (site, event) in tick.events() {
             self.on_event(tick, site, event, out);
+        }
+        if let Some(pose) = tick.pose.filter(|_| self.poses) {
+            out.push(Outgoing::Pose(PoseMsg {
+                v: SchemaVersion,
+                team: self.team.clone(),
+                robot: self.robot.clone(),
+                t_unix_us: tick.t_unix_us,
+                // A millimetre and a milliradian: the camera's own error is 20 mm.
+                x_m: f64::from(milli(pose.x_m as f32)),
+                y_m: f64::from(milli(pose.y_m as f32)),
+                heading_rad: f64::from(milli(pose.heading_rad as f32)),
+                source: Some("sim_tracker".to_owned()),
+            }));
         }
         self.finish_snapshots(tick.t_unix_us, tick.row_period_us, out);
     }

@@ -24,8 +24,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use datcos_core::telemetry::{
-    CommandMsg, ConfigReply, ConfigResult, EventMsg, SchemaVersion, SnapshotMsg, WheelStateMsg,
-    decode,
+    CommandMsg, ConfigReply, ConfigResult, EventMsg, SchemaVersion, SnapshotMsg, decode,
 };
 use datcos_core::thresholds::{FIELDS, Thresholds};
 use tokio::sync::{mpsc, oneshot};
@@ -72,6 +71,9 @@ pub struct RuntimeConfig {
     pub state_dir: PathBuf,
     /// The loop's pace.
     pub pace: LoopPace,
+    /// Whether to publish the source's tracker fixes on `.../pose` (the
+    /// simulator's tracker standing in for a field camera).
+    pub tracker_pose: bool,
 }
 
 /// What a run did, for the caller to report.
@@ -206,7 +208,8 @@ where
         keys.robot(),
         boot_unix_us,
         &thresholds.reporting,
-    );
+    )
+    .with_poses(config.tracker_pose);
     let pump = tokio::spawn(pump(
         Arc::clone(&shared),
         tick_rx,
@@ -374,7 +377,8 @@ async fn pump(
     let mut every = tokio::time::interval(PUMP_PERIOD);
     every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut messages = Vec::new();
-    let mut states: Vec<WheelStateMsg> = Vec::new();
+    // Wheel state and tracker fixes, sent together in bursts.
+    let mut batch: Vec<Outgoing> = Vec::new();
     let mut next_flush_ms = 0;
     // The first health waits for the loop's first timing window.
     let mut next_health_ms = 1000;
@@ -402,7 +406,7 @@ async fn pump(
             reporter.on_tick(&tick, &mut messages);
             for message in messages.drain(..) {
                 match message {
-                    Outgoing::State(state) => states.push(state),
+                    state @ (Outgoing::State(_) | Outgoing::Pose(_)) => batch.push(state),
                     Outgoing::Event(event) => {
                         // The event task outlives the pump.
                         let _ = out.events.send(event);
@@ -416,7 +420,7 @@ async fn pump(
             }
             if tick.t_ms >= next_flush_ms {
                 next_flush_ms = tick.t_ms + out.state_batch_ms.max(1);
-                publish_states(&shared, &mut states).await;
+                publish_batch(&shared, &mut batch).await;
             }
             if tick.t_ms >= next_health_ms {
                 let rate = f64::from(reporter.rates().health_rate_hz).max(0.01);
@@ -444,7 +448,7 @@ async fn pump(
             last_tick = Some(tick);
         }
         if ended {
-            publish_states(&shared, &mut states).await;
+            publish_batch(&shared, &mut batch).await;
             if let Some(tick) = last_tick {
                 debug!(t_ms = tick.t_ms, "last tick reported");
             }
@@ -453,10 +457,15 @@ async fn pump(
     }
 }
 
-async fn publish_states(shared: &Shared, states: &mut Vec<WheelStateMsg>) {
-    for state in states.drain(..) {
-        if let Err(e) = shared.publisher.state(&state).await {
-            debug!("wheel state not sent: {e}");
+async fn publish_batch(shared: &Shared, batch: &mut Vec<Outgoing>) {
+    for message in batch.drain(..) {
+        let sent = match &message {
+            Outgoing::State(state) => shared.publisher.state(state).await,
+            Outgoing::Pose(pose) => shared.publisher.pose(pose).await,
+            Outgoing::Event(_) | Outgoing::Snapshot(_) => Ok(()),
+        };
+        if let Err(e) = sent {
+            debug!("wheel state or pose not sent: {e}");
         }
     }
 }

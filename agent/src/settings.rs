@@ -85,6 +85,10 @@ pub struct RunArgs {
     /// Offer Zenoh link compression: `true` or `false` [default: true].
     #[arg(long, env = "DATCOS_COMPRESSION")]
     pub compression: Option<bool>,
+    /// Publish the simulator's 15 fps tracker on `.../pose`, as a field camera would
+    /// (`sim` source only) [default: false].
+    #[arg(long, env = "DATCOS_TRACKER_POSE")]
+    pub tracker_pose: Option<bool>,
 }
 
 /// The TOML file: the same names as the flags.
@@ -104,6 +108,7 @@ struct FileSettings {
     event_buffer: Option<usize>,
     boot_timeout_ms: Option<u64>,
     compression: Option<bool>,
+    tracker_pose: Option<bool>,
     /// CAN node ids of the left and right wheels (real robots).
     nodes: Option<[u8; 2]>,
     /// Track width of a real robot, m.
@@ -384,6 +389,7 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
                 .or(file.state_dir)
                 .unwrap_or_else(|| PathBuf::from(DEFAULT_STATE_DIR)),
             pace,
+            tracker_pose: args.tracker_pose.or(file.tracker_pose).unwrap_or(false),
         },
         source,
         seed: args.seed.or(file.seed).unwrap_or(1),

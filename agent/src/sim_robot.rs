@@ -17,7 +17,7 @@ use crate::can_link::{Delivered, NodeCommand, NodeLink, SimBus};
 use crate::main_computer::MainComputer;
 use crate::motion::BodyCommand;
 use crate::rt_loop::Step;
-use crate::tick::{EventSite, LoopCommand, Tick, WheelRow};
+use crate::tick::{EventSite, LoopCommand, Tick, TrackerPose, WheelRow};
 
 /// The simulated robot could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -204,6 +204,11 @@ impl SimRobot {
         tick.row_period_us = 1000;
         tick.bus_bits = self.bus.bits_sent();
         tick.seed = Some(self.seed);
+        tick.pose = step.pose.map(|p| TrackerPose {
+            x_m: p.x_m,
+            y_m: p.y_m,
+            heading_rad: p.heading_rad,
+        });
         self.t_ms += 1;
         tick
     }

@@ -123,6 +123,17 @@ pub enum LoopCommand {
     },
 }
 
+/// A fix of the robot's pose from an external tracker.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerPose {
+    /// Field x, m.
+    pub x_m: f64,
+    /// Field y, m.
+    pub y_m: f64,
+    /// Heading, rad.
+    pub heading_rad: f64,
+}
+
 /// One millisecond of the robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tick {
@@ -156,6 +167,8 @@ pub struct Tick {
     pub thresholds_version: u32,
     /// Seed of the simulated run in progress, if simulated.
     pub seed: Option<u64>,
+    /// A tracker fix of this millisecond (the simulator's 15 fps tracker).
+    pub pose: Option<TrackerPose>,
 }
 
 impl Tick {
@@ -176,6 +189,7 @@ impl Tick {
             teleop: false,
             thresholds_version: 0,
             seed: None,
+            pose: None,
         }
     }
 

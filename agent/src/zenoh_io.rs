@@ -9,7 +9,7 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use datcos_core::telemetry::{EventMsg, HealthMsg, SnapshotMsg, WheelStateMsg};
+use datcos_core::telemetry::{EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg};
 use serde::Serialize;
 use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
@@ -180,6 +180,7 @@ pub struct RobotPublisher {
     event: Publisher<'static>,
     snapshot: Publisher<'static>,
     health: Publisher<'static>,
+    pose: Publisher<'static>,
     alive: LivelinessToken,
     bytes_sent: AtomicU64,
 }
@@ -226,12 +227,19 @@ impl RobotPublisher {
             .congestion_control(CongestionControl::Drop)
             .await
             .map_err(ZenohError::from_any)?;
+        let pose = session
+            .declare_publisher(keys.pose())
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Drop)
+            .await
+            .map_err(ZenohError::from_any)?;
         Ok(Self {
             keys,
             states,
             event,
             snapshot,
             health,
+            pose,
             alive,
             bytes_sent: AtomicU64::new(0),
         })
@@ -250,7 +258,7 @@ impl RobotPublisher {
         for (_, publisher) in self.states {
             publisher.undeclare().await.map_err(ZenohError::from_any)?;
         }
-        for publisher in [self.event, self.snapshot, self.health] {
+        for publisher in [self.event, self.snapshot, self.health, self.pose] {
             publisher.undeclare().await.map_err(ZenohError::from_any)?;
         }
         Ok(())
@@ -296,6 +304,11 @@ impl RobotPublisher {
     /// Publishes a snapshot; dropped rather than queued under congestion.
     pub async fn snapshot(&self, message: &SnapshotMsg) -> Result<(), ZenohError> {
         self.put(&self.snapshot, message).await
+    }
+
+    /// Publishes a tracker's pose fix.
+    pub async fn pose(&self, message: &PoseMsg) -> Result<(), ZenohError> {
+        self.put(&self.pose, message).await
     }
 
     /// Publishes health.

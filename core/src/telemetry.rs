@@ -1,5 +1,5 @@
 //! The JSON messages of the DATCOS contract (wheel state, event, snapshot,
-//! health, teleop command, the `config` queryable's reply), their JSON
+//! health, external pose, teleop command, the `config` queryable's reply), their JSON
 //! Schemas, and one decoder that names the field at fault.
 //!
 //! Every message carries `"v": 1`. Readers accept fields they do not know,
@@ -253,6 +253,29 @@ pub struct HealthMsg {
     pub teleop: bool,
 }
 
+/// The robot's pose from an external tracker (key `.../pose`): a field
+/// camera, or the simulator's tracker standing in for one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct PoseMsg {
+    /// Message format version.
+    pub v: SchemaVersion,
+    /// Team name.
+    pub team: String,
+    /// Robot name.
+    pub robot: String,
+    /// Time of the fix, microseconds since the Unix epoch.
+    pub t_unix_us: i64,
+    /// Field x, m.
+    pub x_m: f64,
+    /// Field y, m.
+    pub y_m: f64,
+    /// Heading, rad, counter-clockwise from the field's x axis.
+    pub heading_rad: f64,
+    /// What produced the fix (`sim_tracker`, a camera's name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+}
+
 /// Most a teleop command may hold without a new one, ms.
 pub const MAX_TELEOP_HOLD_MS: u32 = 5000;
 
@@ -377,6 +400,7 @@ pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
         ("datcos.Snapshot", schema::<SnapshotMsg>()),
         ("datcos.Health", schema::<HealthMsg>()),
         ("datcos.Thresholds", schema::<Thresholds>()),
+        ("datcos.Pose", schema::<PoseMsg>()),
         ("datcos.Command", schema::<CommandMsg>()),
         ("datcos.ConfigReply", schema::<ConfigReply>()),
     ]
@@ -510,7 +534,7 @@ mod tests {
     #[test]
     fn schemas_describe_the_contract_fields() {
         let schemas = schemas();
-        assert_eq!(schemas.len(), 7);
+        assert_eq!(schemas.len(), 8);
         let (_, event) = schemas
             .iter()
             .find(|(name, _)| *name == "datcos.Event")

@@ -150,6 +150,7 @@ fn help_documents_every_flag_and_command() {
         "--event-buffer",
         "--boot-timeout-ms",
         "--compression",
+        "--tracker-pose",
         "eval",
         "plot",
         "load",

@@ -73,6 +73,7 @@ fn config(robot: &str, port: u16, dir: &std::path::Path) -> RuntimeConfig {
         boot_timeout: Duration::from_millis(500),
         state_dir: dir.to_owned(),
         pace: LoopPace::Every(Duration::from_millis(1)),
+        tracker_pose: true,
     }
 }
 
@@ -84,7 +85,8 @@ fn start_robot(
     CancellationToken,
     JoinHandle<Result<RunSummary, RuntimeError>>,
 ) {
-    let scenario = builtin(scenario).expect("built-in scenario");
+    let mut scenario = builtin(scenario).expect("built-in scenario");
+    scenario.robot.sensors.pose_enabled = config.tracker_pose;
     let token = CancellationToken::new();
     let task = tokio::spawn(runtime::run(
         config,
@@ -147,6 +149,7 @@ async fn every_key_carries_json_matching_its_schema() {
     let events = subscribe(&router, "datcos/@v1/t/*/event").await;
     let snapshots = subscribe(&router, "datcos/@v1/t/*/snapshot").await;
     let health = subscribe(&router, "datcos/@v1/t/*/health").await;
+    let poses = subscribe(&router, "datcos/@v1/t/*/pose").await;
     let dir = state_dir("schema");
     let (token, task) = start_robot(config("r1", port, &dir), "braking");
 
@@ -154,6 +157,8 @@ async fn every_key_carries_json_matching_its_schema() {
     let deadline = Instant::now() + Duration::from_secs(20);
     let (mut wheels, mut n_states, mut n_events, mut n_snapshots, mut n_health) =
         (BTreeSet::new(), 0, 0, 0, 0);
+    let mut n_poses = 0;
+    let pose_v = validator("datcos.Pose");
     let (state_v, event_v, snapshot_v, health_v) = (
         validator("datcos.WheelState"),
         validator("datcos.Event"),
@@ -161,9 +166,13 @@ async fn every_key_carries_json_matching_its_schema() {
         validator("datcos.Health"),
     );
     while Instant::now() < deadline
-        && (n_states < 50 || n_events < 2 || n_snapshots < 1 || n_health < 2)
+        && (n_states < 50 || n_events < 2 || n_snapshots < 1 || n_health < 2 || n_poses < 10)
     {
         tokio::select! {
+            Ok(s) = poses.recv_async() => {
+                conforms(&pose_v, &s.payload().to_bytes());
+                n_poses += 1;
+            }
             Ok(s) = states.recv_async() => {
                 let payload = s.payload().to_bytes();
                 conforms(&state_v, &payload);
@@ -205,8 +214,8 @@ async fn every_key_carries_json_matching_its_schema() {
         BTreeSet::from(["left".to_owned(), "right".to_owned()])
     );
     assert!(
-        n_states >= 50 && n_events >= 2 && n_snapshots >= 1 && n_health >= 2,
-        "states {n_states}, events {n_events}, snapshots {n_snapshots}, health {n_health}"
+        n_states >= 50 && n_events >= 2 && n_snapshots >= 1 && n_health >= 2 && n_poses >= 10,
+        "states {n_states}, events {n_events}, snapshots {n_snapshots}, health {n_health}, poses {n_poses}"
     );
 
     // The liveliness token is there while the agent runs, and gone after.
