@@ -470,14 +470,20 @@ async fn publish_batch(shared: &Shared, batch: &mut Vec<Outgoing>) {
     }
 }
 
-/// A thresholds transfer ended: answer whoever waits, and let the reporter
-/// follow an applied set's rates.
+/// A thresholds transfer ended: answer whoever waits for this set, and let
+/// the reporter follow it if applied. The outcome of a set whose asker gave
+/// up waiting finds no one.
 fn settle_apply(shared: &Shared, reporter: &mut Reporter, outcome: ApplyOutcome) {
-    let pending = shared.pending.lock().ok().and_then(|mut slot| slot.take());
+    let version = match outcome {
+        ApplyOutcome::Applied { version } | ApplyOutcome::Rejected { version, .. } => version,
+    };
+    let pending = shared
+        .pending
+        .lock()
+        .ok()
+        .and_then(|mut slot| slot.take_if(|p| p.set.version == version));
     let Some(pending) = pending else { return };
-    if let ApplyOutcome::Applied { version } = outcome
-        && version == pending.set.version
-    {
+    if matches!(outcome, ApplyOutcome::Applied { .. }) {
         reporter.set_rates(&pending.set.reporting);
         if let Ok(mut active) = shared.active.lock() {
             *active = pending.set;
@@ -501,11 +507,16 @@ async fn event_task(
     // Events put in the last lease before the loss was noticed may have
     // died with the link: send those again too.
     let margin = Duration::from_millis(lease_ms.saturating_mul(2));
+    let mut listening = true;
     loop {
         tokio::select! {
             biased;
-            status = matching.recv_async() => {
-                let Ok(status) = status else { continue };
+            status = matching.recv_async(), if listening => {
+                let Ok(status) = status else {
+                    // The listener is gone with the session: events still go out.
+                    listening = false;
+                    continue;
+                };
                 if status.matching() {
                     if let Some(since) = lost_at.take() {
                         resend(&shared, since.checked_sub(margin).unwrap_or(since)).await;
