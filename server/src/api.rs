@@ -1,0 +1,483 @@
+//! The HTTP API of DESIGN.md section 2, built apart from serving it
+//! ([`app`]). Errors are one [`ApiError`]: JSON `{"error", "field"}` with a
+//! 4xx for the client's mistakes, a 500 that names nothing internal. Writes
+//! need the bearer token, compared in constant time; bodies are limited in
+//! size; recording names cannot leave their directory.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use axum::body::Bytes;
+use axum::extract::{DefaultBodyLimit, Path, Query, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{Html, IntoResponse, Response};
+use axum::routing::get;
+use axum::{Json, Router};
+use datcos_core::events::EventKind;
+use datcos_core::thresholds::Thresholds;
+use serde::{Deserialize, Serialize};
+use subtle::ConstantTimeEq as _;
+use tokio::sync::oneshot;
+
+use crate::health::{RobotHealth, team_health};
+use crate::ingest::push_to;
+use crate::recorder::{self, RecordCommand};
+use crate::state::{AppState, lock};
+use crate::thresholds_book::RobotResult;
+
+/// Largest request body, bytes: a thresholds set is about 3 KB.
+pub const BODY_LIMIT: usize = 64 * 1024;
+
+/// Every error the API answers.
+#[derive(Debug)]
+pub struct ApiError {
+    status: StatusCode,
+    error: String,
+    field: Option<String>,
+}
+
+impl ApiError {
+    fn new(status: StatusCode, error: impl Into<String>) -> Self {
+        Self {
+            status,
+            error: error.into(),
+            field: None,
+        }
+    }
+
+    fn field(mut self, field: impl Into<String>) -> Self {
+        self.field = Some(field.into());
+        self
+    }
+
+    fn bad_request(error: impl Into<String>) -> Self {
+        Self::new(StatusCode::BAD_REQUEST, error)
+    }
+
+    fn not_found(what: impl Into<String>) -> Self {
+        Self::new(StatusCode::NOT_FOUND, what)
+    }
+
+    fn internal(e: &dyn std::fmt::Display) -> Self {
+        tracing::error!("internal error: {e}");
+        Self::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal error; see the server's log",
+        )
+    }
+}
+
+#[derive(Serialize)]
+struct ErrorBody<'a> {
+    error: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    field: Option<&'a str>,
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let body = ErrorBody {
+            error: &self.error,
+            field: self.field.as_deref(),
+        };
+        (self.status, Json(body)).into_response()
+    }
+}
+
+/// The API's router over `state`.
+pub fn app(state: Arc<AppState>) -> Router {
+    Router::new()
+        .route("/", get(index))
+        .route("/healthz", get(|| async { "ok" }))
+        .route("/metrics", get(metrics))
+        .route("/api/v1/team", get(team))
+        .route("/api/v1/robots/{robot}", get(robot))
+        .route("/api/v1/robots/{robot}/events", get(events))
+        .route(
+            "/api/v1/thresholds",
+            get(team_thresholds).put(put_team_thresholds),
+        )
+        .route(
+            "/api/v1/robots/{robot}/thresholds",
+            get(robot_thresholds).put(put_robot_thresholds),
+        )
+        .route("/api/v1/recordings", get(recordings).post(new_recording))
+        .route("/api/v1/recordings/{name}", get(download))
+        .layer(DefaultBodyLimit::max(BODY_LIMIT))
+        .with_state(state)
+}
+
+async fn index() -> Html<&'static str> {
+    Html(concat!(
+        "<!doctype html><title>datcos-server</title>",
+        "<h1>datcos-server</h1><p>Team traction health: ",
+        "<a href=\"/api/v1/team\">/api/v1/team</a>; recordings: ",
+        "<a href=\"/api/v1/recordings\">/api/v1/recordings</a>.</p>"
+    ))
+}
+
+fn authorize(state: &AppState, headers: &HeaderMap) -> Result<(), ApiError> {
+    let given = headers
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "))
+        .unwrap_or_default();
+    if bool::from(given.as_bytes().ct_eq(state.token.as_bytes())) {
+        Ok(())
+    } else {
+        Err(ApiError::new(
+            StatusCode::UNAUTHORIZED,
+            "a valid bearer token is needed to write",
+        )
+        .field("authorization"))
+    }
+}
+
+fn known_robot(state: &AppState, robot: &str) -> Result<(), ApiError> {
+    if lock(&state.robots).contains_key(robot) {
+        Ok(())
+    } else {
+        Err(ApiError::not_found(format!("no robot '{robot}' has been heard of")).field("robot"))
+    }
+}
+
+async fn team(State(state): State<Arc<AppState>>) -> Json<crate::health::TeamHealth> {
+    Json(team_health(&state.team, &lock(&state.robots)))
+}
+
+#[derive(Serialize)]
+struct RobotView {
+    #[serde(flatten)]
+    health: RobotHealth,
+    last_events: Vec<datcos_core::telemetry::EventMsg>,
+}
+
+async fn robot(
+    State(state): State<Arc<AppState>>,
+    Path(robot): Path<String>,
+) -> Result<Json<RobotView>, ApiError> {
+    let robots = lock(&state.robots);
+    let r = robots.get(&robot).ok_or_else(|| {
+        ApiError::not_found(format!("no robot '{robot}' has been heard of")).field("robot")
+    })?;
+    let highest = r.highest_seq();
+    Ok(Json(RobotView {
+        health: r.health(),
+        last_events: r.events(highest.saturating_sub(20), None, 20),
+    }))
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EventQuery {
+    since_seq: Option<u64>,
+    kind: Option<String>,
+    limit: Option<usize>,
+}
+
+async fn events(
+    State(state): State<Arc<AppState>>,
+    Path(robot): Path<String>,
+    query: Result<Query<EventQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Json<Vec<datcos_core::telemetry::EventMsg>>, ApiError> {
+    let Query(q) = query.map_err(|e| ApiError::bad_request(e.body_text()).field("query"))?;
+    let kind = match q.kind.as_deref() {
+        None => None,
+        Some(name) => Some(
+            serde_json::from_value::<EventKind>(serde_json::Value::String(name.to_owned()))
+                .map_err(|_| {
+                    ApiError::bad_request(format!("unknown event kind '{name}'")).field("kind")
+                })?,
+        ),
+    };
+    let limit = q.limit.unwrap_or(100);
+    if limit == 0 || limit > 5000 {
+        return Err(ApiError::bad_request("limit must be 1 to 5000").field("limit"));
+    }
+    known_robot(&state, &robot)?;
+    let robots = lock(&state.robots);
+    let events = robots
+        .get(&robot)
+        .map(|r| r.events(q.since_seq.unwrap_or(0), kind, limit))
+        .unwrap_or_default();
+    Ok(Json(events))
+}
+
+fn parse_thresholds(body: &Bytes) -> Result<Thresholds, ApiError> {
+    let text =
+        std::str::from_utf8(body).map_err(|_| ApiError::bad_request("the body is not UTF-8"))?;
+    Thresholds::from_json(text).map_err(|e| ApiError::bad_request(e.reason).field(e.field))
+}
+
+async fn team_thresholds(State(state): State<Arc<AppState>>) -> Json<Thresholds> {
+    Json(lock(&state.book).team())
+}
+
+/// A PUT's answer: the new version and each robot's result.
+#[derive(Debug, Serialize)]
+struct PutAnswer {
+    version: u32,
+    robots: BTreeMap<String, RobotResult>,
+}
+
+async fn put_team_thresholds(
+    State(state): State<Arc<AppState>>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Result<Json<PutAnswer>, ApiError> {
+    authorize(&state, &headers)?;
+    let set = parse_thresholds(&body)?;
+    let set = lock(&state.book)
+        .set_team(set)
+        .map_err(|e| ApiError::internal(&e))?;
+    audit(&state, "team", &set);
+    let robots: Vec<String> = {
+        let book = lock(&state.book);
+        lock(&state.robots)
+            .keys()
+            .filter(|r| !book.has_override(r))
+            .cloned()
+            .collect()
+    };
+    let results = push_all(&state, robots).await;
+    Ok(Json(PutAnswer {
+        version: set.version,
+        robots: results,
+    }))
+}
+
+async fn push_all(state: &Arc<AppState>, robots: Vec<String>) -> BTreeMap<String, RobotResult> {
+    let pushes: Vec<_> = robots
+        .into_iter()
+        .map(|robot| {
+            let state = Arc::clone(state);
+            tokio::spawn(async move { (robot.clone(), push_to(state, robot).await) })
+        })
+        .collect();
+    let mut results = BTreeMap::new();
+    for push in pushes {
+        if let Ok((robot, result)) = push.await {
+            results.insert(robot, result);
+        }
+    }
+    results
+}
+
+fn audit(state: &AppState, scope: &str, set: &Thresholds) {
+    tracing::info!(scope, version = set.version, "thresholds changed");
+    let entry = serde_json::json!({
+        "v": 1,
+        "t_unix_us": recorder::unix_ns() / 1000,
+        "scope": scope,
+        "thresholds": set,
+    });
+    state.record(RecordCommand::Message {
+        key: format!("datcos/@v1/{}/server/audit", state.team),
+        schema: "datcos.Audit",
+        payload: entry.to_string().into_bytes(),
+        log_time_ns: recorder::unix_ns(),
+        publish_time_ns: recorder::unix_ns(),
+    });
+}
+
+/// A robot's thresholds: what `PUT` takes (`thresholds`) and what it shows.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotThresholds {
+    thresholds: serde_json::Value,
+    /// Whether the robot has its own set (read only).
+    #[serde(default, skip_deserializing)]
+    is_override: bool,
+    /// How the robot took the last set (read only).
+    #[serde(default, skip_deserializing)]
+    status: Option<RobotResult>,
+}
+
+async fn robot_thresholds(
+    State(state): State<Arc<AppState>>,
+    Path(robot): Path<String>,
+) -> Result<Json<RobotThresholds>, ApiError> {
+    known_robot(&state, &robot)?;
+    let book = lock(&state.book);
+    Ok(Json(RobotThresholds {
+        thresholds: serde_json::to_value(book.effective(&robot))
+            .map_err(|e| ApiError::internal(&e))?,
+        is_override: book.has_override(&robot),
+        status: book.result(&robot).cloned(),
+    }))
+}
+
+async fn put_robot_thresholds(
+    State(state): State<Arc<AppState>>,
+    Path(robot): Path<String>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Result<Json<PutAnswer>, ApiError> {
+    authorize(&state, &headers)?;
+    known_robot(&state, &robot)?;
+    let wrapper: RobotThresholds = datcos_core::telemetry::decode(&body)
+        .map_err(|e| ApiError::bad_request(e.reason).field(e.field))?;
+    let set = Thresholds::from_json(&wrapper.thresholds.to_string())
+        .map_err(|e| ApiError::bad_request(e.reason).field(format!("thresholds.{}", e.field)))?;
+    let set = lock(&state.book)
+        .set_robot(&robot, set)
+        .map_err(|e| ApiError::internal(&e))?;
+    audit(&state, &robot, &set);
+    let results = push_all(&state, vec![robot]).await;
+    Ok(Json(PutAnswer {
+        version: set.version,
+        robots: results,
+    }))
+}
+
+async fn recordings(State(state): State<Arc<AppState>>) -> Json<Vec<recorder::RecordingInfo>> {
+    let current = lock(&state.recorder_status).current.clone();
+    Json(recorder::list(&state.record_dir, current.as_deref()))
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NewRecording {
+    label: Option<String>,
+}
+
+async fn new_recording(
+    State(state): State<Arc<AppState>>,
+    headers: HeaderMap,
+    body: Bytes,
+) -> Result<(StatusCode, Json<serde_json::Value>), ApiError> {
+    authorize(&state, &headers)?;
+    let request: NewRecording = if body.is_empty() {
+        NewRecording { label: None }
+    } else {
+        datcos_core::telemetry::decode(&body)
+            .map_err(|e| ApiError::bad_request(e.reason).field(e.field))?
+    };
+    if let Some(label) = &request.label
+        && !recorder::is_label(label)
+    {
+        return Err(
+            ApiError::bad_request("a label is 1-64 letters, digits, '-' or '_'").field("label"),
+        );
+    }
+    let (reply, answer) = oneshot::channel();
+    state
+        .recorder
+        .try_send(RecordCommand::Rotate {
+            label: request.label,
+            reply,
+        })
+        .map_err(|_| {
+            ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "the recorder is busy; try again",
+            )
+        })?;
+    let name = answer
+        .await
+        .map_err(|e| ApiError::internal(&e))?
+        .map_err(|e| ApiError::internal(&e))?;
+    Ok((
+        StatusCode::CREATED,
+        Json(serde_json::json!({ "name": name })),
+    ))
+}
+
+async fn download(
+    State(state): State<Arc<AppState>>,
+    Path(name): Path<String>,
+) -> Result<Response, ApiError> {
+    if !recorder::is_recording_name(&name) {
+        return Err(ApiError::bad_request("not a recording's file name").field("name"));
+    }
+    let path = state.record_dir.join(&name);
+    let bytes = tokio::fs::read(&path)
+        .await
+        .map_err(|_| ApiError::not_found(format!("no recording '{name}'")).field("name"))?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/octet-stream".to_owned()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"{name}\""),
+            ),
+        ],
+        bytes,
+    )
+        .into_response())
+}
+
+async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
+    let c = &state.counters;
+    let mut out = String::new();
+    let mut line = |name: &str, help: &str, samples: &[(String, u64)]| {
+        let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} counter");
+        for (labels, value) in samples {
+            let _ = writeln!(out, "{name}{labels} {value}");
+        }
+    };
+    let per_key = |f: fn(&crate::state::KeyCounters) -> u64| {
+        c.keys
+            .iter()
+            .map(|(k, v)| (format!("{{key=\"{k}\"}}"), f(v)))
+            .collect::<Vec<_>>()
+    };
+    line(
+        "datcos_messages_received_total",
+        "Messages received by key.",
+        &per_key(|k| k.messages.load(Ordering::Relaxed)),
+    );
+    line(
+        "datcos_bytes_received_total",
+        "Payload bytes received by key.",
+        &per_key(|k| k.bytes.load(Ordering::Relaxed)),
+    );
+    line(
+        "datcos_decode_errors_total",
+        "Messages that did not decode, by key.",
+        &per_key(|k| k.decode_errors.load(Ordering::Relaxed)),
+    );
+    let status = lock(&state.recorder_status).clone();
+    line(
+        "datcos_recorded_messages_total",
+        "Messages written to MCAP.",
+        &[(String::new(), status.messages)],
+    );
+    line(
+        "datcos_record_errors_total",
+        "Failed MCAP writes.",
+        &[(String::new(), status.errors)],
+    );
+    line(
+        "datcos_dropped_total",
+        "Messages dropped by stage.",
+        &[
+            (
+                "{stage=\"ingest\"}".to_owned(),
+                c.ingest_dropped.load(Ordering::Relaxed),
+            ),
+            (
+                "{stage=\"record\"}".to_owned(),
+                c.record_dropped.load(Ordering::Relaxed),
+            ),
+        ],
+    );
+    line(
+        "datcos_events_recovered_total",
+        "Event seqs recovered from agents' buffers.",
+        &[(String::new(), c.events_recovered.load(Ordering::Relaxed))],
+    );
+    let _ = writeln!(
+        out,
+        "# HELP datcos_recording_bytes Size of the current recording.\n# TYPE datcos_recording_bytes gauge\ndatcos_recording_bytes {}",
+        status.current_bytes
+    );
+    let online = state.online_robots().len();
+    let _ = writeln!(
+        out,
+        "# HELP datcos_robots_online Robots whose liveliness token is present.\n# TYPE datcos_robots_online gauge\ndatcos_robots_online {online}"
+    );
+    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out)
+}

@@ -1,0 +1,74 @@
+//! `datcos-server demo`: the server and N simulated robots, each a real
+//! agent runtime with its own Zenoh session over loopback, playing the match
+//! scenario in a loop with its own seeds.
+
+use std::path::Path;
+use std::time::Duration;
+
+use datcos_agent::rt_loop::LoopPace;
+use datcos_agent::runtime::{self, RuntimeConfig};
+use datcos_agent::sim_robot::SimRobot;
+use datcos_agent::zenoh_io::{RobotKeys, SessionOptions};
+use datcos_sim::scenario::builtin;
+use tokio::task::JoinSet;
+use tokio_util::sync::CancellationToken;
+use tracing::warn;
+
+/// Robots when `--robots` is not given.
+pub const DEFAULT_ROBOTS: usize = 5;
+
+/// Where a robot on this machine reaches the router listening on `listen`.
+pub fn loopback_endpoint(listen: &str) -> String {
+    listen
+        .replace("0.0.0.0", "127.0.0.1")
+        .replace("[::]", "[::1]")
+}
+
+/// Starts `robots` simulated robots against `endpoint` until `shutdown`.
+pub fn spawn_robots(
+    team: &str,
+    robots: usize,
+    endpoint: &str,
+    state_dir: &Path,
+    shutdown: &CancellationToken,
+) -> JoinSet<()> {
+    let mut set = JoinSet::new();
+    let Ok(mut scenario) = builtin("match") else {
+        warn!("the match scenario is missing from this build");
+        return set;
+    };
+    // The simulator's tracker stands in for a field camera.
+    scenario.robot.sensors.pose_enabled = true;
+    for i in 1..=robots {
+        let config = RuntimeConfig {
+            keys: RobotKeys::new(team, &format!("r{i}")),
+            session: SessionOptions {
+                connect: vec![endpoint.to_owned()],
+                lease_ms: Some(1000),
+                compression: true,
+                ..SessionOptions::default()
+            },
+            state_batch: Duration::from_millis(200),
+            event_buffer: 10_000,
+            boot_timeout: Duration::from_secs(2),
+            state_dir: state_dir.join("robots"),
+            pace: LoopPace::Every(Duration::from_millis(1)),
+            tracker_pose: true,
+        };
+        let scenario = scenario.clone();
+        let stop = shutdown.clone();
+        // Each robot plays its own seeds: robot i starts at 1000 i.
+        let seed = 1000 * i as u64;
+        set.spawn(async move {
+            let epoch = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_micros() as i64);
+            if let Err(e) =
+                runtime::run(config, |t| SimRobot::new(&scenario, t, seed, epoch), stop).await
+            {
+                warn!("simulated robot r{i}: {e}");
+            }
+        });
+    }
+    set
+}

@@ -1,0 +1,516 @@
+//! Team traction health from the robots' messages, over the whole match and
+//! over a sliding window: per wheel the share of time slipping, friction-
+//! index statistics, blocked time, lifted count and peak current; per robot
+//! events per minute by kind, odometry degradation and a 0-100 score; and a
+//! team ranking.
+//!
+//! The score, over the sliding window (60 s by default):
+//!
+//! ```text
+//! score = 100 - 40 * slip_share - 25 * min(1, losses_per_min / 20)
+//!             - 15 * blocked_share - 10 * min(1, lifted_per_min / 2)
+//!             - 10 * min(1, degraded_m / 5)
+//! ```
+//!
+//! `slip_share` is the share of wheel-state samples in `slipping` over the
+//! robot's wheels; `losses_per_min` counts starts of traction losses (slip,
+//! braking slip, line crossing); `blocked_share` the share of time a wheel
+//! was blocked; `lifted_per_min` wheel-lifted starts; `degraded_m` the
+//! distance driven with degraded odometry over the match. A robot driving
+//! cleanly scores 100; one slipping all the time scores 60 at best.
+
+use std::collections::{BTreeMap, VecDeque};
+
+use datcos_core::events::{EventKind, Phase};
+use datcos_core::observer::WheelState;
+use datcos_core::telemetry::{EventMsg, HealthMsg, WheelStateMsg};
+use serde::Serialize;
+
+/// The sliding window, µs.
+pub const WINDOW_US: i64 = 60_000_000;
+/// Events kept per robot for the API.
+pub const KEPT_EVENTS: usize = 5000;
+
+/// One wheel's figures.
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+pub struct WheelHealth {
+    /// Share of samples in `slipping`, over the match.
+    pub slip_share: f64,
+    /// The same over the window.
+    pub slip_share_window: f64,
+    /// Mean friction index over the match.
+    pub tcs_index_mean: f64,
+    /// Largest friction index seen.
+    pub tcs_index_max: f32,
+    /// Time blocked over the match, s.
+    pub blocked_s: f64,
+    /// Wheel-lifted events over the match.
+    pub lifted_count: u64,
+    /// Largest current magnitude seen, A.
+    pub peak_current_a: f32,
+    /// The last state received.
+    pub last_state: Option<WheelStateMsg>,
+}
+
+#[derive(Debug, Clone, Default)]
+struct WheelAccumulator {
+    samples: u64,
+    slipping: u64,
+    tcs_sum: f64,
+    tcs_max: f32,
+    peak_current_a: f32,
+    blocked_since_us: Option<i64>,
+    blocked_us: i64,
+    lifted: u64,
+    window: VecDeque<(i64, bool)>,
+    last: Option<WheelStateMsg>,
+}
+
+/// A gap in a robot's event `seq`s.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct SeqGap {
+    /// First missing `seq`.
+    pub from: u64,
+    /// Last missing `seq`.
+    pub to: u64,
+}
+
+/// One robot's figures, as the API shows them.
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+pub struct RobotHealth {
+    /// Its name.
+    pub robot: String,
+    /// Whether its liveliness token is present.
+    pub online: bool,
+    /// 0-100, see the module documentation.
+    pub health_score: f64,
+    /// Event starts per minute over the window, by kind.
+    pub events_per_min: BTreeMap<EventKind, f64>,
+    /// Event starts over the match, by kind.
+    pub events_by_kind: BTreeMap<EventKind, u64>,
+    /// Distance driven with degraded odometry, m.
+    pub odometry_degraded_m: f64,
+    /// Per wheel.
+    pub wheels: BTreeMap<String, WheelHealth>,
+    /// The last health message.
+    pub last_health: Option<HealthMsg>,
+    /// Events received (first copies).
+    pub events_received: u64,
+    /// Repeats of events already received (after a reconnection).
+    pub events_repeated: u64,
+    /// `seq`s never received yet.
+    pub missing_seqs: u64,
+}
+
+/// Per-robot accumulation.
+#[derive(Debug, Clone, Default)]
+pub struct RobotAccumulator {
+    name: String,
+    online: bool,
+    wheels: BTreeMap<String, WheelAccumulator>,
+    events_by_kind: BTreeMap<EventKind, u64>,
+    window: VecDeque<(i64, EventKind)>,
+    events: VecDeque<EventMsg>,
+    last_health: Option<HealthMsg>,
+    boot_unix_us: Option<i64>,
+    seen_seqs: std::collections::BTreeSet<u64>,
+    highest_seq: u64,
+    events_received: u64,
+    events_repeated: u64,
+    first_us: Option<i64>,
+    now_us: i64,
+}
+
+/// What a new event was, for the caller to act on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventNews {
+    /// A first copy, in order.
+    New,
+    /// A first copy after a gap: these `seq`s are missing.
+    AfterGap(SeqGap),
+    /// A copy already seen.
+    Repeat,
+}
+
+impl RobotAccumulator {
+    /// A robot first heard of now.
+    pub fn new(name: &str) -> Self {
+        Self {
+            name: name.to_owned(),
+            ..Self::default()
+        }
+    }
+
+    /// Marks the robot on- or offline.
+    pub fn set_online(&mut self, online: bool) {
+        self.online = online;
+    }
+
+    /// Whether its token is present.
+    pub fn online(&self) -> bool {
+        self.online
+    }
+
+    /// Takes one wheel state.
+    pub fn on_state(&mut self, state: &WheelStateMsg) {
+        self.now_us = self.now_us.max(state.t_unix_us);
+        self.first_us.get_or_insert(state.t_unix_us);
+        let w = self.wheels.entry(state.wheel.clone()).or_default();
+        w.samples += 1;
+        let slipping = state.state == WheelState::Slipping;
+        w.slipping += u64::from(slipping);
+        w.tcs_sum += f64::from(state.tcs_index);
+        w.tcs_max = w.tcs_max.max(state.tcs_index);
+        w.peak_current_a = w.peak_current_a.max(state.current_a.abs());
+        w.window.push_back((state.t_unix_us, slipping));
+        while w
+            .window
+            .front()
+            .is_some_and(|(t, _)| *t < state.t_unix_us - WINDOW_US)
+        {
+            w.window.pop_front();
+        }
+        w.last = Some(state.clone());
+    }
+
+    /// Takes one event; says whether it is new, after a gap, or a repeat.
+    pub fn on_event(&mut self, event: &EventMsg) -> EventNews {
+        // A new agent run counts seq from 1 again.
+        if event.boot_unix_us.is_some() && event.boot_unix_us != self.boot_unix_us {
+            self.boot_unix_us = event.boot_unix_us;
+            self.seen_seqs.clear();
+            self.highest_seq = 0;
+        }
+        if !self.seen_seqs.insert(event.seq) {
+            self.events_repeated += 1;
+            return EventNews::Repeat;
+        }
+        let news = if event.seq > self.highest_seq + 1 {
+            EventNews::AfterGap(SeqGap {
+                from: self.highest_seq + 1,
+                to: event.seq - 1,
+            })
+        } else {
+            EventNews::New
+        };
+        self.highest_seq = self.highest_seq.max(event.seq);
+        self.events_received += 1;
+        self.now_us = self.now_us.max(event.t_unix_us);
+        self.track_event(event);
+        if self.events.len() == KEPT_EVENTS {
+            self.events.pop_front();
+        }
+        self.events.push_back(event.clone());
+        news
+    }
+
+    fn track_event(&mut self, event: &EventMsg) {
+        let wheels: Vec<String> = if event.wheel == "both" {
+            self.wheels.keys().cloned().collect()
+        } else {
+            vec![event.wheel.clone()]
+        };
+        for wheel in wheels {
+            let w = self.wheels.entry(wheel).or_default();
+            match (event.kind, event.phase) {
+                (EventKind::Blocking, Phase::Start) => {
+                    w.blocked_since_us.get_or_insert(event.t_unix_us);
+                }
+                (EventKind::Blocking, Phase::End) => {
+                    if let Some(since) = w.blocked_since_us.take() {
+                        w.blocked_us += (event.t_unix_us - since).max(0);
+                    }
+                }
+                (EventKind::WheelLifted, Phase::Start) => w.lifted += 1,
+                _ => {}
+            }
+        }
+        if event.phase == Phase::Start {
+            *self.events_by_kind.entry(event.kind).or_default() += 1;
+            self.window.push_back((event.t_unix_us, event.kind));
+        }
+        while self
+            .window
+            .front()
+            .is_some_and(|(t, _)| *t < self.now_us - WINDOW_US)
+        {
+            self.window.pop_front();
+        }
+    }
+
+    /// Takes a health message.
+    pub fn on_health(&mut self, health: &HealthMsg) {
+        self.now_us = self.now_us.max(health.t_unix_us);
+        self.last_health = Some(health.clone());
+    }
+
+    /// The highest `seq` seen of the current agent run.
+    pub fn highest_seq(&self) -> u64 {
+        self.highest_seq
+    }
+
+    /// Kept events after `since_seq`, of `kind` if given, at most `limit`.
+    pub fn events(&self, since_seq: u64, kind: Option<EventKind>, limit: usize) -> Vec<EventMsg> {
+        self.events
+            .iter()
+            .filter(|e| e.seq > since_seq && kind.is_none_or(|k| e.kind == k))
+            .take(limit)
+            .cloned()
+            .collect()
+    }
+
+    /// The figures now.
+    pub fn health(&self) -> RobotHealth {
+        let window_min = (WINDOW_US as f64 / 60e6).max(1e-9);
+        let span_us = self
+            .window
+            .front()
+            .map_or(0, |(t, _)| (self.now_us - t).max(0));
+        // Early in the match the window is shorter than a minute.
+        let minutes = (span_us as f64 / 60e6).clamp(1.0 / 60.0, window_min);
+        let mut per_min: BTreeMap<EventKind, f64> = BTreeMap::new();
+        for (_, kind) in &self.window {
+            *per_min.entry(*kind).or_default() += 1.0 / minutes;
+        }
+        let wheels: BTreeMap<String, WheelHealth> = self
+            .wheels
+            .iter()
+            .map(|(name, w)| (name.clone(), self.wheel_health(w)))
+            .collect();
+        let n = wheels.len().max(1) as f64;
+        let slip_share = wheels.values().map(|w| w.slip_share_window).sum::<f64>() / n;
+        let match_s = self.match_span_s().max(1.0);
+        let blocked_share =
+            (wheels.values().map(|w| w.blocked_s).sum::<f64>() / n / match_s).min(1.0);
+        let losses: f64 = [
+            EventKind::Slip,
+            EventKind::BrakingSlip,
+            EventKind::LineCrossing,
+        ]
+        .iter()
+        .filter_map(|k| per_min.get(k))
+        .sum();
+        let lifted = per_min.get(&EventKind::WheelLifted).copied().unwrap_or(0.0);
+        let degraded_m = self
+            .last_health
+            .as_ref()
+            .map_or(0.0, |h| f64::from(h.odometry_degraded_m));
+        let score = 100.0
+            - 40.0 * slip_share
+            - 25.0 * (losses / 20.0).min(1.0)
+            - 15.0 * blocked_share
+            - 10.0 * (lifted / 2.0).min(1.0)
+            - 10.0 * (degraded_m / 5.0).min(1.0);
+        RobotHealth {
+            robot: self.name.clone(),
+            online: self.online,
+            health_score: (score.clamp(0.0, 100.0) * 10.0).round() / 10.0,
+            events_per_min: per_min,
+            events_by_kind: self.events_by_kind.clone(),
+            odometry_degraded_m: degraded_m,
+            wheels,
+            last_health: self.last_health.clone(),
+            events_received: self.events_received,
+            events_repeated: self.events_repeated,
+            missing_seqs: self.highest_seq.saturating_sub(self.seen_seqs.len() as u64),
+        }
+    }
+
+    fn match_span_s(&self) -> f64 {
+        self.first_us
+            .map_or(0.0, |first| (self.now_us - first) as f64 / 1e6)
+    }
+
+    fn wheel_health(&self, w: &WheelAccumulator) -> WheelHealth {
+        let blocked_now = w
+            .blocked_since_us
+            .map_or(0, |since| (self.now_us - since).max(0));
+        let window_slipping = w.window.iter().filter(|(_, s)| *s).count();
+        WheelHealth {
+            slip_share: ratio(w.slipping, w.samples),
+            slip_share_window: ratio(window_slipping as u64, w.window.len() as u64),
+            tcs_index_mean: if w.samples == 0 {
+                0.0
+            } else {
+                w.tcs_sum / w.samples as f64
+            },
+            tcs_index_max: w.tcs_max,
+            blocked_s: (w.blocked_us + blocked_now) as f64 / 1e6,
+            lifted_count: w.lifted,
+            peak_current_a: w.peak_current_a,
+            last_state: w.last.clone(),
+        }
+    }
+}
+
+fn ratio(part: u64, whole: u64) -> f64 {
+    if whole == 0 {
+        0.0
+    } else {
+        part as f64 / whole as f64
+    }
+}
+
+/// The team: robots ranked by score, wheels ranked by their window slip.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct TeamHealth {
+    /// Team name.
+    pub team: String,
+    /// Robots, best score first.
+    pub robots: Vec<RobotHealth>,
+    /// Robots online.
+    pub online: usize,
+    /// Robots known but offline.
+    pub offline: usize,
+    /// `robot/wheel`, the worst slip share over the window first.
+    pub wheels_by_slip: Vec<(String, f64)>,
+}
+
+/// Ranks `robots` into the team view.
+pub fn team_health(team: &str, robots: &BTreeMap<String, RobotAccumulator>) -> TeamHealth {
+    let mut ranked: Vec<RobotHealth> = robots.values().map(RobotAccumulator::health).collect();
+    ranked.sort_by(|a, b| b.health_score.total_cmp(&a.health_score));
+    let mut wheels: Vec<(String, f64)> = ranked
+        .iter()
+        .flat_map(|r| {
+            r.wheels
+                .iter()
+                .map(move |(w, h)| (format!("{}/{w}", r.robot), h.slip_share_window))
+        })
+        .collect();
+    wheels.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let online = ranked.iter().filter(|r| r.online).count();
+    TeamHealth {
+        team: team.to_owned(),
+        offline: ranked.len() - online,
+        online,
+        robots: ranked,
+        wheels_by_slip: wheels,
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use datcos_core::events::{Action, Level};
+    use datcos_core::telemetry::SchemaVersion;
+
+    fn state(wheel: &str, t_us: i64, state: WheelState) -> WheelStateMsg {
+        WheelStateMsg {
+            v: SchemaVersion,
+            team: "t".into(),
+            robot: "r1".into(),
+            wheel: wheel.into(),
+            seq: 0,
+            t_unix_us: t_us,
+            current_a: 3.0,
+            speed_mps: 1.0,
+            ref_mps: 1.0,
+            state,
+            tcs_index: 0.5,
+            slip_ratio: None,
+            mu_est: None,
+            optimal_slip: None,
+            contact_force_n: None,
+            accel_limit_mps2: None,
+        }
+    }
+
+    fn event(seq: u64, t_us: i64, kind: EventKind, phase: Phase) -> EventMsg {
+        EventMsg {
+            v: SchemaVersion,
+            team: "t".into(),
+            robot: "r1".into(),
+            wheel: "left".into(),
+            seq,
+            t_unix_us: t_us,
+            kind,
+            phase,
+            level: Level::Local,
+            action: Action::ReduceReference,
+            severity: 0.5,
+            duration_ms: None,
+            boot_unix_us: Some(1),
+        }
+    }
+
+    #[test]
+    fn a_clean_robot_scores_100_and_a_slipping_one_less() {
+        let mut clean = RobotAccumulator::new("clean");
+        let mut slippy = RobotAccumulator::new("slippy");
+        for i in 0..3000 {
+            let t = i * 20_000;
+            for wheel in ["left", "right"] {
+                clean.on_state(&state(wheel, t, WheelState::Adherence));
+                let s = if i % 2 == 0 {
+                    WheelState::Slipping
+                } else {
+                    WheelState::Adherence
+                };
+                slippy.on_state(&state(wheel, t, s));
+            }
+        }
+        assert_eq!(clean.health().health_score, 100.0);
+        let h = slippy.health();
+        assert!((h.wheels["left"].slip_share - 0.5).abs() < 1e-9);
+        // 40 * 0.5 off for the slip share.
+        assert!((h.health_score - 80.0).abs() < 0.05, "{}", h.health_score);
+        let mut robots = BTreeMap::new();
+        robots.insert("slippy".to_owned(), slippy);
+        robots.insert("clean".to_owned(), clean);
+        let team = team_health("t", &robots);
+        assert_eq!(team.robots[0].robot, "clean");
+        assert_eq!(team.wheels_by_slip[0].0.split('/').next(), Some("slippy"));
+    }
+
+    #[test]
+    fn events_count_per_minute_blocked_time_and_seq_gaps() {
+        let mut r = RobotAccumulator::new("r1");
+        r.on_state(&state("left", 0, WheelState::Steady));
+        assert_eq!(
+            r.on_event(&event(1, 1_000_000, EventKind::Blocking, Phase::Start)),
+            EventNews::New
+        );
+        assert_eq!(
+            r.on_event(&event(2, 3_000_000, EventKind::Blocking, Phase::End)),
+            EventNews::New
+        );
+        assert_eq!(
+            r.on_event(&event(5, 4_000_000, EventKind::Slip, Phase::Start)),
+            EventNews::AfterGap(SeqGap { from: 3, to: 4 })
+        );
+        assert_eq!(
+            r.on_event(&event(5, 4_000_000, EventKind::Slip, Phase::Start)),
+            EventNews::Repeat
+        );
+        let h = r.health();
+        assert_eq!(h.missing_seqs, 2);
+        assert_eq!(h.events_repeated, 1);
+        assert!((h.wheels["left"].blocked_s - 2.0).abs() < 1e-9);
+        assert_eq!(h.events_by_kind[&EventKind::Slip], 1);
+        // The missing ones arrive: no gap left.
+        r.on_event(&event(3, 3_500_000, EventKind::Reversal, Phase::Start));
+        r.on_event(&event(4, 3_600_000, EventKind::Reversal, Phase::End));
+        assert_eq!(r.health().missing_seqs, 0);
+        assert_eq!(
+            r.events(2, None, 10)
+                .iter()
+                .map(|e| e.seq)
+                .collect::<Vec<_>>(),
+            [5, 3, 4]
+        );
+        assert_eq!(r.events(0, Some(EventKind::Slip), 10).len(), 1);
+    }
+
+    #[test]
+    fn a_new_agent_run_starts_seq_afresh() {
+        let mut r = RobotAccumulator::new("r1");
+        r.on_event(&event(1, 0, EventKind::Slip, Phase::Start));
+        r.on_event(&event(2, 1, EventKind::Slip, Phase::End));
+        let mut again = event(1, 2, EventKind::Slip, Phase::Start);
+        again.boot_unix_us = Some(99);
+        assert_eq!(r.on_event(&again), EventNews::New);
+        assert_eq!(r.highest_seq(), 1);
+    }
+}

@@ -1,0 +1,391 @@
+//! The server's Zenoh side: the session (an embedded router by default, or
+//! a client of an existing `zenohd`), subscriptions to every key of the
+//! contract whose callbacks only `try_send` into a bounded queue (Zenoh's
+//! threads never wait on us), presence from the liveliness tokens, and the
+//! task that decodes, aggregates and records each message. A `seq` gap is
+//! filled from the agent's kept events; a robot coming online gets the
+//! thresholds waiting for it.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+use datcos_core::telemetry::{
+    ConfigReply, ConfigResult, EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg, decode,
+};
+use datcos_core::thresholds::Thresholds;
+use serde::de::DeserializeOwned;
+use tokio::sync::mpsc;
+use tokio_util::sync::CancellationToken;
+use tracing::{info, warn};
+use zenoh::Session;
+use zenoh::sample::SampleKind;
+
+use crate::health::{EventNews, RobotAccumulator};
+use crate::recorder::{RecordCommand, unix_ns};
+use crate::state::{AppState, lock};
+use crate::thresholds_book::RobotResult;
+
+/// Messages waiting for the ingest task; more are dropped and counted.
+pub const INGEST_QUEUE: usize = 1 << 16;
+/// How long a robot has to answer a thresholds push.
+pub const PUSH_TIMEOUT: Duration = Duration::from_secs(3);
+/// Link lease the server announces, ms: a silent robot is gone within it.
+pub const LEASE_MS: u64 = 1000;
+
+/// How the server joins Zenoh.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ZenohOptions {
+    /// Endpoints the embedded router listens on.
+    pub listen: Vec<String>,
+    /// Endpoints of an existing router to join instead (as a client).
+    pub connect: Vec<String>,
+}
+
+/// One message off the network.
+#[derive(Debug)]
+pub enum Incoming {
+    /// A sample on `key` of kind `kind`.
+    Sample {
+        /// Its key expression.
+        key: String,
+        /// Which subscription.
+        kind: &'static str,
+        /// The payload.
+        payload: Vec<u8>,
+    },
+    /// A robot's liveliness token came or went.
+    Presence {
+        /// The robot.
+        robot: String,
+        /// Whether it is there now.
+        online: bool,
+    },
+    /// Events recovered from an agent's buffer.
+    Recovered(Vec<EventMsg>),
+}
+
+/// Opens the server's session.
+pub async fn open_session(options: &ZenohOptions) -> Result<Session, zenoh::Error> {
+    let mut config = zenoh::Config::default();
+    let router = options.connect.is_empty();
+    let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
+    let settings = [
+        (
+            "mode",
+            if router { "\"router\"" } else { "\"client\"" }.to_owned(),
+        ),
+        (
+            "listen/endpoints",
+            list(if router { &options.listen } else { &[] }),
+        ),
+        ("connect/endpoints", list(&options.connect)),
+        ("scouting/multicast/enabled", "false".to_owned()),
+        ("transport/unicast/compression/enabled", "true".to_owned()),
+        ("transport/link/tx/lease", LEASE_MS.to_string()),
+    ];
+    for (key, value) in settings {
+        config
+            .insert_json5(key, &value)
+            .map_err(|e| format!("{key}: {e}"))?;
+    }
+    zenoh::open(config).await
+}
+
+/// The robot a key is about: `datcos/@v1/<team>/<robot>/...`.
+pub fn robot_of(key: &str) -> Option<&str> {
+    key.split('/').nth(3)
+}
+
+/// Declares the subscriptions and the presence watch; they live as long as
+/// the session.
+pub async fn subscribe(
+    session: &Session,
+    team: &str,
+    queue: &mpsc::Sender<Incoming>,
+    state: &Arc<AppState>,
+) -> Result<(), zenoh::Error> {
+    let base = format!("datcos/@v1/{team}/*");
+    let keys = [
+        ("state", format!("{base}/wheel/*/state")),
+        ("event", format!("{base}/event")),
+        ("snapshot", format!("{base}/snapshot")),
+        ("health", format!("{base}/health")),
+        ("pose", format!("{base}/pose")),
+    ];
+    for (kind, key) in keys {
+        let (queue, state) = (queue.clone(), Arc::clone(state));
+        session
+            .declare_subscriber(key)
+            .callback(move |sample| {
+                let message = Incoming::Sample {
+                    key: sample.key_expr().to_string(),
+                    kind,
+                    payload: sample.payload().to_bytes().into_owned(),
+                };
+                if queue.try_send(message).is_err() {
+                    state
+                        .counters
+                        .ingest_dropped
+                        .fetch_add(1, Ordering::Relaxed);
+                }
+            })
+            .background()
+            .await?;
+    }
+    let (queue, state) = (queue.clone(), Arc::clone(state));
+    session
+        .liveliness()
+        .declare_subscriber(format!("{base}/@alive"))
+        .history(true)
+        .callback(move |sample| {
+            let Some(robot) = robot_of(sample.key_expr().as_str()) else {
+                return;
+            };
+            let message = Incoming::Presence {
+                robot: robot.to_owned(),
+                online: sample.kind() == SampleKind::Put,
+            };
+            if queue.try_send(message).is_err() {
+                state
+                    .counters
+                    .ingest_dropped
+                    .fetch_add(1, Ordering::Relaxed);
+            }
+        })
+        .background()
+        .await?;
+    Ok(())
+}
+
+/// The schema name of a key kind, as recorded.
+pub fn schema_of(kind: &str) -> &'static str {
+    match kind {
+        "state" => "datcos.WheelState",
+        "event" => "datcos.Event",
+        "snapshot" => "datcos.Snapshot",
+        "health" => "datcos.Health",
+        _ => "datcos.Pose",
+    }
+}
+
+fn decoded<T: DeserializeOwned>(
+    state: &AppState,
+    kind: &str,
+    key: &str,
+    payload: &[u8],
+) -> Option<T> {
+    match decode::<T>(payload) {
+        Ok(message) => Some(message),
+        Err(e) => {
+            state.counters.decode_error(kind);
+            warn!(key, field = %e.field, "message ignored: {}", e.reason);
+            None
+        }
+    }
+}
+
+/// Decodes, aggregates and records until the queue closes or `stop`.
+pub async fn run(
+    state: Arc<AppState>,
+    mut queue: mpsc::Receiver<Incoming>,
+    requeue: mpsc::Sender<Incoming>,
+    stop: CancellationToken,
+) {
+    loop {
+        let message = tokio::select! {
+            () = stop.cancelled() => return,
+            message = queue.recv() => match message { Some(m) => m, None => return },
+        };
+        match message {
+            Incoming::Sample { key, kind, payload } => {
+                on_sample(&state, &requeue, &key, kind, payload);
+            }
+            Incoming::Presence { robot, online } => {
+                info!(robot, online, "presence");
+                let first = {
+                    let mut robots = lock(&state.robots);
+                    let entry = robots
+                        .entry(robot.clone())
+                        .or_insert_with(|| RobotAccumulator::new(&robot));
+                    let was = entry.online();
+                    entry.set_online(online);
+                    online && !was
+                };
+                if first && lock(&state.book).pending().contains(&robot) {
+                    tokio::spawn(push_to(Arc::clone(&state), robot));
+                }
+            }
+            Incoming::Recovered(events) => {
+                for event in events {
+                    let news = lock(&state.robots)
+                        .entry(event.robot.clone())
+                        .or_insert_with(|| RobotAccumulator::new(&event.robot))
+                        .on_event(&event);
+                    if news != EventNews::Repeat {
+                        state
+                            .counters
+                            .events_recovered
+                            .fetch_add(1, Ordering::Relaxed);
+                        record_event(&state, &event);
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn record_event(state: &AppState, event: &EventMsg) {
+    if let Ok(payload) = serde_json::to_vec(event) {
+        state.record(RecordCommand::Message {
+            key: format!("datcos/@v1/{}/{}/event", event.team, event.robot),
+            schema: "datcos.Event",
+            payload,
+            log_time_ns: unix_ns(),
+            publish_time_ns: (event.t_unix_us.max(0) as u64) * 1000,
+        });
+    }
+}
+
+fn on_sample(
+    state: &Arc<AppState>,
+    requeue: &mpsc::Sender<Incoming>,
+    key: &str,
+    kind: &'static str,
+    payload: Vec<u8>,
+) {
+    state.counters.received(kind, payload.len());
+    let Some(robot) = robot_of(key).map(str::to_owned) else {
+        return;
+    };
+    let publish_us = match kind {
+        "state" => decoded::<WheelStateMsg>(state, kind, key, &payload).map(|m| {
+            with_robot(state, &robot, |r| r.on_state(&m));
+            m.t_unix_us
+        }),
+        "event" => decoded::<EventMsg>(state, kind, key, &payload).map(|m| {
+            let news = with_robot(state, &robot, |r| r.on_event(&m));
+            match news {
+                EventNews::Repeat => return -1,
+                EventNews::AfterGap(gap) => {
+                    tokio::spawn(recover(
+                        Arc::clone(state),
+                        requeue.clone(),
+                        robot.clone(),
+                        gap.from - 1,
+                    ));
+                }
+                EventNews::New => {}
+            }
+            m.t_unix_us
+        }),
+        "snapshot" => decoded::<SnapshotMsg>(state, kind, key, &payload).map(|m| m.t0_unix_us),
+        "health" => decoded::<HealthMsg>(state, kind, key, &payload).map(|m| {
+            with_robot(state, &robot, |r| r.on_health(&m));
+            m.t_unix_us
+        }),
+        _ => decoded::<PoseMsg>(state, kind, key, &payload).map(|m| m.t_unix_us),
+    };
+    // A repeat is recorded once; what does not decode is not recorded.
+    if let Some(t_us) = publish_us.filter(|t| *t >= 0) {
+        state.record(RecordCommand::Message {
+            key: key.to_owned(),
+            schema: schema_of(kind),
+            payload,
+            log_time_ns: unix_ns(),
+            publish_time_ns: t_us as u64 * 1000,
+        });
+    }
+}
+
+fn with_robot<T>(state: &AppState, robot: &str, f: impl FnOnce(&mut RobotAccumulator) -> T) -> T {
+    let mut robots = lock(&state.robots);
+    f(robots
+        .entry(robot.to_owned())
+        .or_insert_with(|| RobotAccumulator::new(robot)))
+}
+
+/// Asks `robot`'s agent for the events after `since_seq` it still keeps.
+async fn recover(
+    state: Arc<AppState>,
+    requeue: mpsc::Sender<Incoming>,
+    robot: String,
+    since_seq: u64,
+) {
+    let key = format!(
+        "datcos/@v1/{}/{robot}/event/history?since_seq={since_seq}",
+        state.team
+    );
+    let Ok(replies) = state.session.get(&key).timeout(PUSH_TIMEOUT).await else {
+        return;
+    };
+    while let Ok(reply) = replies.recv_async().await {
+        let Ok(sample) = reply.result() else { continue };
+        match decode::<Vec<EventMsg>>(&sample.payload().to_bytes()) {
+            Ok(events) => {
+                let _ = requeue.send(Incoming::Recovered(events)).await;
+            }
+            Err(e) => warn!(robot, "event history refused: {e}"),
+        }
+    }
+}
+
+/// Sends `robot` its effective thresholds through its `config` queryable and
+/// books the answer.
+pub async fn push_to(state: Arc<AppState>, robot: String) -> RobotResult {
+    let set = lock(&state.book).effective(&robot);
+    let result = ask(&state, &robot, &set).await;
+    if let Err(e) = lock(&state.book).set_result(&robot, result.clone()) {
+        warn!("{e}");
+    }
+    if let Ok(json) = serde_json::to_vec(&set) {
+        state.record(RecordCommand::Thresholds(json));
+    }
+    info!(robot, ?result, "thresholds pushed");
+    result
+}
+
+async fn ask(state: &AppState, robot: &str, set: &Thresholds) -> RobotResult {
+    let pending = RobotResult::Pending {
+        version: set.version,
+    };
+    if !state.is_online(robot) {
+        return pending;
+    }
+    let key = format!("datcos/@v1/{}/{robot}/config", state.team);
+    let Ok(body) = serde_json::to_vec(set) else {
+        return pending;
+    };
+    let Ok(replies) = state
+        .session
+        .get(&key)
+        .payload(body)
+        .timeout(PUSH_TIMEOUT)
+        .await
+    else {
+        return pending;
+    };
+    let Ok(reply) = replies.recv_async().await else {
+        return pending;
+    };
+    let Ok(sample) = reply.result() else {
+        return pending;
+    };
+    match decode::<ConfigReply>(&sample.payload().to_bytes()) {
+        Ok(ConfigReply {
+            result: ConfigResult::Applied,
+            version,
+            ..
+        }) => RobotResult::Applied { version },
+        Ok(reply) => RobotResult::Rejected {
+            version: set.version,
+            reason: reply.reason.unwrap_or_default(),
+            field: reply.field,
+        },
+        Err(e) => RobotResult::Rejected {
+            version: set.version,
+            reason: format!("unreadable answer: {e}"),
+            field: None,
+        },
+    }
+}

@@ -1,0 +1,30 @@
+//! datcos-server: the coach side, as a library the binary and the tests
+//! share.
+//!
+//! Layout:
+//! - [`settings`]: defaults < TOML < environment < flags.
+//! - [`serve`]: one run: session, ingest, recorder, HTTP, shutdown.
+//! - [`ingest`]: Zenoh router or client, subscriptions, presence, decoding, seq recovery, thresholds push.
+//! - [`health`]: team traction health and its score.
+//! - [`recorder`]: MCAP recording with schemas, flushes, rotation.
+//! - [`thresholds_book`]: team and per-robot thresholds, persisted, with each robot's answer.
+//! - [`state`]: what the tasks share, and the counters.
+//! - [`api`]: the REST API and `/metrics`.
+//! - [`demo`]: simulated robots beside the server.
+//!
+//! ```
+//! use datcos_server::recorder::is_recording_name;
+//!
+//! assert!(is_recording_name("datcos-t-20261213T120000Z.mcap"));
+//! assert!(!is_recording_name("../secret.mcap"));
+//! ```
+
+pub mod api;
+pub mod demo;
+pub mod health;
+pub mod ingest;
+pub mod recorder;
+pub mod serve;
+pub mod settings;
+pub mod state;
+pub mod thresholds_book;

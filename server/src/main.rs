@@ -1,0 +1,134 @@
+//! datcos-server: the coach-side server's command line. With no subcommand
+//! it serves (embedded Zenoh router, recording, API) until SIGINT or
+//! SIGTERM; `demo` adds simulated robots.
+
+use std::io::Write as _;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use datcos_server::demo::{self, DEFAULT_ROBOTS};
+use datcos_server::serve;
+use datcos_server::settings::{self, ServerArgs};
+use tokio_util::sync::CancellationToken;
+use tracing::info;
+
+/// The coach-side DATCOS server: team traction health, MCAP recording, REST
+/// thresholds and the live stream.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Cli {
+    #[command(flatten)]
+    server: ServerArgs,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The server plus simulated robots playing the match scenario, one command.
+    Demo {
+        /// Simulated robots, each with its own Zenoh session.
+        #[arg(long, default_value_t = DEFAULT_ROBOTS)]
+        robots: usize,
+    },
+}
+
+/// Cancels `token` on the first SIGINT or SIGTERM.
+fn cancel_on_signals(token: CancellationToken) {
+    tokio::spawn(async move {
+        let terminate = async {
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(mut sigterm) => {
+                    sigterm.recv().await;
+                }
+                Err(_) => std::future::pending().await,
+            }
+        };
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            () = terminate => {}
+        }
+        info!("signal received: shutting down");
+        token.cancel();
+    });
+}
+
+async fn run(cli: Cli) -> Result<()> {
+    let settings = settings::resolve(&cli.server)?;
+    let shutdown = CancellationToken::new();
+    let finished = CancellationToken::new();
+    cancel_on_signals(shutdown.clone());
+    let started = serve::start(&settings, shutdown.clone(), finished.clone()).await?;
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
+        "datcos-server: dashboard and API at http://{}/",
+        started.http
+    )?;
+    if started.token_is_new {
+        writeln!(
+            out,
+            "write token (saved in {}): {}",
+            settings.token_file.display(),
+            started.token
+        )?;
+    }
+    drop(out);
+    let robots = match cli.command {
+        Some(Command::Demo { robots }) => {
+            let listen = settings.zenoh.listen.first().cloned().unwrap_or_default();
+            let endpoint = demo::loopback_endpoint(&listen);
+            let mut out = std::io::stdout().lock();
+            writeln!(
+                out,
+                "demo: {robots} simulated robots of team {} at {endpoint}",
+                settings.team
+            )?;
+            writeln!(out, "write token: {}", started.token)?;
+            drop(out);
+            Some(demo::spawn_robots(
+                &settings.team,
+                robots,
+                &endpoint,
+                &settings.state_dir,
+                &shutdown,
+            ))
+        }
+        None => None,
+    };
+    finished.cancelled().await;
+    if let Some(mut robots) = robots {
+        while robots.join_next().await.is_some() {}
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,zenoh=warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("datcos-server: starting the async runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match runtime.block_on(run(cli)).context("datcos-server") {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

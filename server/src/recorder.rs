@@ -1,0 +1,509 @@
+//! MCAP recording of everything the robots send, on its own thread: one
+//! channel per key expression, JSON messages with their JSON Schemas (so
+//! Foxglove and the Python `mcap` reader decode them), zstd chunks. A chunk
+//! is closed and flushed at least every second, so a crash loses at most a
+//! second. A file is rotated by size, by duration, or on request (a new
+//! match, labelled); each holds metadata (team, label, server version) and
+//! the thresholds in force as an attachment, and is finished cleanly at
+//! shutdown.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant, SystemTime};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, WriteOptions, Writer};
+use serde::Serialize;
+use tokio::sync::oneshot;
+use tracing::{info, warn};
+
+/// The longest a message waits in an open chunk.
+pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
+/// Rotation size when none is given, bytes.
+pub const DEFAULT_MAX_BYTES: u64 = 1 << 30;
+/// Rotation age when none is given.
+pub const DEFAULT_MAX_AGE: Duration = Duration::from_secs(3600);
+
+/// What the recorder takes.
+#[derive(Debug)]
+pub enum RecordCommand {
+    /// A message received on `key`, whose schema is `schema` (a name of
+    /// `datcos_core::telemetry::schemas`).
+    Message {
+        /// The key expression it came on.
+        key: String,
+        /// Its schema's name.
+        schema: &'static str,
+        /// The JSON payload as received.
+        payload: Vec<u8>,
+        /// When the server received it, ns since the Unix epoch.
+        log_time_ns: u64,
+        /// The message's own time, ns since the Unix epoch.
+        publish_time_ns: u64,
+    },
+    /// The thresholds now in force, attached to the file and to every later one.
+    Thresholds(Vec<u8>),
+    /// Close the file and start another; the reply names the new one.
+    Rotate {
+        /// The new file's label (a match name).
+        label: Option<String>,
+        /// The new file's name, or why it could not start.
+        reply: oneshot::Sender<Result<String, String>>,
+    },
+    /// Finish the file and stop (shutdown).
+    Finish,
+}
+
+/// The recorder's settings.
+#[derive(Debug, Clone)]
+pub struct RecorderConfig {
+    /// Directory of the files.
+    pub dir: PathBuf,
+    /// Team name, in names and metadata.
+    pub team: String,
+    /// Rotate past this size, bytes.
+    pub max_bytes: u64,
+    /// Rotate past this age.
+    pub max_age: Duration,
+}
+
+/// What the recorder has done, for `/metrics` and the API.
+#[derive(Debug, Clone, Default, Serialize, PartialEq, Eq)]
+pub struct RecorderStatus {
+    /// The file being written, if one is open.
+    pub current: Option<String>,
+    /// Messages written over the server's run.
+    pub messages: u64,
+    /// Bytes of the current file so far (as of its last flush).
+    pub current_bytes: u64,
+    /// Write failures (the message is lost; the live view goes on).
+    pub errors: u64,
+    /// The last error, if any.
+    pub last_error: Option<String>,
+}
+
+struct OpenFile {
+    name: String,
+    path: PathBuf,
+    writer: Writer<BufWriter<File>>,
+    opened: Instant,
+    channels: HashMap<String, u16>,
+    schemas: HashMap<&'static str, u16>,
+    sequence: u32,
+}
+
+/// The recorder's state on its thread.
+pub struct Recorder {
+    config: RecorderConfig,
+    schemas: BTreeMap<&'static str, Vec<u8>>,
+    file: Option<OpenFile>,
+    label: Option<String>,
+    thresholds: Option<Vec<u8>>,
+    status: std::sync::Arc<std::sync::Mutex<RecorderStatus>>,
+}
+
+/// A recording file's name: `datcos-<team>-<UTC time>[-<label>].mcap`.
+fn file_name(team: &str, label: Option<&str>) -> String {
+    let stamp = humantime::format_rfc3339_seconds(SystemTime::now())
+        .to_string()
+        .replace(['-', ':'], "");
+    match label {
+        Some(label) => format!("datcos-{team}-{stamp}-{label}.mcap"),
+        None => format!("datcos-{team}-{stamp}.mcap"),
+    }
+}
+
+/// Whether `name` is a recording's plain file name (no path, no `..`).
+pub fn is_recording_name(name: &str) -> bool {
+    let plain = name
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    plain
+        && !name.starts_with('.')
+        && !name.contains("..")
+        && Path::new(name)
+            .extension()
+            .is_some_and(|ext| ext.eq_ignore_ascii_case("mcap"))
+        && name.len() <= 200
+}
+
+/// Whether `label` can go into a file name.
+pub fn is_label(label: &str) -> bool {
+    !label.is_empty()
+        && label.len() <= 64
+        && label
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_'))
+}
+
+impl Recorder {
+    /// A recorder writing into `config.dir`, sharing its status through `status`.
+    pub fn new(
+        config: RecorderConfig,
+        status: std::sync::Arc<std::sync::Mutex<RecorderStatus>>,
+    ) -> Self {
+        let schemas = datcos_core::telemetry::schemas()
+            .into_iter()
+            .map(|(name, schema)| (name, serde_json::to_vec(&schema).unwrap_or_default()))
+            .collect();
+        Self {
+            config,
+            schemas,
+            file: None,
+            label: None,
+            thresholds: None,
+            status,
+        }
+    }
+
+    fn note_error(&self, what: &str, e: &dyn std::fmt::Display) {
+        warn!("recording: {what}: {e}");
+        if let Ok(mut s) = self.status.lock() {
+            s.errors += 1;
+            s.last_error = Some(format!("{what}: {e}"));
+        }
+    }
+
+    fn open(&mut self) -> Result<&mut OpenFile, String> {
+        if self.file.is_none() {
+            std::fs::create_dir_all(&self.config.dir)
+                .map_err(|e| format!("{}: {e}", self.config.dir.display()))?;
+            let name = file_name(&self.config.team, self.label.as_deref());
+            let path = self.config.dir.join(&name);
+            let out = File::create(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let mut writer = WriteOptions::new()
+                .compression(Some(mcap::Compression::Zstd))
+                .compression_threads(0)
+                .profile("")
+                .library(concat!("datcos-server ", env!("CARGO_PKG_VERSION")))
+                .create(BufWriter::new(out))
+                .map_err(|e| e.to_string())?;
+            let mut metadata = BTreeMap::new();
+            metadata.insert("team".to_owned(), self.config.team.clone());
+            metadata.insert("label".to_owned(), self.label.clone().unwrap_or_default());
+            metadata.insert(
+                "server_version".to_owned(),
+                env!("CARGO_PKG_VERSION").to_owned(),
+            );
+            writer
+                .write_metadata(&Metadata {
+                    name: "datcos".to_owned(),
+                    metadata,
+                })
+                .map_err(|e| e.to_string())?;
+            info!("recording into {}", path.display());
+            if let Ok(mut s) = self.status.lock() {
+                s.current = Some(name.clone());
+                s.current_bytes = 0;
+            }
+            self.file = Some(OpenFile {
+                name,
+                path,
+                writer,
+                opened: Instant::now(),
+                channels: HashMap::new(),
+                schemas: HashMap::new(),
+                sequence: 0,
+            });
+            if let Some(json) = self.thresholds.clone() {
+                self.attach_thresholds(&json);
+            }
+        }
+        self.file.as_mut().ok_or_else(|| "no file".to_owned())
+    }
+
+    fn attach_thresholds(&mut self, json: &[u8]) {
+        let now = unix_ns();
+        if let Some(file) = self.file.as_mut() {
+            let attachment = Attachment {
+                log_time: now,
+                create_time: now,
+                name: "thresholds.json".to_owned(),
+                media_type: "application/json".to_owned(),
+                data: std::borrow::Cow::Borrowed(json),
+            };
+            if let Err(e) = file.writer.attach(&attachment) {
+                self.note_error("attaching the thresholds", &e);
+            }
+        }
+    }
+
+    fn write(
+        &mut self,
+        key: &str,
+        schema: &'static str,
+        payload: &[u8],
+        times: (u64, u64),
+    ) -> Result<(), String> {
+        // The server's own records (the audit log) have no published schema.
+        let schema_data = self
+            .schemas
+            .get(schema)
+            .cloned()
+            .unwrap_or_else(|| br#"{"type":"object"}"#.to_vec());
+        let file = self.open()?;
+        let schema_id = if let Some(id) = file.schemas.get(schema) {
+            *id
+        } else {
+            let id = file
+                .writer
+                .add_schema(schema, "jsonschema", &schema_data)
+                .map_err(|e| e.to_string())?;
+            file.schemas.insert(schema, id);
+            id
+        };
+        let channel_id = if let Some(id) = file.channels.get(key) {
+            *id
+        } else {
+            let id = file
+                .writer
+                .add_channel(schema_id, key, "json", &BTreeMap::new())
+                .map_err(|e| e.to_string())?;
+            file.channels.insert(key.to_owned(), id);
+            id
+        };
+        file.sequence = file.sequence.wrapping_add(1);
+        file.writer
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id,
+                    sequence: file.sequence,
+                    log_time: times.0,
+                    publish_time: times.1,
+                },
+                payload,
+            )
+            .map_err(|e| e.to_string())
+    }
+
+    fn flush(&mut self) {
+        let Some(file) = self.file.as_mut() else {
+            return;
+        };
+        let result = file.writer.flush();
+        let bytes = std::fs::metadata(&file.path).map_or(0, |m| m.len());
+        let due = bytes >= self.config.max_bytes || file.opened.elapsed() >= self.config.max_age;
+        if let Err(e) = result {
+            self.note_error("flushing", &e);
+        }
+        if let Ok(mut s) = self.status.lock() {
+            s.current_bytes = bytes;
+        }
+        if due {
+            self.close();
+        }
+    }
+
+    /// Finishes the open file, if any.
+    pub fn close(&mut self) {
+        if let Some(mut file) = self.file.take() {
+            match file.writer.finish() {
+                Ok(_) => info!("recording {} finished", file.name),
+                Err(e) => self.note_error("finishing", &e),
+            }
+            if let Ok(mut s) = self.status.lock() {
+                s.current = None;
+            }
+        }
+    }
+
+    /// Runs until the sender side is gone, then finishes the file.
+    pub fn run(mut self, commands: &Receiver<RecordCommand>) {
+        let mut last_flush = Instant::now();
+        loop {
+            let wait = FLUSH_EVERY.saturating_sub(last_flush.elapsed());
+            match commands.recv_timeout(wait) {
+                Ok(RecordCommand::Finish) | Err(RecvTimeoutError::Disconnected) => break,
+                Ok(command) => self.take(command),
+                Err(RecvTimeoutError::Timeout) => {}
+            }
+            if last_flush.elapsed() >= FLUSH_EVERY {
+                self.flush();
+                last_flush = Instant::now();
+            }
+        }
+        self.close();
+    }
+
+    fn take(&mut self, command: RecordCommand) {
+        match command {
+            RecordCommand::Message {
+                key,
+                schema,
+                payload,
+                log_time_ns,
+                publish_time_ns,
+            } => match self.write(&key, schema, &payload, (log_time_ns, publish_time_ns)) {
+                Ok(()) => {
+                    if let Ok(mut s) = self.status.lock() {
+                        s.messages += 1;
+                    }
+                }
+                Err(e) => {
+                    self.note_error("writing", &e);
+                    // Start afresh next time: the file may be unusable.
+                    self.file = None;
+                }
+            },
+            RecordCommand::Thresholds(json) => {
+                self.attach_thresholds(&json);
+                self.thresholds = Some(json);
+            }
+            RecordCommand::Finish => self.close(),
+            RecordCommand::Rotate { label, reply } => {
+                self.close();
+                self.label = label;
+                let opened = self.open().map(|f| f.name.clone());
+                let _ = reply.send(opened);
+            }
+        }
+    }
+}
+
+/// Nanoseconds since the Unix epoch now.
+pub fn unix_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// One recording file, as the API lists it.
+#[derive(Debug, Clone, Serialize, PartialEq, Eq)]
+pub struct RecordingInfo {
+    /// File name.
+    pub name: String,
+    /// Size, bytes.
+    pub bytes: u64,
+    /// Messages, where the file's summary says (not while it is written).
+    pub messages: Option<u64>,
+    /// First message time, ns since the Unix epoch.
+    pub start_ns: Option<u64>,
+    /// Last message time, ns since the Unix epoch.
+    pub end_ns: Option<u64>,
+    /// Whether it is the file being written.
+    pub recording: bool,
+}
+
+/// The recordings in `dir`, oldest first.
+pub fn list(dir: &Path, current: Option<&str>) -> Vec<RecordingInfo> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut out: Vec<RecordingInfo> = entries
+        .filter_map(Result::ok)
+        .filter_map(|entry| {
+            let name = entry.file_name().into_string().ok()?;
+            if !is_recording_name(&name) {
+                return None;
+            }
+            let bytes = entry.metadata().ok()?.len();
+            let recording = current == Some(name.as_str());
+            let stats = if recording {
+                None
+            } else {
+                summary_stats(&entry.path())
+            };
+            Some(RecordingInfo {
+                name,
+                bytes,
+                messages: stats.map(|s| s.0),
+                start_ns: stats.map(|s| s.1),
+                end_ns: stats.map(|s| s.2),
+                recording,
+            })
+        })
+        .collect();
+    out.sort_by(|a, b| a.name.cmp(&b.name));
+    out
+}
+
+/// (messages, start, end) from a finished file's summary.
+fn summary_stats(path: &Path) -> Option<(u64, u64, u64)> {
+    let file = File::open(path).ok()?;
+    let map = read_all(&file)?;
+    let summary = mcap::Summary::read(&map).ok()??;
+    let stats = summary.stats?;
+    Some((
+        stats.message_count,
+        stats.message_start_time,
+        stats.message_end_time,
+    ))
+}
+
+fn read_all(file: &File) -> Option<Vec<u8>> {
+    use std::io::Read as _;
+    let mut bytes = Vec::new();
+    let mut reader = std::io::BufReader::new(file);
+    reader.read_to_end(&mut bytes).ok()?;
+    Some(bytes)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_that_could_leave_the_directory_are_refused() {
+        assert!(is_recording_name("datcos-t-20261213T120000Z.mcap"));
+        assert!(!is_recording_name("../etc/passwd.mcap"));
+        assert!(!is_recording_name("a/b.mcap"));
+        assert!(!is_recording_name(".hidden.mcap"));
+        assert!(!is_recording_name("x.txt"));
+        assert!(is_label("vs-team-x"));
+        assert!(!is_label("../x"));
+        assert!(!is_label(""));
+    }
+
+    #[test]
+    fn a_recording_reads_back_with_its_schemas_metadata_and_attachment() {
+        let dir = std::env::temp_dir().join(format!("datcos-rec-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let status = std::sync::Arc::default();
+        let mut recorder = Recorder::new(
+            RecorderConfig {
+                dir: dir.clone(),
+                team: "t".into(),
+                max_bytes: DEFAULT_MAX_BYTES,
+                max_age: DEFAULT_MAX_AGE,
+            },
+            std::sync::Arc::clone(&status),
+        );
+        recorder.take(RecordCommand::Thresholds(b"{\"version\":3}".to_vec()));
+        for i in 0..10_u64 {
+            recorder.take(RecordCommand::Message {
+                key: "datcos/@v1/t/r1/event".into(),
+                schema: "datcos.Event",
+                payload: format!("{{\"seq\":{i}}}").into_bytes(),
+                log_time_ns: i,
+                publish_time_ns: i,
+            });
+        }
+        recorder.close();
+        let files = list(&dir, None);
+        assert_eq!(files.len(), 1);
+        assert_eq!(files[0].messages, Some(10));
+        let bytes = std::fs::read(dir.join(&files[0].name)).unwrap();
+        let messages: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(Result::unwrap)
+            .collect();
+        assert_eq!(messages.len(), 10);
+        let channel = &messages[0].channel;
+        assert_eq!(channel.topic, "datcos/@v1/t/r1/event");
+        assert_eq!(channel.message_encoding, "json");
+        let schema = channel.schema.as_ref().unwrap();
+        assert_eq!(
+            (schema.name.as_str(), schema.encoding.as_str()),
+            ("datcos.Event", "jsonschema")
+        );
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert_eq!(summary.attachment_indexes.len(), 1);
+        assert_eq!(summary.metadata_indexes.len(), 1);
+        assert_eq!(status.lock().unwrap().messages, 10);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}

@@ -1,0 +1,167 @@
+//! The server as one run: its Zenoh session and subscriptions, the ingest
+//! task, the recorder thread and the HTTP API, until the shutdown token;
+//! then the API stops, the recorder finishes its file and the session closes.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::net::SocketAddr;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+use tokio::sync::mpsc;
+use tokio_util::sync::CancellationToken;
+use tracing::info;
+
+use crate::ingest::{self, INGEST_QUEUE};
+use crate::recorder::{
+    DEFAULT_MAX_AGE, DEFAULT_MAX_BYTES, Recorder, RecorderConfig, RecorderStatus,
+};
+use crate::settings::Settings;
+use crate::state::{AppState, Counters};
+use crate::thresholds_book::ThresholdsBook;
+
+/// Messages waiting for the recorder; more are dropped and counted.
+const RECORD_QUEUE: usize = 1 << 18;
+
+/// The server could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    /// Zenoh refused.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    /// A file or socket refused.
+    #[error("{0}")]
+    Io(String),
+}
+
+/// What a started server tells its caller.
+#[derive(Clone)]
+pub struct Started {
+    /// The HTTP address it listens on (port 0 resolved).
+    pub http: SocketAddr,
+    /// The write token.
+    pub token: String,
+    /// Whether the token was made just now (and should be shown once).
+    pub token_is_new: bool,
+    /// The shared state, for tests and the demo.
+    pub state: Arc<AppState>,
+}
+
+/// The write token from `path`, or a fresh one written there (0600).
+pub fn load_or_make_token(path: &Path) -> Result<(String, bool), ServeError> {
+    match std::fs::read_to_string(path) {
+        Ok(text) if !text.trim().is_empty() => return Ok((text.trim().to_owned(), false)),
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(ServeError::Io(format!("{}: {e}", path.display()))),
+    }
+    let bytes: [u8; 32] = rand::random();
+    let token = bytes.iter().fold(String::with_capacity(64), |mut hex, b| {
+        let _ = write!(hex, "{b:02x}");
+        hex
+    });
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| ServeError::Io(format!("{}: {e}", dir.display())))?;
+    }
+    let mut options = std::fs::OpenOptions::new();
+    options.write(true).create_new(true);
+    std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
+    let mut file = options
+        .open(path)
+        .map_err(|e| ServeError::Io(format!("{}: {e}", path.display())))?;
+    writeln!(file, "{token}").map_err(|e| ServeError::Io(format!("{}: {e}", path.display())))?;
+    Ok((token, true))
+}
+
+/// Starts everything; returns once the API listens. The server runs until
+/// `shutdown`; `finished` is cancelled when it has wound down.
+pub async fn start(
+    settings: &Settings,
+    shutdown: CancellationToken,
+    finished: CancellationToken,
+) -> Result<Started, ServeError> {
+    let (token, token_is_new) = load_or_make_token(&settings.token_file)?;
+    let book =
+        ThresholdsBook::open(&settings.state_dir).map_err(|e| ServeError::Io(e.to_string()))?;
+    let session = ingest::open_session(&settings.zenoh)
+        .await
+        .map_err(|e| ServeError::Zenoh(e.to_string()))?;
+    let (record_tx, record_rx) = std::sync::mpsc::sync_channel(RECORD_QUEUE);
+    let recorder_status = Arc::new(Mutex::new(RecorderStatus::default()));
+    let recorder = Recorder::new(
+        RecorderConfig {
+            dir: settings.record_dir.clone(),
+            team: settings.team.clone(),
+            max_bytes: DEFAULT_MAX_BYTES,
+            max_age: DEFAULT_MAX_AGE,
+        },
+        Arc::clone(&recorder_status),
+    );
+    let recorder_thread = std::thread::Builder::new()
+        .name("datcos-recorder".into())
+        .spawn(move || recorder.run(&record_rx))
+        .map_err(|e| ServeError::Io(e.to_string()))?;
+    let state = Arc::new(AppState {
+        team: settings.team.clone(),
+        robots: Mutex::default(),
+        book: Mutex::new(book),
+        recorder: record_tx,
+        recorder_status,
+        record_dir: settings.record_dir.clone(),
+        token: token.clone(),
+        session: session.clone(),
+        counters: Counters::new(),
+    });
+    if let Ok(json) = serde_json::to_vec(&crate::state::lock(&state.book).team()) {
+        state.record(crate::recorder::RecordCommand::Thresholds(json));
+    }
+    let (queue_tx, queue_rx) = mpsc::channel(INGEST_QUEUE);
+    ingest::subscribe(&session, &settings.team, &queue_tx, &state)
+        .await
+        .map_err(|e| ServeError::Zenoh(e.to_string()))?;
+    let ingest_stop = CancellationToken::new();
+    let ingest_task = tokio::spawn(ingest::run(
+        Arc::clone(&state),
+        queue_rx,
+        queue_tx,
+        ingest_stop.clone(),
+    ));
+    let listener = tokio::net::TcpListener::bind(settings.http)
+        .await
+        .map_err(|e| ServeError::Io(format!("http {}: {e}", settings.http)))?;
+    let http = listener
+        .local_addr()
+        .map_err(|e| ServeError::Io(e.to_string()))?;
+    let app = crate::api::app(Arc::clone(&state));
+    let http_stop = shutdown.clone();
+    let closing = Arc::clone(&state);
+    tokio::spawn(async move {
+        let served = axum::serve(listener, app)
+            .with_graceful_shutdown(async move { http_stop.cancelled().await })
+            .await;
+        if let Err(e) = served {
+            tracing::error!("http: {e}");
+        }
+        ingest_stop.cancel();
+        let _ = ingest_task.await;
+        let session = closing.session.clone();
+        // Behind whatever is queued: the recorder finishes its file.
+        let recorder = closing.recorder.clone();
+        let _ = tokio::task::spawn_blocking(move || {
+            let _ = recorder.send(crate::recorder::RecordCommand::Finish);
+            recorder_thread.join()
+        })
+        .await;
+        let _ = session.close().await;
+        info!("server stopped");
+        finished.cancel();
+    });
+    info!(%http, "serving");
+    Ok(Started {
+        http,
+        token,
+        token_is_new,
+        state,
+    })
+}

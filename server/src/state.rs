@@ -1,0 +1,122 @@
+//! What the server's tasks and handlers share: the team's robots, the
+//! thresholds book, the recorder's mailbox and status, the write token, the
+//! Zenoh session, and the counters `/metrics` shows.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+
+use zenoh::Session;
+
+use crate::health::RobotAccumulator;
+use crate::recorder::{RecordCommand, RecorderStatus};
+use crate::thresholds_book::ThresholdsBook;
+
+/// What arrived on one kind of key.
+#[derive(Debug, Default)]
+pub struct KeyCounters {
+    /// Messages received.
+    pub messages: AtomicU64,
+    /// Payload bytes received.
+    pub bytes: AtomicU64,
+    /// Messages that did not decode (counted, ignored).
+    pub decode_errors: AtomicU64,
+}
+
+/// The server's counters.
+#[derive(Debug, Default)]
+pub struct Counters {
+    /// By key kind (`state`, `event`, ...).
+    pub keys: BTreeMap<&'static str, KeyCounters>,
+    /// Messages the ingest queue had no room for (Zenoh's threads never wait).
+    pub ingest_dropped: AtomicU64,
+    /// Messages the recorder's queue had no room for.
+    pub record_dropped: AtomicU64,
+    /// Event `seq`s recovered from an agent's buffer.
+    pub events_recovered: AtomicU64,
+}
+
+/// The key kinds the server subscribes to.
+pub const KEY_KINDS: [&str; 5] = ["state", "event", "snapshot", "health", "pose"];
+
+impl Counters {
+    /// Counters for every key kind.
+    pub fn new() -> Self {
+        Self {
+            keys: KEY_KINDS
+                .iter()
+                .map(|k| (*k, KeyCounters::default()))
+                .collect(),
+            ..Self::default()
+        }
+    }
+
+    /// Counts one message of `kind`.
+    pub fn received(&self, kind: &str, bytes: usize) {
+        if let Some(c) = self.keys.get(kind) {
+            c.messages.fetch_add(1, Ordering::Relaxed);
+            c.bytes.fetch_add(bytes as u64, Ordering::Relaxed);
+        }
+    }
+
+    /// Counts one message of `kind` that did not decode.
+    pub fn decode_error(&self, kind: &str) {
+        if let Some(c) = self.keys.get(kind) {
+            c.decode_errors.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Everything shared.
+pub struct AppState {
+    /// Team name.
+    pub team: String,
+    /// Robots heard of, by name.
+    pub robots: Mutex<BTreeMap<String, RobotAccumulator>>,
+    /// Thresholds set by the coach.
+    pub book: Mutex<ThresholdsBook>,
+    /// The recorder's mailbox.
+    pub recorder: std::sync::mpsc::SyncSender<RecordCommand>,
+    /// The recorder's status.
+    pub recorder_status: Arc<Mutex<RecorderStatus>>,
+    /// Where the recordings are.
+    pub record_dir: PathBuf,
+    /// The bearer token writes need.
+    pub token: String,
+    /// The server's Zenoh session.
+    pub session: Session,
+    /// Counters for `/metrics`.
+    pub counters: Counters,
+}
+
+/// Locks `mutex`, carrying on with its data if a panicking holder poisoned it:
+/// one handler's fault never takes the server down.
+pub fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
+    mutex.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+impl AppState {
+    /// Names of the robots online now.
+    pub fn online_robots(&self) -> Vec<String> {
+        lock(&self.robots)
+            .iter()
+            .filter(|(_, r)| r.online())
+            .map(|(name, _)| name.clone())
+            .collect()
+    }
+
+    /// Whether `robot` is online.
+    pub fn is_online(&self, robot: &str) -> bool {
+        lock(&self.robots)
+            .get(robot)
+            .is_some_and(RobotAccumulator::online)
+    }
+
+    /// Hands a message to the recorder without waiting; counts it if dropped.
+    pub fn record(&self, command: RecordCommand) {
+        if self.recorder.try_send(command).is_err() {
+            self.counters.record_dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}

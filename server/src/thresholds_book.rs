@@ -1,0 +1,200 @@
+//! The thresholds the coach set: team defaults and per-robot overrides,
+//! each with the server's version, persisted by write and rename so a crash
+//! never leaves half a file, and each robot's last answer (`applied`,
+//! `rejected`, or `pending` while it is offline).
+
+use std::collections::BTreeMap;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use datcos_core::thresholds::Thresholds;
+use serde::{Deserialize, Serialize};
+
+/// How a robot took the set meant for it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "result", rename_all = "snake_case")]
+pub enum RobotResult {
+    /// It runs this version.
+    Applied {
+        /// The version it runs.
+        version: u32,
+    },
+    /// It refused the set and runs its previous one.
+    Rejected {
+        /// The refused version.
+        version: u32,
+        /// The agent's reason.
+        reason: String,
+        /// The field at fault, if one.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        field: Option<String>,
+    },
+    /// Offline (or not answering): it gets the set when it comes back.
+    Pending {
+        /// The version waiting for it.
+        version: u32,
+    },
+}
+
+/// What is persisted.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Persisted {
+    team: Option<Thresholds>,
+    robots: BTreeMap<String, Thresholds>,
+    results: BTreeMap<String, RobotResult>,
+}
+
+/// The book.
+#[derive(Debug, Clone)]
+pub struct ThresholdsBook {
+    path: PathBuf,
+    data: Persisted,
+}
+
+/// The book could not be read or written.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {reason}")]
+pub struct BookError {
+    /// The file.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub reason: String,
+}
+
+impl ThresholdsBook {
+    /// The book in `dir`, read back if it was saved before.
+    pub fn open(dir: &Path) -> Result<Self, BookError> {
+        let path = dir.join("thresholds.json");
+        let error = |reason: String| BookError {
+            path: path.clone(),
+            reason,
+        };
+        let data = match std::fs::read_to_string(&path) {
+            Ok(text) => {
+                let data: Persisted =
+                    serde_json::from_str(&text).map_err(|e| error(e.to_string()))?;
+                for set in data.team.iter().chain(data.robots.values()) {
+                    set.validate().map_err(|e| error(e.to_string()))?;
+                }
+                data
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Persisted::default(),
+            Err(e) => return Err(error(e.to_string())),
+        };
+        Ok(Self { path, data })
+    }
+
+    fn save(&self) -> Result<(), BookError> {
+        let error = |e: std::io::Error| BookError {
+            path: self.path.clone(),
+            reason: e.to_string(),
+        };
+        if let Some(dir) = self.path.parent() {
+            std::fs::create_dir_all(dir).map_err(error)?;
+        }
+        let json = serde_json::to_vec_pretty(&self.data).map_err(|e| error(e.into()))?;
+        let temporary = self.path.with_extension("json.tmp");
+        let mut file = std::fs::File::create(&temporary).map_err(error)?;
+        file.write_all(&json).map_err(error)?;
+        file.sync_all().map_err(error)?;
+        std::fs::rename(&temporary, &self.path).map_err(error)
+    }
+
+    fn next_version(&self) -> u32 {
+        self.data
+            .team
+            .iter()
+            .chain(self.data.robots.values())
+            .map(|t| t.version)
+            .max()
+            .unwrap_or(Thresholds::default().version)
+            + 1
+    }
+
+    /// The team defaults.
+    pub fn team(&self) -> Thresholds {
+        self.data.team.unwrap_or_default()
+    }
+
+    /// The set `robot` should run: its override, else the team's.
+    pub fn effective(&self, robot: &str) -> Thresholds {
+        self.data
+            .robots
+            .get(robot)
+            .copied()
+            .unwrap_or_else(|| self.team())
+    }
+
+    /// Whether `robot` has an override.
+    pub fn has_override(&self, robot: &str) -> bool {
+        self.data.robots.contains_key(robot)
+    }
+
+    /// New team defaults (already validated), under the next version; saved.
+    pub fn set_team(&mut self, mut set: Thresholds) -> Result<Thresholds, BookError> {
+        set.version = self.next_version();
+        self.data.team = Some(set);
+        self.save()?;
+        Ok(set)
+    }
+
+    /// A new override for `robot` (already validated), under the next version; saved.
+    pub fn set_robot(&mut self, robot: &str, mut set: Thresholds) -> Result<Thresholds, BookError> {
+        set.version = self.next_version();
+        self.data.robots.insert(robot.to_owned(), set);
+        self.save()?;
+        Ok(set)
+    }
+
+    /// Records how `robot` took its set; saved.
+    pub fn set_result(&mut self, robot: &str, result: RobotResult) -> Result<(), BookError> {
+        self.data.results.insert(robot.to_owned(), result);
+        self.save()
+    }
+
+    /// How `robot` took the last set meant for it.
+    pub fn result(&self, robot: &str) -> Option<&RobotResult> {
+        self.data.results.get(robot)
+    }
+
+    /// Robots with a set waiting for them.
+    pub fn pending(&self) -> Vec<String> {
+        self.data
+            .results
+            .iter()
+            .filter(|(_, r)| matches!(r, RobotResult::Pending { .. }))
+            .map(|(robot, _)| robot.clone())
+            .collect()
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sets_are_versioned_saved_and_read_back() {
+        let dir = std::env::temp_dir().join(format!("datcos-book-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut book = ThresholdsBook::open(&dir).unwrap();
+        assert_eq!(book.effective("r1"), Thresholds::default());
+        let team = book.set_team(Thresholds::default()).unwrap();
+        assert_eq!(team.version, 2);
+        let mut strict = Thresholds::default();
+        strict.events.slip_index_on = 0.2;
+        let r1 = book.set_robot("r1", strict).unwrap();
+        assert_eq!(r1.version, 3);
+        book.set_result("r2", RobotResult::Pending { version: 2 })
+            .unwrap();
+        let again = ThresholdsBook::open(&dir).unwrap();
+        assert_eq!(again.effective("r1").events.slip_index_on, 0.2);
+        assert_eq!(again.effective("r2").version, 2);
+        assert_eq!(again.pending(), ["r2"]);
+        assert!(!dir.join("thresholds.json.tmp").exists());
+        std::fs::write(dir.join("thresholds.json"), "{\"team\": 5").unwrap();
+        assert!(ThresholdsBook::open(&dir).is_err());
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}

@@ -1,0 +1,260 @@
+//! Agents to server to REST, and the recording read back.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use datcos_core::telemetry::EventMsg;
+use datcos_core::thresholds::Thresholds;
+use datcos_server::settings::Settings;
+use datcos_server::{demo, ingest::ZenohOptions, serve};
+use serde_json::{Value, json};
+use tokio_util::sync::CancellationToken;
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("datcos-server-it-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn settings(dir: &std::path::Path, zenoh_port: u16) -> Settings {
+    Settings {
+        http: "127.0.0.1:0".parse().unwrap(),
+        zenoh: ZenohOptions {
+            listen: vec![format!("tcp/127.0.0.1:{zenoh_port}")],
+            connect: Vec::new(),
+        },
+        team: "t".into(),
+        record_dir: dir.join("recordings"),
+        token_file: dir.join("state/token"),
+        state_dir: dir.join("state"),
+    }
+}
+
+async fn get(url: &str) -> (u16, Value) {
+    let response = reqwest::get(url).await.unwrap();
+    let status = response.status().as_u16();
+    (status, response.json().await.unwrap_or(Value::Null))
+}
+
+async fn send(method: reqwest::Method, url: &str, token: &str, body: String) -> (u16, Value) {
+    let response = reqwest::Client::new()
+        .request(method, url)
+        .bearer_auth(token)
+        .header("content-type", "application/json")
+        .body(body)
+        .send()
+        .await
+        .unwrap();
+    let status = response.status().as_u16();
+    (status, response.json().await.unwrap_or(Value::Null))
+}
+
+/// Waits until `check` holds of the team view, or panics after `within`.
+async fn until(base: &str, within: Duration, check: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + within;
+    loop {
+        let (_, team) = get(&format!("{base}/api/v1/team")).await;
+        if check(&team) {
+            return team;
+        }
+        assert!(Instant::now() < deadline, "never came true: {team}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_is_recorded() {
+    let dir = temp("loop");
+    let zenoh_port = free_port();
+    let shutdown = CancellationToken::new();
+    let finished = CancellationToken::new();
+    let started = serve::start(
+        &settings(&dir, zenoh_port),
+        shutdown.clone(),
+        finished.clone(),
+    )
+    .await
+    .unwrap();
+    assert!(started.token_is_new);
+    let base = format!("http://{}", started.http);
+    let robots_stop = CancellationToken::new();
+    let mut robots = demo::spawn_robots(
+        "t",
+        2,
+        &format!("tcp/127.0.0.1:{zenoh_port}"),
+        &dir.join("state"),
+        &robots_stop,
+    );
+
+    // Both robots appear, online, with wheels and a score.
+    let team = until(&base, Duration::from_secs(20), |t| {
+        t["robots"].as_array().is_some_and(|r| {
+            r.len() == 2
+                && r.iter()
+                    .all(|r| r["online"] == true && r["wheels"]["left"].is_object())
+        })
+    })
+    .await;
+    assert_eq!(team["team"], "t");
+    for robot in team["robots"].as_array().unwrap() {
+        let score = robot["health_score"].as_f64().unwrap();
+        assert!((0.0..=100.0).contains(&score), "{robot}");
+    }
+
+    thresholds_reach_the_agents(&base, &started.token).await;
+    bad_input_is_refused(&base, &started.token).await;
+
+    // A new match: a labelled file.
+    let (status, created) = send(
+        reqwest::Method::POST,
+        &format!("{base}/api/v1/recordings"),
+        &started.token,
+        "{\"label\":\"vs-team-x\"}".into(),
+    )
+    .await;
+    assert_eq!(status, 201, "{created}");
+    assert!(
+        created["name"]
+            .as_str()
+            .unwrap()
+            .ends_with("-vs-team-x.mcap")
+    );
+    // The match goes on until both robots have had a few events.
+    until(&base, Duration::from_secs(60), |t| {
+        t["robots"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["events_received"].as_u64() >= Some(3))
+    })
+    .await;
+
+    // Stop the robots, then the server; what the agents sent is all recorded.
+    robots_stop.cancel();
+    while robots.join_next().await.is_some() {}
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let (_, team) = get(&format!("{base}/api/v1/team")).await;
+    let mut highest = BTreeMap::new();
+    for robot in team["robots"].as_array().unwrap() {
+        let name = robot["robot"].as_str().unwrap().to_owned();
+        assert_eq!(robot["missing_seqs"], 0, "{robot}");
+        // One agent run each: the seqs received are 1 to their count.
+        highest.insert(name, robot["events_received"].as_u64().unwrap());
+    }
+    shutdown.cancel();
+    tokio::time::timeout(Duration::from_secs(10), finished.cancelled())
+        .await
+        .unwrap();
+    recording_holds_every_event(&dir, &highest);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A PUT of team thresholds reaches both live agents, which apply it.
+async fn thresholds_reach_the_agents(base: &str, token: &str) {
+    // Thresholds: a PUT reaches both live agents, which apply it.
+    let mut set = Thresholds::default();
+    set.events.slip_index_on = 0.35;
+    let (status, answer) = send(
+        reqwest::Method::PUT,
+        &format!("{base}/api/v1/thresholds"),
+        token,
+        serde_json::to_string(&set).unwrap(),
+    )
+    .await;
+    assert_eq!(status, 200, "{answer}");
+    let version = answer["version"].as_u64().unwrap();
+    for robot in ["r1", "r2"] {
+        assert_eq!(answer["robots"][robot]["result"], "applied", "{answer}");
+        assert_eq!(answer["robots"][robot]["version"], version);
+    }
+    let (_, back) = get(&format!("{base}/api/v1/thresholds")).await;
+    assert_eq!(back["events"]["slip_index_on"], 0.35);
+    assert_eq!(back["version"], version);
+    // ... and the robots' next health carries the version.
+    until(base, Duration::from_secs(5), |t| {
+        t["robots"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["last_health"]["thresholds_version"].as_u64() == Some(version))
+    })
+    .await;
+}
+
+/// Bad input is refused with the field at fault.
+async fn bad_input_is_refused(base: &str, token: &str) {
+    let set = Thresholds::default();
+    let put = |body: String, token: &str| {
+        let (url, token) = (format!("{base}/api/v1/thresholds"), token.to_owned());
+        async move { send(reqwest::Method::PUT, &url, &token, body).await }
+    };
+    let mut json = serde_json::to_value(Thresholds::default()).unwrap();
+    json["events"]["slip_index_on"] = json!(-1.0);
+    let (status, e) = put(json.to_string(), token).await;
+    assert_eq!(
+        (status, e["field"].as_str()),
+        (400, Some("events.slip_index_on")),
+        "{e}"
+    );
+    json["events"]["slip_index_on"] = json!(0.3);
+    json["events"]["turbo"] = json!(1);
+    let (status, e) = put(json.to_string(), token).await;
+    assert_eq!(
+        (status, e["field"].as_str()),
+        (400, Some("events.turbo")),
+        "{e}"
+    );
+    let (status, _) = put("{\"version\": NaN}".into(), token).await;
+    assert_eq!(status, 400);
+    let (status, e) = put(serde_json::to_string(&set).unwrap(), "wrong").await;
+    assert_eq!((status, e["field"].as_str()), (401, Some("authorization")));
+    let (status, _) = put("x".repeat(200_000), token).await;
+    assert_eq!(status, 413);
+    let (status, e) = get(&format!("{base}/api/v1/recordings/..%2F..%2Fetc%2Fpasswd")).await;
+    assert_eq!(status, 400, "{e}");
+    let (status, _) = get(&format!("{base}/api/v1/robots/nobody")).await;
+    assert_eq!(status, 404);
+    let (status, e) = get(&format!("{base}/api/v1/robots/r1/events?kind=skidding")).await;
+    assert_eq!((status, e["field"].as_str()), (400, Some("kind")));
+}
+
+/// Both files read back with the `mcap` crate: valid schemas, and every
+/// event the agents sent (by `seq`).
+fn recording_holds_every_event(dir: &std::path::Path, highest: &BTreeMap<String, u64>) {
+    let (_, recordings) = (
+        0,
+        datcos_server::recorder::list(&dir.join("recordings"), None),
+    );
+    assert_eq!(recordings.len(), 2, "{recordings:?}");
+    let mut seqs: BTreeMap<String, BTreeSet<u64>> = BTreeMap::new();
+    for file in &recordings {
+        let bytes = std::fs::read(dir.join("recordings").join(&file.name)).unwrap();
+        for message in mcap::MessageStream::new(&bytes).unwrap() {
+            let message = message.unwrap();
+            let schema = message.channel.schema.as_ref().unwrap();
+            assert_eq!(schema.encoding, "jsonschema");
+            if schema.name == "datcos.Event" {
+                let event: EventMsg = serde_json::from_slice(&message.data).unwrap();
+                seqs.entry(event.robot).or_default().insert(event.seq);
+            }
+        }
+    }
+    for (robot, top) in highest {
+        assert!(*top > 0, "{robot} had events");
+        let got = seqs.get(robot).cloned().unwrap_or_default();
+        let want: BTreeSet<u64> = (1..=*top).collect();
+        assert!(
+            want.is_subset(&got),
+            "{robot}: recorded {got:?}, sent 1..={top}"
+        );
+    }
+}
