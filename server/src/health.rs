@@ -261,13 +261,9 @@ impl RobotAccumulator {
 
     /// The figures now.
     pub fn health(&self) -> RobotHealth {
-        let window_min = (WINDOW_US as f64 / 60e6).max(1e-9);
-        let span_us = self
-            .window
-            .front()
-            .map_or(0, |(t, _)| (self.now_us - t).max(0));
-        // Early in the match the window is shorter than a minute.
-        let minutes = (span_us as f64 / 60e6).clamp(1.0 / 60.0, window_min);
+        // Counts over the whole window, so the first seconds of a match do
+        // not extrapolate a burst into a rate.
+        let minutes = WINDOW_US as f64 / 60e6;
         let mut per_min: BTreeMap<EventKind, f64> = BTreeMap::new();
         for (_, kind) in &self.window {
             *per_min.entry(*kind).or_default() += 1.0 / minutes;

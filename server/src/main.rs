@@ -56,9 +56,12 @@ fn cancel_on_signals(token: CancellationToken) {
 
 async fn run(cli: Cli) -> Result<()> {
     let settings = settings::resolve(&cli.server)?;
+    // A signal stops the robots first, then the server, so that nothing
+    // arrives at a closing session.
+    let stop = CancellationToken::new();
     let shutdown = CancellationToken::new();
     let finished = CancellationToken::new();
-    cancel_on_signals(shutdown.clone());
+    cancel_on_signals(stop.clone());
     let started = serve::start(&settings, shutdown.clone(), finished.clone()).await?;
     let mut out = std::io::stdout().lock();
     writeln!(
@@ -92,15 +95,17 @@ async fn run(cli: Cli) -> Result<()> {
                 robots,
                 &endpoint,
                 &settings.state_dir,
-                &shutdown,
+                &stop,
             ))
         }
         None => None,
     };
-    finished.cancelled().await;
+    stop.cancelled().await;
     if let Some(mut robots) = robots {
         while robots.join_next().await.is_some() {}
     }
+    shutdown.cancel();
+    finished.cancelled().await;
     Ok(())
 }
 
