@@ -14,7 +14,7 @@ use datcos_agent::replay_robot::ReplayRobot;
 use datcos_agent::runtime::{self, RunSummary};
 use datcos_agent::settings::{self, RunArgs, Settings, Source};
 use datcos_agent::sim_robot::SimRobot;
-use datcos_agent::{eval_cmd, plot};
+use datcos_agent::{eval_cmd, plot, process};
 use datcos_sim::closed_loop::run_scenario;
 use tokio_util::sync::CancellationToken;
 use tracing::info;
@@ -72,29 +72,9 @@ fn unix_now_us() -> i64 {
         .map_or(0, |d| d.as_micros() as i64)
 }
 
-/// Cancels `token` on the first SIGINT or SIGTERM.
-fn cancel_on_signals(token: CancellationToken) {
-    tokio::spawn(async move {
-        let terminate = async {
-            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-                Ok(mut sigterm) => {
-                    sigterm.recv().await;
-                }
-                Err(_) => std::future::pending().await,
-            }
-        };
-        tokio::select! {
-            _ = tokio::signal::ctrl_c() => {}
-            () = terminate => {}
-        }
-        info!("signal received: shutting down");
-        token.cancel();
-    });
-}
-
 async fn run_robot(settings: Settings) -> Result<RunSummary> {
     let shutdown = CancellationToken::new();
-    cancel_on_signals(shutdown.clone());
+    process::cancel_on_signals(shutdown.clone());
     let config = settings.runtime.clone();
     let summary = match settings.source {
         Source::Sim { name, mut scenario } => {
@@ -181,7 +161,7 @@ fn run(cli: &Cli) -> Result<()> {
                 .context("starting the async runtime")?;
             let report = runtime.block_on(async {
                 let stop = CancellationToken::new();
-                cancel_on_signals(stop.clone());
+                process::cancel_on_signals(stop.clone());
                 datcos_agent::load::run(args, stop).await
             })?;
             let text = if args.json {
@@ -197,14 +177,7 @@ fn run(cli: &Cli) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info,zenoh=warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    process::init_logging();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

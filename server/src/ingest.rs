@@ -123,12 +123,7 @@ pub async fn subscribe(
                     kind,
                     payload: sample.payload().to_bytes().into_owned(),
                 };
-                if queue.try_send(message).is_err() {
-                    state
-                        .counters
-                        .ingest_dropped
-                        .fetch_add(1, Ordering::Relaxed);
-                }
+                enqueue(&queue, &state, message);
             })
             .background()
             .await?;
@@ -146,16 +141,22 @@ pub async fn subscribe(
                 robot: robot.to_owned(),
                 online: sample.kind() == SampleKind::Put,
             };
-            if queue.try_send(message).is_err() {
-                state
-                    .counters
-                    .ingest_dropped
-                    .fetch_add(1, Ordering::Relaxed);
-            }
+            enqueue(&queue, &state, message);
         })
         .background()
         .await?;
     Ok(())
+}
+
+/// Queues `message` from a Zenoh callback without waiting; counts it if
+/// there is no room.
+fn enqueue(queue: &mpsc::Sender<Incoming>, state: &AppState, message: Incoming) {
+    if queue.try_send(message).is_err() {
+        state
+            .counters
+            .ingest_dropped
+            .fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 /// The schema name of a key kind, as recorded.

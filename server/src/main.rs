@@ -7,11 +7,11 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use datcos_agent::process;
 use datcos_server::demo::{self, DEFAULT_ROBOTS};
 use datcos_server::serve;
 use datcos_server::settings::{self, ServerArgs};
 use tokio_util::sync::CancellationToken;
-use tracing::info;
 
 /// The coach-side DATCOS server: team traction health, MCAP recording, REST
 /// thresholds and the live stream.
@@ -34,26 +34,6 @@ enum Command {
     },
 }
 
-/// Cancels `token` on the first SIGINT or SIGTERM.
-fn cancel_on_signals(token: CancellationToken) {
-    tokio::spawn(async move {
-        let terminate = async {
-            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-                Ok(mut sigterm) => {
-                    sigterm.recv().await;
-                }
-                Err(_) => std::future::pending().await,
-            }
-        };
-        tokio::select! {
-            _ = tokio::signal::ctrl_c() => {}
-            () = terminate => {}
-        }
-        info!("signal received: shutting down");
-        token.cancel();
-    });
-}
-
 async fn run(cli: Cli) -> Result<()> {
     let settings = settings::resolve(&cli.server)?;
     // A signal stops the robots first, then the server, so that nothing
@@ -61,7 +41,7 @@ async fn run(cli: Cli) -> Result<()> {
     let stop = CancellationToken::new();
     let shutdown = CancellationToken::new();
     let finished = CancellationToken::new();
-    cancel_on_signals(stop.clone());
+    process::cancel_on_signals(stop.clone());
     let started = serve::start(&settings, shutdown.clone(), finished.clone()).await?;
     let mut out = std::io::stdout().lock();
     writeln!(
@@ -111,14 +91,7 @@ async fn run(cli: Cli) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info,zenoh=warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    process::init_logging();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
