@@ -105,6 +105,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         )
         .route("/api/v1/recordings", get(recordings).post(new_recording))
         .route("/api/v1/recordings/{name}", get(download))
+        .route("/api/v1/live", get(live))
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .with_state(state)
 }
@@ -409,6 +410,27 @@ async fn download(
         .into_response())
 }
 
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LiveQuery {
+    types: Option<String>,
+    robots: Option<String>,
+    state_hz: Option<f64>,
+}
+
+async fn live(
+    State(state): State<Arc<AppState>>,
+    query: Result<Query<LiveQuery>, axum::extract::rejection::QueryRejection>,
+    upgrade: axum::extract::WebSocketUpgrade,
+) -> Result<Response, ApiError> {
+    let Query(q) = query.map_err(|e| ApiError::bad_request(e.body_text()).field("query"))?;
+    let filter =
+        crate::live::Filter::from_query(q.types.as_deref(), q.robots.as_deref(), q.state_hz)
+            .map_err(|(error, field)| ApiError::bad_request(error).field(field))?;
+    let hub = Arc::clone(&state.live);
+    Ok(upgrade.on_upgrade(move |socket| crate::live::serve_client(socket, hub, filter)))
+}
+
 async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
     let c = &state.counters;
     let mut out = String::new();
@@ -469,10 +491,20 @@ async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
         "Event seqs recovered from agents' buffers.",
         &[(String::new(), c.events_recovered.load(Ordering::Relaxed))],
     );
+    line(
+        "datcos_live_dropped_total",
+        "Live-stream messages slow clients lost.",
+        &[(String::new(), state.live.dropped())],
+    );
     let _ = writeln!(
         out,
         "# HELP datcos_recording_bytes Size of the current recording.\n# TYPE datcos_recording_bytes gauge\ndatcos_recording_bytes {}",
         status.current_bytes
+    );
+    let _ = writeln!(
+        out,
+        "# HELP datcos_live_clients Live-stream clients connected.\n# TYPE datcos_live_clients gauge\ndatcos_live_clients {}",
+        state.live.clients()
     );
     let online = state.online_robots().len();
     let _ = writeln!(

@@ -204,6 +204,8 @@ pub async fn run(
             }
             Incoming::Presence { robot, online } => {
                 info!(robot, online, "presence");
+                let data = serde_json::json!({ "robot": robot, "online": online }).to_string();
+                state.live.publish("presence", &robot, "", &data);
                 let first = {
                     let mut robots = lock(&state.robots);
                     let entry = robots
@@ -229,6 +231,10 @@ pub async fn run(
                             .events_recovered
                             .fetch_add(1, Ordering::Relaxed);
                         record_event(&state, &event);
+                        if let Ok(text) = serde_json::to_string(&event) {
+                            let key = format!("datcos/@v1/{}/{}/event", event.team, event.robot);
+                            state.live.publish("event", &event.robot, &key, &text);
+                        }
                     }
                 }
             }
@@ -289,6 +295,9 @@ fn on_sample(
     };
     // A repeat is recorded once; what does not decode is not recorded.
     if let Some(t_us) = publish_us.filter(|t| *t >= 0) {
+        if let Ok(text) = std::str::from_utf8(&payload) {
+            state.live.publish(kind, &robot, key, text);
+        }
         state.record(RecordCommand::Message {
             key: key.to_owned(),
             schema: schema_of(kind),

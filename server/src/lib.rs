@@ -6,6 +6,7 @@
 //! - [`serve`]: one run: session, ingest, recorder, HTTP, shutdown.
 //! - [`ingest`]: Zenoh router or client, subscriptions, presence, decoding, seq recovery, thresholds push.
 //! - [`health`]: team traction health and its score.
+//! - [`live`]: the WebSocket live stream with per-client filters and downsampling.
 //! - [`recorder`]: MCAP recording with schemas, flushes, rotation.
 //! - [`thresholds_book`]: team and per-robot thresholds, persisted, with each robot's answer.
 //! - [`state`]: what the tasks share, and the counters.
@@ -23,6 +24,7 @@ pub mod api;
 pub mod demo;
 pub mod health;
 pub mod ingest;
+pub mod live;
 pub mod recorder;
 pub mod serve;
 pub mod settings;

@@ -112,6 +112,7 @@ pub async fn start(
         token: token.clone(),
         session: session.clone(),
         counters: Counters::new(),
+        live: Arc::default(),
     });
     if let Ok(json) = serde_json::to_vec(&crate::state::lock(&state.book).team()) {
         state.record(crate::recorder::RecordCommand::Thresholds(json));

@@ -88,6 +88,8 @@ pub struct AppState {
     pub session: Session,
     /// Counters for `/metrics`.
     pub counters: Counters,
+    /// The live stream's fan-out.
+    pub live: Arc<crate::live::LiveHub>,
 }
 
 /// Locks `mutex`, carrying on with its data if a panicking holder poisoned it:

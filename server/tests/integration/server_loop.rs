@@ -258,3 +258,94 @@ fn recording_holds_every_event(dir: &std::path::Path, highest: &BTreeMap<String,
         );
     }
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_live_stream_filters_downsamples_and_keeps_up() {
+    use futures_util::{SinkExt as _, StreamExt as _};
+    let dir = temp("live");
+    let zenoh_port = free_port();
+    let shutdown = CancellationToken::new();
+    let finished = CancellationToken::new();
+    let started = serve::start(
+        &settings(&dir, zenoh_port),
+        shutdown.clone(),
+        finished.clone(),
+    )
+    .await
+    .unwrap();
+    let robots_stop = CancellationToken::new();
+    let mut robots = demo::spawn_robots(
+        "t",
+        2,
+        &format!("tcp/127.0.0.1:{zenoh_port}"),
+        &dir.join("state"),
+        &robots_stop,
+    );
+    let url = format!(
+        "ws://{}/api/v1/live?types=state,health,presence&robots=r1&state_hz=5",
+        started.http
+    );
+    let (mut ws, _) = tokio_tungstenite::connect_async(url).await.unwrap();
+    let (mut kinds, mut states) = (BTreeMap::<String, usize>::new(), 0);
+    let deadline = Instant::now() + Duration::from_secs(4);
+    while let Ok(Some(Ok(frame))) = tokio::time::timeout_at(deadline.into(), ws.next()).await {
+        let message: Value = serde_json::from_str(frame.to_text().unwrap()).unwrap();
+        assert_eq!(message["robot"], "r1", "{message}");
+        let kind = message["type"].as_str().unwrap().to_owned();
+        if kind == "state" {
+            assert_eq!(message["data"]["v"], 1);
+            states += 1;
+        }
+        *kinds.entry(kind).or_default() += 1;
+    }
+    assert!(
+        kinds
+            .keys()
+            .all(|k| ["state", "health", "presence"].contains(&k.as_str())),
+        "{kinds:?}"
+    );
+    assert!(kinds.contains_key("health"), "{kinds:?}");
+    // 5 Hz asked per wheel, two wheels, some 3 s of robot: far below the 50 Hz sent.
+    assert!((10..=45).contains(&states), "{states} states");
+
+    // A new filter from the client, and a bad one refused with its field.
+    ws.send(tokio_tungstenite::tungstenite::Message::text(
+        "{\"types\":[\"gossip\"]}",
+    ))
+    .await
+    .unwrap();
+    ws.send(tokio_tungstenite::tungstenite::Message::text(
+        "{\"types\":[\"event\"],\"robots\":[\"r2\"]}",
+    ))
+    .await
+    .unwrap();
+    let mut answers = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut event = None;
+    while event.is_none() {
+        let frame = tokio::time::timeout_at(deadline.into(), ws.next())
+            .await
+            .unwrap()
+            .unwrap()
+            .unwrap();
+        let message: Value = serde_json::from_str(frame.to_text().unwrap()).unwrap();
+        match message["type"].as_str() {
+            Some("filter") => answers.push(message),
+            Some("event") => event = Some(message),
+            // Frames already on their way under the old filter.
+            _ => {}
+        }
+    }
+    assert_eq!(answers[0]["ok"], false);
+    assert_eq!(answers[0]["field"], "types");
+    assert_eq!(answers[1]["ok"], true);
+    assert_eq!(event.unwrap()["robot"], "r2");
+
+    let (status, _) = get(&format!("http://{}/api/v1/live?types=gossip", started.http)).await;
+    assert_eq!(status, 400);
+    robots_stop.cancel();
+    while robots.join_next().await.is_some() {}
+    shutdown.cancel();
+    finished.cancelled().await;
+    let _ = std::fs::remove_dir_all(dir);
+}

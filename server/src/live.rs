@@ -1,0 +1,234 @@
+//! The live stream (`/api/v1/live`, WebSocket): every message the robots
+//! send, and presence, as one JSON object `{"type", "robot", "data"}` per
+//! frame. Each client filters by type and robot and asks for a wheel-state
+//! rate (server-side downsampling); it may change its filter at any time by
+//! sending `{"types": [...], "robots": [...], "state_hz": N}`.
+//!
+//! Messages are serialised once and fanned out through a broadcast channel:
+//! a client that falls behind loses its oldest messages (it is told how
+//! many, and they are counted), and never slows the others or the recorder.
+
+use std::collections::{BTreeSet, HashMap};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use axum::extract::ws::{Message, Utf8Bytes, WebSocket};
+use serde::Deserialize;
+use tokio::sync::broadcast;
+
+/// Messages a client may fall behind by before it loses the oldest.
+pub const CLIENT_BACKLOG: usize = 4096;
+/// Wheel-state rate per wheel a client gets unless it asks otherwise, Hz.
+pub const DEFAULT_STATE_HZ: f64 = 25.0;
+
+/// One message of the stream, serialised once.
+#[derive(Debug, Clone)]
+pub struct LiveMessage {
+    /// `state`, `event`, `snapshot`, `health`, `pose`, `presence`, `alert`.
+    pub kind: &'static str,
+    /// The robot it is about.
+    pub robot: String,
+    /// The key it came on (per-wheel downsampling keys on it).
+    pub key: String,
+    /// The frame's JSON text.
+    pub json: Utf8Bytes,
+}
+
+/// The fan-out and its counters.
+#[derive(Debug)]
+pub struct LiveHub {
+    sender: broadcast::Sender<Arc<LiveMessage>>,
+    clients: AtomicU64,
+    dropped: AtomicU64,
+}
+
+impl Default for LiveHub {
+    fn default() -> Self {
+        Self {
+            sender: broadcast::channel(CLIENT_BACKLOG).0,
+            clients: AtomicU64::new(0),
+            dropped: AtomicU64::new(0),
+        }
+    }
+}
+
+impl LiveHub {
+    /// Sends `data` (a JSON document) as a message of `kind` about `robot`
+    /// received on `key`. Nothing waits: with no client it goes nowhere.
+    pub fn publish(&self, kind: &'static str, robot: &str, key: &str, data: &str) {
+        if self.sender.receiver_count() == 0 {
+            return;
+        }
+        let robot_json = serde_json::to_string(robot).unwrap_or_else(|_| "\"\"".into());
+        let json = format!("{{\"type\":\"{kind}\",\"robot\":{robot_json},\"data\":{data}}}");
+        let _ = self.sender.send(Arc::new(LiveMessage {
+            kind,
+            robot: robot.to_owned(),
+            key: key.to_owned(),
+            json: json.into(),
+        }));
+    }
+
+    /// Clients connected now.
+    pub fn clients(&self) -> u64 {
+        self.clients.load(Ordering::Relaxed)
+    }
+
+    /// Messages clients lost by falling behind, all clients.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+/// What a client wants.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Filter {
+    /// Message types; all when absent.
+    pub types: Option<BTreeSet<String>>,
+    /// Robots; all when absent.
+    pub robots: Option<BTreeSet<String>>,
+    /// Wheel states per second per wheel.
+    pub state_hz: Option<f64>,
+}
+
+impl Filter {
+    /// A filter from the query string's comma lists (`types=state,event`).
+    pub fn from_query(
+        types: Option<&str>,
+        robots: Option<&str>,
+        state_hz: Option<f64>,
+    ) -> Result<Self, (String, &'static str)> {
+        let list = |s: Option<&str>| {
+            s.map(|s| {
+                s.split(',')
+                    .filter(|p| !p.is_empty())
+                    .map(str::to_owned)
+                    .collect()
+            })
+        };
+        let filter = Self {
+            types: list(types),
+            robots: list(robots),
+            state_hz,
+        };
+        filter.check()?;
+        Ok(filter)
+    }
+
+    /// Refuses unknown types and rates out of range, naming the field.
+    pub fn check(&self) -> Result<(), (String, &'static str)> {
+        const TYPES: [&str; 7] = [
+            "state", "event", "snapshot", "health", "pose", "presence", "alert",
+        ];
+        if let Some(t) = self
+            .types
+            .iter()
+            .flatten()
+            .find(|t| !TYPES.contains(&t.as_str()))
+        {
+            return Err((format!("unknown message type '{t}'"), "types"));
+        }
+        if let Some(hz) = self.state_hz
+            && !(hz.is_finite() && hz > 0.0 && hz <= 1000.0)
+        {
+            return Err((
+                "state_hz must be above 0 and at most 1000".into(),
+                "state_hz",
+            ));
+        }
+        Ok(())
+    }
+
+    fn wants(&self, message: &LiveMessage) -> bool {
+        self.types.as_ref().is_none_or(|t| t.contains(message.kind))
+            && self
+                .robots
+                .as_ref()
+                .is_none_or(|r| r.contains(&message.robot))
+    }
+}
+
+/// Serves one client until it goes.
+pub async fn serve_client(mut socket: WebSocket, hub: Arc<LiveHub>, mut filter: Filter) {
+    hub.clients.fetch_add(1, Ordering::Relaxed);
+    let mut messages = hub.sender.subscribe();
+    let mut last_state: HashMap<String, Instant> = HashMap::new();
+    loop {
+        tokio::select! {
+            received = messages.recv() => match received {
+                Ok(message) => {
+                    if !filter.wants(&message) {
+                        continue;
+                    }
+                    if message.kind == "state" {
+                        let hz = filter.state_hz.unwrap_or(DEFAULT_STATE_HZ);
+                        let gap = Duration::from_secs_f64(1.0 / hz);
+                        let now = Instant::now();
+                        // A little slack so 50 Hz asked of 50 Hz keeps every one.
+                        match last_state.get(&message.key) {
+                            Some(t) if now.duration_since(*t) < gap.mul_f64(0.8) => continue,
+                            _ => { last_state.insert(message.key.clone(), now); }
+                        }
+                    }
+                    if socket.send(Message::Text(message.json.clone())).await.is_err() {
+                        break;
+                    }
+                }
+                Err(broadcast::error::RecvError::Lagged(lost)) => {
+                    hub.dropped.fetch_add(lost, Ordering::Relaxed);
+                    let notice = format!("{{\"type\":\"dropped\",\"count\":{lost}}}");
+                    if socket.send(Message::Text(notice.into())).await.is_err() {
+                        break;
+                    }
+                }
+                Err(broadcast::error::RecvError::Closed) => break,
+            },
+            incoming = socket.recv() => match incoming {
+                Some(Ok(Message::Text(text))) => {
+                    let update: Result<Filter, _> = serde_json::from_str(text.as_str());
+                    let reply = match update.map_err(|e| (e.to_string(), "filter")).and_then(|f| f.check().map(|()| f)) {
+                        Ok(f) => { filter = f; "{\"type\":\"filter\",\"ok\":true}".to_owned() }
+                        Err((error, field)) => serde_json::json!({"type": "filter", "ok": false, "error": error, "field": field}).to_string(),
+                    };
+                    if socket.send(Message::Text(reply.into())).await.is_err() {
+                        break;
+                    }
+                }
+                Some(Ok(Message::Close(_)) | Err(_)) | None => break,
+                Some(Ok(_)) => {}
+            },
+        }
+    }
+    hub.clients.fetch_sub(1, Ordering::Relaxed);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn filters_are_read_and_checked() {
+        let f = Filter::from_query(Some("state,event"), Some("r1"), Some(10.0)).unwrap_or_default();
+        let message = |kind, robot: &str| LiveMessage {
+            kind,
+            robot: robot.to_owned(),
+            key: String::new(),
+            json: Utf8Bytes::from_static("{}"),
+        };
+        assert!(f.wants(&message("event", "r1")));
+        assert!(!f.wants(&message("health", "r1")));
+        assert!(!f.wants(&message("event", "r2")));
+        assert_eq!(
+            Filter::from_query(Some("gossip"), None, None)
+                .err()
+                .map(|e| e.1),
+            Some("types")
+        );
+        assert_eq!(
+            Filter::from_query(None, None, Some(0.0)).err().map(|e| e.1),
+            Some("state_hz")
+        );
+    }
+}
