@@ -283,28 +283,34 @@ fn audit(state: &AppState, scope: &str, set: &Thresholds) {
     });
 }
 
-/// A robot's thresholds: what `PUT` takes (`thresholds`) and what it shows.
-#[derive(Debug, Serialize, Deserialize)]
+/// What a robot's `PUT` takes: the `GET`'s object, whose read-only
+/// `is_override` and `status` are ignored.
+#[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RobotThresholds {
     thresholds: serde_json::Value,
-    /// Whether the robot has its own set (read only).
-    #[serde(default, skip_deserializing)]
+    #[serde(default, rename = "is_override")]
+    _is_override: Option<serde_json::Value>,
+    #[serde(default, rename = "status")]
+    _status: Option<serde_json::Value>,
+}
+
+/// What `GET` shows: the set typed, so its numbers print as they were set.
+#[derive(Debug, Serialize)]
+struct RobotThresholdsView {
+    thresholds: Thresholds,
     is_override: bool,
-    /// How the robot took the last set (read only).
-    #[serde(default, skip_deserializing)]
     status: Option<RobotResult>,
 }
 
 async fn robot_thresholds(
     State(state): State<Arc<AppState>>,
     Path(robot): Path<String>,
-) -> Result<Json<RobotThresholds>, ApiError> {
+) -> Result<Json<RobotThresholdsView>, ApiError> {
     known_robot(&state, &robot)?;
     let book = lock(&state.book);
-    Ok(Json(RobotThresholds {
-        thresholds: serde_json::to_value(book.effective(&robot))
-            .map_err(|e| ApiError::internal(&e))?,
+    Ok(Json(RobotThresholdsView {
+        thresholds: book.effective(&robot),
         is_override: book.has_override(&robot),
         status: book.result(&robot).cloned(),
     }))

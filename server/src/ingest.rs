@@ -32,6 +32,10 @@ pub const INGEST_QUEUE: usize = 1 << 16;
 pub const PUSH_TIMEOUT: Duration = Duration::from_secs(3);
 /// Link lease the server announces, ms: a silent robot is gone within it.
 pub const LEASE_MS: u64 = 1000;
+/// Tries of a push to a robot that just came online.
+const PUSH_ATTEMPTS: usize = 5;
+/// Between those tries.
+const PUSH_RETRY: Duration = Duration::from_millis(500);
 
 /// How the server joins Zenoh.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -216,7 +220,7 @@ pub async fn run(
                     online && !was
                 };
                 if first && lock(&state.book).pending().contains(&robot) {
-                    tokio::spawn(push_to(Arc::clone(&state), robot));
+                    tokio::spawn(push_when_ready(Arc::clone(&state), robot));
                 }
             }
             Incoming::Recovered(events) => {
@@ -336,6 +340,56 @@ async fn recover(
                 let _ = requeue.send(Incoming::Recovered(events)).await;
             }
             Err(e) => warn!(robot, "event history refused: {e}"),
+        }
+    }
+}
+
+/// Pushes to a robot that just came online: its queryable may follow its
+/// liveliness token by a moment, so a pending answer is tried again a few
+/// times while it stays online.
+async fn push_when_ready(state: Arc<AppState>, robot: String) {
+    for attempt in 0..PUSH_ATTEMPTS {
+        if attempt > 0 {
+            tokio::time::sleep(PUSH_RETRY).await;
+        }
+        let result = push_to(Arc::clone(&state), robot.clone()).await;
+        if !matches!(result, RobotResult::Pending { .. }) || !state.is_online(&robot) {
+            return;
+        }
+    }
+}
+
+/// Answers a booting agent's `datcos/@v1/<team>/server/thresholds/<robot>`
+/// with the set it should run.
+pub async fn serve_boot_thresholds(state: Arc<AppState>, stop: CancellationToken) {
+    let key = format!("datcos/@v1/{}/server/thresholds/*", state.team);
+    let queryable = match state.session.declare_queryable(&key).await {
+        Ok(q) => q,
+        Err(e) => {
+            warn!("no boot thresholds queryable: {e}");
+            return;
+        }
+    };
+    loop {
+        let query = tokio::select! {
+            () = stop.cancelled() => return,
+            query = queryable.recv_async() => match query { Ok(q) => q, Err(_) => return },
+        };
+        let Some(robot) = query
+            .key_expr()
+            .as_str()
+            .rsplit('/')
+            .next()
+            .map(str::to_owned)
+        else {
+            continue;
+        };
+        let set = lock(&state.book).effective(&robot);
+        let Ok(body) = serde_json::to_vec(&set) else {
+            continue;
+        };
+        if let Err(e) = query.reply(query.key_expr().clone(), body).await {
+            warn!(robot, "boot thresholds not sent: {e}");
         }
     }
 }

@@ -122,6 +122,10 @@ pub async fn start(
         .await
         .map_err(|e| ServeError::Zenoh(e.to_string()))?;
     let ingest_stop = CancellationToken::new();
+    tokio::spawn(ingest::serve_boot_thresholds(
+        Arc::clone(&state),
+        ingest_stop.clone(),
+    ));
     let ingest_task = tokio::spawn(ingest::run(
         Arc::clone(&state),
         queue_rx,

@@ -349,3 +349,145 @@ async fn the_live_stream_filters_downsamples_and_keeps_up() {
     finished.cancelled().await;
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// A plain Zenoh peer on the server's router, for sending what a broken
+/// client would.
+async fn peer(zenoh_port: u16) -> zenoh::Session {
+    let mut config = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", "\"peer\"".to_owned()),
+        (
+            "connect/endpoints",
+            format!("[\"tcp/127.0.0.1:{zenoh_port}\"]"),
+        ),
+        ("scouting/multicast/enabled", "false".to_owned()),
+    ] {
+        config.insert_json5(key, &value).unwrap();
+    }
+    zenoh::open(config).await.unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn malformed_payloads_on_every_key_are_counted_and_ignored() {
+    let dir = temp("malformed");
+    let zenoh_port = free_port();
+    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
+    let started = serve::start(
+        &settings(&dir, zenoh_port),
+        shutdown.clone(),
+        finished.clone(),
+    )
+    .await
+    .unwrap();
+    let base = format!("http://{}", started.http);
+    let rogue = peer(zenoh_port).await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    for (key, payload) in [
+        ("datcos/@v1/t/rx/wheel/left/state", "not json"),
+        ("datcos/@v1/t/rx/event", "{\"v\":2}"),
+        ("datcos/@v1/t/rx/snapshot", "{}"),
+        ("datcos/@v1/t/rx/health", "[]"),
+        ("datcos/@v1/t/rx/pose", "{\"v\":1,\"x_m\":\"far\"}"),
+    ] {
+        rogue.put(key, payload).await.unwrap();
+    }
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let metrics = loop {
+        let text = reqwest::get(format!("{base}/metrics"))
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        if text.contains("datcos_decode_errors_total{key=\"state\"} 1")
+            && text.contains("datcos_decode_errors_total{key=\"pose\"} 1")
+            || Instant::now() > deadline
+        {
+            break text;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    for key in ["state", "event", "snapshot", "health", "pose"] {
+        assert!(
+            metrics.contains(&format!("datcos_decode_errors_total{{key=\"{key}\"}} 1")),
+            "{key}: {metrics}"
+        );
+    }
+    assert!(
+        metrics.contains("datcos_recorded_messages_total 0"),
+        "{metrics}"
+    );
+    // The server goes on serving.
+    let (status, team) = get(&format!("{base}/api/v1/team")).await;
+    assert_eq!(status, 200, "{team}");
+    rogue.close().await.unwrap();
+    shutdown.cancel();
+    finished.cancelled().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_robot_offline_gets_its_thresholds_when_it_comes_back() {
+    let dir = temp("offline");
+    let zenoh_port = free_port();
+    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
+    let started = serve::start(
+        &settings(&dir, zenoh_port),
+        shutdown.clone(),
+        finished.clone(),
+    )
+    .await
+    .unwrap();
+    let base = format!("http://{}", started.http);
+    let endpoint = format!("tcp/127.0.0.1:{zenoh_port}");
+    let stop = CancellationToken::new();
+    let mut robots = demo::spawn_robots("t", 1, &endpoint, &dir.join("state"), &stop);
+    until(&base, Duration::from_secs(20), |t| t["online"] == 1).await;
+    stop.cancel();
+    while robots.join_next().await.is_some() {}
+    let gone = Instant::now();
+    until(&base, Duration::from_secs(3), |t| {
+        t["online"] == 0 && t["offline"] == 1
+    })
+    .await;
+    assert!(
+        gone.elapsed() < Duration::from_secs(2),
+        "offline within 2 s: {:?}",
+        gone.elapsed()
+    );
+
+    // A set made while it is away waits for it.
+    let mut set = Thresholds::default();
+    set.events.slip_index_on = 0.4;
+    let body = json!({ "thresholds": set }).to_string();
+    let url = format!("{base}/api/v1/robots/r1/thresholds");
+    let (status, answer) = send(reqwest::Method::PUT, &url, &started.token, body).await;
+    assert_eq!(status, 200, "{answer}");
+    assert_eq!(answer["robots"]["r1"]["result"], "pending", "{answer}");
+    let version = answer["version"].as_u64().unwrap();
+
+    // Back: it is online again and runs the set.
+    let stop = CancellationToken::new();
+    let mut robots = demo::spawn_robots("t", 1, &endpoint, &dir.join("state"), &stop);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let (_, shown) = get(&url).await;
+        if shown["status"]["result"] == "applied" {
+            assert_eq!(shown["status"]["version"], version);
+            assert_eq!(shown["thresholds"]["events"]["slip_index_on"], 0.4);
+            assert_eq!(shown["is_override"], true);
+            break;
+        }
+        assert!(Instant::now() < deadline, "never applied: {shown}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    until(&base, Duration::from_secs(5), |t| {
+        t["robots"][0]["last_health"]["thresholds_version"].as_u64() == Some(version)
+    })
+    .await;
+    stop.cancel();
+    while robots.join_next().await.is_some() {}
+    shutdown.cancel();
+    finished.cancelled().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
