@@ -3,6 +3,7 @@
 //!
 //! Layout:
 //! - [`settings`]: defaults < TOML < environment < flags.
+//! - [`recover`]: a readable file from one a crash cut short.
 //! - [`serve`]: one run: session, ingest, recorder, HTTP, shutdown.
 //! - [`ingest`]: Zenoh router or client, subscriptions, presence, decoding, seq recovery, thresholds push.
 //! - [`health`]: team traction health and its score.
@@ -26,6 +27,7 @@ pub mod health;
 pub mod ingest;
 pub mod live;
 pub mod recorder;
+pub mod recover;
 pub mod serve;
 pub mod settings;
 pub mod state;

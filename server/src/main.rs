@@ -26,6 +26,14 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// A readable recording from one cut short by a crash, and what it kept.
+    Recover {
+        /// The damaged recording.
+        file: std::path::PathBuf,
+        /// Where the recovered file goes [default: FILE-recovered.mcap beside it].
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+    },
     /// The server plus simulated robots playing the match scenario, one command.
     Demo {
         /// Simulated robots, each with its own Zenoh session.
@@ -34,7 +42,46 @@ enum Command {
     },
 }
 
+fn recover(file: &std::path::Path, out: Option<&std::path::Path>) -> Result<()> {
+    let out = out.map_or_else(
+        || datcos_server::recover::default_output(file),
+        ToOwned::to_owned,
+    );
+    let report = datcos_server::recover::recover(file, &out)?;
+    let mut stdout = std::io::stdout().lock();
+    writeln!(
+        stdout,
+        "recovered {} messages into {}",
+        report.messages,
+        out.display()
+    )?;
+    for (topic, n) in &report.messages_by_topic {
+        writeln!(stdout, "  {n:>8}  {topic}")?;
+    }
+    writeln!(
+        stdout,
+        "metadata records {}, attachments {}",
+        report.metadata, report.attachments
+    )?;
+    if let Some(t) = report.last_log_time_ns {
+        let at = std::time::UNIX_EPOCH + std::time::Duration::from_nanos(t);
+        writeln!(
+            stdout,
+            "last message kept: {}",
+            humantime::format_rfc3339_millis(at)
+        )?;
+    }
+    match &report.stopped_by {
+        Some(why) => writeln!(stdout, "reading stopped at the damage: {why}")?,
+        None => writeln!(stdout, "the file was whole")?,
+    }
+    Ok(())
+}
+
 async fn run(cli: Cli) -> Result<()> {
+    if let Some(Command::Recover { file, out }) = &cli.command {
+        return recover(file, out.as_deref());
+    }
     let settings = settings::resolve(&cli.server)?;
     // A signal stops the robots first, then the server, so that nothing
     // arrives at a closing session.
@@ -78,7 +125,7 @@ async fn run(cli: Cli) -> Result<()> {
                 &stop,
             ))
         }
-        None => None,
+        Some(Command::Recover { .. }) | None => None,
     };
     stop.cancelled().await;
     if let Some(mut robots) = robots {

@@ -506,4 +506,58 @@ mod tests {
         assert_eq!(status.lock().unwrap().messages, 10);
         std::fs::remove_dir_all(dir).unwrap();
     }
+
+    #[test]
+    fn a_file_cut_short_keeps_everything_flushed_after_recovery() {
+        let dir = std::env::temp_dir().join(format!("datcos-cut-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut recorder = Recorder::new(
+            RecorderConfig {
+                dir: dir.clone(),
+                team: "t".into(),
+                max_bytes: DEFAULT_MAX_BYTES,
+                max_age: DEFAULT_MAX_AGE,
+            },
+            std::sync::Arc::default(),
+        );
+        let message = |i: u64| RecordCommand::Message {
+            key: "datcos/@v1/t/r1/event".into(),
+            schema: "datcos.Event",
+            payload: format!("{{\"seq\":{i}}}").into_bytes(),
+            log_time_ns: i,
+            publish_time_ns: i,
+        };
+        for i in 0..100 {
+            recorder.take(message(i));
+        }
+        recorder.flush();
+        for i in 100..150 {
+            recorder.take(message(i));
+        }
+        // The crash: the file as it stands, a chunk open and no summary.
+        let path = recorder.file.as_ref().unwrap().path.clone();
+        let cut = dir.join("cut.mcap");
+        std::fs::copy(&path, &cut).unwrap();
+        assert!(
+            mcap::MessageStream::new(&std::fs::read(&cut).unwrap()).is_ok_and(|s| s.count() < 150)
+        );
+        let out = crate::recover::default_output(&cut);
+        let report = crate::recover::recover(&cut, &out).unwrap();
+        assert_eq!(report.messages, 100, "{report:?}");
+        assert_eq!(report.last_log_time_ns, Some(99));
+        assert_eq!(report.attachments, 0);
+        assert_eq!(report.metadata, 1);
+        let bytes = std::fs::read(&out).unwrap();
+        let seqs: Vec<u64> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| {
+                serde_json::from_slice::<serde_json::Value>(&m.unwrap().data).unwrap()["seq"]
+                    .as_u64()
+                    .unwrap()
+            })
+            .collect();
+        assert_eq!(seqs, (0..100).collect::<Vec<_>>());
+        recorder.close();
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }

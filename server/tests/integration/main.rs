@@ -4,4 +4,5 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod process;
 mod server_loop;

@@ -1,0 +1,94 @@
+//! The server as a process: killed with SIGKILL mid-recording, then
+//! `recover`, which keeps all but at most the last second.
+
+use std::collections::BTreeMap;
+use std::process::{Command, Stdio};
+use std::time::{Duration, SystemTime};
+
+use datcos_core::telemetry::EventMsg;
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
+    let dir = std::env::temp_dir().join(format!("datcos-kill-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let records = dir.join("recordings");
+    let mut server = Command::new(env!("CARGO_BIN_EXE_datcos-server"))
+        .args(["demo", "--robots", "2", "--http", "127.0.0.1:0"])
+        .args(["--zenoh-listen", &format!("tcp/127.0.0.1:{}", free_port())])
+        .arg("--record-dir")
+        .arg(&records)
+        .arg("--state-dir")
+        .arg(dir.join("state"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(6));
+    let killed_at_ns = SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    server.kill().unwrap();
+    server.wait().unwrap();
+
+    let file = std::fs::read_dir(&records)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .unwrap();
+    let out = dir.join("recovered.mcap");
+    let report = Command::new(env!("CARGO_BIN_EXE_datcos-server"))
+        .arg("recover")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&report.stdout);
+    assert!(
+        report.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&report.stderr)
+    );
+    assert!(text.contains("reading stopped at the damage"), "{text}");
+
+    let bytes = std::fs::read(&out).unwrap();
+    let mut last_ns = 0;
+    let mut seqs: BTreeMap<String, Vec<u64>> = BTreeMap::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        last_ns = last_ns.max(message.log_time);
+        if message
+            .channel
+            .schema
+            .as_ref()
+            .is_some_and(|s| s.name == "datcos.Event")
+        {
+            let event: EventMsg = serde_json::from_slice(&message.data).unwrap();
+            seqs.entry(event.robot).or_default().push(event.seq);
+        }
+    }
+    let lost_ms = (killed_at_ns - last_ns) / 1_000_000;
+    assert!(
+        lost_ms <= 1500,
+        "the recovered file ends {lost_ms} ms before the kill"
+    );
+    assert!(text.contains("recovered "), "{text}");
+    // What was kept has no hole: each robot's events from 1 on, in order.
+    assert!(!seqs.is_empty(), "the robots had events");
+    for (robot, got) in &mut seqs {
+        // A gap filled from the agent is recorded when it is filled.
+        got.sort_unstable();
+        let want: Vec<u64> = (1..=got.len() as u64).collect();
+        assert_eq!(got, &want, "{robot}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
