@@ -144,8 +144,19 @@ fn known_robot(state: &AppState, robot: &str) -> Result<(), ApiError> {
     }
 }
 
-async fn team(State(state): State<Arc<AppState>>) -> Json<crate::health::TeamHealth> {
-    Json(team_health(&state.team, &lock(&state.robots)))
+/// The team view: its health and the alerts that hold.
+#[derive(Serialize)]
+struct TeamView {
+    #[serde(flatten)]
+    health: crate::health::TeamHealth,
+    alerts: Vec<crate::alerts::Alert>,
+}
+
+async fn team(State(state): State<Arc<AppState>>) -> Json<TeamView> {
+    Json(TeamView {
+        health: team_health(&state.team, &lock(&state.robots)),
+        alerts: lock(&state.alerts).active(),
+    })
 }
 
 #[derive(Serialize)]
@@ -153,6 +164,7 @@ struct RobotView {
     #[serde(flatten)]
     health: RobotHealth,
     last_events: Vec<datcos_core::telemetry::EventMsg>,
+    alerts: Vec<crate::alerts::Alert>,
 }
 
 async fn robot(
@@ -164,9 +176,15 @@ async fn robot(
         ApiError::not_found(format!("no robot '{robot}' has been heard of")).field("robot")
     })?;
     let highest = r.highest_seq();
+    let alerts = lock(&state.alerts)
+        .active()
+        .into_iter()
+        .filter(|a| a.robot == robot)
+        .collect();
     Ok(Json(RobotView {
         health: r.health(),
         last_events: r.events(highest.saturating_sub(20), None, 20),
+        alerts,
     }))
 }
 

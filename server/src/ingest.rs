@@ -292,7 +292,23 @@ fn on_sample(
         }),
         "snapshot" => decoded::<SnapshotMsg>(state, kind, key, &payload).map(|m| m.t0_unix_us),
         "health" => decoded::<HealthMsg>(state, kind, key, &payload).map(|m| {
-            with_robot(state, &robot, |r| r.on_health(&m));
+            let health = with_robot(state, &robot, |r| {
+                r.on_health(&m);
+                r.health()
+            });
+            // Once a second per robot: the limits are judged on its health.
+            for alert in lock(&state.alerts).check(&health, m.t_unix_us) {
+                tracing::warn!(
+                    robot,
+                    kind = alert.kind,
+                    active = alert.active,
+                    value = alert.value,
+                    "alert"
+                );
+                if let Ok(data) = serde_json::to_string(&alert) {
+                    state.live.publish("alert", &robot, "", &data);
+                }
+            }
             m.t_unix_us
         }),
         _ => decoded::<PoseMsg>(state, kind, key, &payload).map(|m| m.t_unix_us),

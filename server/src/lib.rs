@@ -2,6 +2,7 @@
 //! share.
 //!
 //! Layout:
+//! - [`alerts`]: robots crossing the coach's limits, raised and cleared once.
 //! - [`settings`]: defaults < TOML < environment < flags.
 //! - [`recover`]: a readable file from one a crash cut short.
 //! - [`serve`]: one run: session, ingest, recorder, HTTP, shutdown.
@@ -21,6 +22,7 @@
 //! assert!(!is_recording_name("../secret.mcap"));
 //! ```
 
+pub mod alerts;
 pub mod api;
 pub mod demo;
 pub mod health;

@@ -2,6 +2,7 @@
 //! it serves (embedded Zenoh router, recording, API) until SIGINT or
 //! SIGTERM; `demo` adds simulated robots.
 
+use std::fmt::Write as _;
 use std::io::Write as _;
 use std::process::ExitCode;
 
@@ -90,33 +91,29 @@ async fn run(cli: Cli) -> Result<()> {
     let finished = CancellationToken::new();
     process::cancel_on_signals(stop.clone());
     let started = serve::start(&settings, shutdown.clone(), finished.clone()).await?;
-    let mut out = std::io::stdout().lock();
-    writeln!(
-        out,
-        "datcos-server: dashboard and API at http://{}/",
+    // The banner is for whoever started the server; a closed stdout must
+    // not stop it.
+    let mut banner = format!(
+        "datcos-server: dashboard and API at http://{}/\n",
         started.http
-    )?;
+    );
     if started.token_is_new {
-        writeln!(
-            out,
+        let _ = writeln!(
+            banner,
             "write token (saved in {}): {}",
             settings.token_file.display(),
             started.token
-        )?;
+        );
     }
-    drop(out);
     let robots = match cli.command {
         Some(Command::Demo { robots }) => {
             let listen = settings.zenoh.listen.first().cloned().unwrap_or_default();
             let endpoint = demo::loopback_endpoint(&listen);
-            let mut out = std::io::stdout().lock();
-            writeln!(
-                out,
-                "demo: {robots} simulated robots of team {} at {endpoint}",
-                settings.team
-            )?;
-            writeln!(out, "write token: {}", started.token)?;
-            drop(out);
+            let _ = writeln!(
+                banner,
+                "demo: {robots} simulated robots of team {} at {endpoint}\nwrite token: {}",
+                settings.team, started.token
+            );
             Some(demo::spawn_robots(
                 &settings.team,
                 robots,
@@ -127,6 +124,7 @@ async fn run(cli: Cli) -> Result<()> {
         }
         Some(Command::Recover { .. }) | None => None,
     };
+    let _ = std::io::stdout().lock().write_all(banner.as_bytes());
     stop.cancelled().await;
     if let Some(mut robots) = robots {
         while robots.join_next().await.is_some() {}

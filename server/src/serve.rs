@@ -113,6 +113,7 @@ pub async fn start(
         session: session.clone(),
         counters: Counters::new(),
         live: Arc::default(),
+        alerts: Mutex::new(crate::alerts::Alerts::new(settings.limits)),
     });
     if let Ok(json) = serde_json::to_vec(&crate::state::lock(&state.book).team()) {
         state.record(crate::recorder::RecordCommand::Thresholds(json));

@@ -57,6 +57,12 @@ pub struct ServerArgs {
     /// Directory of the server's thresholds book and token [default: datcos-server-state].
     #[arg(long, env = "DATCOS_STATE_DIR", global = true)]
     pub state_dir: Option<PathBuf>,
+    /// Alert when a robot's slip share over the last minute exceeds this, 0 to 1 [default: 0.25].
+    #[arg(long, env = "DATCOS_ALERT_SLIP_SHARE", global = true)]
+    pub alert_slip_share: Option<f64>,
+    /// Alert when a robot's health score falls below this, 0 to 100 [default: 50].
+    #[arg(long, env = "DATCOS_ALERT_HEALTH_SCORE", global = true)]
+    pub alert_health_score: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -69,6 +75,8 @@ struct FileSettings {
     record_dir: Option<PathBuf>,
     token_file: Option<PathBuf>,
     state_dir: Option<PathBuf>,
+    alert_slip_share: Option<f64>,
+    alert_health_score: Option<f64>,
 }
 
 /// The validated settings.
@@ -86,6 +94,8 @@ pub struct Settings {
     pub token_file: PathBuf,
     /// The server's state.
     pub state_dir: PathBuf,
+    /// Alert limits.
+    pub limits: crate::alerts::Limits,
 }
 
 /// A setting is wrong: `setting` names it.
@@ -180,7 +190,25 @@ pub fn resolve(args: &ServerArgs) -> Result<Settings, SettingsError> {
         .clone()
         .or(file.state_dir)
         .unwrap_or_else(|| PathBuf::from(DEFAULT_STATE_DIR));
+    let slip_share = args
+        .alert_slip_share
+        .or(file.alert_slip_share)
+        .unwrap_or(crate::alerts::DEFAULT_SLIP_SHARE);
+    if !(0.0..=1.0).contains(&slip_share) {
+        return Err(invalid("alert-slip-share", "must be within 0 to 1"));
+    }
+    let health_score = args
+        .alert_health_score
+        .or(file.alert_health_score)
+        .unwrap_or(crate::alerts::DEFAULT_HEALTH_SCORE);
+    if !(0.0..=100.0).contains(&health_score) {
+        return Err(invalid("alert-health-score", "must be within 0 to 100"));
+    }
     Ok(Settings {
+        limits: crate::alerts::Limits {
+            slip_share,
+            health_score,
+        },
         http,
         zenoh: ZenohOptions { listen, connect },
         team,

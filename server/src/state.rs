@@ -90,6 +90,8 @@ pub struct AppState {
     pub counters: Counters,
     /// The live stream's fan-out.
     pub live: Arc<crate::live::LiveHub>,
+    /// Robots over the coach's limits.
+    pub alerts: Mutex<crate::alerts::Alerts>,
 }
 
 /// Locks `mutex`, carrying on with its data if a panicking holder poisoned it:

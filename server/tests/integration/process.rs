@@ -15,8 +15,8 @@ fn free_port() -> u16 {
         .port()
 }
 
-#[test]
-fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
     let dir = std::env::temp_dir().join(format!("datcos-kill-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let records = dir.join("recordings");
@@ -27,11 +27,40 @@ fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
         .arg(&records)
         .arg("--state-dir")
         .arg(dir.join("state"))
-        .stdout(Stdio::null())
+        .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_secs(6));
+    // The first line names the API's address.
+    let mut first = String::new();
+    let mut stdout = std::io::BufReader::new(server.stdout.take().unwrap());
+    std::io::BufRead::read_line(&mut stdout, &mut first).unwrap();
+    let base = first
+        .trim()
+        .rsplit(' ')
+        .next()
+        .unwrap()
+        .trim_end_matches('/')
+        .to_owned();
+    // Record until both robots have had events, and a little more.
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    loop {
+        let team: serde_json::Value = match reqwest::get(format!("{base}/api/v1/team")).await {
+            Ok(response) => response.json().await.unwrap_or_default(),
+            Err(_) => serde_json::Value::Null,
+        };
+        let robots = team["robots"].as_array().cloned().unwrap_or_default();
+        if robots.len() == 2
+            && robots
+                .iter()
+                .all(|r| r["events_received"].as_u64() >= Some(2))
+        {
+            break;
+        }
+        assert!(std::time::Instant::now() < deadline, "no events: {team}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    tokio::time::sleep(Duration::from_millis(2500)).await;
     let killed_at_ns = SystemTime::now()
         .duration_since(SystemTime::UNIX_EPOCH)
         .unwrap()

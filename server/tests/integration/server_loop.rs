@@ -36,6 +36,7 @@ fn settings(dir: &std::path::Path, zenoh_port: u16) -> Settings {
         record_dir: dir.join("recordings"),
         token_file: dir.join("state/token"),
         state_dir: dir.join("state"),
+        limits: datcos_server::alerts::Limits::default(),
     }
 }
 
@@ -485,6 +486,47 @@ async fn a_robot_offline_gets_its_thresholds_when_it_comes_back() {
         t["robots"][0]["last_health"]["thresholds_version"].as_u64() == Some(version)
     })
     .await;
+    stop.cancel();
+    while robots.join_next().await.is_some() {}
+    shutdown.cancel();
+    finished.cancelled().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_robot_over_the_coachs_limits_raises_an_alert() {
+    let dir = temp("alerts");
+    let zenoh_port = free_port();
+    let mut settings = settings(&dir, zenoh_port);
+    // A limit no robot in a match stays within.
+    settings.limits.health_score = 100.0;
+    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
+    let started = serve::start(&settings, shutdown.clone(), finished.clone())
+        .await
+        .unwrap();
+    let base = format!("http://{}", started.http);
+    let stop = CancellationToken::new();
+    let mut robots = demo::spawn_robots(
+        "t",
+        1,
+        &format!("tcp/127.0.0.1:{zenoh_port}"),
+        &dir.join("state"),
+        &stop,
+    );
+    let team = until(&base, Duration::from_secs(30), |t| {
+        t["alerts"].as_array().is_some_and(|a| !a.is_empty())
+    })
+    .await;
+    let alert = &team["alerts"][0];
+    assert_eq!(
+        (alert["robot"].as_str(), alert["kind"].as_str()),
+        (Some("r1"), Some("health_score")),
+        "{alert}"
+    );
+    assert_eq!(alert["active"], true);
+    assert!(alert["value"].as_f64().unwrap() < 100.0);
+    let (_, robot) = get(&format!("{base}/api/v1/robots/r1")).await;
+    assert_eq!(robot["alerts"][0]["kind"], "health_score");
     stop.cancel();
     while robots.join_next().await.is_some() {}
     shutdown.cancel();

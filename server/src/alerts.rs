@@ -1,0 +1,151 @@
+//! Server-side alerts: a robot crossing a limit the coach set (its slip
+//! share over the window, its health score) raises an alert once, and clears
+//! it once when it is back within the limit. Changes go to the live stream;
+//! the active ones are in the API.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::health::RobotHealth;
+
+/// Slip share over the window above which a robot is flagged.
+pub const DEFAULT_SLIP_SHARE: f64 = 0.25;
+/// Health score below which a robot is flagged.
+pub const DEFAULT_HEALTH_SCORE: f64 = 50.0;
+
+/// The limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Highest slip share (robot's wheels' mean over the window), 0 to 1.
+    pub slip_share: f64,
+    /// Lowest health score, 0 to 100.
+    pub health_score: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            slip_share: DEFAULT_SLIP_SHARE,
+            health_score: DEFAULT_HEALTH_SCORE,
+        }
+    }
+}
+
+/// One alert, raised or cleared.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Alert {
+    /// The robot.
+    pub robot: String,
+    /// `slip_share` or `health_score`.
+    pub kind: &'static str,
+    /// The robot's value when it changed.
+    pub value: f64,
+    /// The limit crossed.
+    pub limit: f64,
+    /// Whether it holds now (false: this is the clearing).
+    pub active: bool,
+    /// When it was raised, µs since the Unix epoch.
+    pub since_unix_us: i64,
+}
+
+/// The alerts of the team.
+#[derive(Debug, Clone, Default)]
+pub struct Alerts {
+    limits: Limits,
+    active: BTreeMap<(String, &'static str), Alert>,
+}
+
+impl Alerts {
+    /// Alerts against `limits`.
+    pub fn new(limits: Limits) -> Self {
+        Self {
+            limits,
+            active: BTreeMap::new(),
+        }
+    }
+
+    /// Checks `robot` at `now_us`; returns what was raised or cleared.
+    pub fn check(&mut self, robot: &RobotHealth, now_us: i64) -> Vec<Alert> {
+        let n = robot.wheels.len().max(1) as f64;
+        let slip = robot
+            .wheels
+            .values()
+            .map(|w| w.slip_share_window)
+            .sum::<f64>()
+            / n;
+        let checks = [
+            (
+                "slip_share",
+                slip,
+                self.limits.slip_share,
+                slip > self.limits.slip_share,
+            ),
+            (
+                "health_score",
+                robot.health_score,
+                self.limits.health_score,
+                robot.health_score < self.limits.health_score,
+            ),
+        ];
+        let mut changes = Vec::new();
+        for (kind, value, limit, crossed) in checks {
+            let key = (robot.robot.clone(), kind);
+            match (crossed, self.active.contains_key(&key)) {
+                (true, false) => {
+                    let alert = Alert {
+                        robot: robot.robot.clone(),
+                        kind,
+                        value,
+                        limit,
+                        active: true,
+                        since_unix_us: now_us,
+                    };
+                    self.active.insert(key, alert.clone());
+                    changes.push(alert);
+                }
+                (false, true) => {
+                    if let Some(mut alert) = self.active.remove(&key) {
+                        alert.active = false;
+                        alert.value = value;
+                        changes.push(alert);
+                    }
+                }
+                _ => {}
+            }
+        }
+        changes
+    }
+
+    /// The alerts that hold now.
+    pub fn active(&self) -> Vec<Alert> {
+        self.active.values().cloned().collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn robot(score: f64) -> RobotHealth {
+        RobotHealth {
+            robot: "r1".into(),
+            health_score: score,
+            ..RobotHealth::default()
+        }
+    }
+
+    #[test]
+    fn an_alert_is_raised_once_and_cleared_once() {
+        let mut alerts = Alerts::new(Limits::default());
+        assert!(alerts.check(&robot(90.0), 0).is_empty());
+        let raised = alerts.check(&robot(40.0), 1);
+        assert_eq!(raised.len(), 1);
+        assert_eq!((raised[0].kind, raised[0].active), ("health_score", true));
+        assert!(alerts.check(&robot(35.0), 2).is_empty(), "raised once");
+        assert_eq!(alerts.active().len(), 1);
+        let cleared = alerts.check(&robot(80.0), 3);
+        assert_eq!((cleared[0].active, cleared[0].since_unix_us), (false, 1));
+        assert!(alerts.active().is_empty());
+    }
+}
