@@ -33,7 +33,7 @@ impl Default for Limits {
 }
 
 /// One alert, raised or cleared.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Alert {
     /// The robot.
     pub robot: String,

@@ -69,8 +69,8 @@ impl ApiError {
     }
 }
 
-#[derive(Serialize)]
-struct ErrorBody<'a> {
+#[derive(Serialize, schemars::JsonSchema)]
+pub(crate) struct ErrorBody<'a> {
     error: &'a str,
     #[serde(skip_serializing_if = "Option::is_none")]
     field: Option<&'a str>,
@@ -106,6 +106,10 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/api/v1/recordings", get(recordings).post(new_recording))
         .route("/api/v1/recordings/{name}", get(download))
         .route("/api/v1/live", get(live))
+        .route(
+            "/api/v1/openapi.json",
+            get(|| async { Json(crate::openapi::document()) }),
+        )
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .with_state(state)
 }
@@ -145,8 +149,8 @@ fn known_robot(state: &AppState, robot: &str) -> Result<(), ApiError> {
 }
 
 /// The team view: its health and the alerts that hold.
-#[derive(Serialize)]
-struct TeamView {
+#[derive(Serialize, schemars::JsonSchema)]
+pub(crate) struct TeamView {
     #[serde(flatten)]
     health: crate::health::TeamHealth,
     alerts: Vec<crate::alerts::Alert>,
@@ -159,8 +163,8 @@ async fn team(State(state): State<Arc<AppState>>) -> Json<TeamView> {
     })
 }
 
-#[derive(Serialize)]
-struct RobotView {
+#[derive(Serialize, schemars::JsonSchema)]
+pub(crate) struct RobotView {
     #[serde(flatten)]
     health: RobotHealth,
     last_events: Vec<datcos_core::telemetry::EventMsg>,
@@ -235,8 +239,8 @@ async fn team_thresholds(State(state): State<Arc<AppState>>) -> Json<Thresholds>
 }
 
 /// A PUT's answer: the new version and each robot's result.
-#[derive(Debug, Serialize)]
-struct PutAnswer {
+#[derive(Debug, Serialize, schemars::JsonSchema)]
+pub(crate) struct PutAnswer {
     version: u32,
     robots: BTreeMap<String, RobotResult>,
 }
@@ -303,9 +307,10 @@ fn audit(state: &AppState, scope: &str, set: &Thresholds) {
 
 /// What a robot's `PUT` takes: the `GET`'s object, whose read-only
 /// `is_override` and `status` are ignored.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RobotThresholds {
+pub(crate) struct RobotThresholds {
+    #[schemars(with = "Thresholds")]
     thresholds: serde_json::Value,
     #[serde(default, rename = "is_override")]
     _is_override: Option<serde_json::Value>,
@@ -314,8 +319,8 @@ struct RobotThresholds {
 }
 
 /// What `GET` shows: the set typed, so its numbers print as they were set.
-#[derive(Debug, Serialize)]
-struct RobotThresholdsView {
+#[derive(Debug, Serialize, schemars::JsonSchema)]
+pub(crate) struct RobotThresholdsView {
     thresholds: Thresholds,
     is_override: bool,
     status: Option<RobotResult>,
@@ -362,9 +367,9 @@ async fn recordings(State(state): State<Arc<AppState>>) -> Json<Vec<recorder::Re
     Json(recorder::list(&state.record_dir, current.as_deref()))
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct NewRecording {
+pub(crate) struct NewRecording {
     label: Option<String>,
 }
 

@@ -32,7 +32,7 @@ pub const WINDOW_US: i64 = 60_000_000;
 pub const KEPT_EVENTS: usize = 5000;
 
 /// One wheel's figures.
-#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct WheelHealth {
     /// Share of samples in `slipping`, over the match.
     pub slip_share: f64,
@@ -67,7 +67,7 @@ struct WheelAccumulator {
 }
 
 /// A gap in a robot's event `seq`s.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub struct SeqGap {
     /// First missing `seq`.
     pub from: u64,
@@ -76,7 +76,7 @@ pub struct SeqGap {
 }
 
 /// One robot's figures, as the API shows them.
-#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct RobotHealth {
     /// Its name.
     pub robot: String,
@@ -348,7 +348,7 @@ fn ratio(part: u64, whole: u64) -> f64 {
 }
 
 /// The team: robots ranked by score, wheels ranked by their window slip.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct TeamHealth {
     /// Team name.
     pub team: String,

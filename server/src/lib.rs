@@ -13,6 +13,7 @@
 //! - [`thresholds_book`]: team and per-robot thresholds, persisted, with each robot's answer.
 //! - [`state`]: what the tasks share, and the counters.
 //! - [`api`]: the REST API and `/metrics`.
+//! - [`openapi`]: the `OpenAPI` 3.1 document, generated from the handlers' types.
 //! - [`demo`]: simulated robots beside the server.
 //!
 //! ```
@@ -28,6 +29,7 @@ pub mod demo;
 pub mod health;
 pub mod ingest;
 pub mod live;
+pub mod openapi;
 pub mod recorder;
 pub mod recover;
 pub mod serve;

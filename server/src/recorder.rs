@@ -371,7 +371,7 @@ pub fn unix_ns() -> u64 {
 }
 
 /// One recording file, as the API lists it.
-#[derive(Debug, Clone, Serialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Serialize, PartialEq, Eq, schemars::JsonSchema)]
 pub struct RecordingInfo {
     /// File name.
     pub name: String,

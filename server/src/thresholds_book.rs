@@ -11,7 +11,7 @@ use datcos_core::thresholds::Thresholds;
 use serde::{Deserialize, Serialize};
 
 /// How a robot took the set meant for it.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "result", rename_all = "snake_case")]
 pub enum RobotResult {
     /// It runs this version.

@@ -421,6 +421,34 @@ async fn malformed_payloads_on_every_key_are_counted_and_ignored() {
     // The server goes on serving.
     let (status, team) = get(&format!("{base}/api/v1/team")).await;
     assert_eq!(status, 200, "{team}");
+
+    // The OpenAPI document lists every route the server has, and no other.
+    let (status, doc) = get(&format!("{base}/api/v1/openapi.json")).await;
+    assert_eq!((status, doc["openapi"].as_str()), (200, Some("3.1.0")));
+    let listed = datcos_server::openapi::operation_list();
+    assert_eq!(
+        doc["paths"].as_object().unwrap().len(),
+        listed.iter().map(|o| o.1).collect::<BTreeSet<_>>().len()
+    );
+    let client = reqwest::Client::new();
+    for (method, path) in listed {
+        if path == "/api/v1/live" {
+            continue;
+        }
+        let url = format!(
+            "{base}{}",
+            path.replace("{robot}", "rx").replace("{name}", "none.mcap")
+        );
+        let method = reqwest::Method::from_bytes(method.to_uppercase().as_bytes()).unwrap();
+        let response = client.request(method.clone(), &url).send().await.unwrap();
+        let status = response.status().as_u16();
+        let body = response.text().await.unwrap();
+        // A route that is not there answers 404 or 405 with no JSON error.
+        assert!(
+            status != 405 && (status != 404 || body.contains("\"error\"")),
+            "{method} {path}: {status} {body}"
+        );
+    }
     rogue.close().await.unwrap();
     shutdown.cancel();
     finished.cancelled().await;
