@@ -255,7 +255,7 @@ async fn put_team_thresholds(
     let set = lock(&state.book)
         .set_team(set)
         .map_err(|e| ApiError::internal(&e))?;
-    audit(&state, "team", &set);
+    audit(&state, "team", &set).await?;
     let robots: Vec<String> = {
         let book = lock(&state.book);
         lock(&state.robots)
@@ -288,21 +288,44 @@ async fn push_all(state: &Arc<AppState>, robots: Vec<String>) -> BTreeMap<String
     results
 }
 
-fn audit(state: &AppState, scope: &str, set: &Thresholds) {
+/// One line of the audit log, typed so the numbers print as they were set.
+#[derive(Serialize)]
+struct AuditEntry<'a> {
+    v: u8,
+    t_unix_us: u64,
+    scope: &'a str,
+    thresholds: &'a Thresholds,
+}
+
+/// Writes a thresholds change to the audit log and into the recording. A
+/// change that cannot be logged is refused: it must not go unrecorded.
+async fn audit(state: &AppState, scope: &str, set: &Thresholds) -> Result<(), ApiError> {
     tracing::info!(scope, version = set.version, "thresholds changed");
-    let entry = serde_json::json!({
-        "v": 1,
-        "t_unix_us": recorder::unix_ns() / 1000,
-        "scope": scope,
-        "thresholds": set,
-    });
+    let entry = serde_json::to_string(&AuditEntry {
+        v: 1,
+        t_unix_us: recorder::unix_ns() / 1000,
+        scope,
+        thresholds: set,
+    })
+    .map_err(|e| ApiError::internal(&e))?;
+    let line = format!("{entry}\n");
+    let mut file = tokio::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&state.audit_log)
+        .await
+        .map_err(|e| ApiError::internal(&e))?;
+    tokio::io::AsyncWriteExt::write_all(&mut file, line.as_bytes())
+        .await
+        .map_err(|e| ApiError::internal(&e))?;
     state.record(RecordCommand::Message {
         key: format!("datcos/@v1/{}/server/audit", state.team),
         schema: "datcos.Audit",
-        payload: entry.to_string().into_bytes(),
+        payload: entry.into_bytes(),
         log_time_ns: recorder::unix_ns(),
         publish_time_ns: recorder::unix_ns(),
     });
+    Ok(())
 }
 
 /// What a robot's `PUT` takes: the `GET`'s object, whose read-only
@@ -354,7 +377,7 @@ async fn put_robot_thresholds(
     let set = lock(&state.book)
         .set_robot(&robot, set)
         .map_err(|e| ApiError::internal(&e))?;
-    audit(&state, &robot, &set);
+    audit(&state, &robot, &set).await?;
     let results = push_all(&state, vec![robot]).await;
     Ok(Json(PutAnswer {
         version: set.version,
@@ -475,15 +498,25 @@ async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
             .map(|(k, v)| (format!("{{key=\"{k}\"}}"), f(v)))
             .collect::<Vec<_>>()
     };
+    let by_robot: Vec<(crate::state::RobotKey, crate::state::Traffic)> = lock(&c.by_robot)
+        .iter()
+        .map(|(k, v)| (k.clone(), *v))
+        .collect();
+    let labelled = |pick: fn(&crate::state::Traffic) -> u64| {
+        by_robot
+            .iter()
+            .map(|((robot, key), v)| (format!("{{robot=\"{robot}\",key=\"{key}\"}}"), pick(v)))
+            .collect::<Vec<_>>()
+    };
     line(
         "datcos_messages_received_total",
-        "Messages received by key.",
-        &per_key(|k| k.messages.load(Ordering::Relaxed)),
+        "Messages received by robot and key.",
+        &labelled(|v| v.0),
     );
     line(
         "datcos_bytes_received_total",
-        "Payload bytes received by key.",
-        &per_key(|k| k.bytes.load(Ordering::Relaxed)),
+        "Payload bytes received by robot and key.",
+        &labelled(|v| v.1),
     );
     line(
         "datcos_decode_errors_total",

@@ -265,10 +265,10 @@ fn on_sample(
     kind: &'static str,
     payload: Vec<u8>,
 ) {
-    state.counters.received(kind, payload.len());
     let Some(robot) = robot_of(key).map(str::to_owned) else {
         return;
     };
+    state.counters.received(&robot, kind, payload.len());
     let publish_us = match kind {
         "state" => decoded::<WheelStateMsg>(state, kind, key, &payload).map(|m| {
             with_robot(state, &robot, |r| r.on_state(&m));

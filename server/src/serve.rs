@@ -109,6 +109,7 @@ pub async fn start(
         recorder: record_tx,
         recorder_status,
         record_dir: settings.record_dir.clone(),
+        audit_log: settings.state_dir.join("audit.jsonl"),
         token: token.clone(),
         session: session.clone(),
         counters: Counters::new(),

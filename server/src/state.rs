@@ -35,7 +35,15 @@ pub struct Counters {
     pub record_dropped: AtomicU64,
     /// Event `seq`s recovered from an agent's buffer.
     pub events_recovered: AtomicU64,
+    /// Messages and bytes received, by robot and key kind.
+    pub by_robot: Mutex<BTreeMap<RobotKey, Traffic>>,
 }
+
+/// A robot and a key kind.
+pub type RobotKey = (String, &'static str);
+
+/// Messages and bytes.
+pub type Traffic = (u64, u64);
 
 /// The key kinds the server subscribes to.
 pub const KEY_KINDS: [&str; 5] = ["state", "event", "snapshot", "health", "pose"];
@@ -52,12 +60,16 @@ impl Counters {
         }
     }
 
-    /// Counts one message of `kind`.
-    pub fn received(&self, kind: &str, bytes: usize) {
+    /// Counts one message of `kind` from `robot`.
+    pub fn received(&self, robot: &str, kind: &'static str, bytes: usize) {
         if let Some(c) = self.keys.get(kind) {
             c.messages.fetch_add(1, Ordering::Relaxed);
             c.bytes.fetch_add(bytes as u64, Ordering::Relaxed);
         }
+        let mut by_robot = lock(&self.by_robot);
+        let entry = by_robot.entry((robot.to_owned(), kind)).or_default();
+        entry.0 += 1;
+        entry.1 += bytes as u64;
     }
 
     /// Counts one message of `kind` that did not decode.
@@ -82,6 +94,8 @@ pub struct AppState {
     pub recorder_status: Arc<Mutex<RecorderStatus>>,
     /// Where the recordings are.
     pub record_dir: PathBuf,
+    /// The audit log of thresholds changes (JSON lines).
+    pub audit_log: PathBuf,
     /// The bearer token writes need.
     pub token: String,
     /// The server's Zenoh session.

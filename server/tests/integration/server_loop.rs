@@ -112,6 +112,21 @@ async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_i
     }
 
     thresholds_reach_the_agents(&base, &started.token).await;
+    let audit = std::fs::read_to_string(dir.join("state/audit.jsonl")).unwrap();
+    let entry: Value = serde_json::from_str(audit.lines().next().unwrap()).unwrap();
+    assert_eq!(entry["scope"], "team");
+    assert_eq!(entry["thresholds"]["events"]["slip_index_on"], 0.35);
+    let metrics = reqwest::get(format!("{base}/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(
+        metrics.contains("datcos_messages_received_total{robot=\"r1\",key=\"state\"}"),
+        "{metrics}"
+    );
+    assert!(metrics.contains("datcos_robots_online 2"), "{metrics}");
     bad_input_is_refused(&base, &started.token).await;
 
     // A new match: a labelled file.
