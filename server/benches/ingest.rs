@@ -1,0 +1,283 @@
+//! The server's ingest ceiling beside the raw `mcap` writer, and the delay
+//! from an event's publication to a WebSocket client, in one run.
+//!
+//! 1. Raw: the `mcap` crate writes N wheel-state messages (zstd chunks) to a
+//!    file as fast as it can.
+//! 2. Server: publishers on their own Zenoh sessions offer wheel states at
+//!    rising rates for a few seconds each; the figure is the highest rate
+//!    the server received and recorded with nothing dropped.
+//! 3. Latency: with five simulated robots playing, events stamped at
+//!    publication are timed to their arrival on `/api/v1/live`.
+//!
+//! `cargo bench -p datcos-server --bench ingest`
+
+#![allow(clippy::unwrap_used, clippy::print_stdout)]
+
+use std::collections::BTreeMap;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use datcos_core::observer::WheelState;
+use datcos_core::telemetry::{SchemaVersion, WheelStateMsg};
+use datcos_server::ingest::ZenohOptions;
+use datcos_server::settings::Settings;
+use datcos_server::{demo, serve};
+use futures_util::StreamExt as _;
+use tokio_util::sync::CancellationToken;
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn now_us() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_micros() as i64
+}
+
+fn state_payload(robot: &str, seq: u64) -> Vec<u8> {
+    serde_json::to_vec(&WheelStateMsg {
+        v: SchemaVersion,
+        team: "bench".into(),
+        robot: robot.into(),
+        wheel: "left".into(),
+        seq,
+        t_unix_us: now_us(),
+        current_a: 3.21,
+        speed_mps: 1.234,
+        ref_mps: 1.5,
+        state: WheelState::Adherence,
+        tcs_index: 0.05,
+        slip_ratio: None,
+        mu_est: Some(0.61),
+        optimal_slip: None,
+        contact_force_n: Some(45.6),
+        accel_limit_mps2: None,
+    })
+    .unwrap()
+}
+
+fn raw_writer_rate(n: u64) -> f64 {
+    let path = std::env::temp_dir().join(format!("datcos-raw-{}.mcap", std::process::id()));
+    let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    let payload = state_payload("r1", 1);
+    let start = Instant::now();
+    let mut writer = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
+        .create(file)
+        .unwrap();
+    let schema = writer
+        .add_schema("datcos.WheelState", "jsonschema", b"{}")
+        .unwrap();
+    let channel = writer
+        .add_channel(
+            schema,
+            "datcos/@v1/bench/r1/wheel/left/state",
+            "json",
+            &BTreeMap::new(),
+        )
+        .unwrap();
+    for i in 0..n {
+        writer
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: i as u32,
+                    log_time: i,
+                    publish_time: i,
+                },
+                &payload,
+            )
+            .unwrap();
+    }
+    writer.finish().unwrap();
+    let rate = n as f64 / start.elapsed().as_secs_f64();
+    let _ = std::fs::remove_file(path);
+    rate
+}
+
+async fn start_server(
+    dir: &std::path::Path,
+    zenoh_port: u16,
+) -> (serve::Started, CancellationToken, CancellationToken) {
+    let settings = Settings {
+        http: "127.0.0.1:0".parse().unwrap(),
+        zenoh: ZenohOptions {
+            listen: vec![format!("tcp/127.0.0.1:{zenoh_port}")],
+            connect: Vec::new(),
+        },
+        team: "bench".into(),
+        record_dir: dir.join("recordings"),
+        token_file: dir.join("state/token"),
+        state_dir: dir.join("state"),
+        limits: datcos_server::alerts::Limits::default(),
+    };
+    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
+    let started = serve::start(&settings, shutdown.clone(), finished.clone())
+        .await
+        .unwrap();
+    (started, shutdown, finished)
+}
+
+async fn publisher(zenoh_port: u16) -> zenoh::Session {
+    let mut config = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", "\"peer\"".to_owned()),
+        (
+            "connect/endpoints",
+            format!("[\"tcp/127.0.0.1:{zenoh_port}\"]"),
+        ),
+        ("scouting/multicast/enabled", "false".to_owned()),
+    ] {
+        config.insert_json5(key, &value).unwrap();
+    }
+    zenoh::open(config).await.unwrap()
+}
+
+/// Offers `rate` states per second for `seconds` from `sessions`; returns
+/// (sent, received, recorded, dropped) over the step.
+async fn step(
+    state: &datcos_server::state::AppState,
+    sessions: &[zenoh::Session],
+    rate: u64,
+    seconds: f64,
+) -> (u64, u64, u64, u64) {
+    let received0 = state.counters.keys["state"]
+        .messages
+        .load(Ordering::Relaxed);
+    let recorded0 = datcos_server::state::lock(&state.recorder_status).messages;
+    let dropped0 = state.counters.ingest_dropped.load(Ordering::Relaxed)
+        + state.counters.record_dropped.load(Ordering::Relaxed);
+    let per_session = rate / sessions.len() as u64;
+    let mut tasks = Vec::new();
+    for (i, session) in sessions.iter().enumerate() {
+        let session = session.clone();
+        tasks.push(tokio::spawn(async move {
+            let robot = format!("b{i}");
+            let publisher = session
+                .declare_publisher(format!("datcos/@v1/bench/{robot}/wheel/left/state"))
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .await
+                .unwrap();
+            let start = Instant::now();
+            let mut sent = 0_u64;
+            while start.elapsed().as_secs_f64() < seconds {
+                // In bursts of a millisecond's worth, paced to the rate.
+                let due = (start.elapsed().as_secs_f64() * per_session as f64) as u64;
+                while sent < due {
+                    sent += 1;
+                    publisher.put(state_payload(&robot, sent)).await.unwrap();
+                }
+                tokio::time::sleep(Duration::from_millis(1)).await;
+            }
+            sent
+        }));
+    }
+    let mut sent = 0;
+    for t in tasks {
+        sent += t.await.unwrap();
+    }
+    // Let the queues drain.
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let received = state.counters.keys["state"]
+        .messages
+        .load(Ordering::Relaxed)
+        - received0;
+    let recorded = datcos_server::state::lock(&state.recorder_status).messages - recorded0;
+    let dropped = state.counters.ingest_dropped.load(Ordering::Relaxed)
+        + state.counters.record_dropped.load(Ordering::Relaxed)
+        - dropped0;
+    (sent, received, recorded, dropped)
+}
+
+async fn event_latency(dir: &std::path::Path) -> Vec<f64> {
+    let zenoh_port = free_port();
+    let (started, shutdown, finished) = start_server(dir, zenoh_port).await;
+    let stop = CancellationToken::new();
+    let mut robots = demo::spawn_robots(
+        "bench",
+        5,
+        &format!("tcp/127.0.0.1:{zenoh_port}"),
+        &dir.join("state"),
+        &stop,
+    );
+    let url = format!("ws://{}/api/v1/live?types=event", started.http);
+    let (mut ws, _) = tokio_tungstenite::connect_async(url).await.unwrap();
+    let mut delays_ms = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while delays_ms.len() < 200 && Instant::now() < deadline {
+        let Ok(Some(Ok(frame))) = tokio::time::timeout(Duration::from_secs(5), ws.next()).await
+        else {
+            break;
+        };
+        let arrived = now_us();
+        let message: serde_json::Value = serde_json::from_str(frame.to_text().unwrap()).unwrap();
+        if let Some(t) = message["data"]["t_unix_us"].as_i64() {
+            delays_ms.push((arrived - t) as f64 / 1000.0);
+        }
+    }
+    stop.cancel();
+    while robots.join_next().await.is_some() {}
+    shutdown.cancel();
+    finished.cancelled().await;
+    delays_ms
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    sorted
+        .get(((sorted.len() as f64 - 1.0) * q).round() as usize)
+        .copied()
+        .unwrap_or(f64::NAN)
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() {
+    let dir = std::env::temp_dir().join(format!("datcos-ingest-bench-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let raw = raw_writer_rate(400_000);
+    println!("raw mcap writer: {raw:.0} messages/s (zstd, one channel)");
+
+    let zenoh_port = free_port();
+    let (started, shutdown, finished) = start_server(&dir.join("ingest"), zenoh_port).await;
+    let mut sessions = Vec::new();
+    for _ in 0..4 {
+        sessions.push(publisher(zenoh_port).await);
+    }
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    println!("| offered msg/s | sent | received | recorded | dropped |");
+    println!("|---|---|---|---|---|");
+    let mut ceiling = 0;
+    for rate in [10_000, 20_000, 50_000, 100_000, 200_000] {
+        let (sent, received, recorded, dropped) = step(&started.state, &sessions, rate, 3.0).await;
+        println!("| {rate} | {sent} | {received} | {recorded} | {dropped} |");
+        let achieved = sent as f64 / 3.0;
+        if dropped == 0 && received == sent && recorded >= received {
+            ceiling = ceiling.max(achieved as u64);
+        }
+    }
+    println!(
+        "zero-loss ceiling: {ceiling} messages/s; raw writer / ceiling = {:.1}x",
+        raw / ceiling.max(1) as f64
+    );
+    for s in sessions {
+        s.close().await.unwrap();
+    }
+    shutdown.cancel();
+    finished.cancelled().await;
+
+    let mut delays = event_latency(&dir.join("latency")).await;
+    delays.sort_by(f64::total_cmp);
+    println!(
+        "event to WebSocket under the 5-robot demo: {} events, median {:.2} ms, p99 {:.2} ms",
+        delays.len(),
+        percentile(&delays, 0.5),
+        percentile(&delays, 0.99)
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
