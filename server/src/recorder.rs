@@ -508,6 +508,39 @@ mod tests {
     }
 
     #[test]
+    fn files_rotate_by_size() {
+        let dir = std::env::temp_dir().join(format!("datcos-rotate-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut recorder = Recorder::new(
+            RecorderConfig {
+                dir: dir.clone(),
+                team: "t".into(),
+                max_bytes: 1,
+                max_age: DEFAULT_MAX_AGE,
+            },
+            std::sync::Arc::default(),
+        );
+        for round in 0..3_u64 {
+            recorder.take(RecordCommand::Message {
+                key: "datcos/@v1/t/r1/event".into(),
+                schema: "datcos.Event",
+                payload: format!("{{\"seq\":{round}}}").into_bytes(),
+                log_time_ns: round,
+                publish_time_ns: round,
+            });
+            // Past the size at each flush: the file is finished.
+            recorder.flush();
+            assert!(recorder.file.is_none());
+            // Names carry the second: keep them apart.
+            std::thread::sleep(std::time::Duration::from_millis(1100));
+        }
+        let files = list(&dir, None);
+        assert_eq!(files.len(), 3, "{files:?}");
+        assert!(files.iter().all(|f| f.messages == Some(1)));
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
     fn a_file_cut_short_keeps_everything_flushed_after_recovery() {
         let dir = std::env::temp_dir().join(format!("datcos-cut-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);

@@ -576,3 +576,76 @@ async fn a_robot_over_the_coachs_limits_raises_an_alert() {
     finished.cancelled().await;
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
+    let dir = temp("gap");
+    let zenoh_port = free_port();
+    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
+    let started = serve::start(
+        &settings(&dir, zenoh_port),
+        shutdown.clone(),
+        finished.clone(),
+    )
+    .await
+    .unwrap();
+    let base = format!("http://{}", started.http);
+    // A robot whose event 2 got lost on the way, and that keeps it.
+    let robot = peer(zenoh_port).await;
+    let event = |seq: u64| {
+        json!({"v": 1, "team": "t", "robot": "rz", "wheel": "left", "seq": seq, "t_unix_us": 1_000 * seq,
+               "kind": "slip", "phase": "start", "level": "local", "action": "reduce_reference",
+               "severity": 0.5, "boot_unix_us": 7})
+    };
+    let history = robot
+        .declare_queryable("datcos/@v1/t/rz/event/history")
+        .await
+        .unwrap();
+    let kept = json!([event(2), event(3)]).to_string();
+    let asked = tokio::spawn(async move {
+        let query = history.recv_async().await.unwrap();
+        let parameters = query.parameters().to_string();
+        query.reply(query.key_expr().clone(), kept).await.unwrap();
+        parameters
+    });
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    for seq in [1, 3] {
+        robot
+            .put("datcos/@v1/t/rz/event", event(seq).to_string())
+            .await
+            .unwrap();
+    }
+    assert_eq!(
+        tokio::time::timeout(Duration::from_secs(5), asked)
+            .await
+            .unwrap()
+            .unwrap(),
+        "since_seq=1"
+    );
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let (_, view) = loop {
+        let view = get(&format!("{base}/api/v1/robots/rz")).await;
+        if view.1["events_received"] == 3 || Instant::now() > deadline {
+            break view;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    assert_eq!(view["events_received"], 3, "{view}");
+    assert_eq!(view["missing_seqs"], 0);
+    // Event 3 came twice (live and from the buffer): counted once.
+    assert_eq!(view["events_repeated"], 1);
+    let metrics = reqwest::get(format!("{base}/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(
+        metrics.contains("datcos_events_recovered_total 1"),
+        "{metrics}"
+    );
+    robot.close().await.unwrap();
+    shutdown.cancel();
+    finished.cancelled().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
