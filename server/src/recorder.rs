@@ -532,7 +532,7 @@ mod tests {
             recorder.flush();
             assert!(recorder.file.is_none());
             // Names carry the second: keep them apart.
-            std::thread::sleep(std::time::Duration::from_millis(1100));
+            std::thread::sleep(Duration::from_millis(1100));
         }
         let files = list(&dir, None);
         assert_eq!(files.len(), 3, "{files:?}");
