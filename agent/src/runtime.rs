@@ -43,8 +43,9 @@ use crate::zenoh_io::{RobotKeys, RobotPublisher, SessionOptions, ZenohError, pee
 
 /// Ticks the loop may get ahead of the pump: a second at 1 kHz.
 const TICK_CHANNEL: usize = 1000;
-/// How often the pump drains the loop.
-const PUMP_PERIOD: Duration = Duration::from_millis(5);
+/// How often the pump drains the loop: an event waits at most this long
+/// before it goes out.
+const PUMP_PERIOD: Duration = Duration::from_millis(1);
 /// Snapshots waiting for the network; more are dropped.
 const SNAPSHOT_QUEUE: usize = 8;
 /// Longest wait for the nodes' answer to a thresholds set.

@@ -212,6 +212,8 @@ impl RobotPublisher {
             .encoding(Encoding::APPLICATION_JSON)
             .congestion_control(CongestionControl::Block)
             .priority(Priority::DataHigh)
+            // Sent at once rather than batched: events are few and urgent.
+            .express(true)
             .await
             .map_err(ZenohError::from_any)?;
         let snapshot = session

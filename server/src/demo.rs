@@ -60,12 +60,14 @@ pub fn spawn_robots(
         // Each robot plays its own seeds: robot i starts at 1000 i.
         let seed = 1000 * i as u64;
         set.spawn(async move {
-            let epoch = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_micros() as i64);
-            if let Err(e) =
-                runtime::run(config, |t| SimRobot::new(&scenario, t, seed, epoch), stop).await
-            {
+            // The robot's clock starts with its loop, after the boot.
+            let build = |t: &_| {
+                let epoch = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_micros() as i64);
+                SimRobot::new(&scenario, t, seed, epoch)
+            };
+            if let Err(e) = runtime::run(config, build, stop).await {
                 warn!("simulated robot r{i}: {e}");
             }
         });
