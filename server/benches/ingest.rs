@@ -253,7 +253,7 @@ async fn main() {
     println!("| offered msg/s | sent | received | recorded | dropped |");
     println!("|---|---|---|---|---|");
     let mut ceiling = 0;
-    for rate in [10_000, 20_000, 50_000, 100_000, 200_000] {
+    for rate in [10_000, 50_000, 100_000, 200_000, 400_000, 800_000] {
         let (sent, received, recorded, dropped) = step(&started.state, &sessions, rate, 3.0).await;
         println!("| {rate} | {sent} | {received} | {recorded} | {dropped} |");
         let achieved = sent as f64 / 3.0;
