@@ -446,6 +446,25 @@ fn read_all(file: &File) -> Option<Vec<u8>> {
 mod tests {
     use super::*;
 
+    /// A recorder into a fresh `dir`, rotating past `max_bytes`.
+    fn recorder_in(
+        dir: &Path,
+        max_bytes: u64,
+    ) -> (Recorder, std::sync::Arc<std::sync::Mutex<RecorderStatus>>) {
+        let _ = std::fs::remove_dir_all(dir);
+        let status = std::sync::Arc::default();
+        let config = RecorderConfig {
+            dir: dir.to_owned(),
+            team: "t".into(),
+            max_bytes,
+            max_age: DEFAULT_MAX_AGE,
+        };
+        (
+            Recorder::new(config, std::sync::Arc::clone(&status)),
+            status,
+        )
+    }
+
     #[test]
     fn names_that_could_leave_the_directory_are_refused() {
         assert!(is_recording_name("datcos-t-20261213T120000Z.mcap"));
@@ -461,17 +480,7 @@ mod tests {
     #[test]
     fn a_recording_reads_back_with_its_schemas_metadata_and_attachment() {
         let dir = std::env::temp_dir().join(format!("datcos-rec-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let status = std::sync::Arc::default();
-        let mut recorder = Recorder::new(
-            RecorderConfig {
-                dir: dir.clone(),
-                team: "t".into(),
-                max_bytes: DEFAULT_MAX_BYTES,
-                max_age: DEFAULT_MAX_AGE,
-            },
-            std::sync::Arc::clone(&status),
-        );
+        let (mut recorder, status) = recorder_in(&dir, DEFAULT_MAX_BYTES);
         recorder.take(RecordCommand::Thresholds(b"{\"version\":3}".to_vec()));
         for i in 0..10_u64 {
             recorder.take(RecordCommand::Message {
@@ -510,16 +519,7 @@ mod tests {
     #[test]
     fn files_rotate_by_size() {
         let dir = std::env::temp_dir().join(format!("datcos-rotate-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let mut recorder = Recorder::new(
-            RecorderConfig {
-                dir: dir.clone(),
-                team: "t".into(),
-                max_bytes: 1,
-                max_age: DEFAULT_MAX_AGE,
-            },
-            std::sync::Arc::default(),
-        );
+        let (mut recorder, _) = recorder_in(&dir, 1);
         for round in 0..3_u64 {
             recorder.take(RecordCommand::Message {
                 key: "datcos/@v1/t/r1/event".into(),
@@ -543,16 +543,7 @@ mod tests {
     #[test]
     fn a_file_cut_short_keeps_everything_flushed_after_recovery() {
         let dir = std::env::temp_dir().join(format!("datcos-cut-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let mut recorder = Recorder::new(
-            RecorderConfig {
-                dir: dir.clone(),
-                team: "t".into(),
-                max_bytes: DEFAULT_MAX_BYTES,
-                max_age: DEFAULT_MAX_AGE,
-            },
-            std::sync::Arc::default(),
-        );
+        let (mut recorder, _) = recorder_in(&dir, DEFAULT_MAX_BYTES);
         let message = |i: u64| RecordCommand::Message {
             key: "datcos/@v1/t/r1/event".into(),
             schema: "datcos.Event",

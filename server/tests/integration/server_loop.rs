@@ -40,6 +40,33 @@ fn settings(dir: &std::path::Path, zenoh_port: u16) -> Settings {
     }
 }
 
+/// A server under test, and how to stop it.
+struct Running {
+    started: serve::Started,
+    shutdown: CancellationToken,
+    finished: CancellationToken,
+}
+
+impl Running {
+    /// Stops it and waits until it has wound down.
+    async fn stop(self) {
+        self.shutdown.cancel();
+        self.finished.cancelled().await;
+    }
+}
+
+async fn run_server(settings: &Settings) -> Running {
+    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
+    let started = serve::start(settings, shutdown.clone(), finished.clone())
+        .await
+        .unwrap();
+    Running {
+        started,
+        shutdown,
+        finished,
+    }
+}
+
 async fn get(url: &str) -> (u16, Value) {
     let response = reqwest::get(url).await.unwrap();
     let status = response.status().as_u16();
@@ -76,15 +103,8 @@ async fn until(base: &str, within: Duration, check: impl Fn(&Value) -> bool) -> 
 async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_is_recorded() {
     let dir = temp("loop");
     let zenoh_port = free_port();
-    let shutdown = CancellationToken::new();
-    let finished = CancellationToken::new();
-    let started = serve::start(
-        &settings(&dir, zenoh_port),
-        shutdown.clone(),
-        finished.clone(),
-    )
-    .await
-    .unwrap();
+    let server = run_server(&settings(&dir, zenoh_port)).await;
+    let started = &server.started;
     assert!(started.token_is_new);
     let base = format!("http://{}", started.http);
     let robots_stop = CancellationToken::new();
@@ -166,8 +186,7 @@ async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_i
         // One agent run each: the seqs received are 1 to their count.
         highest.insert(name, robot["events_received"].as_u64().unwrap());
     }
-    shutdown.cancel();
-    tokio::time::timeout(Duration::from_secs(10), finished.cancelled())
+    tokio::time::timeout(Duration::from_secs(10), server.stop())
         .await
         .unwrap();
     recording_holds_every_event(&dir, &highest);
@@ -280,15 +299,8 @@ async fn the_live_stream_filters_downsamples_and_keeps_up() {
     use futures_util::{SinkExt as _, StreamExt as _};
     let dir = temp("live");
     let zenoh_port = free_port();
-    let shutdown = CancellationToken::new();
-    let finished = CancellationToken::new();
-    let started = serve::start(
-        &settings(&dir, zenoh_port),
-        shutdown.clone(),
-        finished.clone(),
-    )
-    .await
-    .unwrap();
+    let server = run_server(&settings(&dir, zenoh_port)).await;
+    let started = &server.started;
     let robots_stop = CancellationToken::new();
     let mut robots = demo::spawn_robots(
         "t",
@@ -361,8 +373,7 @@ async fn the_live_stream_filters_downsamples_and_keeps_up() {
     assert_eq!(status, 400);
     robots_stop.cancel();
     while robots.join_next().await.is_some() {}
-    shutdown.cancel();
-    finished.cancelled().await;
+    server.stop().await;
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -387,14 +398,8 @@ async fn peer(zenoh_port: u16) -> zenoh::Session {
 async fn malformed_payloads_on_every_key_are_counted_and_ignored() {
     let dir = temp("malformed");
     let zenoh_port = free_port();
-    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
-    let started = serve::start(
-        &settings(&dir, zenoh_port),
-        shutdown.clone(),
-        finished.clone(),
-    )
-    .await
-    .unwrap();
+    let server = run_server(&settings(&dir, zenoh_port)).await;
+    let started = &server.started;
     let base = format!("http://{}", started.http);
     let rogue = peer(zenoh_port).await;
     tokio::time::sleep(Duration::from_millis(500)).await;
@@ -465,8 +470,7 @@ async fn malformed_payloads_on_every_key_are_counted_and_ignored() {
         );
     }
     rogue.close().await.unwrap();
-    shutdown.cancel();
-    finished.cancelled().await;
+    server.stop().await;
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -474,14 +478,8 @@ async fn malformed_payloads_on_every_key_are_counted_and_ignored() {
 async fn a_robot_offline_gets_its_thresholds_when_it_comes_back() {
     let dir = temp("offline");
     let zenoh_port = free_port();
-    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
-    let started = serve::start(
-        &settings(&dir, zenoh_port),
-        shutdown.clone(),
-        finished.clone(),
-    )
-    .await
-    .unwrap();
+    let server = run_server(&settings(&dir, zenoh_port)).await;
+    let started = &server.started;
     let base = format!("http://{}", started.http);
     let endpoint = format!("tcp/127.0.0.1:{zenoh_port}");
     let stop = CancellationToken::new();
@@ -531,8 +529,7 @@ async fn a_robot_offline_gets_its_thresholds_when_it_comes_back() {
     .await;
     stop.cancel();
     while robots.join_next().await.is_some() {}
-    shutdown.cancel();
-    finished.cancelled().await;
+    server.stop().await;
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -543,10 +540,8 @@ async fn a_robot_over_the_coachs_limits_raises_an_alert() {
     let mut settings = settings(&dir, zenoh_port);
     // A limit no robot in a match stays within.
     settings.limits.health_score = 100.0;
-    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
-    let started = serve::start(&settings, shutdown.clone(), finished.clone())
-        .await
-        .unwrap();
+    let server = run_server(&settings).await;
+    let started = &server.started;
     let base = format!("http://{}", started.http);
     let stop = CancellationToken::new();
     let mut robots = demo::spawn_robots(
@@ -572,8 +567,7 @@ async fn a_robot_over_the_coachs_limits_raises_an_alert() {
     assert_eq!(robot["alerts"][0]["kind"], "health_score");
     stop.cancel();
     while robots.join_next().await.is_some() {}
-    shutdown.cancel();
-    finished.cancelled().await;
+    server.stop().await;
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -581,14 +575,8 @@ async fn a_robot_over_the_coachs_limits_raises_an_alert() {
 async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
     let dir = temp("gap");
     let zenoh_port = free_port();
-    let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
-    let started = serve::start(
-        &settings(&dir, zenoh_port),
-        shutdown.clone(),
-        finished.clone(),
-    )
-    .await
-    .unwrap();
+    let server = run_server(&settings(&dir, zenoh_port)).await;
+    let started = &server.started;
     let base = format!("http://{}", started.http);
     // A robot whose event 2 got lost on the way, and that keeps it.
     let robot = peer(zenoh_port).await;
@@ -645,7 +633,6 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
         "{metrics}"
     );
     robot.close().await.unwrap();
-    shutdown.cancel();
-    finished.cancelled().await;
+    server.stop().await;
     let _ = std::fs::remove_dir_all(dir);
 }
