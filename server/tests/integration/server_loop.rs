@@ -620,8 +620,7 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
     };
     assert_eq!(view["events_received"], 3, "{view}");
     assert_eq!(view["missing_seqs"], 0);
-    // Event 3 came again from the buffer: a repeat, counted, not a new one.
-    // (Once, under load, a second repeat was seen; see the session note.)
+    // Event 3 came again from the buffer: counted as a repeat, never as new.
     assert!(view["events_repeated"].as_u64() >= Some(1), "{view}");
     let metrics = reqwest::get(format!("{base}/metrics"))
         .await
