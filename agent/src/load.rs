@@ -15,7 +15,7 @@ use tokio_util::sync::CancellationToken;
 use crate::report::{Outgoing, Reporter};
 use crate::settings::DEFAULT_CONNECT;
 use crate::sim_robot::{SimRobot, SimRobotError};
-use crate::tick::WHEELS;
+use crate::tick::{WHEELS, unix_now_us};
 use crate::zenoh_io::{RobotKeys, RobotPublisher, SessionOptions, ZenohError, peer_config};
 
 /// The flags of `datcos-agent load`.
@@ -120,12 +120,6 @@ fn script(scenario: &str, rate_hz: f32, span_ms: u64) -> Result<Vec<Timed>, Load
         }));
     }
     Ok(timed)
-}
-
-fn unix_now_us() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as i64)
 }
 
 /// Counters of one virtual robot.

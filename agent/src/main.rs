@@ -14,6 +14,7 @@ use datcos_agent::replay_robot::ReplayRobot;
 use datcos_agent::runtime::{self, RunSummary};
 use datcos_agent::settings::{self, RunArgs, Settings, Source};
 use datcos_agent::sim_robot::SimRobot;
+use datcos_agent::tick::unix_now_us;
 use datcos_agent::{eval_cmd, plot, process};
 use datcos_sim::closed_loop::run_scenario;
 use tokio_util::sync::CancellationToken;
@@ -64,12 +65,6 @@ fn plot(args: &PlotArgs) -> Result<()> {
         writeln!(stdout, "{}", path.display())?;
     }
     Ok(())
-}
-
-fn unix_now_us() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as i64)
 }
 
 async fn run_robot(settings: Settings) -> Result<RunSummary> {

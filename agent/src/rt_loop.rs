@@ -148,11 +148,6 @@ impl TimingReader {
 }
 
 impl LoopHandle {
-    /// Timing of the last completed window (about a second), for health.
-    pub fn latest(&self) -> LoopTiming {
-        self.timing.latest()
-    }
-
     /// A reader of the timing that outlives this handle's borrow.
     pub fn timing_reader(&self) -> TimingReader {
         self.timing.clone()

@@ -38,7 +38,7 @@ use crate::event_log::{EventLog, parse_since_seq};
 use crate::report::{Outgoing, Reporter};
 use crate::rt_loop::{self, LoopHandle, LoopPace, LoopTiming, Step};
 use crate::thresholds_store::ThresholdsStore;
-use crate::tick::{ApplyFailure, ApplyOutcome, LoopCommand, Tick, WHEELS};
+use crate::tick::{ApplyFailure, ApplyOutcome, LoopCommand, Tick, WHEELS, unix_now_us};
 use crate::zenoh_io::{RobotKeys, RobotPublisher, SessionOptions, ZenohError, peer_config};
 
 /// Ticks the loop may get ahead of the pump: a second at 1 kHz.
@@ -122,7 +122,6 @@ struct PendingApply {
 
 /// What the tasks share.
 struct Shared {
-    keys: RobotKeys,
     publisher: RobotPublisher,
     log: Mutex<EventLog>,
     active: Mutex<Thresholds>,
@@ -175,7 +174,6 @@ where
     let (command_tx, command_rx) = std::sync::mpsc::channel();
     let publisher = RobotPublisher::declare(&session, keys.clone(), &WHEELS).await?;
     let shared = Arc::new(Shared {
-        keys: keys.clone(),
         publisher,
         log: Mutex::new(EventLog::new(config.event_buffer)),
         active: Mutex::new(thresholds),
@@ -354,12 +352,6 @@ async fn fetch_from_server(
     Ok(None)
 }
 
-fn unix_now_us() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as i64)
-}
-
 struct Pump {
     events: mpsc::UnboundedSender<EventMsg>,
     snapshots: mpsc::Sender<SnapshotMsg>,
@@ -389,7 +381,6 @@ async fn pump(
     loop {
         every.tick().await;
         let mut ended = false;
-        let mut last_tick = None;
         loop {
             let tick = match ticks.try_recv() {
                 Ok(tick) => tick,
@@ -446,13 +437,9 @@ async fn pump(
                     debug!("health not sent: {e}");
                 }
             }
-            last_tick = Some(tick);
         }
         if ended {
             publish_batch(&shared, &mut batch).await;
-            if let Some(tick) = last_tick {
-                debug!(t_ms = tick.t_ms, "last tick reported");
-            }
             return seen;
         }
     }
@@ -599,7 +586,10 @@ fn rejected(version: u32, reason: String, field: Option<String>) -> ConfigReply 
 /// Answers `config`: a query without a body gets the active set; one with
 /// a set gets it validated, carried to the nodes and answered.
 async fn config_task(session: Session, shared: Arc<Shared>, stop: CancellationToken) {
-    let queryable = match session.declare_queryable(shared.keys.config()).await {
+    let queryable = match session
+        .declare_queryable(shared.publisher.keys().config())
+        .await
+    {
         Ok(q) => q,
         Err(e) => {
             warn!("no config queryable: {e}");
@@ -616,7 +606,7 @@ async fn config_task(session: Session, shared: Arc<Shared>, stop: CancellationTo
             Some(body) => json_reply(&apply(&shared, &body).await),
         };
         if let Err(e) = query
-            .reply(shared.keys.config(), payload)
+            .reply(shared.publisher.keys().config(), payload)
             .encoding(Encoding::APPLICATION_JSON)
             .await
         {
@@ -684,7 +674,7 @@ async fn apply(shared: &Shared, body: &[u8]) -> ConfigReply {
 /// Answers `event/history?since_seq=N` from the log: one JSON array of the
 /// kept events after `N`, oldest first.
 async fn history_task(session: Session, shared: Arc<Shared>, stop: CancellationToken) {
-    let key = shared.keys.event_history();
+    let key = shared.publisher.keys().event_history();
     let queryable = match session.declare_queryable(&key).await {
         Ok(q) => q,
         Err(e) => {
@@ -723,7 +713,10 @@ async fn history_task(session: Session, shared: Arc<Shared>, stop: CancellationT
 
 /// Takes teleop commands from `cmd`; a bad one is logged with its field.
 async fn cmd_task(session: Session, shared: Arc<Shared>, stop: CancellationToken) {
-    let subscriber = match session.declare_subscriber(shared.keys.cmd()).await {
+    let subscriber = match session
+        .declare_subscriber(shared.publisher.keys().cmd())
+        .await
+    {
         Ok(s) => s,
         Err(e) => {
             warn!("no cmd subscription: {e}");

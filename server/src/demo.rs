@@ -8,6 +8,7 @@ use std::time::Duration;
 use datcos_agent::rt_loop::LoopPace;
 use datcos_agent::runtime::{self, RuntimeConfig};
 use datcos_agent::sim_robot::SimRobot;
+use datcos_agent::tick::unix_now_us;
 use datcos_agent::zenoh_io::{RobotKeys, SessionOptions};
 use datcos_sim::scenario::builtin;
 use tokio::task::JoinSet;
@@ -61,12 +62,7 @@ pub fn spawn_robots(
         let seed = 1000 * i as u64;
         set.spawn(async move {
             // The robot's clock starts with its loop, after the boot.
-            let build = |t: &_| {
-                let epoch = std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map_or(0, |d| d.as_micros() as i64);
-                SimRobot::new(&scenario, t, seed, epoch)
-            };
+            let build = |t: &_| SimRobot::new(&scenario, t, seed, unix_now_us());
             if let Err(e) = runtime::run(config, build, stop).await {
                 warn!("simulated robot r{i}: {e}");
             }
