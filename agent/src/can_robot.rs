@@ -33,7 +33,8 @@ pub struct CanRobot {
 
 impl CanRobot {
     /// The robot on interface `name`, wheels (left, right) on `nodes`,
-    /// `track_width_m` apart; its clock reads `epoch_unix_us` at the start.
+    /// `track_width_m` apart; its clock reads `epoch_unix_us` at the start,
+    /// or when a paced loop starts it.
     pub fn open(
         name: &str,
         nodes: [NodeId; 2],
@@ -62,6 +63,10 @@ impl Step for CanRobot {
 
     fn command(&mut self, command: LoopCommand) {
         self.main.command(command);
+    }
+
+    fn started(&mut self, first_step_unix_us: i64) {
+        self.epoch_unix_us = first_step_unix_us - self.t_ms as i64 * 1000;
     }
 
     fn step(&mut self) -> Tick {

@@ -31,6 +31,11 @@ pub trait Step {
     /// Runs one period's work.
     fn step(&mut self) -> Self::Output;
 
+    /// Told once, before the first step of a paced loop, the wall-clock
+    /// time (µs since the Unix epoch) that step is due: work that stamps
+    /// its output anchors its clock here, not when it was built.
+    fn started(&mut self, _first_step_unix_us: i64) {}
+
     /// Whether the work has come to its end (a replayed log).
     fn finished(&self) -> bool {
         false
@@ -191,6 +196,9 @@ pub fn spawn<W: Step + Send + 'static>(
             let (mut cycles, mut dropped) = (0_u64, 0_u64);
             let (mut window_cycles, mut window_dropped) = (0_u64, 0_u64);
             let start = Instant::now();
+            if let LoopPace::Every(period) = pace {
+                work.started(crate::tick::unix_now_us() + period.as_micros() as i64);
+            }
             let mut window_start = start;
             let mut deadline = start;
             while !stop_flag.load(Ordering::Relaxed) && !work.finished() {
@@ -292,6 +300,46 @@ mod tests {
         fn step(&mut self) -> u64 {
             self.0 += 1;
             self.0
+        }
+    }
+
+    /// Outputs each step's wall-clock stamp as it would: from its anchor.
+    struct Stamped {
+        anchor_us: i64,
+        steps: i64,
+    }
+
+    impl Step for Stamped {
+        type Output = (i64, i64);
+        type Command = ();
+        fn command(&mut self, (): ()) {}
+        fn step(&mut self) -> (i64, i64) {
+            let stamp = self.anchor_us + self.steps * 1000;
+            self.steps += 1;
+            (stamp, crate::tick::unix_now_us())
+        }
+        fn started(&mut self, first_step_unix_us: i64) {
+            self.anchor_us = first_step_unix_us;
+        }
+    }
+
+    #[test]
+    fn a_paced_loop_anchors_the_work_clock_at_its_first_step() {
+        let (tx, rx) = std::sync::mpsc::sync_channel(64);
+        let (_commands, commands_rx) = std::sync::mpsc::channel();
+        // Built long before the loop starts, as a robot waiting on its boot.
+        let work = Stamped {
+            anchor_us: crate::tick::unix_now_us() - 60_000_000,
+            steps: 0,
+        };
+        let handle = spawn(work, every_ms(), tx, commands_rx).unwrap();
+        let stamped: Vec<(i64, i64)> = rx.iter().take(20).collect();
+        handle.stop();
+        for (stamp, ran) in stamped {
+            // A step runs at or after its due time, by less than a shared
+            // machine's worst wake-up.
+            assert!(ran - stamp > -200, "stamped {stamp}, ran {ran}");
+            assert!(ran - stamp < 500_000, "stamped {stamp}, ran {ran}");
         }
     }
 

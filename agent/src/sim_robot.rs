@@ -52,7 +52,7 @@ pub struct SimRobot {
 
 impl SimRobot {
     /// Builds the robot for `scenario`, first run with `seed`; its clock
-    /// reads `epoch_unix_us` at the start.
+    /// reads `epoch_unix_us` at the start, or when a paced loop starts it.
     pub fn new(
         scenario: &Scenario,
         thresholds: &Thresholds,
@@ -235,6 +235,10 @@ impl Step for SimRobot {
 
     fn step(&mut self) -> Tick {
         self.tick()
+    }
+
+    fn started(&mut self, first_step_unix_us: i64) {
+        self.epoch_unix_us = first_step_unix_us - self.t_ms as i64 * 1000;
     }
 }
 

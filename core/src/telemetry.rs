@@ -359,6 +359,11 @@ pub struct DecodeError {
 
 /// Decodes one JSON message, naming the field at fault on failure.
 pub fn decode<T: DeserializeOwned>(json: &[u8]) -> Result<T, DecodeError> {
+    // The plain decoder first: tracking the path costs on every message, and
+    // only a refused one needs it, so it is decoded again to find the field.
+    if let Ok(value) = serde_json::from_slice(json) {
+        return Ok(value);
+    }
     let mut deserializer = serde_json::Deserializer::from_slice(json);
     let value = serde_path_to_error::deserialize(&mut deserializer).map_err(|err| {
         let path = err.path().to_string();

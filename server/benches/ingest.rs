@@ -3,13 +3,16 @@
 //!
 //! 1. Raw: the `mcap` crate writes N wheel-state messages (zstd chunks) to a
 //!    file as fast as it can.
-//! 2. Server: publishers on their own Zenoh sessions offer wheel states at
+//! 2. Pipeline: the same messages handed straight to a server's ingest
+//!    queue (decode, health, live fan-out, recorder), without Zenoh.
+//! 3. Server: publishers on their own Zenoh sessions offer wheel states at
 //!    rising rates for a few seconds each; the figure is the highest rate
 //!    the server received and recorded with nothing dropped.
-//! 3. Latency: with five simulated robots playing, events stamped at
+//! 4. Latency: with five simulated robots playing, events stamped at
 //!    publication are timed to their arrival on `/api/v1/live`.
 //!
-//! `cargo bench -p datcos-server --bench ingest`
+//! `cargo bench -p datcos-server --bench ingest [-- pipeline|latency]`
+//! (`pipeline`: the first two parts only; `latency`: the last only)
 
 #![allow(clippy::unwrap_used, clippy::print_stdout)]
 
@@ -100,6 +103,41 @@ fn raw_writer_rate(n: u64) -> f64 {
     let rate = n as f64 / start.elapsed().as_secs_f64();
     let _ = std::fs::remove_file(path);
     rate
+}
+
+/// Feeds `n` wheel states to a started server's ingest queue as fast as it
+/// takes them; the rate is until the last is recorded.
+async fn pipeline_rate(dir: &std::path::Path, n: u64) -> (f64, u64) {
+    let (started, shutdown, finished) = start_server(dir, free_port()).await;
+    let key = "datcos/@v1/bench/p1/wheel/left/state";
+    let messages: Vec<_> = (1..=n)
+        .map(|seq| datcos_server::ingest::Incoming::Sample {
+            key: key.to_owned(),
+            kind: "state",
+            payload: state_payload("p1", seq),
+        })
+        .collect();
+    let recorded = || datcos_server::state::lock(&started.state.recorder_status).messages;
+    let recorded0 = recorded();
+    let start = Instant::now();
+    for message in messages {
+        started.ingest.send(message).await.unwrap();
+    }
+    let dropped = || {
+        started
+            .state
+            .counters
+            .record_dropped
+            .load(Ordering::Relaxed)
+    };
+    while recorded() - recorded0 + dropped() < n {
+        tokio::time::sleep(Duration::from_millis(1)).await;
+    }
+    let rate = n as f64 / start.elapsed().as_secs_f64();
+    let lost = dropped();
+    shutdown.cancel();
+    finished.cancelled().await;
+    (rate, lost)
 }
 
 async fn start_server(
@@ -202,11 +240,28 @@ async fn event_latency(dir: &std::path::Path) -> Vec<f64> {
     let stop = CancellationToken::new();
     let mut robots = demo::spawn_robots(
         "bench",
-        5,
+        std::env::var("DATCOS_BENCH_ROBOTS").map_or(5, |n| n.parse().unwrap()),
         &format!("tcp/127.0.0.1:{zenoh_port}"),
         &dir.join("state"),
         &stop,
     );
+    // Beside the browser's path, a Zenoh subscriber of the same events: the
+    // agent's and Zenoh's share of the delay.
+    let zenoh_delays = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let watcher = publisher(zenoh_port).await;
+    let sink = std::sync::Arc::clone(&zenoh_delays);
+    let _events = watcher
+        .declare_subscriber("datcos/@v1/bench/*/event")
+        .callback(move |sample| {
+            let arrived = now_us();
+            let message: serde_json::Value =
+                serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
+            if let Some(t) = message["t_unix_us"].as_i64() {
+                sink.lock().unwrap().push((arrived - t) as f64 / 1000.0);
+            }
+        })
+        .await
+        .unwrap();
     let url = format!("ws://{}/api/v1/live?types=event", started.http);
     let (mut ws, _) = tokio_tungstenite::connect_async(url).await.unwrap();
     let mut delays_ms = Vec::new();
@@ -223,6 +278,14 @@ async fn event_latency(dir: &std::path::Path) -> Vec<f64> {
         }
     }
     stop.cancel();
+    let mut zenoh_delays = std::mem::take(&mut *zenoh_delays.lock().unwrap());
+    zenoh_delays.sort_by(f64::total_cmp);
+    println!(
+        "event to a Zenoh subscriber, same run: {} events, median {:.2} ms, p99 {:.2} ms",
+        zenoh_delays.len(),
+        percentile(&zenoh_delays, 0.5),
+        percentile(&zenoh_delays, 0.99)
+    );
     while robots.join_next().await.is_some() {}
     shutdown.cancel();
     finished.cancelled().await;
@@ -242,6 +305,19 @@ async fn main() {
     let _ = std::fs::remove_dir_all(&dir);
     let raw = raw_writer_rate(400_000);
     println!("raw mcap writer: {raw:.0} messages/s (zstd, one channel)");
+    let (pipeline, lost) = pipeline_rate(&dir.join("pipeline"), 400_000).await;
+    println!(
+        "server pipeline without Zenoh: {pipeline:.0} messages/s, {lost} dropped; raw writer / pipeline = {:.2}x",
+        raw / pipeline
+    );
+    if std::env::args().any(|a| a == "latency") {
+        report_latency(&dir).await;
+        return;
+    }
+    if std::env::args().any(|a| a == "pipeline") {
+        let _ = std::fs::remove_dir_all(dir);
+        return;
+    }
 
     let zenoh_port = free_port();
     let (started, shutdown, finished) = start_server(&dir.join("ingest"), zenoh_port).await;
@@ -253,7 +329,7 @@ async fn main() {
     println!("| offered msg/s | sent | received | recorded | dropped |");
     println!("|---|---|---|---|---|");
     let mut ceiling = 0;
-    for rate in [10_000, 50_000, 100_000, 200_000, 400_000, 800_000] {
+    for rate in [50_000, 100_000, 200_000, 300_000, 400_000, 600_000, 800_000] {
         let (sent, received, recorded, dropped) = step(&started.state, &sessions, rate, 3.0).await;
         println!("| {rate} | {sent} | {received} | {recorded} | {dropped} |");
         let achieved = sent as f64 / 3.0;
@@ -271,6 +347,10 @@ async fn main() {
     shutdown.cancel();
     finished.cancelled().await;
 
+    report_latency(&dir).await;
+}
+
+async fn report_latency(dir: &std::path::Path) {
     let mut delays = event_latency(&dir.join("latency")).await;
     delays.sort_by(f64::total_cmp);
     println!(

@@ -152,10 +152,16 @@ impl RobotAccumulator {
     }
 
     /// Takes one wheel state.
-    pub fn on_state(&mut self, state: &WheelStateMsg) {
+    pub fn on_state(&mut self, state: WheelStateMsg) {
         self.now_us = self.now_us.max(state.t_unix_us);
         self.first_us.get_or_insert(state.t_unix_us);
-        let w = self.wheels.entry(state.wheel.clone()).or_default();
+        if !self.wheels.contains_key(&state.wheel) {
+            self.wheels
+                .insert(state.wheel.clone(), WheelAccumulator::default());
+        }
+        let Some(w) = self.wheels.get_mut(&state.wheel) else {
+            return;
+        };
         w.samples += 1;
         let slipping = state.state == WheelState::Slipping;
         w.slipping += u64::from(slipping);
@@ -170,7 +176,7 @@ impl RobotAccumulator {
         {
             w.window.pop_front();
         }
-        w.last = Some(state.clone());
+        w.last = Some(state);
     }
 
     /// Takes one event; says whether it is new, after a gap, or a repeat.
@@ -438,13 +444,13 @@ mod tests {
         for i in 0..3000 {
             let t = i * 20_000;
             for wheel in ["left", "right"] {
-                clean.on_state(&state(wheel, t, WheelState::Adherence));
+                clean.on_state(state(wheel, t, WheelState::Adherence));
                 let s = if i % 2 == 0 {
                     WheelState::Slipping
                 } else {
                     WheelState::Adherence
                 };
-                slippy.on_state(&state(wheel, t, s));
+                slippy.on_state(state(wheel, t, s));
             }
         }
         assert_eq!(clean.health().health_score, 100.0);
@@ -463,7 +469,7 @@ mod tests {
     #[test]
     fn events_count_per_minute_blocked_time_and_seq_gaps() {
         let mut r = RobotAccumulator::new("r1");
-        r.on_state(&state("left", 0, WheelState::Steady));
+        r.on_state(state("left", 0, WheelState::Steady));
         assert_eq!(
             r.on_event(&event(1, 1_000_000, EventKind::Blocking, Phase::Start)),
             EventNews::New

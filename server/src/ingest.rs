@@ -28,6 +28,8 @@ use crate::thresholds_book::RobotResult;
 
 /// Messages waiting for the ingest task; more are dropped and counted.
 pub const INGEST_QUEUE: usize = 1 << 16;
+/// Messages the ingest task takes off its queue at once.
+const INGEST_BATCH: usize = 256;
 /// How long a robot has to answer a thresholds push.
 pub const PUSH_TIMEOUT: Duration = Duration::from_secs(3);
 /// Link lease the server announces, ms: a silent robot is gone within it.
@@ -197,14 +199,38 @@ pub async fn run(
     requeue: mpsc::Sender<Incoming>,
     stop: CancellationToken,
 ) {
+    let mut batch = Vec::with_capacity(INGEST_BATCH);
     loop {
-        let message = tokio::select! {
+        let taken = tokio::select! {
             () = stop.cancelled() => return,
-            message = queue.recv() => match message { Some(m) => m, None => return },
+            taken = queue.recv_many(&mut batch, INGEST_BATCH) => taken,
         };
+        if taken == 0 {
+            return;
+        }
+        let mut records = Vec::with_capacity(taken);
+        for message in batch.drain(..) {
+            take(&state, &requeue, message, &mut records);
+        }
+        if !records.is_empty() {
+            state.record(RecordCommand::Batch(records));
+        }
+    }
+}
+
+/// Handles one message; what is to be recorded goes to `records`.
+fn take(
+    state: &Arc<AppState>,
+    requeue: &mpsc::Sender<Incoming>,
+    message: Incoming,
+    records: &mut Vec<RecordCommand>,
+) {
+    {
         match message {
             Incoming::Sample { key, kind, payload } => {
-                on_sample(&state, &requeue, &key, kind, payload);
+                if let Some(record) = on_sample(state, requeue, &key, kind, payload) {
+                    records.push(record);
+                }
             }
             Incoming::Presence { robot, online } => {
                 info!(robot, online, "presence");
@@ -220,7 +246,7 @@ pub async fn run(
                     online && !was
                 };
                 if first && lock(&state.book).pending().contains(&robot) {
-                    tokio::spawn(push_when_ready(Arc::clone(&state), robot));
+                    tokio::spawn(push_when_ready(Arc::clone(state), robot));
                 }
             }
             Incoming::Recovered(events) => {
@@ -234,7 +260,7 @@ pub async fn run(
                             .counters
                             .events_recovered
                             .fetch_add(1, Ordering::Relaxed);
-                        record_event(&state, &event);
+                        records.extend(event_record(&event));
                         if let Ok(text) = serde_json::to_string(&event) {
                             let key = format!("datcos/@v1/{}/{}/event", event.team, event.robot);
                             state.live.publish("event", &event.robot, &key, &text);
@@ -246,16 +272,15 @@ pub async fn run(
     }
 }
 
-fn record_event(state: &AppState, event: &EventMsg) {
-    if let Ok(payload) = serde_json::to_vec(event) {
-        state.record(RecordCommand::Message {
-            key: format!("datcos/@v1/{}/{}/event", event.team, event.robot),
-            schema: "datcos.Event",
-            payload,
-            log_time_ns: unix_ns(),
-            publish_time_ns: (event.t_unix_us.max(0) as u64) * 1000,
-        });
-    }
+fn event_record(event: &EventMsg) -> Option<RecordCommand> {
+    let payload = serde_json::to_vec(event).ok()?;
+    Some(RecordCommand::Message {
+        key: format!("datcos/@v1/{}/{}/event", event.team, event.robot),
+        schema: "datcos.Event",
+        payload,
+        log_time_ns: unix_ns(),
+        publish_time_ns: (event.t_unix_us.max(0) as u64) * 1000,
+    })
 }
 
 fn on_sample(
@@ -264,15 +289,14 @@ fn on_sample(
     key: &str,
     kind: &'static str,
     payload: Vec<u8>,
-) {
-    let Some(robot) = robot_of(key).map(str::to_owned) else {
-        return;
-    };
+) -> Option<RecordCommand> {
+    let robot = robot_of(key)?.to_owned();
     state.counters.received(&robot, kind, payload.len());
     let publish_us = match kind {
         "state" => decoded::<WheelStateMsg>(state, kind, key, &payload).map(|m| {
-            with_robot(state, &robot, |r| r.on_state(&m));
-            m.t_unix_us
+            let t_us = m.t_unix_us;
+            with_robot(state, &robot, |r| r.on_state(m));
+            t_us
         }),
         "event" => decoded::<EventMsg>(state, kind, key, &payload).map(|m| {
             let news = with_robot(state, &robot, |r| r.on_event(&m));
@@ -314,18 +338,19 @@ fn on_sample(
         _ => decoded::<PoseMsg>(state, kind, key, &payload).map(|m| m.t_unix_us),
     };
     // A repeat is recorded once; what does not decode is not recorded.
-    if let Some(t_us) = publish_us.filter(|t| *t >= 0) {
-        if let Ok(text) = std::str::from_utf8(&payload) {
-            state.live.publish(kind, &robot, key, text);
-        }
-        state.record(RecordCommand::Message {
-            key: key.to_owned(),
-            schema: schema_of(kind),
-            payload,
-            log_time_ns: unix_ns(),
-            publish_time_ns: t_us as u64 * 1000,
-        });
+    let t_us = publish_us.filter(|t| *t >= 0)?;
+    if state.live.has_clients()
+        && let Ok(text) = std::str::from_utf8(&payload)
+    {
+        state.live.publish(kind, &robot, key, text);
     }
+    Some(RecordCommand::Message {
+        key: key.to_owned(),
+        schema: schema_of(kind),
+        payload,
+        log_time_ns: unix_ns(),
+        publish_time_ns: t_us as u64 * 1000,
+    })
 }
 
 fn with_robot<T>(state: &AppState, robot: &str, f: impl FnOnce(&mut RobotAccumulator) -> T) -> T {

@@ -57,7 +57,7 @@ impl LiveHub {
     /// Sends `data` (a JSON document) as a message of `kind` about `robot`
     /// received on `key`. Nothing waits: with no client it goes nowhere.
     pub fn publish(&self, kind: &'static str, robot: &str, key: &str, data: &str) {
-        if self.sender.receiver_count() == 0 {
+        if !self.has_clients() {
             return;
         }
         let robot_json = serde_json::to_string(robot).unwrap_or_else(|_| "\"\"".into());
@@ -68,6 +68,11 @@ impl LiveHub {
             key: key.to_owned(),
             json: json.into(),
         }));
+    }
+
+    /// Whether anyone listens: with no client, nothing need be formatted.
+    pub fn has_clients(&self) -> bool {
+        self.sender.receiver_count() > 0
     }
 
     /// Clients connected now.

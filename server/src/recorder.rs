@@ -22,6 +22,8 @@ use tracing::{info, warn};
 
 /// The longest a message waits in an open chunk.
 pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
+/// Commands taken at once before the shared status is updated.
+const BATCH: usize = 1024;
 /// Rotation size when none is given, bytes.
 pub const DEFAULT_MAX_BYTES: u64 = 1 << 30;
 /// Rotation age when none is given.
@@ -44,6 +46,8 @@ pub enum RecordCommand {
         /// The message's own time, ns since the Unix epoch.
         publish_time_ns: u64,
     },
+    /// Several commands handed over at once (one wake-up of the recorder).
+    Batch(Vec<RecordCommand>),
     /// The thresholds now in force, attached to the file and to every later one.
     Thresholds(Vec<u8>),
     /// Close the file and start another; the reply names the new one.
@@ -103,6 +107,8 @@ pub struct Recorder {
     label: Option<String>,
     thresholds: Option<Vec<u8>>,
     status: std::sync::Arc<std::sync::Mutex<RecorderStatus>>,
+    /// Messages written since the status last counted them.
+    unpublished: u64,
 }
 
 /// A recording file's name: `datcos-<team>-<UTC time>[-<label>].mcap`.
@@ -156,6 +162,14 @@ impl Recorder {
             label: None,
             thresholds: None,
             status,
+            unpublished: 0,
+        }
+    }
+
+    /// Adds the messages written since last time to the shared status.
+    fn publish_count(&mut self) {
+        if let Ok(mut s) = self.status.lock() {
+            s.messages += std::mem::take(&mut self.unpublished);
         }
     }
 
@@ -238,19 +252,21 @@ impl Recorder {
         payload: &[u8],
         times: (u64, u64),
     ) -> Result<(), String> {
-        // The server's own records (the audit log) have no published schema.
-        let schema_data = self
-            .schemas
-            .get(schema)
-            .cloned()
-            .unwrap_or_else(|| br#"{"type":"object"}"#.to_vec());
-        let file = self.open()?;
+        self.open()?;
+        let Some(file) = self.file.as_mut() else {
+            return Err("no file".to_owned());
+        };
         let schema_id = if let Some(id) = file.schemas.get(schema) {
             *id
         } else {
+            // The server's own records (the audit log) have no published schema.
+            let schema_data = self
+                .schemas
+                .get(schema)
+                .map_or(&br#"{"type":"object"}"#[..], Vec::as_slice);
             let id = file
                 .writer
-                .add_schema(schema, "jsonschema", &schema_data)
+                .add_schema(schema, "jsonschema", schema_data)
                 .map_err(|e| e.to_string())?;
             file.schemas.insert(schema, id);
             id
@@ -299,6 +315,7 @@ impl Recorder {
 
     /// Finishes the open file, if any.
     pub fn close(&mut self) {
+        self.publish_count();
         if let Some(mut file) = self.file.take() {
             match file.writer.finish() {
                 Ok(_) => info!("recording {} finished", file.name),
@@ -317,7 +334,25 @@ impl Recorder {
             let wait = FLUSH_EVERY.saturating_sub(last_flush.elapsed());
             match commands.recv_timeout(wait) {
                 Ok(RecordCommand::Finish) | Err(RecvTimeoutError::Disconnected) => break,
-                Ok(command) => self.take(command),
+                Ok(command) => {
+                    self.take(command);
+                    // Whatever else is queued, before the status is updated.
+                    let mut finish = false;
+                    for _ in 0..BATCH {
+                        match commands.try_recv() {
+                            Ok(RecordCommand::Finish) => {
+                                finish = true;
+                                break;
+                            }
+                            Ok(command) => self.take(command),
+                            Err(_) => break,
+                        }
+                    }
+                    self.publish_count();
+                    if finish {
+                        break;
+                    }
+                }
                 Err(RecvTimeoutError::Timeout) => {}
             }
             if last_flush.elapsed() >= FLUSH_EVERY {
@@ -337,11 +372,7 @@ impl Recorder {
                 log_time_ns,
                 publish_time_ns,
             } => match self.write(&key, schema, &payload, (log_time_ns, publish_time_ns)) {
-                Ok(()) => {
-                    if let Ok(mut s) = self.status.lock() {
-                        s.messages += 1;
-                    }
-                }
+                Ok(()) => self.unpublished += 1,
                 Err(e) => {
                     self.note_error("writing", &e);
                     // Start afresh next time: the file may be unusable.
@@ -351,6 +382,11 @@ impl Recorder {
             RecordCommand::Thresholds(json) => {
                 self.attach_thresholds(&json);
                 self.thresholds = Some(json);
+            }
+            RecordCommand::Batch(commands) => {
+                for command in commands {
+                    self.take(command);
+                }
             }
             RecordCommand::Finish => self.close(),
             RecordCommand::Rotate { label, reply } => {

@@ -45,6 +45,9 @@ pub struct Started {
     pub token_is_new: bool,
     /// The shared state, for tests and the demo.
     pub state: Arc<AppState>,
+    /// The ingest task's queue, where the subscriptions put what arrives:
+    /// benchmarks feed it directly to measure the server without Zenoh.
+    pub ingest: mpsc::Sender<ingest::Incoming>,
 }
 
 /// The write token from `path`, or a fresh one written there (0600).
@@ -131,7 +134,7 @@ pub async fn start(
     let ingest_task = tokio::spawn(ingest::run(
         Arc::clone(&state),
         queue_rx,
-        queue_tx,
+        queue_tx.clone(),
         ingest_stop.clone(),
     ));
     let listener = tokio::net::TcpListener::bind(settings.http)
@@ -170,5 +173,6 @@ pub async fn start(
         token,
         token_is_new,
         state,
+        ingest: queue_tx,
     })
 }

@@ -35,12 +35,9 @@ pub struct Counters {
     pub record_dropped: AtomicU64,
     /// Event `seq`s recovered from an agent's buffer.
     pub events_recovered: AtomicU64,
-    /// Messages and bytes received, by robot and key kind.
-    pub by_robot: Mutex<BTreeMap<RobotKey, Traffic>>,
+    /// Messages and bytes received, by robot then key kind.
+    pub by_robot: Mutex<BTreeMap<String, BTreeMap<&'static str, Traffic>>>,
 }
-
-/// A robot and a key kind.
-pub type RobotKey = (String, &'static str);
 
 /// Messages and bytes.
 pub type Traffic = (u64, u64);
@@ -67,7 +64,13 @@ impl Counters {
             c.bytes.fetch_add(bytes as u64, Ordering::Relaxed);
         }
         let mut by_robot = lock(&self.by_robot);
-        let entry = by_robot.entry((robot.to_owned(), kind)).or_default();
+        // Looked up before inserting: a known robot costs no allocation.
+        let kinds = if let Some(kinds) = by_robot.get_mut(robot) {
+            kinds
+        } else {
+            by_robot.entry(robot.to_owned()).or_default()
+        };
+        let entry = kinds.entry(kind).or_default();
         entry.0 += 1;
         entry.1 += bytes as u64;
     }
@@ -133,8 +136,16 @@ impl AppState {
 
     /// Hands a message to the recorder without waiting; counts it if dropped.
     pub fn record(&self, command: RecordCommand) {
-        if self.recorder.try_send(command).is_err() {
-            self.counters.record_dropped.fetch_add(1, Ordering::Relaxed);
+        if let Err(refused) = self.recorder.try_send(command) {
+            let (std::sync::mpsc::TrySendError::Full(command)
+            | std::sync::mpsc::TrySendError::Disconnected(command)) = refused;
+            let lost = match command {
+                RecordCommand::Batch(commands) => commands.len() as u64,
+                _ => 1,
+            };
+            self.counters
+                .record_dropped
+                .fetch_add(lost, Ordering::Relaxed);
         }
     }
 }
