@@ -33,6 +33,9 @@ for crate in datcos-core datcos-sim; do
   fi
 done
 
+step "dashboard: npm packages and the build the server embeds"
+./scripts/build-web.sh
+
 step "tests"
 cargo test --workspace --locked
 
@@ -42,3 +45,12 @@ venv="$CARGO_TARGET_DIR/python-venv"
 "$venv/bin/pip" install --quiet --disable-pip-version-check -r tests/python/requirements.txt
 cargo build --locked -p datcos-agent
 "$venv/bin/python" tests/python/agent_payloads.py "$CARGO_TARGET_DIR/debug/datcos-agent"
+
+step "browser tests: the dashboard in Debian's headless Chromium against a demo"
+if ! command -v chromium >/dev/null; then
+  sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq chromium >/dev/null
+fi
+cargo build --locked -p datcos-server
+(cd web && CHROMIUM="$(command -v chromium)" npm test --silent)

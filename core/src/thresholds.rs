@@ -32,7 +32,7 @@ impl ThresholdError {
 }
 
 /// One tunable as the flat index sees it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
 pub struct FieldSpec {
     /// Dotted JSON path, `section.field`.
     pub path: &'static str,
@@ -60,6 +60,41 @@ impl FieldSpec {
         Ok(())
     }
 }
+
+/// Two tunables of which the first must not exceed the second.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, JsonSchema)]
+pub struct OrderRule {
+    /// The field that must be the smaller (or equal), dotted path.
+    pub low: &'static str,
+    /// The field that bounds it.
+    pub high: &'static str,
+    /// The refusal, said of `low`.
+    pub reason: &'static str,
+}
+
+/// The rules between fields that `validate` checks after the ranges.
+pub const ORDER_RULES: [OrderRule; 4] = [
+    OrderRule {
+        low: "events.slip_index_off",
+        high: "events.slip_index_on",
+        reason: "must not exceed events.slip_index_on",
+    },
+    OrderRule {
+        low: "events.lifted_mu_max",
+        high: "events.lifted_contact_mu",
+        reason: "must not exceed events.lifted_contact_mu",
+    },
+    OrderRule {
+        low: "traction.accel_limit_min_mps2",
+        high: "traction.accel_limit_max_mps2",
+        reason: "must not exceed traction.accel_limit_max_mps2",
+    },
+    OrderRule {
+        low: "traction.blocking_current_limit_a",
+        high: "traction.current_limit_a",
+        reason: "must not exceed traction.current_limit_a",
+    },
+];
 
 macro_rules! thresholds {
     ($(
@@ -305,31 +340,14 @@ impl Thresholds {
         for (spec, value) in FIELDS.iter().zip(self.values()) {
             spec.check(value)?;
         }
-        let o = &self.events;
-        if o.slip_index_off > o.slip_index_on {
-            return Err(ThresholdError::new(
-                "events.slip_index_off",
-                "must not exceed events.slip_index_on",
-            ));
-        }
-        if o.lifted_contact_mu < o.lifted_mu_max {
-            return Err(ThresholdError::new(
-                "events.lifted_contact_mu",
-                "must not be below events.lifted_mu_max",
-            ));
-        }
-        let t = &self.traction;
-        if t.accel_limit_min_mps2 > t.accel_limit_max_mps2 {
-            return Err(ThresholdError::new(
-                "traction.accel_limit_min_mps2",
-                "must not exceed traction.accel_limit_max_mps2",
-            ));
-        }
-        if t.blocking_current_limit_a > t.current_limit_a {
-            return Err(ThresholdError::new(
-                "traction.blocking_current_limit_a",
-                "must not exceed traction.current_limit_a",
-            ));
+        let values = self.values();
+        let value = |path| Self::field(path).map(|(i, _)| values[i]);
+        for rule in ORDER_RULES {
+            if let (Some(low), Some(high)) = (value(rule.low), value(rule.high))
+                && low > high
+            {
+                return Err(ThresholdError::new(rule.low, rule.reason));
+            }
         }
         Ok(())
     }

@@ -12,7 +12,7 @@ use std::sync::atomic::Ordering;
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, Path, Query, State};
 use axum::http::{HeaderMap, StatusCode, header};
-use axum::response::{Html, IntoResponse, Response};
+use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Json, Router};
 use datcos_core::events::EventKind;
@@ -89,7 +89,8 @@ impl IntoResponse for ApiError {
 /// The API's router over `state`.
 pub fn app(state: Arc<AppState>) -> Router {
     Router::new()
-        .route("/", get(index))
+        .route("/", get(crate::dashboard::index))
+        .route("/assets/{*file}", get(crate::dashboard::asset))
         .route("/healthz", get(|| async { "ok" }))
         .route("/metrics", get(metrics))
         .route("/api/v1/team", get(team))
@@ -99,6 +100,7 @@ pub fn app(state: Arc<AppState>) -> Router {
             "/api/v1/thresholds",
             get(team_thresholds).put(put_team_thresholds),
         )
+        .route("/api/v1/thresholds/fields", get(threshold_fields))
         .route(
             "/api/v1/robots/{robot}/thresholds",
             get(robot_thresholds).put(put_robot_thresholds),
@@ -112,15 +114,6 @@ pub fn app(state: Arc<AppState>) -> Router {
         )
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .with_state(state)
-}
-
-async fn index() -> Html<&'static str> {
-    Html(concat!(
-        "<!doctype html><title>datcos-server</title>",
-        "<h1>datcos-server</h1><p>Team traction health: ",
-        "<a href=\"/api/v1/team\">/api/v1/team</a>; recordings: ",
-        "<a href=\"/api/v1/recordings\">/api/v1/recordings</a>.</p>"
-    ))
 }
 
 fn authorize(state: &AppState, headers: &HeaderMap) -> Result<(), ApiError> {
@@ -232,6 +225,21 @@ fn parse_thresholds(body: &Bytes) -> Result<Thresholds, ApiError> {
     let text =
         std::str::from_utf8(body).map_err(|_| ApiError::bad_request("the body is not UTF-8"))?;
     Thresholds::from_json(text).map_err(|e| ApiError::bad_request(e.reason).field(e.field))
+}
+
+/// What a thresholds editor checks before sending: each field's range and
+/// meaning, and the order between fields (the agent's own validation).
+#[derive(Serialize, schemars::JsonSchema)]
+pub(crate) struct ThresholdFields {
+    fields: Vec<datcos_core::thresholds::FieldSpec>,
+    rules: Vec<datcos_core::thresholds::OrderRule>,
+}
+
+async fn threshold_fields() -> Json<ThresholdFields> {
+    Json(ThresholdFields {
+        fields: datcos_core::thresholds::FIELDS.to_vec(),
+        rules: datcos_core::thresholds::ORDER_RULES.to_vec(),
+    })
 }
 
 async fn team_thresholds(State(state): State<Arc<AppState>>) -> Json<Thresholds> {
@@ -498,9 +506,9 @@ async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
             .map(|(k, v)| (format!("{{key=\"{k}\"}}"), f(v)))
             .collect::<Vec<_>>()
     };
-    let by_robot: Vec<(crate::state::RobotKey, crate::state::Traffic)> = lock(&c.by_robot)
+    let by_robot: Vec<((String, &str), crate::state::Traffic)> = lock(&c.by_robot)
         .iter()
-        .map(|(k, v)| (k.clone(), *v))
+        .flat_map(|(robot, kinds)| kinds.iter().map(|(k, v)| ((robot.clone(), *k), *v)))
         .collect();
     let labelled = |pick: fn(&crate::state::Traffic) -> u64| {
         by_robot

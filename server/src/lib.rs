@@ -25,6 +25,7 @@
 
 pub mod alerts;
 pub mod api;
+pub mod dashboard;
 pub mod demo;
 pub mod health;
 pub mod ingest;

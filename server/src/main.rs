@@ -111,9 +111,13 @@ async fn run(cli: Cli) -> Result<()> {
             let endpoint = demo::loopback_endpoint(&listen);
             let _ = writeln!(
                 banner,
-                "demo: {robots} simulated robots of team {} at {endpoint}\nwrite token: {}",
-                settings.team, started.token
+                "demo: {robots} simulated robots of team {} at {endpoint}",
+                settings.team
             );
+            // The demo always shows the token; a new one is shown above.
+            if !started.token_is_new {
+                let _ = writeln!(banner, "write token: {}", started.token);
+            }
             Some(demo::spawn_robots(
                 &settings.team,
                 robots,

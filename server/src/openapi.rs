@@ -12,6 +12,7 @@ use serde_json::{Value, json};
 
 use crate::api::{
     ErrorBody, NewRecording, PutAnswer, RobotThresholds, RobotThresholdsView, RobotView, TeamView,
+    ThresholdFields,
 };
 use crate::recorder::RecordingInfo;
 
@@ -127,6 +128,15 @@ fn operations(g: &mut SchemaGenerator) -> Vec<Operation> {
             write: true,
             body: Some(g.subschema_for::<Thresholds>()),
             answer: json_answer(g.subschema_for::<PutAnswer>()),
+            parameters: json!([]),
+        },
+        Operation {
+            method: "get",
+            path: "/api/v1/thresholds/fields",
+            summary: "Every field's range and meaning, and the order between fields",
+            write: false,
+            body: None,
+            answer: json_answer(g.subschema_for::<ThresholdFields>()),
             parameters: json!([]),
         },
         Operation {

@@ -1,0 +1,90 @@
+// The dashboard's entry: one store fed by the live stream and the team
+// endpoint, hash routes to the five views, and the connection state. It
+// reconnects by itself and reloads what it missed when the server returns.
+import { Store } from './store.js';
+import { get } from './api.js';
+import { connectLive } from './live.js';
+import { teamView } from './views/team.js';
+import { robotView } from './views/robot.js';
+import { eventsView } from './views/events.js';
+import { thresholdsView } from './views/thresholds.js';
+import { recordingsView } from './views/recordings.js';
+
+const TEAM_REFRESH_MS = 1000;
+const CARDS_REFRESH_MS = 250;
+/** Wheel states per second per wheel the page asks the server for. */
+const STATE_HZ = 25;
+
+const store = new Store();
+/** Measurements the browser tests read: frames per second, event delays. */
+const stats = { fps: 0, eventDelaysMs: [], connected: 0, messages: 0 };
+window.datcosStats = stats;
+
+const views = {
+  team: teamView(store),
+  robot: robotView(store, stats),
+  events: eventsView(store, stats),
+  thresholds: thresholdsView(store),
+  recordings: recordingsView(),
+};
+let current = null;
+
+function route() {
+  const [, name = 'team', arg] = location.hash.match(/^#\/(\w+)(?:\/(.+))?/) ?? [];
+  const view = views[name] ? name : 'team';
+  if (current && current !== view) views[current].hide?.();
+  for (const key of Object.keys(views)) {
+    document.getElementById(`view-${key}`).hidden = key !== view;
+  }
+  for (const link of document.querySelectorAll('nav a')) {
+    if (link.dataset.view === view) link.setAttribute('aria-current', 'page');
+    else link.removeAttribute('aria-current');
+  }
+  current = view;
+  views[view].show?.(arg ? decodeURIComponent(arg) : undefined);
+}
+
+async function refreshTeam() {
+  try {
+    store.takeTeam(await get('/api/v1/team'));
+    document.getElementById('team-name').textContent = store.team;
+  } catch {
+    // The live stream's state says the server is away.
+  }
+}
+
+/** After a (re)connect: what happened while the page was not listening. */
+async function catchUp() {
+  await refreshTeam();
+  for (const name of store.robots.keys()) {
+    try {
+      const view = await get(`/api/v1/robots/${encodeURIComponent(name)}`);
+      store.takeEvents(view.last_events ?? []);
+    } catch {
+      // A robot the server no longer knows (it restarted): skip it.
+    }
+  }
+  if (current === 'events') views.events.refresh();
+}
+
+const connection = document.getElementById('connection');
+connectLive({
+  query: `?state_hz=${STATE_HZ}`,
+  onMessage: (message) => {
+    stats.messages += 1;
+    store.take(message);
+  },
+  onState: (state) => {
+    connection.dataset.state = state;
+    connection.textContent = { live: 'live', connecting: 'connecting…', lost: 'server lost — reconnecting' }[state];
+  },
+  onOpen: () => {
+    stats.connected += 1;
+    catchUp();
+  },
+});
+
+setInterval(refreshTeam, TEAM_REFRESH_MS);
+setInterval(() => current === 'team' && views.team.render(), CARDS_REFRESH_MS);
+window.addEventListener('hashchange', route);
+route();

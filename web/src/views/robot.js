@@ -1,0 +1,119 @@
+// Robot view: per-wheel strip charts at display rate with a pause and a time
+// window, the quadrant plot, odometry and health figures, and snapshots of
+// recent events opened as their own chart.
+import { h, clock, fixed } from '../dom.js';
+import { StripChart, drawQuadrant, snapshotChart } from '../charts.js';
+
+export function robotView(store, stats) {
+  const select = document.getElementById('robot-select');
+  const pause = document.getElementById('pause');
+  const windowS = document.getElementById('window-s');
+  const fps = document.getElementById('fps');
+  const facts = document.getElementById('robot-facts');
+  const snapshots = document.getElementById('snapshots');
+  const quadrant = document.getElementById('quadrant');
+  let charts = null;
+  let robot = null;
+  let paused = false;
+  let frames = 0;
+  let frameWindowStart = performance.now();
+  let running = false;
+  let shownSnapshots = '';
+
+  pause.addEventListener('click', () => {
+    paused = !paused;
+    pause.setAttribute('aria-pressed', String(paused));
+    pause.textContent = paused ? 'Resume' : 'Pause';
+  });
+  select.addEventListener('change', () => {
+    location.hash = `#/robot/${encodeURIComponent(select.value)}`;
+  });
+
+  function renderFacts(r) {
+    const health = r.lastHealth ?? {};
+    const score = r.health?.health_score;
+    const rows = [
+      ['Online', r.online ? 'yes' : 'no'],
+      ['Health score', fixed(score, 0)],
+      ['Odometry degraded', health.odometry_degraded ? 'yes' : 'no'],
+      ['Distance on degraded odometry', `${fixed(health.odometry_degraded_m ?? r.health?.odometry_degraded_m, 2)} m`],
+      ['Reaction', health.reaction ?? '–'],
+      ['Loop jitter p99', health.loop_jitter_p99_us === undefined ? '–' : `${health.loop_jitter_p99_us} µs`],
+      ['Thresholds version', health.thresholds_version ?? '–'],
+    ];
+    facts.replaceChildren(...rows.flatMap(([k, v]) => [h('dt', {}, k), h('dd', {}, v)]));
+  }
+
+  function renderSnapshots(r) {
+    const key = r.snapshots.map((s) => `${s.event_seq}/${s.wheel}`).join(',');
+    if (key === shownSnapshots) return;
+    shownSnapshots = key;
+    snapshots.replaceChildren(...r.snapshots.map((s) => {
+      const event = store.events.find((e) => e.robot === r.name && e.seq === s.event_seq);
+      const label = `${event?.kind ?? 'event'} #${s.event_seq} ${s.wheel} ${clock(s.t0_unix_us)}`;
+      return h('li', {}, h('button', {
+        type: 'button',
+        'data-snapshot': s.event_seq,
+        onclick: () => snapshotChart(document.getElementById('snapshot-chart'), s, event),
+      }, label));
+    }));
+  }
+
+  function frame() {
+    if (!running) return;
+    requestAnimationFrame(frame);
+    frames += 1;
+    const now = performance.now();
+    if (now - frameWindowStart >= 1000) {
+      stats.fps = (frames * 1000) / (now - frameWindowStart);
+      fps.textContent = `${fixed(stats.fps, 0)} fps`;
+      frames = 0;
+      frameWindowStart = now;
+    }
+    const r = store.robots.get(robot);
+    if (!r || paused) return;
+    const span = Number(windowS.value);
+    const latest = Math.max(...['left', 'right'].map((w) => r.series[w]?.t.at(-1) ?? 0));
+    // Follow the wall clock, so the charts scroll smoothly between bursts.
+    const nowS = latest ? Math.min(Date.now() / 1000, latest + 1) : Date.now() / 1000;
+    const events = store.events.filter((e) => e.robot === robot && e.t_unix_us / 1e6 > nowS - span);
+    for (const wheel of ['left', 'right']) {
+      charts[wheel].update(r.series[wheel], events.filter((e) => e.wheel === wheel || e.wheel === 'both'), nowS, span);
+    }
+    drawQuadrant(quadrant, [
+      { colour: '#0a4fb3', slopes: r.series.left?.slopes ?? [] },
+      { colour: '#ef6c00', slopes: r.series.right?.slopes ?? [] },
+    ]);
+    stats.robotFrames = (stats.robotFrames ?? 0) + 1;
+    stats.chart = { robot, nowS, points: r.series.left?.t.length ?? 0, lastSampleS: latest };
+    if (stats.robotFrames % 15 === 0) {
+      renderFacts(r);
+      renderSnapshots(r);
+    }
+  }
+
+  return {
+    show(name) {
+      const names = [...store.robots.keys()].sort();
+      robot = name && store.robots.has(name) ? name : (name || names[0] || null);
+      select.replaceChildren(...names.map((n) => h('option', { value: n, selected: n === robot }, n)));
+      if (!charts) {
+        charts = {
+          left: new StripChart(document.getElementById('chart-left')),
+          right: new StripChart(document.getElementById('chart-right')),
+        };
+      }
+      shownSnapshots = '';
+      if (!running) {
+        running = true;
+        frameWindowStart = performance.now();
+        frames = 0;
+        requestAnimationFrame(frame);
+      }
+    },
+    hide() {
+      running = false;
+    },
+    robot: () => robot,
+  };
+}

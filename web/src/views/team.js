@@ -1,0 +1,45 @@
+// Team view: a card per robot (online, health score, wheel states as colour,
+// last event, alerts), the active alerts and the team ranking.
+import { h, clock, fixed } from '../dom.js';
+
+function wheelChip(name, state) {
+  const label = state ? state.state : 'no data';
+  return h('span', { class: `wheel st-${state?.state ?? 'steady'}`, title: `${name}: ${label}`, 'data-wheel': name },
+    `${name[0].toUpperCase()} ${label}`);
+}
+
+function card(store, r) {
+  const score = r.health?.health_score;
+  const alerts = [...store.alerts.values()].filter((a) => a.robot === r.name);
+  return h('a', { class: `card${r.online ? '' : ' offline'}`, href: `#/robot/${encodeURIComponent(r.name)}`, 'data-robot': r.name },
+    h('h3', {}, r.name, h('span', { class: `badge ${r.online ? 'online' : 'offline'}` }, r.online ? 'online' : 'offline')),
+    h('div', { class: 'score', 'aria-label': 'health score' }, score === undefined ? '–' : fixed(score, 0)),
+    h('div', { class: 'wheels' }, wheelChip('left', r.wheels.left), wheelChip('right', r.wheels.right)),
+    h('div', { class: 'small' }, 'Last event: ',
+      r.lastEvent ? `${r.lastEvent.kind} (${r.lastEvent.wheel}) ${clock(r.lastEvent.t_unix_us)}` : 'none'),
+    alerts.map((a) => h('div', { class: 'alert small' }, `⚠ ${a.kind.replace('_', ' ')} ${fixed(a.value, 2)} (limit ${a.limit})`)));
+}
+
+export function teamView(store) {
+  const cards = document.getElementById('robot-cards');
+  const alerts = document.getElementById('alerts');
+  const ranking = document.querySelector('#ranking tbody');
+  return {
+    render() {
+      const names = [...store.robots.keys()].sort();
+      cards.replaceChildren(...names.map((n) => card(store, store.robots.get(n))));
+      alerts.replaceChildren(...[...store.alerts.values()].map((a) =>
+        h('div', { class: 'alert', role: 'alert' }, `${a.robot}: ${a.kind.replace('_', ' ')} at ${fixed(a.value, 2)}, limit ${a.limit}`)));
+      const ranked = store.ranking.map((n) => store.robots.get(n)).filter(Boolean);
+      ranking.replaceChildren(...ranked.map((r, i) => {
+        const wheels = Object.entries(r.health?.wheels ?? {});
+        const worst = wheels.reduce((m, [, w]) => Math.max(m, w.slip_share_window ?? 0), 0);
+        const perMin = Object.values(r.health?.events_per_min ?? {}).reduce((a, b) => a + b, 0);
+        return h('tr', { 'data-robot': r.name },
+          h('td', {}, i + 1), h('td', {}, r.name), h('td', {}, fixed(r.health?.health_score, 0)),
+          h('td', {}, `${fixed(worst * 100, 1)} %`), h('td', {}, fixed(perMin, 1)),
+          h('td', {}, `${fixed(r.health?.odometry_degraded_m, 2)} m`));
+      }));
+    },
+  };
+}

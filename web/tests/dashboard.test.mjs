@@ -1,0 +1,174 @@
+// The dashboard in headless Chromium against a real `datcos-server demo`
+// with five simulated robots: robots appear, charts advance, events reach
+// the log, thresholds go out through the page and come back applied, a bad
+// value is refused in the page, and the page survives a server restart.
+// It prints the robot view's frames per second and the delay from an
+// event's publication to its row on the page.
+import { after, before, test } from 'node:test';
+import assert from 'node:assert/strict';
+import { Demo, browser, percentile } from './harness.mjs';
+
+const ROBOTS = 5;
+let demo;
+let chrome;
+let page;
+const pageErrors = [];
+const figures = {};
+
+before(async () => {
+  demo = await Demo.start({ robots: ROBOTS });
+  chrome = await browser();
+  page = await chrome.newPage({ viewport: { width: 1280, height: 900 } });
+  page.on('pageerror', (e) => pageErrors.push(e.message));
+  page.on('console', (m) => m.type() === 'error' && pageErrors.push(m.text()));
+  await page.goto(demo.url);
+});
+
+after(async () => {
+  await chrome?.close();
+  await demo?.stop();
+  if (Object.keys(figures).length) {
+    console.log('\n| dashboard figure | value |\n|---|---|');
+    for (const [name, value] of Object.entries(figures)) console.log(`| ${name} | ${value} |`);
+  }
+});
+
+test('every robot of the demo gets its card, online, with a score and wheel states', async () => {
+  await page.waitForFunction((n) => document.querySelectorAll('.card:not(.offline)').length === n, ROBOTS, { timeout: 20_000 });
+  const names = await page.$$eval('.card', (cards) => cards.map((c) => c.dataset.robot));
+  assert.deepEqual(names, Array.from({ length: ROBOTS }, (_, i) => `r${i + 1}`));
+  await page.waitForFunction(() => [...document.querySelectorAll('.card .score')].every((s) => s.textContent !== '–'), null, { timeout: 10_000 });
+  const wheel = await page.$eval('.card[data-robot="r1"] .wheel[data-wheel="left"]', (w) => w.className);
+  assert.match(wheel, /st-(adherence|slipping|accelerating|braking|steady)/);
+  assert.equal(await page.$$eval('#ranking tbody tr', (rows) => rows.length), ROBOTS);
+  assert.equal(await page.textContent('#connection'), 'live');
+});
+
+test('the robot view charts advance, and it reports its frame rate', async () => {
+  await page.click('.card[data-robot="r2"]');
+  await page.waitForFunction(() => window.datcosStats.chart?.robot === 'r2' && window.datcosStats.chart.points > 10, null, { timeout: 10_000 });
+  const first = await page.evaluate(() => ({ ...window.datcosStats.chart }));
+  await page.waitForTimeout(5000);
+  const later = await page.evaluate(() => ({ ...window.datcosStats.chart, fps: window.datcosStats.fps }));
+  assert.ok(later.nowS > first.nowS + 3, `the time axis moved: ${first.nowS} -> ${later.nowS}`);
+  assert.ok(later.lastSampleS > first.lastSampleS + 3, 'new samples arrived');
+  assert.ok(later.fps > 0, 'frames were drawn');
+  const canvases = await page.$$eval('#chart-left canvas, #chart-right canvas', (c) => c.length);
+  assert.ok(canvases >= 2, 'both wheels have a chart');
+  figures['robot view, frames per second (5 s, 5-robot demo)'] = later.fps.toFixed(1);
+});
+
+test('events reach the log within a second of being published', async () => {
+  await page.click('nav a[data-view="events"]');
+  await page.evaluate(() => { window.datcosStats.eventDelaysMs.length = 0; });
+  await page.waitForFunction(() => window.datcosStats.eventDelaysMs.length >= 20, null, { timeout: 60_000 });
+  const delays = await page.evaluate(() => [...window.datcosStats.eventDelaysMs]);
+  const rows = await page.$$eval('#event-log tbody tr', (r) => r.length);
+  assert.ok(rows >= 20, `${rows} rows in the log`);
+  const median = percentile(delays, 0.5);
+  assert.ok(median < 1000, `median delay ${median} ms`);
+  figures[`event publication to page, median (${delays.length} events)`] = `${median.toFixed(1)} ms`;
+  figures['event publication to page, p99'] = `${percentile(delays, 0.99).toFixed(1)} ms`;
+  // The filter keeps only what it names.
+  const kind = await page.$eval('#event-log tbody tr', (r) => r.dataset.kind);
+  await page.selectOption('#event-filter select[name="kind"]', kind);
+  const kinds = await page.$$eval('#event-log tbody tr', (r) => [...new Set(r.map((x) => x.dataset.kind))]);
+  assert.deepEqual(kinds, [kind]);
+  await page.selectOption('#event-filter select[name="kind"]', '');
+});
+
+test('a bad value is refused in the page and nothing is sent', async () => {
+  await page.click('nav a[data-view="thresholds"]');
+  const field = '#th-observer-min_dwell_ms';
+  await page.waitForSelector(field);
+  const puts = [];
+  const watch = (request) => request.method() === 'PUT' && puts.push(request.url());
+  page.on('request', watch);
+  await page.fill(field, '-5');
+  assert.equal(await page.getAttribute(field, 'aria-invalid'), 'true');
+  assert.match(await page.textContent(`${field} ~ .problem`), /out of range/);
+  assert.equal(await page.isDisabled('#threshold-send'), true);
+  await page.fill(field, 'abc');
+  assert.match(await page.textContent(`${field} ~ .problem`), /finite number/);
+  // An ordering rule between two fields, as the agent checks it.
+  await page.fill(field, '20');
+  const on = await page.inputValue('#th-events-slip_index_on');
+  await page.fill('#th-events-slip_index_off', String(Number(on) + 0.1));
+  assert.match(await page.textContent('#th-events-slip_index_off ~ .problem'), /must not exceed events.slip_index_on/);
+  await page.press('#th-events-slip_index_off', 'Enter');
+  await page.waitForTimeout(300);
+  page.off('request', watch);
+  assert.deepEqual(puts, []);
+  await page.click('nav a[data-view="team"]');
+});
+
+test('a threshold change made in the page is reported applied by every robot', async () => {
+  await page.click('nav a[data-view="thresholds"]');
+  const field = '#th-observer-min_dwell_ms';
+  await page.waitForFunction((f) => document.querySelector(f)?.getAttribute('aria-invalid') === 'false', field);
+  const before = Number(await page.inputValue(field));
+  const wanted = before === 6 ? 7 : 6;
+  await page.fill(field, String(wanted));
+  await page.click('#threshold-send');
+  // The token is asked once.
+  await page.waitForSelector('#token-dialog[open]');
+  await page.fill('#token-input', demo.token);
+  await page.click('#token-ok');
+  await page.waitForFunction((n) => document.querySelectorAll('#threshold-results .result-applied').length === n, ROBOTS, { timeout: 20_000 });
+  const version = Number(await page.textContent('#threshold-results tbody tr td:nth-child(3)'));
+  const robots = await page.$$eval('#threshold-results tbody tr', (r) => r.map((x) => x.dataset.robot).sort());
+  assert.equal(robots.length, ROBOTS);
+  // The robots run it: their next health messages carry the version.
+  const deadline = Date.now() + 10_000;
+  let seen;
+  while (Date.now() < deadline) {
+    const r1 = await (await fetch(`${demo.url}api/v1/robots/r1`)).json();
+    seen = r1.last_health?.thresholds_version;
+    if (seen === version) break;
+    await new Promise((r) => setTimeout(r, 250));
+  }
+  assert.equal(seen, version);
+  const team = await (await fetch(`${demo.url}api/v1/thresholds`)).json();
+  assert.equal(team.observer.min_dwell_ms, wanted);
+  // A second change does not ask for the token again.
+  await page.fill(field, String(before));
+  await page.click('#threshold-send');
+  await page.waitForFunction((v) => Number(document.querySelector('#threshold-results tbody tr td:nth-child(3)')?.textContent) > v, version, { timeout: 20_000 });
+  assert.equal(await page.isVisible('#token-dialog[open]'), false);
+});
+
+test('recordings are listed, downloadable, and a new match starts a labelled file', async () => {
+  await page.click('nav a[data-view="recordings"]');
+  await page.waitForSelector('#recording-list tbody tr');
+  await page.fill('#match-label', 'vs-browser');
+  await page.click('#new-match button');
+  await page.waitForFunction(() => /Recording into .*vs-browser/.test(document.getElementById('new-match-result').textContent), null, { timeout: 10_000 });
+  await page.waitForSelector('#recording-list tbody tr[data-name*="vs-browser"]');
+  const href = await page.getAttribute('#recording-list tbody tr:not([data-name*="vs-browser"]) a', 'href');
+  const download = await fetch(new URL(href, demo.url));
+  assert.equal(download.status, 200);
+  const bytes = new Uint8Array(await download.arrayBuffer());
+  assert.deepEqual([...bytes.slice(0, 8)], [0x89, 0x4d, 0x43, 0x41, 0x50, 0x30, 0x0d, 0x0a], 'an MCAP file');
+});
+
+test('the page shows the server lost, and recovers by itself when it is back', async () => {
+  await page.click('nav a[data-view="team"]');
+  const connected = await page.evaluate(() => window.datcosStats.connected);
+  await demo.stop('SIGKILL');
+  await page.waitForFunction(() => document.getElementById('connection').dataset.state !== 'live', null, { timeout: 10_000 });
+  await demo.launch();
+  await page.waitForFunction((c) => window.datcosStats.connected > c && document.getElementById('connection').dataset.state === 'live', connected, { timeout: 30_000 });
+  // Fresh data flows again: the robots come back online on their cards.
+  await page.waitForFunction((n) => document.querySelectorAll('.card:not(.offline)').length === n, ROBOTS, { timeout: 30_000 });
+  const messages = await page.evaluate(() => window.datcosStats.messages);
+  await page.waitForFunction((m) => window.datcosStats.messages > m + 50, messages, { timeout: 10_000 });
+});
+
+test('the page is usable by keyboard and raised no script error', async () => {
+  await page.focus('nav a[data-view="events"]');
+  await page.keyboard.press('Enter');
+  await page.waitForFunction(() => !document.getElementById('view-events').hidden);
+  // The browser logs each refused reconnection while the server was down.
+  const unexpected = pageErrors.filter((e) => !/WebSocket connection .* ERR_CONNECTION_REFUSED/.test(e));
+  assert.deepEqual(unexpected, []);
+});
