@@ -8,8 +8,8 @@ const STATE_COLOURS = {
   adherence: '#2e7d32',
   slipping: '#c62828',
   accelerating: '#1565c0',
-  braking: '#ef6c00',
-  steady: '#757575',
+  braking: '#b45309',
+  steady: '#616161',
 };
 const BAND_PX = 12;
 

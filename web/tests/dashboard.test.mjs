@@ -137,6 +137,27 @@ test('a threshold change made in the page is reported applied by every robot', a
   assert.equal(await page.isVisible('#token-dialog[open]'), false);
 });
 
+test('a robot override is edited and applied by that robot alone', async () => {
+  await page.selectOption('#threshold-scope', 'r3');
+  const field = '#th-events-slip_min_ms';
+  await page.waitForFunction(() => document.getElementById('threshold-version').textContent.startsWith('version'));
+  const before = Number(await page.inputValue(field));
+  await page.fill(field, String(before + 1));
+  await page.click('#threshold-send');
+  await page.waitForFunction(() => {
+    const rows = document.querySelectorAll('#threshold-results tbody tr');
+    return rows.length === 1 && rows[0].dataset.robot === 'r3' && rows[0].querySelector('.result-applied');
+  }, null, { timeout: 20_000 });
+  const view = await (await fetch(`${demo.url}api/v1/robots/r3/thresholds`)).json();
+  assert.equal(view.is_override, true);
+  assert.equal(view.thresholds.events.slip_min_ms, before + 1);
+  assert.equal(view.status.result, 'applied');
+  const r1 = await (await fetch(`${demo.url}api/v1/robots/r1/thresholds`)).json();
+  assert.equal(r1.is_override, false);
+  assert.equal(r1.thresholds.events.slip_min_ms, before);
+  await page.selectOption('#threshold-scope', '');
+});
+
 test('recordings are listed, downloadable, and a new match starts a labelled file', async () => {
   await page.click('nav a[data-view="recordings"]');
   await page.waitForSelector('#recording-list tbody tr');
@@ -164,11 +185,50 @@ test('the page shows the server lost, and recovers by itself when it is back', a
   await page.waitForFunction((m) => window.datcosStats.messages > m + 50, messages, { timeout: 10_000 });
 });
 
+/** WCAG contrast of each element's text against its own opaque background. */
+function contrasts(selector) {
+  const luminance = (rgb) => {
+    const [r, g, b] = rgb.match(/\d+(\.\d+)?/g).slice(0, 3).map(Number).map((v) => {
+      const c = v / 255;
+      return c <= 0.03928 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4;
+    });
+    return 0.2126 * r + 0.7152 * g + 0.0722 * b;
+  };
+  const background = (element) => {
+    for (let e = element; e; e = e.parentElement) {
+      const colour = getComputedStyle(e).backgroundColor;
+      if (!/rgba\(.*, 0\)$/.test(colour) && colour !== 'transparent') return colour;
+    }
+    return 'rgb(255, 255, 255)';
+  };
+  return [...document.querySelectorAll(selector)].map((e) => {
+    const [a, b] = [luminance(getComputedStyle(e).color), luminance(background(e))].sort((x, y) => y - x);
+    return { text: e.textContent.trim().slice(0, 30), ratio: (a + 0.05) / (b + 0.05) };
+  });
+}
+
+test('text keeps a daylight contrast of 4.5:1, and a phone-sized screen needs no sideways scroll', async () => {
+  await page.click('nav a[data-view="team"]');
+  await page.waitForSelector('.card .wheel');
+  const measured = await page.evaluate(contrasts, '.wheel, nav a, #connection, .card h3, .score, .badge, #ranking td, .small');
+  assert.ok(measured.length > 20, `${measured.length} elements measured`);
+  const poor = measured.filter((m) => m.ratio < 4.5);
+  assert.deepEqual(poor, []);
+  const small = await chrome.newPage({ viewport: { width: 390, height: 844 } });
+  for (const view of ['team', 'robot/r1', 'events', 'thresholds', 'recordings']) {
+    await small.goto(`${demo.url}#/${view}`);
+    await small.waitForTimeout(800);
+    const overflow = await small.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+    assert.ok(overflow <= 0, `#/${view} is ${overflow} px wider than the screen`);
+  }
+  await small.close();
+});
+
 test('the page is usable by keyboard and raised no script error', async () => {
   await page.focus('nav a[data-view="events"]');
   await page.keyboard.press('Enter');
   await page.waitForFunction(() => !document.getElementById('view-events').hidden);
   // The browser logs each refused reconnection while the server was down.
-  const unexpected = pageErrors.filter((e) => !/WebSocket connection .* ERR_CONNECTION_REFUSED/.test(e));
+  const unexpected = pageErrors.filter((e) => !/WebSocket connection .*ERR_CONNECTION_REFUSED/.test(e));
   assert.deepEqual(unexpected, []);
 });

@@ -82,7 +82,7 @@ export function robotView(store, stats) {
     }
     drawQuadrant(quadrant, [
       { colour: '#0a4fb3', slopes: r.series.left?.slopes ?? [] },
-      { colour: '#ef6c00', slopes: r.series.right?.slopes ?? [] },
+      { colour: '#b45309', slopes: r.series.right?.slopes ?? [] },
     ]);
     stats.robotFrames = (stats.robotFrames ?? 0) + 1;
     stats.chart = { robot, nowS, points: r.series.left?.t.length ?? 0, lastSampleS: latest };
