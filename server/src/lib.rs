@@ -33,6 +33,7 @@ pub mod live;
 pub mod openapi;
 pub mod recorder;
 pub mod recover;
+pub mod review;
 pub mod serve;
 pub mod settings;
 pub mod state;

@@ -35,6 +35,19 @@ enum Command {
         #[arg(long)]
         out: Option<std::path::PathBuf>,
     },
+    /// The post-game report of one or more recordings: report.html and summary.json.
+    Review {
+        /// The recordings (a rotated set of one match, or several matches).
+        #[arg(required = true)]
+        files: Vec<std::path::PathBuf>,
+        /// Where the report goes.
+        #[arg(long, default_value = "review")]
+        out: std::path::PathBuf,
+        /// A proposed thresholds set (JSON, as `PUT /api/v1/thresholds` takes):
+        /// the events it would have added or removed.
+        #[arg(long)]
+        thresholds: Option<std::path::PathBuf>,
+    },
     /// The server plus simulated robots playing the match scenario, one command.
     Demo {
         /// Simulated robots, each with its own Zenoh session.
@@ -79,9 +92,50 @@ fn recover(file: &std::path::Path, out: Option<&std::path::Path>) -> Result<()> 
     Ok(())
 }
 
+fn review(
+    files: &[std::path::PathBuf],
+    out: &std::path::Path,
+    thresholds: Option<&std::path::Path>,
+) -> Result<()> {
+    let outcome = datcos_server::review::review(&datcos_server::review::ReviewOptions {
+        inputs: files.to_vec(),
+        out_dir: out.to_owned(),
+        thresholds: thresholds.map(ToOwned::to_owned),
+        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    })?;
+    let mut stdout = std::io::stdout().lock();
+    for m in &outcome.summary.matches {
+        writeln!(
+            stdout,
+            "{}: {} robots, {} messages",
+            m.figures.name,
+            m.figures.robots.len(),
+            m.figures.messages.values().sum::<usize>()
+        )?;
+        for problem in &m.figures.problems {
+            writeln!(stdout, "  note: {problem}")?;
+        }
+    }
+    writeln!(
+        stdout,
+        "wrote {} and {}",
+        outcome.report.display(),
+        outcome.summary_path.display()
+    )?;
+    Ok(())
+}
+
 async fn run(cli: Cli) -> Result<()> {
     if let Some(Command::Recover { file, out }) = &cli.command {
         return recover(file, out.as_deref());
+    }
+    if let Some(Command::Review {
+        files,
+        out,
+        thresholds,
+    }) = &cli.command
+    {
+        return review(files, out, thresholds.as_deref());
     }
     let settings = settings::resolve(&cli.server)?;
     // A signal stops the robots first, then the server, so that nothing
@@ -126,7 +180,7 @@ async fn run(cli: Cli) -> Result<()> {
                 &stop,
             ))
         }
-        Some(Command::Recover { .. }) | None => None,
+        Some(Command::Recover { .. } | Command::Review { .. }) | None => None,
     };
     let _ = std::io::stdout().lock().write_all(banner.as_bytes());
     stop.cancelled().await;

@@ -5,4 +5,5 @@
 #![allow(clippy::unwrap_used)]
 
 mod process;
+mod review;
 mod server_loop;

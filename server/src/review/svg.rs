@@ -1,0 +1,101 @@
+//! The report's plots as inline SVG (plotters): lines over time, a
+//! snapshot's current and speed around its event, the dI/dt-dV/dt plane.
+
+use plotters::prelude::*;
+
+/// Plot size, px.
+const SIZE: (u32, u32) = (760, 300);
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(198, 40, 40),
+    RGBColor(21, 101, 192),
+    RGBColor(46, 125, 50),
+    RGBColor(180, 83, 9),
+    RGBColor(106, 27, 154),
+    RGBColor(0, 131, 143),
+    RGBColor(93, 64, 55),
+    RGBColor(97, 97, 97),
+];
+
+/// One named series of (x, y) points.
+pub struct Series {
+    /// Legend text.
+    pub name: String,
+    /// Points.
+    pub points: Vec<(f64, f64)>,
+}
+
+fn range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if !lo.is_finite() {
+        return 0.0..1.0;
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-3);
+    (lo - pad)..(hi + pad)
+}
+
+fn draw(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    points_only: bool,
+) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let xs = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+        let ys = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(xs, ys)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (i, s) in series.iter().enumerate() {
+            let colour = PALETTE[i % PALETTE.len()];
+            let drawn = if points_only {
+                chart.draw_series(s.points.iter().map(|p| Circle::new(*p, 2, colour.filled())))
+            } else {
+                chart.draw_series(LineSeries::new(
+                    s.points.iter().copied(),
+                    colour.stroke_width(2),
+                ))
+            }
+            .map_err(|e| e.to_string())?;
+            drawn.label(s.name.clone()).legend(move |(x, y)| {
+                Rectangle::new([(x, y - 4), (x + 12, y + 4)], colour.filled())
+            });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+/// Lines over a shared x axis.
+pub fn lines(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
+    draw(title, x_label, y_label, series, false)
+        .unwrap_or_else(|e| format!("<p>plot failed: {e}</p>"))
+}
+
+/// Points, one colour per series.
+pub fn scatter(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
+    draw(title, x_label, y_label, series, true)
+        .unwrap_or_else(|e| format!("<p>plot failed: {e}</p>"))
+}
