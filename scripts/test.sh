@@ -46,6 +46,9 @@ venv="$CARGO_TARGET_DIR/python-venv"
 cargo build --locked -p datcos-agent
 "$venv/bin/python" tests/python/agent_payloads.py "$CARGO_TARGET_DIR/debug/datcos-agent"
 
+step "third-party clients: the Python mcap library reads a recording of the demo"
+"$venv/bin/python" tests/python/mcap_channels.py
+
 step "browser tests: the dashboard in Debian's headless Chromium against a demo"
 if ! command -v chromium >/dev/null; then
   sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"

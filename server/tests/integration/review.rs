@@ -353,3 +353,57 @@ fn several_matches_are_compared() {
     assert!(report.contains("Matches compared"));
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn every_topic_of_the_foxglove_layout_is_in_a_recording_of_the_demo() {
+    let layout: Value = serde_json::from_slice(
+        &std::fs::read(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/foxglove/datcos-layout.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    // Message paths start with a quoted topic: "datcos/@v1/...".field
+    let mut paths = Vec::new();
+    for panel in layout["configById"].as_object().unwrap().values() {
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            paths.push(p["value"].as_str().unwrap().to_owned());
+        }
+        if let Some(topic) = panel["topicPath"].as_str() {
+            paths.push(topic.to_owned());
+        }
+    }
+    assert!(paths.len() >= 8, "{paths:?}");
+    let bytes = std::fs::read(fixture()).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let topics: std::collections::BTreeSet<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    let all = messages_by_schema();
+    for path in paths {
+        let topic = path
+            .split('"')
+            .nth(1)
+            .unwrap_or_else(|| panic!("{path}: topic not quoted"));
+        assert!(
+            topics.contains(topic),
+            "{topic} not in the recording: {topics:?}"
+        );
+        // The field after the topic exists in the messages.
+        if let Some(field) = path.rsplit_once("\".").map(|(_, f)| f) {
+            let schema = if topic.ends_with("/state") {
+                "datcos.WheelState"
+            } else {
+                "datcos.Health"
+            };
+            assert!(all[schema][0].get(field).is_some(), "{field} of {schema}");
+        }
+    }
+    // The layout's panels are all placed.
+    let placed = layout["layout"].to_string();
+    for id in layout["configById"].as_object().unwrap().keys() {
+        assert!(placed.contains(id.as_str()), "{id} not in the layout tree");
+    }
+}
