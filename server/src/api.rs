@@ -13,7 +13,7 @@ use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, Path, Query, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
+use axum::routing::{get, post};
 use axum::{Json, Router};
 use datcos_core::events::EventKind;
 use datcos_core::thresholds::Thresholds;
@@ -107,6 +107,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         )
         .route("/api/v1/recordings", get(recordings).post(new_recording))
         .route("/api/v1/recordings/{name}", get(download))
+        .route("/api/v1/recordings/{name}/review", post(review_recording))
         .route("/api/v1/live", get(live))
         .route(
             "/api/v1/openapi.json",
@@ -444,6 +445,37 @@ async fn new_recording(
         StatusCode::CREATED,
         Json(serde_json::json!({ "name": name })),
     ))
+}
+
+/// `POST /api/v1/recordings/{name}/review`: the review of one recording
+/// (the file being written too, up to its last flush), with a what-if
+/// comparison when the body holds a proposed thresholds set.
+async fn review_recording(
+    State(state): State<Arc<AppState>>,
+    Path(name): Path<String>,
+    body: Bytes,
+) -> Result<Json<crate::review::ReviewSummary>, ApiError> {
+    if !recorder::is_recording_name(&name) {
+        return Err(ApiError::bad_request("not a recording's file name").field("name"));
+    }
+    let proposed = if body.is_empty() {
+        None
+    } else {
+        Some(parse_thresholds(&body)?)
+    };
+    let path = state.record_dir.join(&name);
+    if !path.is_file() {
+        return Err(ApiError::not_found(format!("no recording '{name}'")).field("name"));
+    }
+    let summary = tokio::task::spawn_blocking(move || {
+        let recording = crate::review::read::read(&path, &mut || {})?;
+        let matches = crate::review::group(vec![recording]);
+        Ok::<_, crate::review::read::ReadError>(crate::review::analyse(&matches, proposed.as_ref()))
+    })
+    .await
+    .map_err(|e| ApiError::internal(&e))?
+    .map_err(|e| ApiError::bad_request(e.to_string()).field("name"))?;
+    Ok(Json(summary))
 }
 
 async fn download(

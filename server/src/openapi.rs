@@ -185,6 +185,15 @@ fn operations(g: &mut SchemaGenerator) -> Vec<Operation> {
             parameters: json!([{ "name": "name", "in": "path", "required": true, "schema": { "type": "string", "pattern": "^[A-Za-z0-9_.-]+\\.mcap$" } }]),
         },
         Operation {
+            method: "post",
+            path: "/api/v1/recordings/{name}/review",
+            summary: "The review of a recording; a thresholds set in the body adds the what-if comparison",
+            write: false,
+            body: Some(g.subschema_for::<Thresholds>()),
+            answer: json_answer(g.subschema_for::<crate::review::ReviewSummary>()),
+            parameters: json!([{ "name": "name", "in": "path", "required": true, "schema": { "type": "string", "pattern": "^[A-Za-z0-9_.-]+\\.mcap$" } }]),
+        },
+        Operation {
             method: "get",
             path: "/api/v1/live",
             summary: "WebSocket: one JSON object per frame ({type, robot, data})",

@@ -1,5 +1,5 @@
 // The dashboard's entry: one store fed by the live stream and the team
-// endpoint, hash routes to the five views, and the connection state. It
+// endpoint, hash routes to the six views, and the connection state. It
 // reconnects by itself and reloads what it missed when the server returns.
 import { Store } from './store.js';
 import { get } from './api.js';
@@ -9,6 +9,7 @@ import { robotView } from './views/robot.js';
 import { eventsView } from './views/events.js';
 import { thresholdsView } from './views/thresholds.js';
 import { recordingsView } from './views/recordings.js';
+import { reviewView } from './views/review.js';
 
 const TEAM_REFRESH_MS = 1000;
 const CARDS_REFRESH_MS = 250;
@@ -26,6 +27,7 @@ const views = {
   events: eventsView(store, stats),
   thresholds: thresholdsView(store),
   recordings: recordingsView(),
+  review: reviewView(),
 };
 let current = null;
 

@@ -172,6 +172,44 @@ test('recordings are listed, downloadable, and a new match starts a labelled fil
   assert.deepEqual([...bytes.slice(0, 8)], [0x89, 0x4d, 0x43, 0x41, 0x50, 0x30, 0x0d, 0x0a], 'an MCAP file');
 });
 
+test('a recording is reviewed in the page with a stricter set, which then goes to the robots', async () => {
+  await page.click('nav a[data-view="review"]');
+  await page.waitForFunction(() => document.querySelectorAll('#review-recording option').length > 0 && document.getElementById('review-set').value.length > 10);
+  // A bad set is refused in the page.
+  const good = await page.inputValue('#review-set');
+  const set = JSON.parse(good);
+  set.events.slip_index_on = 7;
+  await page.fill('#review-set', JSON.stringify(set));
+  await page.click('#review-run');
+  assert.match(await page.textContent('#review-error'), /events.slip_index_on .*out of range/);
+  // Stricter detectors: more event starts than with the recorded set.
+  set.events.slip_index_on = 0.1;
+  set.events.slip_index_off = 0.05;
+  set.events.reversal_min_delta_mps = 0.2;
+  set.events.braking_decel_mps2 = 3;
+  await page.fill('#review-set', JSON.stringify(set));
+  // The first file, the longest: the demo has recorded snapshots in it.
+  const oldest = await page.$eval('#review-recording option:last-child', (o) => o.value);
+  await page.selectOption('#review-recording', oldest);
+  const deadline = Date.now() + 30_000;
+  let totals = { recorded: 0, proposed: 0 };
+  while (Date.now() < deadline) {
+    await page.click('#review-run');
+    await page.waitForFunction(() => /compared over|Refused/.test(document.getElementById('review-status').textContent + document.getElementById('review-error').textContent));
+    totals = await page.$$eval('#review-whatif tbody tr', (rows) => rows.reduce((t, r) => ({
+      recorded: t.recorded + Number(r.children[2].textContent), proposed: t.proposed + Number(r.children[3].textContent),
+    }), { recorded: 0, proposed: 0 }));
+    if (totals.recorded > 0 && totals.proposed > totals.recorded) break;
+    await page.waitForTimeout(2000);
+  }
+  assert.ok(totals.recorded > 0, 'events found in the snapshots');
+  assert.ok(totals.proposed > totals.recorded, `stricter: ${totals.proposed} > ${totals.recorded}`);
+  await page.click('#review-push');
+  await page.waitForFunction(() => /version \d+ sent: .*applied/.test(document.getElementById('review-status').textContent), null, { timeout: 20_000 });
+  const team = await (await fetch(`${demo.url}api/v1/thresholds`)).json();
+  assert.equal(team.events.reversal_min_delta_mps, 0.2);
+});
+
 test('the page shows the server lost, and recovers by itself when it is back', async () => {
   await page.click('nav a[data-view="team"]');
   const connected = await page.evaluate(() => window.datcosStats.connected);

@@ -16,7 +16,7 @@ use crate::health::{RobotAccumulator, RobotHealth};
 pub const WORST_MOMENTS: usize = 6;
 
 /// One of the worst moments: a high-severity event start.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct WorstMoment {
     /// The robot.
     pub robot: String,
@@ -35,7 +35,7 @@ pub struct WorstMoment {
 }
 
 /// A thresholds set in force or set during the match.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ThresholdsChange {
     /// When, µs since the Unix epoch.
     pub t_unix_us: i64,
@@ -46,7 +46,7 @@ pub struct ThresholdsChange {
 }
 
 /// The figures of one match.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct MatchFigures {
     /// Label, or the first file's name.
     pub name: String,

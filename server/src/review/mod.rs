@@ -69,7 +69,7 @@ pub struct ReviewOptions {
 }
 
 /// One match's review.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct MatchReview {
     /// Its figures.
     #[serde(flatten)]
@@ -81,7 +81,7 @@ pub struct MatchReview {
 }
 
 /// One line of the comparison between matches.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct MatchComparison {
     /// The match.
     pub name: String,
@@ -98,7 +98,7 @@ pub struct MatchComparison {
 }
 
 /// `summary.json`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ReviewSummary {
     /// Format version.
     pub v: u8,
@@ -180,6 +180,26 @@ fn read_proposed(path: &Path) -> Result<Thresholds, ReviewError> {
     Thresholds::from_json(&text).map_err(|e| fail(format!("{}: {}", e.field, e.reason)))
 }
 
+/// The review of `matches` (see [`group`]), with a what-if comparison for
+/// `proposed`.
+pub fn analyse(matches: &[Vec<Recording>], proposed: Option<&Thresholds>) -> ReviewSummary {
+    // The demo's robot; a team's own robot file would go here.
+    let wheel = datcos_sim::params::RobotParams::default().wheel_config();
+    let reviews: Vec<MatchReview> = matches
+        .iter()
+        .map(|parts| MatchReview {
+            figures: figures::match_figures(parts),
+            what_if: proposed.map(|set| whatif::what_if(parts, &wheel, set)),
+            pose: pose::pose_agreement(parts),
+        })
+        .collect();
+    ReviewSummary {
+        v: 1,
+        comparison: reviews.iter().map(|r| compare(&r.figures)).collect(),
+        matches: reviews,
+    }
+}
+
 /// Reads, reviews and writes.
 pub fn review(options: &ReviewOptions) -> Result<ReviewOutcome, ReviewError> {
     if options.inputs.is_empty() {
@@ -219,23 +239,8 @@ pub fn review(options: &ReviewOptions) -> Result<ReviewOutcome, ReviewError> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let wheel = datcos_sim::params::RobotParams::default().wheel_config();
     let matches = group(recordings);
-    let reviews: Vec<MatchReview> = matches
-        .iter()
-        .map(|parts| MatchReview {
-            figures: figures::match_figures(parts),
-            what_if: proposed
-                .as_ref()
-                .map(|set| whatif::what_if(parts, &wheel, set)),
-            pose: pose::pose_agreement(parts),
-        })
-        .collect();
-    let summary = ReviewSummary {
-        v: 1,
-        comparison: reviews.iter().map(|r| compare(&r.figures)).collect(),
-        matches: reviews,
-    };
+    let summary = analyse(&matches, proposed.as_ref());
     let write_fail = |path: &Path, e: &dyn std::fmt::Display| ReviewError::Write {
         path: path.to_owned(),
         reason: e.to_string(),

@@ -19,7 +19,7 @@ pub const MIN_SLIP_US: i64 = 100_000;
 pub const MATCH_TOLERANCE_US: i64 = 300_000;
 
 /// Agreement for one robot.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct PoseAgreement {
     /// Tracker fixes used.
     pub fixes: usize,

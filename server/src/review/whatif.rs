@@ -16,7 +16,7 @@ use serde::Serialize;
 use super::read::Recording;
 
 /// Event starts found with each set, for one robot and kind.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub struct Counts {
     /// With the set in force.
     pub recorded_set: u64,
@@ -29,7 +29,7 @@ pub struct Counts {
 }
 
 /// The comparison over a match.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct WhatIf {
     /// The proposed set's version field.
     pub proposed_version: u32,
