@@ -4,10 +4,6 @@
 # http://127.0.0.1:8080/). Extra arguments go to the demo (`--robots 3`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ -z "${CARGO_TARGET_DIR:-}" ]; then
-  CARGO_TARGET_DIR=/var/cache/datcos-target
-  mkdir -p "$CARGO_TARGET_DIR" 2>/dev/null && [ -w "$CARGO_TARGET_DIR" ] || CARGO_TARGET_DIR="$PWD/target"
-fi
-export CARGO_TARGET_DIR
+. scripts/target-dir.sh
 ./scripts/build-web.sh
 exec cargo run --release --locked -p datcos-server -- demo "$@"

@@ -1,16 +1,12 @@
 #!/usr/bin/env bash
-# The whole datcos test suite: formatting, lints, every test, and the purity
-# of the algorithm crates. Installs what it needs; safe to run on a fresh machine.
+# The whole datcos test suite: formatting, lints, the purity of the algorithm
+# crates, every Rust test, the third-party Python clients, and the dashboard
+# in headless Chromium. Installs what it needs (npm packages, a Python
+# virtualenv, Debian's chromium); safe to run on a fresh machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# A persistent target directory keeps repeated runs quick; fall back to
-# ./target where the cache cannot be written.
-if [ -z "${CARGO_TARGET_DIR:-}" ]; then
-  CARGO_TARGET_DIR=/var/cache/datcos-target
-  mkdir -p "$CARGO_TARGET_DIR" 2>/dev/null && [ -w "$CARGO_TARGET_DIR" ] || CARGO_TARGET_DIR="$PWD/target"
-fi
-export CARGO_TARGET_DIR
+. scripts/target-dir.sh
 export CARGO_TERM_COLOR=never
 
 step() { printf '\n==> %s\n' "$*"; }

@@ -266,7 +266,8 @@ test('the page is usable by keyboard and raised no script error', async () => {
   await page.focus('nav a[data-view="events"]');
   await page.keyboard.press('Enter');
   await page.waitForFunction(() => !document.getElementById('view-events').hidden);
-  // The browser logs each refused reconnection while the server was down.
-  const unexpected = pageErrors.filter((e) => !/WebSocket connection .*ERR_CONNECTION_REFUSED/.test(e));
+  // The browser logs each request refused while the server was down (the
+  // stream reconnecting, the team view refreshing): network, not script.
+  const unexpected = pageErrors.filter((e) => !/ERR_CONNECTION_REFUSED/.test(e));
   assert.deepEqual(unexpected, []);
 });

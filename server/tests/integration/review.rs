@@ -407,3 +407,54 @@ fn every_topic_of_the_foxglove_layout_is_in_a_recording_of_the_demo() {
         assert!(placed.contains(id.as_str()), "{id} not in the layout tree");
     }
 }
+
+#[test]
+fn the_review_command_reports_and_names_bad_input() {
+    let dir = scratch("cli");
+    let bin = env!("CARGO_BIN_EXE_datcos-server");
+    let out = std::process::Command::new(bin)
+        .args([
+            "review",
+            fixture().to_str().unwrap(),
+            "--out",
+            dir.join("out").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("2 robots") && stdout.contains("report.html"),
+        "{stdout}"
+    );
+    let text = dir.join("notes.mcap");
+    std::fs::write(&text, "hello").unwrap();
+    for (args, wanted) in [
+        (vec!["review", text.to_str().unwrap()], "not an MCAP file"),
+        (vec!["review", "/nonexistent/x.mcap"], "x.mcap"),
+        (vec!["review"], "FILES"),
+        (
+            vec![
+                "review",
+                fixture().to_str().unwrap(),
+                "--thresholds",
+                text.to_str().unwrap(),
+            ],
+            "notes.mcap",
+        ),
+    ] {
+        let out = std::process::Command::new(bin)
+            .args(&args)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?}");
+        assert!(stderr.contains(wanted), "{args:?}: {stderr}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -21,7 +21,7 @@ export function eventsView(store, stats) {
 
   function learn(e) {
     for (const key of Object.keys(known)) {
-      if (known[key].has(e[key])) continue;
+      if (e[key] === undefined || known[key].has(e[key])) continue;
       known[key].add(e[key]);
       const select = form.elements[key];
       select.append(h('option', { value: e[key] }, e[key]));
@@ -87,10 +87,7 @@ export function eventsView(store, stats) {
     show() {
       visible = true;
       for (const e of store.events) learn(e);
-      const robots = form.elements.robot;
-      for (const r of store.robots.keys()) {
-        if (![...robots.options].some((o) => o.value === r)) robots.append(h('option', { value: r }, r));
-      }
+      for (const robot of store.robots.keys()) learn({ robot });
       renderLog();
       drawTimeline();
     },
