@@ -396,7 +396,11 @@ async fn put_robot_thresholds(
 
 async fn recordings(State(state): State<Arc<AppState>>) -> Json<Vec<recorder::RecordingInfo>> {
     let current = lock(&state.recorder_status).current.clone();
-    Json(recorder::list(&state.record_dir, current.as_deref()))
+    Json(recorder::list(
+        &state.record_dir,
+        current.as_deref(),
+        &state.recording_summaries,
+    ))
 }
 
 #[derive(Deserialize, schemars::JsonSchema)]

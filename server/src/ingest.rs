@@ -250,18 +250,28 @@ fn take(
                 }
             }
             Incoming::Recovered(events) => {
-                for event in events {
-                    let news = lock(&state.robots)
-                        .entry(event.robot.clone())
-                        .or_insert_with(|| RobotAccumulator::new(&event.robot))
-                        .on_event(&event);
+                // Taken in one hold of the lock: a reader sees all of the
+                // recovered events or none of them.
+                let news: Vec<EventNews> = {
+                    let mut robots = lock(&state.robots);
+                    events
+                        .iter()
+                        .map(|event| {
+                            robots
+                                .entry(event.robot.clone())
+                                .or_insert_with(|| RobotAccumulator::new(&event.robot))
+                                .on_event(event)
+                        })
+                        .collect()
+                };
+                for (event, news) in events.iter().zip(news) {
                     if news != EventNews::Repeat {
                         state
                             .counters
                             .events_recovered
                             .fetch_add(1, Ordering::Relaxed);
-                        records.extend(event_record(&event));
-                        if let Ok(text) = serde_json::to_string(&event) {
+                        records.extend(event_record(event));
+                        if let Ok(text) = serde_json::to_string(event) {
                             let key = format!("datcos/@v1/{}/{}/event", event.team, event.robot);
                             state.live.publish("event", &event.robot, &key, &text);
                         }

@@ -379,6 +379,8 @@ impl Recorder {
                     self.file = None;
                 }
             },
+            // Pushed once per robot: attached when it differs from the last.
+            RecordCommand::Thresholds(json) if self.thresholds.as_ref() == Some(&json) => {}
             RecordCommand::Thresholds(json) => {
                 self.attach_thresholds(&json);
                 self.thresholds = Some(json);
@@ -423,8 +425,49 @@ pub struct RecordingInfo {
     pub recording: bool,
 }
 
+/// A finished file's (messages, first, last time) as its summary says.
+type Stats = (u64, u64, u64);
+
+/// A summary read, and the size and time of the file it was read from.
+#[derive(Debug)]
+struct Cached {
+    bytes: u64,
+    modified: SystemTime,
+    stats: Option<Stats>,
+}
+
+/// Finished files' summaries by path, kept while their size and time stay
+/// the same: listing reads a file once, not on every poll of the dashboard.
+#[derive(Debug, Default)]
+pub struct SummaryCache(std::sync::Mutex<HashMap<PathBuf, Cached>>);
+
+impl SummaryCache {
+    fn stats(&self, path: &Path, bytes: u64, modified: SystemTime) -> Option<Stats> {
+        let mut cache = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(c) = cache.get(path)
+            && c.bytes == bytes
+            && c.modified == modified
+        {
+            return c.stats;
+        }
+        let stats = summary_stats(path);
+        cache.insert(
+            path.to_owned(),
+            Cached {
+                bytes,
+                modified,
+                stats,
+            },
+        );
+        stats
+    }
+}
+
 /// The recordings in `dir`, oldest first.
-pub fn list(dir: &Path, current: Option<&str>) -> Vec<RecordingInfo> {
+pub fn list(dir: &Path, current: Option<&str>, cache: &SummaryCache) -> Vec<RecordingInfo> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Vec::new();
     };
@@ -435,12 +478,13 @@ pub fn list(dir: &Path, current: Option<&str>) -> Vec<RecordingInfo> {
             if !is_recording_name(&name) {
                 return None;
             }
-            let bytes = entry.metadata().ok()?.len();
+            let metadata = entry.metadata().ok()?;
+            let bytes = metadata.len();
             let recording = current == Some(name.as_str());
             let stats = if recording {
                 None
             } else {
-                summary_stats(&entry.path())
+                cache.stats(&entry.path(), bytes, metadata.modified().ok()?)
             };
             Some(RecordingInfo {
                 name,
@@ -457,7 +501,7 @@ pub fn list(dir: &Path, current: Option<&str>) -> Vec<RecordingInfo> {
 }
 
 /// (messages, start, end) from a finished file's summary.
-fn summary_stats(path: &Path) -> Option<(u64, u64, u64)> {
+fn summary_stats(path: &Path) -> Option<Stats> {
     let file = File::open(path).ok()?;
     let map = read_all(&file)?;
     let summary = mcap::Summary::read(&map).ok()??;
@@ -519,6 +563,10 @@ mod tests {
         let (mut recorder, status) = recorder_in(&dir, DEFAULT_MAX_BYTES);
         recorder.take(RecordCommand::Thresholds(b"{\"version\":3}".to_vec()));
         for i in 0..10_u64 {
+            // The same set pushed to every robot is attached once.
+            if i == 5 {
+                recorder.take(RecordCommand::Thresholds(b"{\"version\":3}".to_vec()));
+            }
             recorder.take(RecordCommand::Message {
                 key: "datcos/@v1/t/r1/event".into(),
                 schema: "datcos.Event",
@@ -528,7 +576,7 @@ mod tests {
             });
         }
         recorder.close();
-        let files = list(&dir, None);
+        let files = list(&dir, None, &SummaryCache::default());
         assert_eq!(files.len(), 1);
         assert_eq!(files[0].messages, Some(10));
         let bytes = std::fs::read(dir.join(&files[0].name)).unwrap();
@@ -570,9 +618,23 @@ mod tests {
             // Names carry the second: keep them apart.
             std::thread::sleep(Duration::from_millis(1100));
         }
-        let files = list(&dir, None);
+        let cache = SummaryCache::default();
+        let files = list(&dir, None, &cache);
         assert_eq!(files.len(), 3, "{files:?}");
         assert!(files.iter().all(|f| f.messages == Some(1)));
+
+        // A file is read again only when its size or time changes: the same
+        // size and time with other bytes still show the kept summary.
+        let path = dir.join(&files[0].name);
+        let modified = std::fs::metadata(&path).unwrap().modified().unwrap();
+        let garbage = vec![0_u8; usize::try_from(files[0].bytes).unwrap()];
+        std::fs::write(&path, &garbage).unwrap();
+        let file = File::options().write(true).open(&path).unwrap();
+        file.set_modified(modified).unwrap();
+        assert_eq!(list(&dir, None, &cache)[0].messages, Some(1));
+        file.set_modified(modified + Duration::from_secs(1))
+            .unwrap();
+        assert_eq!(list(&dir, None, &cache)[0].messages, None);
         std::fs::remove_dir_all(dir).unwrap();
     }
 

@@ -112,6 +112,7 @@ pub async fn start(
         recorder: record_tx,
         recorder_status,
         record_dir: settings.record_dir.clone(),
+        recording_summaries: crate::recorder::SummaryCache::default(),
         audit_log: settings.state_dir.join("audit.jsonl"),
         token: token.clone(),
         session: session.clone(),

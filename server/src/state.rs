@@ -97,6 +97,8 @@ pub struct AppState {
     pub recorder_status: Arc<Mutex<RecorderStatus>>,
     /// Where the recordings are.
     pub record_dir: PathBuf,
+    /// The finished recordings' summaries, read once each.
+    pub recording_summaries: crate::recorder::SummaryCache,
     /// The audit log of thresholds changes (JSON lines).
     pub audit_log: PathBuf,
     /// The bearer token writes need.

@@ -267,7 +267,11 @@ async fn bad_input_is_refused(base: &str, token: &str) {
 fn recording_holds_every_event(dir: &std::path::Path, highest: &BTreeMap<String, u64>) {
     let (_, recordings) = (
         0,
-        datcos_server::recorder::list(&dir.join("recordings"), None),
+        datcos_server::recorder::list(
+            &dir.join("recordings"),
+            None,
+            &datcos_server::recorder::SummaryCache::default(),
+        ),
     );
     assert_eq!(recordings.len(), 2, "{recordings:?}");
     let mut seqs: BTreeMap<String, BTreeSet<u64>> = BTreeMap::new();
@@ -621,7 +625,7 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
     assert_eq!(view["events_received"], 3, "{view}");
     assert_eq!(view["missing_seqs"], 0);
     // Event 3 came again from the buffer: counted as a repeat, never as new.
-    assert!(view["events_repeated"].as_u64() >= Some(1), "{view}");
+    assert_eq!(view["events_repeated"], 1, "{view}");
     let metrics = reqwest::get(format!("{base}/metrics"))
         .await
         .unwrap()
