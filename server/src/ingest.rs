@@ -225,56 +225,54 @@ fn take(
     message: Incoming,
     records: &mut Vec<RecordCommand>,
 ) {
-    {
-        match message {
-            Incoming::Sample { key, kind, payload } => {
-                if let Some(record) = on_sample(state, requeue, &key, kind, payload) {
-                    records.push(record);
-                }
+    match message {
+        Incoming::Sample { key, kind, payload } => {
+            if let Some(record) = on_sample(state, requeue, &key, kind, payload) {
+                records.push(record);
             }
-            Incoming::Presence { robot, online } => {
-                info!(robot, online, "presence");
-                let data = serde_json::json!({ "robot": robot, "online": online }).to_string();
-                state.live.publish("presence", &robot, "", &data);
-                let first = {
-                    let mut robots = lock(&state.robots);
-                    let entry = robots
-                        .entry(robot.clone())
-                        .or_insert_with(|| RobotAccumulator::new(&robot));
-                    let was = entry.online();
-                    entry.set_online(online);
-                    online && !was
-                };
-                if first && lock(&state.book).pending().contains(&robot) {
-                    tokio::spawn(push_when_ready(Arc::clone(state), robot));
-                }
+        }
+        Incoming::Presence { robot, online } => {
+            info!(robot, online, "presence");
+            let data = serde_json::json!({ "robot": robot, "online": online }).to_string();
+            state.live.publish("presence", &robot, "", &data);
+            let first = {
+                let mut robots = lock(&state.robots);
+                let entry = robots
+                    .entry(robot.clone())
+                    .or_insert_with(|| RobotAccumulator::new(&robot));
+                let was = entry.online();
+                entry.set_online(online);
+                online && !was
+            };
+            if first && lock(&state.book).pending().contains(&robot) {
+                tokio::spawn(push_when_ready(Arc::clone(state), robot));
             }
-            Incoming::Recovered(events) => {
-                // Taken in one hold of the lock: a reader sees all of the
-                // recovered events or none of them.
-                let news: Vec<EventNews> = {
-                    let mut robots = lock(&state.robots);
-                    events
-                        .iter()
-                        .map(|event| {
-                            robots
-                                .entry(event.robot.clone())
-                                .or_insert_with(|| RobotAccumulator::new(&event.robot))
-                                .on_event(event)
-                        })
-                        .collect()
-                };
-                for (event, news) in events.iter().zip(news) {
-                    if news != EventNews::Repeat {
-                        state
-                            .counters
-                            .events_recovered
-                            .fetch_add(1, Ordering::Relaxed);
-                        records.extend(event_record(event));
-                        if let Ok(text) = serde_json::to_string(event) {
-                            let key = format!("datcos/@v1/{}/{}/event", event.team, event.robot);
-                            state.live.publish("event", &event.robot, &key, &text);
-                        }
+        }
+        Incoming::Recovered(events) => {
+            // Taken in one hold of the lock: a reader sees all of the
+            // recovered events or none of them.
+            let news: Vec<EventNews> = {
+                let mut robots = lock(&state.robots);
+                events
+                    .iter()
+                    .map(|event| {
+                        robots
+                            .entry(event.robot.clone())
+                            .or_insert_with(|| RobotAccumulator::new(&event.robot))
+                            .on_event(event)
+                    })
+                    .collect()
+            };
+            for (event, news) in events.iter().zip(news) {
+                if news != EventNews::Repeat {
+                    state
+                        .counters
+                        .events_recovered
+                        .fetch_add(1, Ordering::Relaxed);
+                    records.extend(event_record(event));
+                    if let Ok(text) = serde_json::to_string(event) {
+                        let key = format!("datcos/@v1/{}/{}/event", event.team, event.robot);
+                        state.live.publish("event", &event.robot, &key, &text);
                     }
                 }
             }

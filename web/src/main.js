@@ -58,12 +58,13 @@ async function refreshTeam() {
 /** After a (re)connect: what happened while the page was not listening. */
 async function catchUp() {
   await refreshTeam();
-  for (const name of store.robots.keys()) {
+  // The robots the server knows now (a restarted one may not know all yet).
+  for (const name of store.ranking) {
     try {
       const view = await get(`/api/v1/robots/${encodeURIComponent(name)}`);
       store.takeEvents(view.last_events ?? []);
     } catch {
-      // A robot the server no longer knows (it restarted): skip it.
+      // Gone between the two requests: the live stream brings it back.
     }
   }
   if (current === 'events') views.events.refresh();
