@@ -163,6 +163,40 @@ impl<R: BufRead> Iterator for CandumpReader<R> {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        // Hostile logs: any line is read or refused with a reason, never a panic.
+        #[test]
+        fn any_line_is_read_or_refused_with_a_reason(line in "\\PC{0,80}") {
+            if let Err(reason) = parse_line(&line) {
+                prop_assert!(!reason.is_empty());
+            }
+        }
+
+        // Lines of the right shape with any content in each field.
+        #[test]
+        fn shaped_lines_are_read_or_refused(
+            secs in "-?[0-9]{0,21}", micros in "[0-9a-f]{0,8}", iface in "[a-z0-9]{1,8}",
+            id in "[0-9A-Fa-fxR#]{0,9}", data in "[0-9A-Fa-fR#.]{0,20}",
+        ) {
+            let line = format!("({secs}.{micros}) {iface} {id}#{data}");
+            if let Err(reason) = parse_line(&line) {
+                prop_assert!(!reason.is_empty());
+            }
+        }
+
+        // What the writer writes, the reader reads back the same.
+        #[test]
+        fn written_records_read_back(
+            t_unix_us in any::<i64>(), id in 0..=0x7FF_u16, data in prop::collection::vec(any::<u8>(), 0..=8),
+        ) {
+            let record = CandumpRecord { t_unix_us, interface: "can0".into(), frame: CanFrame::new(id, &data).unwrap() };
+            prop_assert_eq!(parse_line(&record.to_string()).unwrap(), Some(record));
+        }
+    }
 
     #[test]
     fn reads_and_writes_the_log_format() {

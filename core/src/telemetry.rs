@@ -373,6 +373,8 @@ pub fn decode<T: DeserializeOwned>(json: &[u8]) -> Result<T, DecodeError> {
             Some(name) if path != name && !path.ends_with(&format!(".{name}")) => {
                 format!("{path}.{name}")
             }
+            // A path made of an empty key reads as nothing: the top.
+            _ if path.is_empty() => ".".to_owned(),
             _ => path,
         };
         DecodeError { field, reason }
@@ -392,6 +394,8 @@ fn named_field(reason: &str) -> Option<&str> {
         .or_else(|| reason.strip_prefix("missing field `"))?
         .split('`')
         .next()
+        // An empty key (`{"": 1}`) names nothing: the parent is at fault.
+        .filter(|name| !name.is_empty())
 }
 
 /// JSON Schemas of every message, by the schema name recorded channels use.
@@ -414,6 +418,13 @@ pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_empty_key_is_blamed_on_its_object() {
+        let err = decode::<CommandMsg>(br#"{"": 1}"#).expect_err("an empty key is unknown");
+        assert_eq!(err.field, ".");
+        assert!(err.reason.contains("unknown field"), "{err:?}");
+    }
 
     fn event() -> EventMsg {
         EventMsg {

@@ -4,4 +4,5 @@
 
 mod allocations;
 mod event_traces;
+mod hostile_input;
 mod traces;
