@@ -241,6 +241,37 @@ mod tests {
     }
 
     #[test]
+    fn the_example_file_holds_every_key_at_its_default() {
+        let example =
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../deploy/server.example.toml");
+        let from_file = resolve(&ServerArgs {
+            config: Some(example.clone()),
+            ..ServerArgs::default()
+        })
+        .unwrap();
+        let defaults = resolve(&ServerArgs::default()).unwrap();
+        assert_eq!(format!("{from_file:?}"), format!("{defaults:?}"));
+        // Every key of the file's struct is written out in the example.
+        let text = std::fs::read_to_string(example).unwrap();
+        for key in [
+            "http",
+            "zenoh_listen",
+            "zenoh_connect",
+            "team",
+            "record_dir",
+            "state_dir",
+            "token_file",
+            "alert_slip_share",
+            "alert_health_score",
+        ] {
+            assert!(
+                text.lines().any(|l| l.starts_with(&format!("{key} ="))),
+                "{key}"
+            );
+        }
+    }
+
+    #[test]
     fn bad_settings_name_the_setting() {
         let err = |a: ServerArgs| resolve(&a).unwrap_err().to_string();
         assert!(
