@@ -394,8 +394,6 @@ fn named_field(reason: &str) -> Option<&str> {
         .or_else(|| reason.strip_prefix("missing field `"))?
         .split('`')
         .next()
-        // An empty key (`{"": 1}`) names nothing: the parent is at fault.
-        .filter(|name| !name.is_empty())
 }
 
 /// JSON Schemas of every message, by the schema name recorded channels use.

@@ -57,6 +57,12 @@ pub fn default_output(input: &Path) -> PathBuf {
     input.with_file_name(format!("{stem}-recovered.mcap"))
 }
 
+/// The records of a recording a crash may have cut short: chunks
+/// decompressed, no end required; the first damage comes as an error item.
+pub fn records_up_to_damage(bytes: &[u8]) -> Result<ChunkFlattener<'_>, mcap::McapError> {
+    ChunkFlattener::new_with_options(bytes, enumset::EnumSet::only(Options::IgnoreEndMagic))
+}
+
 /// Recovers `input` into `output`.
 pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverError> {
     let io = |path: &Path, e: &dyn std::fmt::Display| RecoverError::Io {
@@ -77,9 +83,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
         output: output.to_owned(),
         ..RecoverReport::default()
     };
-    let records =
-        ChunkFlattener::new_with_options(&bytes, enumset::EnumSet::only(Options::IgnoreEndMagic))
-            .map_err(|e| io(input, &e))?;
+    let records = records_up_to_damage(&bytes).map_err(|e| io(input, &e))?;
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
     for record in records {
         let record = match record {

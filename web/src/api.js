@@ -34,6 +34,9 @@ async function call(method, path, body, token) {
 
 export const get = (path) => call('GET', path);
 
+/** A request that needs no token (a read that takes a body). */
+export const post = (path, body) => call('POST', path, body);
+
 /** Asks for the token in the page's dialog; null if the user cancels. */
 function askToken() {
   const dialog = document.getElementById('token-dialog');

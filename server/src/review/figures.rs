@@ -178,22 +178,11 @@ pub fn match_figures(parts: &[Recording]) -> MatchFigures {
 
     let robots = server_health(&states, &events, &health);
 
-    let first = [
-        states.first().map(|s| s.t_unix_us),
-        events.first().map(|e| e.t_unix_us),
-    ]
-    .into_iter()
-    .flatten()
-    .min()
-    .unwrap_or(0);
-    let last = [
-        states.last().map(|s| s.t_unix_us),
-        events.last().map(|e| e.t_unix_us),
-    ]
-    .into_iter()
-    .flatten()
-    .max()
-    .unwrap_or(first);
+    let (first, last) = parts
+        .iter()
+        .filter_map(Recording::span_unix_us)
+        .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
+        .unwrap_or((0, 0));
     let event_bin_s: u32 = if last - first >= 300_000_000 { 60 } else { 10 };
     let bin_us = i64::from(event_bin_s) * 1_000_000;
     let bins = ((last - first).max(0) / bin_us) as usize + 1;

@@ -120,23 +120,11 @@ pub struct ReviewOutcome {
 }
 
 fn first_time(r: &Recording) -> i64 {
-    r.states
-        .first()
-        .map(|s| s.t_unix_us)
-        .into_iter()
-        .chain(r.events.first().map(|e| e.t_unix_us))
-        .min()
-        .unwrap_or(0)
+    r.span_unix_us().map_or(0, |(first, _)| first)
 }
 
 fn last_time(r: &Recording) -> i64 {
-    r.states
-        .last()
-        .map(|s| s.t_unix_us)
-        .into_iter()
-        .chain(r.events.last().map(|e| e.t_unix_us))
-        .max()
-        .unwrap_or(0)
+    r.span_unix_us().map_or(0, |(_, last)| last)
 }
 
 /// Groups recordings into matches: same label, in time order, gaps under a minute.

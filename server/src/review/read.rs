@@ -9,7 +9,6 @@ use std::path::{Path, PathBuf};
 
 use datcos_core::telemetry::{EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg, decode};
 use datcos_core::thresholds::Thresholds;
-use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 use serde::{Deserialize, Serialize};
 
@@ -89,6 +88,19 @@ impl Recording {
                     .file_name()
                     .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
             })
+    }
+
+    /// First and last wheel-state or event time, µs since the Unix epoch
+    /// (messages are in file order, not always in time order).
+    pub fn span_unix_us(&self) -> Option<(i64, i64)> {
+        let times = self
+            .states
+            .iter()
+            .map(|s| s.t_unix_us)
+            .chain(self.events.iter().map(|e| e.t_unix_us));
+        times.fold(None, |span, t| {
+            Some(span.map_or((t, t), |(a, b): (i64, i64)| (a.min(t), b.max(t))))
+        })
     }
 
     /// Messages read, all kinds.
@@ -185,12 +197,10 @@ pub fn read(path: &Path, progress: &mut dyn FnMut()) -> Result<Recording, ReadEr
         path: path.to_owned(),
         ..Recording::default()
     };
-    let records =
-        ChunkFlattener::new_with_options(&bytes, enumset::EnumSet::only(Options::IgnoreEndMagic))
-            .map_err(|e| ReadError::Io {
-            path: path.to_owned(),
-            reason: e.to_string(),
-        })?;
+    let records = crate::recover::records_up_to_damage(&bytes).map_err(|e| ReadError::Io {
+        path: path.to_owned(),
+        reason: e.to_string(),
+    })?;
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut channels: BTreeMap<u16, String> = BTreeMap::new();
     let mut trouble = Trouble::default();

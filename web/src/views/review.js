@@ -2,7 +2,7 @@
 // proposed thresholds set (POST /api/v1/recordings/{name}/review), checked
 // in the page first; the chosen set can then be sent to the robots.
 import { h, fixed } from '../dom.js';
-import { get, write } from '../api.js';
+import { ApiError, get, post, write } from '../api.js';
 import { check } from './thresholds.js';
 
 const at = (object, path) => path.split('.').reduce((o, k) => o?.[k], object);
@@ -42,11 +42,7 @@ export function reviewView() {
     if (!set || !select.value) return;
     status.textContent = 'comparing…';
     try {
-      const response = await fetch(`/api/v1/recordings/${encodeURIComponent(select.value)}/review`, {
-        method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(set),
-      });
-      const summary = await response.json();
-      if (!response.ok) throw new Error(`${summary.error}${summary.field ? ` (${summary.field})` : ''}`);
+      const summary = await post(`/api/v1/recordings/${encodeURIComponent(select.value)}/review`, set);
       const m = summary.matches[0];
       matchInfo.replaceChildren(h('p', {},
         `${m.robots.length} robots, ${m.what_if.snapshots} snapshots; health scores `,
@@ -63,7 +59,8 @@ export function reviewView() {
       status.textContent = `compared over ${m.what_if.snapshots} snapshots`;
     } catch (e) {
       status.textContent = '';
-      error.textContent = `Refused: ${e.message}`;
+      const field = e instanceof ApiError && e.field ? ` (${e.field})` : '';
+      error.textContent = `Refused: ${e.message}${field}`;
     }
   });
 
