@@ -89,6 +89,11 @@ pub struct RunArgs {
     /// (`sim` source only) [default: false].
     #[arg(long, env = "DATCOS_TRACKER_POSE")]
     pub tracker_pose: Option<bool>,
+    /// A Zenoh configuration file (JSON5) to start the session from: TLS
+    /// certificates, user and password (see deploy/zenoh/). The endpoints,
+    /// lease and compression above override what it says of them.
+    #[arg(long, env = "DATCOS_ZENOH_CONFIG")]
+    pub zenoh_config: Option<PathBuf>,
 }
 
 /// The TOML file: the same names as the flags.
@@ -109,6 +114,7 @@ struct FileSettings {
     boot_timeout_ms: Option<u64>,
     compression: Option<bool>,
     tracker_pose: Option<bool>,
+    zenoh_config: Option<PathBuf>,
     /// CAN node ids of the left and right wheels (real robots).
     nodes: Option<[u8; 2]>,
     /// Track width of a real robot, m.
@@ -366,6 +372,11 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
     if left == right {
         return Err(invalid("nodes", "the two wheels need two nodes"));
     }
+    let base_config = args.zenoh_config.clone().or(file.zenoh_config);
+    if let Some(path) = &base_config {
+        zenoh::Config::from_file(path)
+            .map_err(|e| invalid("zenoh_config", format!("{}: {e}", path.display())))?;
+    }
     let track_width_m = file.track_width_m.unwrap_or(DEFAULT_TRACK_WIDTH_M);
     if !(track_width_m.is_finite() && track_width_m > 0.05 && track_width_m < 5.0) {
         return Err(invalid("track_width_m", "must be between 0.05 and 5 m"));
@@ -379,6 +390,7 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
                 multicast_scouting: false,
                 lease_ms: Some(numbers.lease_ms),
                 compression: args.compression.or(file.compression).unwrap_or(true),
+                base_config,
             },
             state_batch: Duration::from_millis(numbers.state_batch_ms),
             event_buffer: numbers.event_buffer,

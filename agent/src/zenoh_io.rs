@@ -7,6 +7,7 @@
 //! room, so none is lost; everything is JSON with the bytes counted for
 //! health.
 
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use datcos_core::telemetry::{EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg};
@@ -49,12 +50,20 @@ pub struct SessionOptions {
     /// Whether to offer compression of the link (used when the other side
     /// offers it too).
     pub compression: bool,
+    /// A Zenoh configuration file (JSON5) to start from: TLS certificates,
+    /// user and password. The settings above override what it says of them.
+    pub base_config: Option<PathBuf>,
 }
 
 /// A peer session's configuration for `options`. A peer, unlike a client,
 /// opens with its router unreachable and keeps trying to reach it.
 pub fn peer_config(options: &SessionOptions) -> Result<Config, ZenohError> {
-    let mut config = Config::default();
+    let mut config = match &options.base_config {
+        Some(path) => {
+            Config::from_file(path).map_err(|e| ZenohError(format!("{}: {e}", path.display())))?
+        }
+        None => Config::default(),
+    };
     let list = |v: &[String]| serde_json::to_string(v).map_err(ZenohError::from_any);
     config
         .insert_json5("mode", "\"peer\"")

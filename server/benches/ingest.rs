@@ -149,6 +149,7 @@ async fn start_server(
         zenoh: ZenohOptions {
             listen: vec![format!("tcp/127.0.0.1:{zenoh_port}")],
             connect: Vec::new(),
+            base_config: None,
         },
         team: "bench".into(),
         record_dir: dir.join("recordings"),

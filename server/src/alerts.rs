@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::health::RobotHealth;
+use crate::recorder::RecorderStatus;
 
 /// Slip share over the window above which a robot is flagged.
 pub const DEFAULT_SLIP_SHARE: f64 = 0.25;
@@ -47,7 +48,13 @@ pub struct Alert {
     pub active: bool,
     /// When it was raised, µs since the Unix epoch.
     pub since_unix_us: i64,
+    /// What is wrong, in words, where a number does not say it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
+
+/// The robot name of the server's own alerts.
+pub const SERVER: &str = "server";
 
 /// The alerts of the team.
 #[derive(Debug, Clone, Default)]
@@ -100,6 +107,7 @@ impl Alerts {
                         limit,
                         active: true,
                         since_unix_us: now_us,
+                        reason: None,
                     };
                     self.active.insert(key, alert.clone());
                     changes.push(alert);
@@ -117,6 +125,41 @@ impl Alerts {
         changes
     }
 
+    /// The recording's state: kind `recording` is raised while it is
+    /// stalled (its value the messages held in memory) and cleared when it
+    /// goes on.
+    pub fn recording(&mut self, status: &RecorderStatus, now_us: i64) -> Option<Alert> {
+        let key = (SERVER.to_owned(), "recording");
+        match (&status.stalled, self.active.get_mut(&key)) {
+            (Some(reason), None) => {
+                let alert = Alert {
+                    robot: SERVER.to_owned(),
+                    kind: "recording",
+                    value: status.waiting as f64,
+                    limit: 0.0,
+                    active: true,
+                    since_unix_us: now_us,
+                    reason: Some(format!("recording stalled: {reason}")),
+                };
+                self.active.insert(key, alert.clone());
+                Some(alert)
+            }
+            (Some(_), Some(alert)) => {
+                // The count held goes up in the API; the stream hears of
+                // the change only.
+                alert.value = status.waiting as f64;
+                None
+            }
+            (None, Some(_)) => self.active.remove(&key).map(|mut alert| {
+                alert.active = false;
+                alert.value = 0.0;
+                alert.reason = Some("recording resumed".to_owned());
+                alert
+            }),
+            (None, None) => None,
+        }
+    }
+
     /// The alerts that hold now.
     pub fn active(&self) -> Vec<Alert> {
         self.active.values().cloned().collect()
@@ -124,6 +167,7 @@ impl Alerts {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -133,6 +177,28 @@ mod tests {
             health_score: score,
             ..RobotHealth::default()
         }
+    }
+
+    #[test]
+    fn a_stalled_recording_is_an_alert_until_it_resumes() {
+        let mut alerts = Alerts::new(Limits::default());
+        let mut status = RecorderStatus {
+            stalled: Some("writing: No space left on device".into()),
+            waiting: 10,
+            ..RecorderStatus::default()
+        };
+        let raised = alerts.recording(&status, 1).unwrap();
+        assert!(raised.active);
+        assert_eq!(raised.robot, SERVER);
+        assert!(raised.reason.unwrap().contains("No space left"));
+        status.waiting = 50;
+        assert!(alerts.recording(&status, 2).is_none());
+        assert_eq!(alerts.active()[0].value, 50.0);
+        status.stalled = None;
+        let cleared = alerts.recording(&status, 3).unwrap();
+        assert!(!cleared.active);
+        assert!(alerts.active().is_empty());
+        assert!(alerts.recording(&status, 4).is_none());
     }
 
     #[test]

@@ -46,6 +46,9 @@ pub struct ZenohOptions {
     pub listen: Vec<String>,
     /// Endpoints of an existing router to join instead (as a client).
     pub connect: Vec<String>,
+    /// A Zenoh configuration file (JSON5) to start from: TLS, access
+    /// control. The fields above override its mode and endpoints.
+    pub base_config: Option<std::path::PathBuf>,
 }
 
 /// One message off the network.
@@ -73,7 +76,12 @@ pub enum Incoming {
 
 /// Opens the server's session.
 pub async fn open_session(options: &ZenohOptions) -> Result<Session, zenoh::Error> {
-    let mut config = zenoh::Config::default();
+    let mut config = match &options.base_config {
+        Some(path) => {
+            zenoh::Config::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?
+        }
+        None => zenoh::Config::default(),
+    };
     let router = options.connect.is_empty();
     let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
     let settings = [

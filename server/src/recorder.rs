@@ -6,8 +6,14 @@
 //! match, labelled); each holds metadata (team, label, server version) and
 //! the thresholds in force as an attachment, and is finished cleanly at
 //! shutdown.
+//!
+//! When writing fails (the disk is full), the recorder stalls: it leaves the
+//! cut file as it is (`recover` reads it), keeps what was not yet safely
+//! flushed and everything arriving after in a bounded backlog, and every
+//! second tries a new file. When one takes the backlog and flushes, the
+//! recording goes on. The live view and the API never wait on it.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -28,6 +34,9 @@ const BATCH: usize = 1024;
 pub const DEFAULT_MAX_BYTES: u64 = 1 << 30;
 /// Rotation age when none is given.
 pub const DEFAULT_MAX_AGE: Duration = Duration::from_secs(3600);
+/// Payload bytes kept while the recording is stalled; the oldest go first
+/// beyond this (counted as lost). About an hour of a five-robot match.
+pub const BACKLOG_BYTES: usize = 256 << 20;
 
 /// What the recorder takes.
 #[derive(Debug)]
@@ -87,6 +96,21 @@ pub struct RecorderStatus {
     pub errors: u64,
     /// The last error, if any.
     pub last_error: Option<String>,
+    /// Why recording is stalled, while it is (a write failed; retried every
+    /// second).
+    pub stalled: Option<String>,
+    /// Messages held in memory until a file takes them.
+    pub waiting: u64,
+    /// Messages dropped from a full backlog while stalled.
+    pub lost: u64,
+}
+
+/// A message on its way to a file.
+struct Pending {
+    key: String,
+    schema: &'static str,
+    payload: Vec<u8>,
+    times: (u64, u64),
 }
 
 struct OpenFile {
@@ -109,6 +133,14 @@ pub struct Recorder {
     status: std::sync::Arc<std::sync::Mutex<RecorderStatus>>,
     /// Messages written since the status last counted them.
     unpublished: u64,
+    /// Messages written to the open file since its last good flush: a
+    /// failed flush may have lost them with the chunk.
+    unflushed: Vec<Pending>,
+    /// Messages waiting for a file while stalled, oldest first.
+    backlog: VecDeque<Pending>,
+    backlog_bytes: usize,
+    /// Whether a write failed and no new file has taken the backlog yet.
+    stalled: bool,
 }
 
 /// A recording file's name: `datcos-<team>-<UTC time>[-<label>].mcap`.
@@ -163,6 +195,96 @@ impl Recorder {
             thresholds: None,
             status,
             unpublished: 0,
+            unflushed: Vec::new(),
+            backlog: VecDeque::new(),
+            backlog_bytes: 0,
+            stalled: false,
+        }
+    }
+
+    /// A write or flush failed: the open file is left as it is, and what
+    /// it may not hold goes to the front of the backlog.
+    fn stall(&mut self, what: &str, e: &dyn std::fmt::Display) {
+        self.note_error(what, e);
+        if let Some(file) = self.file.take() {
+            warn!(
+                "recording stalled; {} is left cut (datcos-server recover reads it)",
+                file.name
+            );
+        }
+        self.stalled = true;
+        for pending in std::mem::take(&mut self.unflushed).into_iter().rev() {
+            self.backlog_bytes += pending.payload.len();
+            self.backlog.push_front(pending);
+        }
+        if let Ok(mut s) = self.status.lock() {
+            s.current = None;
+            s.stalled = Some(format!("{what}: {e}"));
+        }
+        self.trim_backlog();
+    }
+
+    fn hold(&mut self, pending: Pending) {
+        self.backlog_bytes += pending.payload.len();
+        self.backlog.push_back(pending);
+        self.trim_backlog();
+    }
+
+    fn trim_backlog(&mut self) {
+        let mut lost = 0;
+        while self.backlog_bytes > BACKLOG_BYTES {
+            let Some(oldest) = self.backlog.pop_front() else {
+                break;
+            };
+            self.backlog_bytes -= oldest.payload.len();
+            lost += 1;
+        }
+        if let Ok(mut s) = self.status.lock() {
+            s.waiting = self.backlog.len() as u64;
+            s.lost += lost;
+        }
+    }
+
+    /// While stalled: a new file takes the backlog, or is removed again.
+    fn try_resume(&mut self) {
+        let resumed = self.open().map(|f| f.path.clone()).map_err(|e| (None, e));
+        let resumed = resumed.and_then(|path| {
+            let backlog = std::mem::take(&mut self.backlog);
+            for pending in &backlog {
+                if let Err(e) = self.write_pending(pending) {
+                    self.backlog = backlog;
+                    return Err((Some(path), e));
+                }
+            }
+            let flushed = self.file.as_mut().map_or(Ok(()), |f| f.writer.flush());
+            if let Err(e) = flushed {
+                self.backlog = backlog;
+                return Err((Some(path), e.to_string()));
+            }
+            self.unpublished += backlog.len() as u64;
+            Ok(backlog.len())
+        });
+        match resumed {
+            Ok(caught_up) => {
+                self.backlog_bytes = 0;
+                self.stalled = false;
+                info!("recording resumed; {caught_up} held messages written");
+                if let Ok(mut s) = self.status.lock() {
+                    s.stalled = None;
+                    s.waiting = 0;
+                }
+            }
+            Err((path, e)) => {
+                // It holds nothing the backlog does not.
+                self.file = None;
+                if let Some(path) = path {
+                    let _ = std::fs::remove_file(path);
+                }
+                if let Ok(mut s) = self.status.lock() {
+                    s.current = None;
+                    s.stalled = Some(format!("starting a new file: {e}"));
+                }
+            }
         }
     }
 
@@ -181,13 +303,31 @@ impl Recorder {
         }
     }
 
+    /// A new file under a name no file has: a second file within the same
+    /// second gets `-2`, and so on; an existing one is never overwritten.
+    fn create_new_file(&self) -> Result<(String, PathBuf, File), String> {
+        let base = file_name(&self.config.team, self.label.as_deref());
+        for n in 1_u32.. {
+            let name = if n == 1 {
+                base.clone()
+            } else {
+                base.replace(".mcap", &format!("-{n}.mcap"))
+            };
+            let path = self.config.dir.join(&name);
+            match File::create_new(&path) {
+                Ok(out) => return Ok((name, path, out)),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1000 => {}
+                Err(e) => return Err(format!("{}: {e}", path.display())),
+            }
+        }
+        Err("no free file name".to_owned())
+    }
+
     fn open(&mut self) -> Result<&mut OpenFile, String> {
         if self.file.is_none() {
             std::fs::create_dir_all(&self.config.dir)
                 .map_err(|e| format!("{}: {e}", self.config.dir.display()))?;
-            let name = file_name(&self.config.team, self.label.as_deref());
-            let path = self.config.dir.join(&name);
-            let out = File::create(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let (name, path, out) = self.create_new_file()?;
             let mut writer = WriteOptions::new()
                 .compression(Some(mcap::Compression::Zstd))
                 .compression_threads(0)
@@ -245,13 +385,14 @@ impl Recorder {
         }
     }
 
-    fn write(
-        &mut self,
-        key: &str,
-        schema: &'static str,
-        payload: &[u8],
-        times: (u64, u64),
-    ) -> Result<(), String> {
+    fn write_pending(&mut self, pending: &Pending) -> Result<(), String> {
+        let Pending {
+            key,
+            schema,
+            payload,
+            times,
+        } = pending;
+        let (schema, times) = (*schema, *times);
         self.open()?;
         let Some(file) = self.file.as_mut() else {
             return Err("no file".to_owned());
@@ -278,7 +419,7 @@ impl Recorder {
                 .writer
                 .add_channel(schema_id, key, "json", &BTreeMap::new())
                 .map_err(|e| e.to_string())?;
-            file.channels.insert(key.to_owned(), id);
+            file.channels.insert(key.clone(), id);
             id
         };
         file.sequence = file.sequence.wrapping_add(1);
@@ -296,6 +437,10 @@ impl Recorder {
     }
 
     fn flush(&mut self) {
+        if self.stalled {
+            self.try_resume();
+            return;
+        }
         let Some(file) = self.file.as_mut() else {
             return;
         };
@@ -303,8 +448,12 @@ impl Recorder {
         let bytes = std::fs::metadata(&file.path).map_or(0, |m| m.len());
         let due = bytes >= self.config.max_bytes || file.opened.elapsed() >= self.config.max_age;
         if let Err(e) = result {
-            self.note_error("flushing", &e);
+            self.stall("flushing", &e);
+            return;
         }
+        // Counted once on disk.
+        self.unpublished += self.unflushed.len() as u64;
+        self.unflushed.clear();
         if let Ok(mut s) = self.status.lock() {
             s.current_bytes = bytes;
         }
@@ -315,16 +464,30 @@ impl Recorder {
 
     /// Finishes the open file, if any.
     pub fn close(&mut self) {
-        self.publish_count();
+        if self.stalled {
+            self.try_resume();
+            if self.stalled {
+                warn!(
+                    "{} held messages could not be written: {}",
+                    self.backlog.len(),
+                    "the recording is still stalled"
+                );
+            }
+        }
         if let Some(mut file) = self.file.take() {
             match file.writer.finish() {
-                Ok(_) => info!("recording {} finished", file.name),
+                Ok(_) => {
+                    self.unpublished += self.unflushed.len() as u64;
+                    info!("recording {} finished", file.name);
+                }
                 Err(e) => self.note_error("finishing", &e),
             }
             if let Ok(mut s) = self.status.lock() {
                 s.current = None;
             }
         }
+        self.unflushed.clear();
+        self.publish_count();
     }
 
     /// Runs until the sender side is gone, then finishes the file.
@@ -371,14 +534,23 @@ impl Recorder {
                 payload,
                 log_time_ns,
                 publish_time_ns,
-            } => match self.write(&key, schema, &payload, (log_time_ns, publish_time_ns)) {
-                Ok(()) => self.unpublished += 1,
-                Err(e) => {
-                    self.note_error("writing", &e);
-                    // Start afresh next time: the file may be unusable.
-                    self.file = None;
+            } => {
+                let pending = Pending {
+                    key,
+                    schema,
+                    payload,
+                    times: (log_time_ns, publish_time_ns),
+                };
+                if self.stalled {
+                    self.hold(pending);
+                    return;
                 }
-            },
+                let written = self.write_pending(&pending);
+                self.unflushed.push(pending);
+                if let Err(e) = written {
+                    self.stall("writing", &e);
+                }
+            }
             // Pushed once per robot: attached when it differs from the last.
             RecordCommand::Thresholds(json) if self.thresholds.as_ref() == Some(&json) => {}
             RecordCommand::Thresholds(json) => {
@@ -600,6 +772,85 @@ mod tests {
         std::fs::remove_dir_all(dir).unwrap();
     }
 
+    fn event(seq: u64) -> RecordCommand {
+        RecordCommand::Message {
+            key: "datcos/@v1/t/r1/event".into(),
+            schema: "datcos.Event",
+            payload: format!("{{\"seq\":{seq}}}").into_bytes(),
+            log_time_ns: seq,
+            publish_time_ns: seq,
+        }
+    }
+
+    /// Every message's (log time) in the readable files of `dir`.
+    fn recorded_times(dir: &Path) -> Vec<u64> {
+        let mut times = Vec::new();
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let bytes = std::fs::read(entry.unwrap().path()).unwrap();
+            for message in mcap::MessageStream::new(&bytes).unwrap() {
+                times.push(message.unwrap().log_time);
+            }
+        }
+        times.sort_unstable();
+        times
+    }
+
+    #[test]
+    fn a_stalled_recording_holds_its_messages_and_resumes_when_it_can_write() {
+        let dir = std::env::temp_dir().join(format!("datcos-stall-{}", std::process::id()));
+        let aside = dir.with_extension("aside");
+        let (mut recorder, status) = recorder_in(&dir, DEFAULT_MAX_BYTES);
+        for seq in 0..5 {
+            recorder.take(event(seq));
+        }
+        recorder.flush();
+        // The directory is taken away: a new file cannot start.
+        let (done, _) = oneshot::channel();
+        std::fs::rename(&dir, &aside).unwrap();
+        std::fs::write(&dir, b"not a directory").unwrap();
+        recorder.take(RecordCommand::Rotate {
+            label: None,
+            reply: done,
+        });
+        for seq in 5..12 {
+            recorder.take(event(seq));
+        }
+        {
+            let s = status.lock().unwrap();
+            assert!(
+                s.stalled.as_deref().unwrap().starts_with("writing"),
+                "{s:?}"
+            );
+            assert_eq!(s.waiting, 7);
+            assert_eq!(s.messages, 5);
+        }
+        // Still no room: held, not lost.
+        recorder.flush();
+        assert_eq!(status.lock().unwrap().waiting, 7);
+        std::fs::remove_file(&dir).unwrap();
+        std::fs::rename(&aside, &dir).unwrap();
+        recorder.flush();
+        recorder.take(event(12));
+        recorder.close();
+        let s = status.lock().unwrap().clone();
+        assert_eq!((s.stalled, s.waiting, s.lost), (None, 0, 0));
+        assert_eq!(s.messages, 13);
+        assert_eq!(recorded_times(&dir), (0..13).collect::<Vec<_>>());
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_second_file_in_the_same_second_never_overwrites_the_first() {
+        let dir = std::env::temp_dir().join(format!("datcos-names-{}", std::process::id()));
+        let (mut recorder, _) = recorder_in(&dir, 1);
+        for seq in 0..3 {
+            recorder.take(event(seq));
+            recorder.flush();
+        }
+        assert_eq!(recorded_times(&dir), [0, 1, 2]);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
     #[test]
     fn files_rotate_by_size() {
         let dir = std::env::temp_dir().join(format!("datcos-rotate-{}", std::process::id()));
@@ -615,8 +866,6 @@ mod tests {
             // Past the size at each flush: the file is finished.
             recorder.flush();
             assert!(recorder.file.is_none());
-            // Names carry the second: keep them apart.
-            std::thread::sleep(Duration::from_millis(1100));
         }
         let cache = SummaryCache::default();
         let files = list(&dir, None, &cache);

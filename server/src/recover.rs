@@ -147,6 +147,50 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
     Ok(report)
 }
 
+/// Whether `path` ends as a finished MCAP file does (with the magic).
+fn is_finished(path: &Path) -> std::io::Result<bool> {
+    use std::io::{Read as _, Seek as _, SeekFrom};
+    let mut file = File::open(path)?;
+    let len = file.metadata()?.len();
+    if len < mcap::MAGIC.len() as u64 * 2 {
+        return Ok(false);
+    }
+    file.seek(SeekFrom::End(-(mcap::MAGIC.len() as i64)))?;
+    let mut end = [0_u8; 8];
+    file.read_exact(&mut end)?;
+    Ok(end[..] == *mcap::MAGIC)
+}
+
+/// At the server's start: every recording in `dir` that a crash left
+/// unfinished is recovered beside it (`NAME-recovered.mcap`), and the cut
+/// original is kept as `NAME.mcap.cut`, out of the listing. Files that
+/// cannot be recovered are left as they are, with the reason.
+pub fn recover_unfinished(dir: &Path) -> Vec<Result<RecoverReport, RecoverError>> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut cut: Vec<PathBuf> = entries
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .filter(|p| is_finished(p).is_ok_and(|done| !done))
+        .collect();
+    cut.sort();
+    cut.into_iter()
+        .map(|input| {
+            let output = default_output(&input);
+            let report = recover(&input, &output)?;
+            let mut aside = input.clone().into_os_string();
+            aside.push(".cut");
+            std::fs::rename(&input, &aside).map_err(|e| RecoverError::Io {
+                path: input.clone(),
+                reason: e.to_string(),
+            })?;
+            Ok(report)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {

@@ -90,6 +90,7 @@ pub async fn start(
     let session = ingest::open_session(&settings.zenoh)
         .await
         .map_err(|e| ServeError::Zenoh(e.to_string()))?;
+    recover_cut_recordings(&settings.record_dir);
     let (record_tx, record_rx) = std::sync::mpsc::sync_channel(RECORD_QUEUE);
     let recorder_status = Arc::new(Mutex::new(RecorderStatus::default()));
     let recorder = Recorder::new(
@@ -132,6 +133,7 @@ pub async fn start(
         Arc::clone(&state),
         ingest_stop.clone(),
     ));
+    tokio::spawn(watch_recording(Arc::clone(&state), ingest_stop.clone()));
     let ingest_task = tokio::spawn(ingest::run(
         Arc::clone(&state),
         queue_rx,
@@ -176,4 +178,44 @@ pub async fn start(
         state,
         ingest: queue_tx,
     })
+}
+
+/// Raises the `recording` alert while the recorder is stalled (a full
+/// disk) and clears it when recording goes on.
+async fn watch_recording(state: Arc<AppState>, stop: CancellationToken) {
+    let mut every = tokio::time::interval(std::time::Duration::from_secs(1));
+    while stop.run_until_cancelled(every.tick()).await.is_some() {
+        let status = crate::state::lock(&state.recorder_status).clone();
+        let now_us = (crate::recorder::unix_ns() / 1000) as i64;
+        let change = crate::state::lock(&state.alerts).recording(&status, now_us);
+        if let Some(alert) = change {
+            if alert.active {
+                tracing::error!("{}", alert.reason.as_deref().unwrap_or_default());
+            } else {
+                info!("recording resumed");
+            }
+            if let Ok(data) = serde_json::to_string(&alert) {
+                state
+                    .live
+                    .publish("alert", crate::alerts::SERVER, "", &data);
+            }
+        }
+    }
+}
+
+/// Recordings a crash cut short, recovered before a new one starts.
+fn recover_cut_recordings(dir: &Path) {
+    for recovered in crate::recover::recover_unfinished(dir) {
+        match recovered {
+            Ok(r) => info!(
+                "a recording cut short was recovered into {} ({} messages{})",
+                r.output.display(),
+                r.messages,
+                r.stopped_by
+                    .map(|s| format!("; read up to: {s}"))
+                    .unwrap_or_default()
+            ),
+            Err(e) => tracing::warn!("a recording cut short could not be recovered: {e}"),
+        }
+    }
 }

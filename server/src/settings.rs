@@ -63,6 +63,11 @@ pub struct ServerArgs {
     /// Alert when a robot's health score falls below this, 0 to 100 [default: 50].
     #[arg(long, env = "DATCOS_ALERT_HEALTH_SCORE", global = true)]
     pub alert_health_score: Option<f64>,
+    /// A Zenoh configuration file (JSON5) to start the session from: TLS
+    /// certificates, access control of the embedded router (see
+    /// deploy/zenoh/). The endpoints above override what it says of them.
+    #[arg(long, env = "DATCOS_ZENOH_CONFIG", global = true)]
+    pub zenoh_config: Option<PathBuf>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -77,6 +82,7 @@ struct FileSettings {
     state_dir: Option<PathBuf>,
     alert_slip_share: Option<f64>,
     alert_health_score: Option<f64>,
+    zenoh_config: Option<PathBuf>,
 }
 
 /// The validated settings.
@@ -169,6 +175,11 @@ pub fn resolve(args: &ServerArgs) -> Result<Settings, SettingsError> {
         "zenoh-connect",
         pick(&args.zenoh_connect, file.zenoh_connect, &[]),
     )?;
+    let base_config = args.zenoh_config.clone().or(file.zenoh_config);
+    if let Some(path) = &base_config {
+        zenoh::Config::from_file(path)
+            .map_err(|e| invalid("zenoh-config", format!("{}: {e}", path.display())))?;
+    }
     let team = args
         .team
         .clone()
@@ -210,7 +221,11 @@ pub fn resolve(args: &ServerArgs) -> Result<Settings, SettingsError> {
             health_score,
         },
         http,
-        zenoh: ZenohOptions { listen, connect },
+        zenoh: ZenohOptions {
+            listen,
+            connect,
+            base_config,
+        },
         team,
         record_dir: args
             .record_dir
@@ -263,9 +278,12 @@ mod tests {
             "token_file",
             "alert_slip_share",
             "alert_health_score",
+            "zenoh_config",
         ] {
+            // A key with no default is shown commented out.
             assert!(
-                text.lines().any(|l| l.starts_with(&format!("{key} ="))),
+                text.lines().any(|l| l.starts_with(&format!("{key} =")))
+                    || text.lines().any(|l| l.starts_with(&format!("# {key} ="))),
                 "{key}"
             );
         }
@@ -295,5 +313,16 @@ mod tests {
             })
             .starts_with("team:")
         );
+        let not_json5 =
+            std::env::temp_dir().join(format!("datcos-zenoh-{}.json5", std::process::id()));
+        std::fs::write(&not_json5, "{ mode: ").unwrap();
+        assert!(
+            err(ServerArgs {
+                zenoh_config: Some(not_json5.clone()),
+                ..ServerArgs::default()
+            })
+            .starts_with("zenoh-config:")
+        );
+        std::fs::remove_file(not_json5).unwrap();
     }
 }

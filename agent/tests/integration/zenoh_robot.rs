@@ -67,6 +67,7 @@ fn config(robot: &str, port: u16, dir: &std::path::Path) -> RuntimeConfig {
             multicast_scouting: false,
             lease_ms: Some(1000),
             compression: true,
+            base_config: None,
         },
         state_batch: Duration::from_millis(100),
         event_buffer: 10_000,

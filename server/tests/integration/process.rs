@@ -119,5 +119,47 @@ async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
         let want: Vec<u64> = (1..=got.len() as u64).collect();
         assert_eq!(got, &want, "{robot}");
     }
+
+    // Started again on the same directory, the server recovers the cut
+    // file by itself, keeps the original aside and lists the recovered one.
+    let mut again = Command::new(env!("CARGO_BIN_EXE_datcos-server"))
+        .args(["--http", "127.0.0.1:0"])
+        .args(["--zenoh-listen", &format!("tcp/127.0.0.1:{}", free_port())])
+        .arg("--record-dir")
+        .arg(&records)
+        .arg("--state-dir")
+        .arg(dir.join("state"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    let mut stdout = std::io::BufReader::new(again.stdout.take().unwrap());
+    std::io::BufRead::read_line(&mut stdout, &mut first).unwrap();
+    let base = first
+        .trim()
+        .rsplit(' ')
+        .next()
+        .unwrap()
+        .trim_end_matches('/');
+    let listed: serde_json::Value = reqwest::get(format!("{base}/api/v1/recordings"))
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let stem = file.file_stem().unwrap().to_string_lossy().into_owned();
+    let recovered = listed
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == format!("{stem}-recovered.mcap"))
+        .unwrap_or_else(|| panic!("{listed}"));
+    let kept = mcap::MessageStream::new(&bytes).unwrap().count() as u64;
+    assert_eq!(recovered["messages"].as_u64(), Some(kept));
+    assert!(!file.exists());
+    assert!(file.with_extension("mcap.cut").exists());
+    again.kill().unwrap();
+    again.wait().unwrap();
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -31,6 +31,7 @@ fn settings(dir: &std::path::Path, zenoh_port: u16) -> Settings {
         zenoh: ZenohOptions {
             listen: vec![format!("tcp/127.0.0.1:{zenoh_port}")],
             connect: Vec::new(),
+            base_config: None,
         },
         team: "t".into(),
         record_dir: dir.join("recordings"),

@@ -20,6 +20,12 @@ function card(store, r) {
     alerts.map((a) => h('div', { class: 'alert small' }, `⚠ ${a.kind.replace('_', ' ')} ${fixed(a.value, 2)} (limit ${a.limit})`)));
 }
 
+// The server's own alerts (a stalled recording) say why in words.
+function alertText(a) {
+  if (a.reason) return `${a.robot}: ${a.reason} (${fixed(a.value, 0)} messages held)`;
+  return `${a.robot}: ${a.kind.replace('_', ' ')} at ${fixed(a.value, 2)}, limit ${a.limit}`;
+}
+
 export function teamView(store) {
   const cards = document.getElementById('robot-cards');
   const alerts = document.getElementById('alerts');
@@ -29,7 +35,7 @@ export function teamView(store) {
       const names = [...store.robots.keys()].sort();
       cards.replaceChildren(...names.map((n) => card(store, store.robots.get(n))));
       alerts.replaceChildren(...[...store.alerts.values()].map((a) =>
-        h('div', { class: 'alert', role: 'alert' }, `${a.robot}: ${a.kind.replace('_', ' ')} at ${fixed(a.value, 2)}, limit ${a.limit}`)));
+        h('div', { class: 'alert', role: 'alert' }, alertText(a))));
       const ranked = store.ranking.map((n) => store.robots.get(n)).filter(Boolean);
       ranking.replaceChildren(...ranked.map((r, i) => {
         const wheels = Object.entries(r.health?.wheels ?? {});
