@@ -15,23 +15,21 @@ fn free_port() -> u16 {
         .port()
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
-    let dir = std::env::temp_dir().join(format!("datcos-kill-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let records = dir.join("recordings");
+/// The server with `args`, recording into `dir/recordings`; and the base
+/// address of its API, which its first line names.
+fn spawn_server(args: &[&str], dir: &std::path::Path) -> (std::process::Child, String) {
     let mut server = Command::new(env!("CARGO_BIN_EXE_datcos-server"))
-        .args(["demo", "--robots", "2", "--http", "127.0.0.1:0"])
+        .args(args)
+        .args(["--http", "127.0.0.1:0"])
         .args(["--zenoh-listen", &format!("tcp/127.0.0.1:{}", free_port())])
         .arg("--record-dir")
-        .arg(&records)
+        .arg(dir.join("recordings"))
         .arg("--state-dir")
         .arg(dir.join("state"))
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // The first line names the API's address.
     let mut first = String::new();
     let mut stdout = std::io::BufReader::new(server.stdout.take().unwrap());
     std::io::BufRead::read_line(&mut stdout, &mut first).unwrap();
@@ -40,8 +38,16 @@ async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
         .rsplit(' ')
         .next()
         .unwrap()
-        .trim_end_matches('/')
-        .to_owned();
+        .trim_end_matches('/');
+    (server, base.to_owned())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
+    let dir = std::env::temp_dir().join(format!("datcos-kill-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let records = dir.join("recordings");
+    let (mut server, base) = spawn_server(&["demo", "--robots", "2"], &dir);
     // Record until both robots have had events, and a little more.
     let deadline = std::time::Instant::now() + Duration::from_secs(60);
     loop {
@@ -122,26 +128,7 @@ async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
 
     // Started again on the same directory, the server recovers the cut
     // file by itself, keeps the original aside and lists the recovered one.
-    let mut again = Command::new(env!("CARGO_BIN_EXE_datcos-server"))
-        .args(["--http", "127.0.0.1:0"])
-        .args(["--zenoh-listen", &format!("tcp/127.0.0.1:{}", free_port())])
-        .arg("--record-dir")
-        .arg(&records)
-        .arg("--state-dir")
-        .arg(dir.join("state"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut first = String::new();
-    let mut stdout = std::io::BufReader::new(again.stdout.take().unwrap());
-    std::io::BufRead::read_line(&mut stdout, &mut first).unwrap();
-    let base = first
-        .trim()
-        .rsplit(' ')
-        .next()
-        .unwrap()
-        .trim_end_matches('/');
+    let (mut again, base) = spawn_server(&[], &dir);
     let listed: serde_json::Value = reqwest::get(format!("{base}/api/v1/recordings"))
         .await
         .unwrap()
