@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # The whole datcos test suite: formatting, lints, the purity of the algorithm
-# crates, every Rust test, the third-party Python clients, and the dashboard
-# in headless Chromium. Installs what it needs (npm packages, a Python
-# virtualenv, Debian's chromium); safe to run on a fresh machine.
+# crates, every Rust test, the bounded fuzz runs, the third-party Python
+# clients, schemathesis against the API, the multi-host fault harness, and
+# the dashboard in headless Chromium. Installs what it needs (npm packages, a
+# Python virtualenv, the stock zenohd, Debian's chromium); safe to run on a
+# fresh machine. PROPTEST_CASES and DATCOS_SCHEMATHESIS_EXAMPLES lengthen
+# the fuzz runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -35,21 +38,53 @@ step "dashboard: npm packages and the build the server embeds"
 step "tests"
 cargo test --workspace --locked
 
+cases=${PROPTEST_CASES:-2000}
+step "fuzzing (proptest, $cases generated inputs per property; PROPTEST_CASES=N for longer)"
+fuzz() {
+  local name=$1; shift
+  local passed
+  passed=$(PROPTEST_CASES=$cases cargo test --locked -q "$@" 2>&1 | tee /dev/stderr | grep -o '[0-9]* passed' | awk '{s+=$1} END {print s+0}')
+  printf '  %-44s %3d tests passed, each property with %d inputs\n' "$name" "$passed" "$cases" >>"$fuzz_table"
+}
+fuzz_table=$(mktemp)
+fuzz "CAN frame decoder and messages" -p datcos-core --lib can::
+fuzz "JSON decoders and the thresholds validator" -p datcos-core --test integration hostile_input
+fuzz "candump parser" -p datcos-agent --lib candump::
+echo "inputs tried:"; cat "$fuzz_table"; rm -f "$fuzz_table"
+
 step "third-party clients: eclipse-zenoh for Python reads the agent"
 venv="$CARGO_TARGET_DIR/python-venv"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/pip" install --quiet --disable-pip-version-check -r tests/python/requirements.txt
-cargo build --locked -p datcos-agent
+cargo build --locked -p datcos-agent -p datcos-server
 "$venv/bin/python" tests/python/agent_payloads.py "$CARGO_TARGET_DIR/debug/datcos-agent"
 
 step "third-party clients: the Python mcap library reads a recording of the demo"
 "$venv/bin/python" tests/python/mcap_channels.py
 
+step "schemathesis against the OpenAPI document of a running server: no 500, no panic"
+tests/api/schemathesis.sh "$CARGO_TARGET_DIR/debug/datcos-server" "$venv/bin/schemathesis"
+
+sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
+zenoh_version=$(awk '/^name = "zenoh"$/ { getline; gsub(/version = |"/, ""); print; exit }' Cargo.lock)
+tools="$CARGO_TARGET_DIR/tools"
+step "the stock zenohd $zenoh_version (the version the project pins), installed once"
+if ! "$tools/bin/zenohd" --version 2>/dev/null | grep -q "zenohd v$zenoh_version "; then
+  CARGO_TARGET_DIR="$tools/build" cargo install --locked --quiet --root "$tools" "zenohd@$zenoh_version"
+  rm -rf "$tools/build"
+fi
+# The harness makes the team's certificates with openssl.
+if ! command -v openssl >/dev/null; then
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq openssl >/dev/null
+fi
+
+step "multi-host faults: namespaces (or loopback), TLS and access control, five faults"
+$sudo "$venv/bin/python" tests/faults/harness.py --bin "$CARGO_TARGET_DIR/debug" --zenohd "$tools/bin/zenohd"
+
 step "browser tests: the dashboard in Debian's headless Chromium against a demo"
 if ! command -v chromium >/dev/null; then
-  sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
   $sudo apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq chromium >/dev/null
 fi
-cargo build --locked -p datcos-server
 (cd web && CHROMIUM="$(command -v chromium)" npm test --silent)

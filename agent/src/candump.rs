@@ -166,7 +166,6 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(2000))]
 
         // Hostile logs: any line is read or refused with a reason, never a panic.
         #[test]

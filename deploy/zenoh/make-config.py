@@ -38,10 +38,11 @@ def tls_block(d, listen_name=None, connect_name=None):
     if listen_name:
         block["listen_certificate"] = f"{d}/{listen_name}.pem"
         block["listen_private_key"] = f"{d}/{listen_name}.key"
-        block["enable_mtls"] = True
     if connect_name:
         block["connect_certificate"] = f"{d}/{connect_name}.pem"
         block["connect_private_key"] = f"{d}/{connect_name}.key"
+    # Both ends: the router asks for a certificate, a client presents one.
+    block["enable_mtls"] = True
     # Links close when a certificate expires: a revoked robot is out at the
     # end of its certificate at the latest.
     block["close_link_on_expiration"] = True
@@ -57,6 +58,14 @@ def team_acl(team, robots):
     })
     subjects.append({"id": "server", "cert_common_names": [server]})
     policies.append({"rules": ["team-all"], "subjects": ["server"]})
+    # A robot hears of the server's subscriptions (whose keys are wider than
+    # its own prefix): without them it would not send its data at all.
+    rules.append({
+        "id": "robots-hear-interest", "permission": "allow", "flows": ["egress"],
+        "messages": ["declare_subscriber", "declare_queryable",
+                     "declare_liveliness_subscriber"],
+        "key_exprs": team_keys(team),
+    })
     for robot in robots:
         prefix = f"datcos/@v1/{team}/{robot}"
         rules += [
@@ -86,7 +95,8 @@ def team_acl(team, robots):
         ]
         subjects.append({"id": robot, "cert_common_names": [f"{team}.{robot}"]})
         policies.append({
-            "rules": [f"{robot}-own", f"{robot}-queried", f"{robot}-boot"],
+            "rules": [f"{robot}-own", f"{robot}-queried", f"{robot}-boot",
+                      "robots-hear-interest"],
             "subjects": [robot],
         })
     return {
@@ -101,9 +111,18 @@ def router_base(listen, tls_dir, name):
         "listen": {"endpoints": [listen]},
         # A match field's WiFi is shared: nobody is found by multicast.
         "scouting": {"multicast": {"enabled": False}},
+        # The router's own state (its configuration, its sessions) is no
+        # one's to read over the network.
+        "adminspace": {"enabled": False},
         "transport": {
             "unicast": {"compression": {"enabled": True}},
-            **tls_block(tls_dir, listen_name=name),
+            "link": {
+                # Each side closes a silent link after the other's lease: a
+                # robot out of reach notices within a second, as the
+                # router does (Zenoh's own is 10 s).
+                "tx": {"lease": 1000},
+                **tls_block(tls_dir, listen_name=name)["link"],
+            },
         },
     }
 

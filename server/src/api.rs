@@ -517,9 +517,16 @@ struct LiveQuery {
 async fn live(
     State(state): State<Arc<AppState>>,
     query: Result<Query<LiveQuery>, axum::extract::rejection::QueryRejection>,
-    upgrade: axum::extract::WebSocketUpgrade,
+    upgrade: Result<
+        axum::extract::WebSocketUpgrade,
+        axum::extract::ws::rejection::WebSocketUpgradeRejection,
+    >,
 ) -> Result<Response, ApiError> {
     let Query(q) = query.map_err(|e| ApiError::bad_request(e.body_text()).field("query"))?;
+    // A plain GET is answered in JSON, like every other mistake.
+    let upgrade = upgrade.map_err(|e| {
+        ApiError::bad_request(format!("not a WebSocket request: {}", e.body_text()))
+    })?;
     let filter =
         crate::live::Filter::from_query(q.types.as_deref(), q.robots.as_deref(), q.state_hz)
             .map_err(|(error, field)| ApiError::bad_request(error).field(field))?;

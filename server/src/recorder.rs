@@ -8,10 +8,10 @@
 //! shutdown.
 //!
 //! When writing fails (the disk is full), the recorder stalls: it leaves the
-//! cut file as it is (`recover` reads it), keeps what was not yet safely
-//! flushed and everything arriving after in a bounded backlog, and every
-//! second tries a new file. When one takes the backlog and flushes, the
-//! recording goes on. The live view and the API never wait on it.
+//! cut file, keeps what was not yet safely flushed and everything arriving
+//! after in a bounded backlog, and every second tries a new file. When one
+//! takes the backlog and flushes, the recording goes on and the cut file is
+//! recovered beside it. The live view and the API never wait on it.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::fs::File;
@@ -208,7 +208,7 @@ impl Recorder {
         self.note_error(what, e);
         if let Some(file) = self.file.take() {
             warn!(
-                "recording stalled; {} is left cut (datcos-server recover reads it)",
+                "recording stalled; {} is cut short, and is recovered when recording goes on",
                 file.name
             );
         }
@@ -259,7 +259,7 @@ impl Recorder {
             let flushed = self.file.as_mut().map_or(Ok(()), |f| f.writer.flush());
             if let Err(e) = flushed {
                 self.backlog = backlog;
-                return Err((Some(path), e.to_string()));
+                return Err((Some(path), with_causes(&e)));
             }
             self.unpublished += backlog.len() as u64;
             Ok(backlog.len())
@@ -269,6 +269,9 @@ impl Recorder {
                 self.backlog_bytes = 0;
                 self.stalled = false;
                 info!("recording resumed; {caught_up} held messages written");
+                // The file the disk cut short, finished beside it.
+                let writing = self.file.as_ref().map(|f| f.path.clone());
+                crate::serve::recover_cut_recordings(&self.config.dir, writing.as_deref());
                 if let Ok(mut s) = self.status.lock() {
                     s.stalled = None;
                     s.waiting = 0;
@@ -323,31 +326,40 @@ impl Recorder {
         Err("no free file name".to_owned())
     }
 
+    /// The MCAP writer of a new file, its metadata written.
+    fn start_writer(&self, out: File) -> Result<Writer<BufWriter<File>>, String> {
+        let mut writer = WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            .profile("")
+            .library(concat!("datcos-server ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(out))
+            .map_err(|e| with_causes(&e))?;
+        let mut metadata = BTreeMap::new();
+        metadata.insert("team".to_owned(), self.config.team.clone());
+        metadata.insert("label".to_owned(), self.label.clone().unwrap_or_default());
+        metadata.insert(
+            "server_version".to_owned(),
+            env!("CARGO_PKG_VERSION").to_owned(),
+        );
+        writer
+            .write_metadata(&Metadata {
+                name: "datcos".to_owned(),
+                metadata,
+            })
+            .map_err(|e| with_causes(&e))?;
+        Ok(writer)
+    }
+
     fn open(&mut self) -> Result<&mut OpenFile, String> {
         if self.file.is_none() {
             std::fs::create_dir_all(&self.config.dir)
                 .map_err(|e| format!("{}: {e}", self.config.dir.display()))?;
             let (name, path, out) = self.create_new_file()?;
-            let mut writer = WriteOptions::new()
-                .compression(Some(mcap::Compression::Zstd))
-                .compression_threads(0)
-                .profile("")
-                .library(concat!("datcos-server ", env!("CARGO_PKG_VERSION")))
-                .create(BufWriter::new(out))
-                .map_err(|e| e.to_string())?;
-            let mut metadata = BTreeMap::new();
-            metadata.insert("team".to_owned(), self.config.team.clone());
-            metadata.insert("label".to_owned(), self.label.clone().unwrap_or_default());
-            metadata.insert(
-                "server_version".to_owned(),
-                env!("CARGO_PKG_VERSION").to_owned(),
-            );
-            writer
-                .write_metadata(&Metadata {
-                    name: "datcos".to_owned(),
-                    metadata,
-                })
-                .map_err(|e| e.to_string())?;
+            // A file that cannot even start (a full disk) is not left behind.
+            let writer = self.start_writer(out).inspect_err(|_| {
+                let _ = std::fs::remove_file(&path);
+            })?;
             info!("recording into {}", path.display());
             if let Ok(mut s) = self.status.lock() {
                 s.current = Some(name.clone());
@@ -408,7 +420,7 @@ impl Recorder {
             let id = file
                 .writer
                 .add_schema(schema, "jsonschema", schema_data)
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| with_causes(&e))?;
             file.schemas.insert(schema, id);
             id
         };
@@ -418,7 +430,7 @@ impl Recorder {
             let id = file
                 .writer
                 .add_channel(schema_id, key, "json", &BTreeMap::new())
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| with_causes(&e))?;
             file.channels.insert(key.clone(), id);
             id
         };
@@ -433,7 +445,7 @@ impl Recorder {
                 },
                 payload,
             )
-            .map_err(|e| e.to_string())
+            .map_err(|e| with_causes(&e))
     }
 
     fn flush(&mut self) {
@@ -448,7 +460,7 @@ impl Recorder {
         let bytes = std::fs::metadata(&file.path).map_or(0, |m| m.len());
         let due = bytes >= self.config.max_bytes || file.opened.elapsed() >= self.config.max_age;
         if let Err(e) = result {
-            self.stall("flushing", &e);
+            self.stall("flushing", &with_causes(&e));
             return;
         }
         // Counted once on disk.
@@ -480,7 +492,7 @@ impl Recorder {
                     self.unpublished += self.unflushed.len() as u64;
                     info!("recording {} finished", file.name);
                 }
-                Err(e) => self.note_error("finishing", &e),
+                Err(e) => self.note_error("finishing", &with_causes(&e)),
             }
             if let Ok(mut s) = self.status.lock() {
                 s.current = None;
@@ -571,6 +583,18 @@ impl Recorder {
             }
         }
     }
+}
+
+/// An error and what caused it ("I/O error: No space left on device"):
+/// the mcap writer's own message does not say.
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text = format!("{text}: {c}");
+        cause = c.source();
+    }
+    text
 }
 
 /// Nanoseconds since the Unix epoch now.

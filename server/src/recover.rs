@@ -164,15 +164,19 @@ fn is_finished(path: &Path) -> std::io::Result<bool> {
 /// At the server's start: every recording in `dir` that a crash left
 /// unfinished is recovered beside it (`NAME-recovered.mcap`), and the cut
 /// original is kept as `NAME.mcap.cut`, out of the listing. Files that
-/// cannot be recovered are left as they are, with the reason.
-pub fn recover_unfinished(dir: &Path) -> Vec<Result<RecoverReport, RecoverError>> {
+/// cannot be recovered are left as they are, with the reason. `writing`,
+/// the file being written, if any, is left alone.
+pub fn recover_unfinished(
+    dir: &Path,
+    writing: Option<&Path>,
+) -> Vec<Result<RecoverReport, RecoverError>> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Vec::new();
     };
     let mut cut: Vec<PathBuf> = entries
         .filter_map(Result::ok)
         .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap") && Some(p.as_path()) != writing)
         .filter(|p| is_finished(p).is_ok_and(|done| !done))
         .collect();
     cut.sort();

@@ -1,7 +1,9 @@
 //! Hostile input, generated (proptest): every JSON message decoder and the
 //! thresholds validator take arbitrary bytes, mutated valid messages and
 //! arbitrary numbers without panicking; whatever they accept is valid, and
-//! whatever they refuse is refused with a field.
+//! whatever they refuse is refused with a field. Inputs per property:
+//! `PROPTEST_CASES` (proptest's 256 when unset; the test command runs 2000,
+//! and any larger number makes a longer run).
 
 #![allow(clippy::unwrap_used)]
 
@@ -52,8 +54,6 @@ fn mutated(base: &'static str) -> impl Strategy<Value = Vec<u8>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(2000))]
-
     #[test]
     fn arbitrary_bytes_never_panic_a_decoder(bytes in prop::collection::vec(any::<u8>(), 0..256)) {
         decode_all(&bytes)?;

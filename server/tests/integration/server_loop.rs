@@ -259,6 +259,16 @@ async fn bad_input_is_refused(base: &str, token: &str) {
     assert_eq!(status, 400, "{e}");
     let (status, _) = get(&format!("{base}/api/v1/robots/nobody")).await;
     assert_eq!(status, 404);
+    // The live stream asked for without a WebSocket upgrade: a JSON error.
+    let (status, e) = get(&format!("{base}/api/v1/live")).await;
+    assert_eq!(status, 400);
+    assert!(
+        e["error"]
+            .as_str()
+            .unwrap()
+            .starts_with("not a WebSocket request"),
+        "{e}"
+    );
     let (status, e) = get(&format!("{base}/api/v1/robots/r1/events?kind=skidding")).await;
     assert_eq!((status, e["field"].as_str()), (400, Some("kind")));
 }
