@@ -32,6 +32,10 @@ for crate in datcos-core datcos-sim; do
   fi
 done
 
+step "deploy: the example Zenoh configurations are the scripts' output; the systemd units"
+deploy/zenoh/make-examples.sh --check
+deploy/systemd/check.sh
+
 step "dashboard: npm packages and the build the server embeds"
 ./scripts/build-web.sh
 
@@ -79,7 +83,7 @@ if ! command -v openssl >/dev/null; then
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq openssl >/dev/null
 fi
 
-step "multi-host faults: namespaces (or loopback), TLS and access control, five faults"
+step "multi-host faults: namespaces (or loopback), TLS and access control, five faults, a venue"
 $sudo "$venv/bin/python" tests/faults/harness.py --bin "$CARGO_TARGET_DIR/debug" --zenohd "$tools/bin/zenohd"
 
 step "browser tests: the dashboard in Debian's headless Chromium against a demo"

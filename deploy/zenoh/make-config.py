@@ -2,8 +2,8 @@
 """Writes the zenohd and session configurations of a team (or a venue).
 
     deploy/zenoh/make-config.py coach  --team T --robots r1,r2 --tls DIR [--listen EP]
-    deploy/zenoh/make-config.py robot  --tls DIR --name r1
-    deploy/zenoh/make-config.py server --tls DIR
+    deploy/zenoh/make-config.py robot  --team T --name r1 --tls DIR
+    deploy/zenoh/make-config.py server --team T --tls DIR
     deploy/zenoh/make-config.py venue  --teams a,b --tls DIR [--listen EP]
     deploy/zenoh/make-config.py team-router --team T --robots r1,r2 --tls DIR --venue EP
 
@@ -33,6 +33,18 @@ def team_keys(team):
     return [f"{base}/**", f"{base}/*/@alive"]
 
 
+# Every team's keys. A declaration is allowed when a rule's key holds all
+# of it: a league view's `datcos/@v1/*/*/health` is in these, not in one
+# team's.
+ALL_TEAMS = ["datcos/@v1/**", "datcos/@v1/*/*/@alive"]
+
+# Hearing of others' subscriptions, queryables and presence queries:
+# without it a session does not send what they want. It reveals only key
+# expressions.
+INTEREST = ["declare_subscriber", "declare_queryable", "declare_liveliness_subscriber",
+            "liveliness_query"]
+
+
 def tls_block(d, listen_name=None, connect_name=None):
     block = {"root_ca_certificate": f"{d}/ca.pem"}
     if listen_name:
@@ -58,13 +70,11 @@ def team_acl(team, robots):
     })
     subjects.append({"id": "server", "cert_common_names": [server]})
     policies.append({"rules": ["team-all"], "subjects": ["server"]})
-    # A robot hears of the server's subscriptions (whose keys are wider than
-    # its own prefix): without them it would not send its data at all.
+    # A robot hears of the server's subscriptions (wider than its own
+    # prefix), and of a league view's: without them it sends nothing.
     rules.append({
-        "id": "robots-hear-interest", "permission": "allow", "flows": ["egress"],
-        "messages": ["declare_subscriber", "declare_queryable",
-                     "declare_liveliness_subscriber"],
-        "key_exprs": team_keys(team),
+        "id": "hear-interest", "permission": "allow", "flows": ["egress"],
+        "messages": INTEREST, "key_exprs": ALL_TEAMS,
     })
     for robot in robots:
         prefix = f"datcos/@v1/{team}/{robot}"
@@ -96,7 +106,7 @@ def team_acl(team, robots):
         subjects.append({"id": robot, "cert_common_names": [f"{team}.{robot}"]})
         policies.append({
             "rules": [f"{robot}-own", f"{robot}-queried", f"{robot}-boot",
-                      "robots-hear-interest"],
+                      "hear-interest"],
             "subjects": [robot],
         })
     return {
@@ -105,7 +115,7 @@ def team_acl(team, robots):
     }
 
 
-def router_base(listen, tls_dir, name):
+def router_base(listen, tls_dir, cert):
     return {
         "mode": "router",
         "listen": {"endpoints": [listen]},
@@ -121,14 +131,14 @@ def router_base(listen, tls_dir, name):
                 # robot out of reach notices within a second, as the
                 # router does (Zenoh's own is 10 s).
                 "tx": {"lease": 1000},
-                **tls_block(tls_dir, listen_name=name)["link"],
+                **tls_block(tls_dir, listen_name=cert)["link"],
             },
         },
     }
 
 
 def coach(args):
-    config = router_base(args.listen, args.tls, "router")
+    config = router_base(args.listen, args.tls, f"{args.team}.router")
     config["access_control"] = team_acl(args.team, args.robots)
     return config, (
         f"zenohd of team {args.team}'s coach laptop: TLS with client "
@@ -142,12 +152,19 @@ def team_router(args):
     config["connect"] = {"endpoints": [args.venue]}
     # The venue router presents its own certificate; this one answers with
     # the team router's.
-    config["transport"]["link"]["tls"]["connect_certificate"] = f"{args.tls}/router.pem"
-    config["transport"]["link"]["tls"]["connect_private_key"] = f"{args.tls}/router.key"
+    own = f"{args.tls}/{args.team}.router"
+    config["transport"]["link"]["tls"]["connect_certificate"] = f"{own}.pem"
+    config["transport"]["link"]["tls"]["connect_private_key"] = f"{own}.key"
     acl = config["access_control"]
     # The venue router forwards the team's data to and from the league.
+    # The league view's subscriptions come in through it, and are wider than
+    # the team's key space.
+    acl["rules"].append({
+        "id": "venue-interest", "permission": "allow", "flows": ["ingress"],
+        "messages": INTEREST, "key_exprs": ALL_TEAMS,
+    })
     acl["subjects"].append({"id": "venue", "cert_common_names": ["venue.router"]})
-    acl["policies"].append({"rules": ["team-all"], "subjects": ["venue"]})
+    acl["policies"].append({"rules": ["team-all", "venue-interest"], "subjects": ["venue"]})
     return config, (
         f"zenohd of team {args.team} at a venue: its own robots and server as "
         f"on the coach laptop, and joined to the venue router at {args.venue}."
@@ -155,7 +172,7 @@ def team_router(args):
 
 
 def venue(args):
-    config = router_base(args.listen, args.tls, "router")
+    config = router_base(args.listen, args.tls, "venue.router")
     rules, subjects, policies = [], [], []
     for team in args.teams:
         rules.append({
@@ -164,7 +181,11 @@ def venue(args):
             "key_exprs": team_keys(team),
         })
         subjects.append({"id": team, "cert_common_names": [f"{team}.router"]})
-        policies.append({"rules": [f"{team}-all"], "subjects": [team]})
+        policies.append({"rules": [f"{team}-all", "hear-interest"], "subjects": [team]})
+    rules.append({
+        "id": "hear-interest", "permission": "allow", "flows": ["egress"],
+        "messages": INTEREST, "key_exprs": ALL_TEAMS,
+    })
     # The league view reads every team's health, events and presence; it
     # writes nothing and queries nothing.
     rules.append({
@@ -188,14 +209,14 @@ def venue(args):
 
 
 def robot(args):
-    return {"transport": tls_block(args.tls, connect_name=args.name)}, (
+    return {"transport": tls_block(args.tls, connect_name=f"{args.team}.{args.name}")}, (
         f"Session of robot {args.name}: datcos-agent --zenoh-config FILE "
         "--connect tls/ROUTER:7447"
     )
 
 
 def server(args):
-    return {"transport": tls_block(args.tls, connect_name="server")}, (
+    return {"transport": tls_block(args.tls, connect_name=f"{args.team}.server")}, (
         "Session of the team's server: datcos-server --zenoh-config FILE "
         "--zenoh-connect tls/ROUTER:7447"
     )
@@ -208,8 +229,9 @@ def main():
     for kind in ["coach", "team-router", "venue", "robot", "server"]:
         p = sub.add_parser(kind)
         p.add_argument("--tls", required=True, help="directory of make-certs.sh's files")
-        if kind in ("coach", "team-router"):
+        if kind != "venue":
             p.add_argument("--team", required=True)
+        if kind in ("coach", "team-router"):
             p.add_argument("--robots", required=True, type=names)
         if kind == "team-router":
             p.add_argument("--venue", required=True, help="the venue router's endpoint")

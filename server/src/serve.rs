@@ -120,6 +120,7 @@ pub async fn start(
         counters: Counters::new(),
         live: Arc::default(),
         alerts: Mutex::new(crate::alerts::Alerts::new(settings.limits)),
+        review_slot: tokio::sync::Semaphore::new(1),
     });
     if let Ok(json) = serde_json::to_vec(&crate::state::lock(&state.book).team()) {
         state.record(crate::recorder::RecordCommand::Thresholds(json));
@@ -218,5 +219,40 @@ pub fn recover_cut_recordings(dir: &Path, writing: Option<&Path>) {
             ),
             Err(e) => tracing::warn!("a recording cut short could not be recovered: {e}"),
         }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt as _;
+
+    #[test]
+    fn a_new_token_is_256_random_bits_that_only_the_owner_may_read() {
+        let dir = std::env::temp_dir().join(format!("datcos-token-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (token, new) = load_or_make_token(&dir.join("a/token")).unwrap();
+        assert!(new);
+        assert_eq!(token.len(), 64);
+        assert!(token.chars().all(|c| c.is_ascii_hexdigit()));
+        let mode = std::fs::metadata(dir.join("a/token"))
+            .unwrap()
+            .permissions()
+            .mode();
+        assert_eq!(mode & 0o777, 0o600);
+        // Read back, not made again; another file gets another token.
+        assert_eq!(
+            load_or_make_token(&dir.join("a/token")).unwrap(),
+            (token.clone(), false)
+        );
+        assert_ne!(load_or_make_token(&dir.join("b/token")).unwrap().0, token);
+        // Rotation: a new token written into the file is the one used.
+        std::fs::write(dir.join("a/token"), "rotated-token\n").unwrap();
+        assert_eq!(
+            load_or_make_token(&dir.join("a/token")).unwrap().0,
+            "rotated-token"
+        );
+        std::fs::remove_dir_all(dir).unwrap();
     }
 }

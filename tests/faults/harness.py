@@ -8,10 +8,13 @@ as the bench laptop. Where namespaces cannot be made, everything runs on
 loopback addresses instead and robot r2 reaches the router through a TCP
 proxy that this process can cut.
 
-Faults, each with its assertion: the router restarted, r2's link down for
-10 s, the server killed with SIGKILL and restarted, the recording disk full,
-a client flooding the live stream. At the end, every event seq each agent
-sent must be in the recordings. A table of the faults is printed.
+The access control is tried first (forged messages, queries and
+subscriptions across robots, a client without a certificate). Faults, each
+with its assertion: the router restarted, r2's link down for 10 s, the
+server killed with SIGKILL and restarted, the recording disk full, a client
+flooding the live stream. Then the team's router joins a venue router and
+the league view reads the team through it. At the end, every event seq
+each agent sent must be in the recordings. A table is printed.
 
     python tests/faults/harness.py --bin DIR --zenohd PATH [--loopback]
 """
@@ -175,10 +178,11 @@ class Match:
         self.configs["router"] = self._write("router.json5", make + [
             "coach", "--team", TEAM, "--robots", ",".join(ROBOTS), "--tls", str(tls),
             "--listen", listen])
-        self.configs["server"] = self._write("server.json5", make + ["server", "--tls", str(tls)])
+        self.configs["server"] = self._write(
+            "server.json5", make + ["server", "--team", TEAM, "--tls", str(tls)])
         for name in ROBOTS + ["rogue"]:
-            self.configs[name] = self._write(
-                f"{name}.json5", make + ["robot", "--tls", str(tls), "--name", name])
+            self.configs[name] = self._write(f"{name}.json5", make + [
+                "robot", "--team", TEAM, "--name", name, "--tls", str(tls)])
         self.http = f"http://{host}:8080"
 
     def _write(self, name, command):
@@ -189,8 +193,8 @@ class Match:
     def start(self, name):
         logs = self.work / "logs"
         logs.mkdir(exist_ok=True)
-        if name == "router":
-            host, command = "coach", [self.zenohd_path, "-c", str(self.configs["router"])]
+        if name in ("router", "venue"):
+            host, command = "coach", [self.zenohd_path, "-c", str(self.configs[name])]
         elif name == "server":
             host, command = "coach", [
                 str(self.bin / "datcos-server"), "--http", f"{self.net.coach_ip}:8080",
@@ -246,10 +250,10 @@ class Match:
         print(f"  {'ok' if ok else 'FAILED'}: {fault}: {assertion} ({measured})", flush=True)
         assert ok, f"{fault}: {assertion}: {measured}"
 
-    def zenoh_session(self, who):
+    def zenoh_session(self, who, endpoint=None):
         conf = zenoh.Config.from_file(str(self.configs[who]))
         conf.insert_json5("mode", '"client"')
-        conf.insert_json5("connect/endpoints", json.dumps([self.net.router_endpoint()]))
+        conf.insert_json5("connect/endpoints", json.dumps([endpoint or self.net.router_endpoint()]))
         conf.insert_json5("scouting/multicast/enabled", "false")
         return zenoh.open(conf)
 
@@ -271,6 +275,14 @@ def security(m):
         m.record("access control", "a forged event under another robot's prefix is dropped",
                  f"{got} of 2 forgeries reached the server's subscriber; "
                  f"{len(heard)} real events did", got == 0 and len(heard) > 0)
+        # Nor does it hear another robot's telemetry.
+        overheard, coach_heard = [], []
+        r3.declare_subscriber(f"{prefix}/r1/health", lambda s: overheard.append(1))
+        coach.declare_subscriber(f"{prefix}/r1/health", lambda s: coach_heard.append(1))
+        time.sleep(2.5)
+        m.record("access control", "a robot cannot read another robot's data",
+                 f"r1's health heard by r3: {len(overheard)}, by the server: {len(coach_heard)}",
+                 not overheard and coach_heard)
         by_robot = len(list(r3.get(f"{prefix}/r1/config", timeout=2.0)))
         by_server = len(list(coach.get(f"{prefix}/r1/config", timeout=2.0)))
         m.record("access control", "only the server may query a robot's config",
@@ -410,6 +422,38 @@ def live_flood(m):
              rate > 20 and health_ms < 1000)
 
 
+def venue(m):
+    """The team's router joined to a venue router; the league view reads
+    every team through it."""
+    tls, host = m.work / "tls", m.net.coach_ip
+    sh(str(ROOT / "deploy/zenoh/make-certs.sh"), str(tls), "venue", host, "league")
+    make = [sys.executable, str(ROOT / "deploy/zenoh/make-config.py")]
+    m.configs["venue"] = m._write("venue.json5", make + [
+        "venue", "--teams", f"{TEAM},rivals", "--tls", str(tls), "--listen", f"tls/{host}:7448"])
+    m.configs["router"] = m._write("team-router.json5", make + [
+        "team-router", "--team", TEAM, "--robots", ",".join(ROBOTS), "--tls", str(tls),
+        "--venue", f"tls/{host}:7448", "--listen", f"tls/{host}:7447"])
+    m.start("venue")
+    m.stop("router")
+    m.start("router")
+    back = m.wait("robots back behind the team router", lambda: m.online() == set(ROBOTS), 15)
+    seconds = 5
+    out = sh(sys.executable, str(ROOT / "deploy/zenoh/league_view.py"), "--connect",
+             f"tls/{host}:7448", "--tls", str(tls), "--seconds", str(seconds), "--json").stdout
+    seen = {r["robot"]: r for r in json.loads(out) if r["team"] == TEAM}
+    healthy = [r for r, v in seen.items() if v["online"] and v["loop_hz"]]
+    m.record("venue", "the league view reads every team's robots through the venue router",
+             f"team router joined, robots back in {back:.2f} s; league view heard "
+             f"{sorted(healthy)} online with health in {seconds} s",
+             sorted(healthy) == ROBOTS)
+    m.configs["league"] = m._write("league.json5", make + [
+        "robot", "--team", "venue", "--name", "league", "--tls", str(tls)])
+    with m.zenoh_session("league", f"tls/{host}:7448") as league:
+        replies = len(list(league.get(f"datcos/@v1/{TEAM}/r1/config", timeout=2.0)))
+    m.record("venue", "the league view may read, not query a robot's config",
+             f"config replies to the league: {replies}", replies == 0)
+
+
 def seq_check(m):
     """Every seq each agent sent, against what the recordings hold."""
     sent = {}
@@ -496,6 +540,7 @@ def main():
         if mounted:
             disk_full(m)
         live_flood(m)
+        venue(m)
         seq_check(m)
     finally:
         if m:

@@ -651,3 +651,39 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
     server.stop().await;
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn reviews_run_one_at_a_time_and_need_no_token() {
+    let dir = temp("review-slot");
+    let settings = settings(&dir, free_port());
+    std::fs::create_dir_all(&settings.record_dir).unwrap();
+    std::fs::copy(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/data/review-match.mcap"),
+        settings.record_dir.join("fixture.mcap"),
+    )
+    .unwrap();
+    let server = run_server(&settings).await;
+    let url = format!(
+        "http://{}/api/v1/recordings/fixture.mcap/review",
+        server.started.http
+    );
+    let post = || async { send(reqwest::Method::POST, &url, "", String::new()).await };
+    let (status, summary) = post().await;
+    assert_eq!(status, 200, "{summary}");
+    assert!(
+        summary["matches"].as_array().is_some_and(|m| !m.is_empty()),
+        "{summary}"
+    );
+    // While one runs, another is turned away rather than queued.
+    let held = server.started.state.review_slot.try_acquire().unwrap();
+    let (status, e) = post().await;
+    assert_eq!(status, 429, "{e}");
+    assert!(
+        e["error"].as_str().unwrap().contains("already running"),
+        "{e}"
+    );
+    drop(held);
+    assert_eq!(post().await.0, 200);
+    server.stop().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
