@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Every figure of BENCHMARKS.md, measured again, in one run:
+#
+#   ./scripts/bench.sh                 # everything (about 80 minutes: the memory run is an hour)
+#   ./scripts/bench.sh core server     # some parts: core agent server web review memory eval
+#   DATCOS_BENCH_MINUTES=10 ./scripts/bench.sh memory
+#
+# The output (also kept in $CARGO_TARGET_DIR/bench-latest.txt) holds each
+# part's table under its heading. Timed figures move with the machine's
+# load; the instruction counts do not.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+. scripts/target-dir.sh
+parts=("$@")
+[ ${#parts[@]} -gt 0 ] || parts=(core agent server web review memory eval)
+out="$CARGO_TARGET_DIR/bench-latest.txt"
+exec > >(tee "$out") 2>&1
+
+heading() { printf '\n## %s\n\n' "$*"; }
+./scripts/build-web.sh >/dev/null
+cargo build --release --locked -q -p datcos-server -p datcos-agent
+
+for part in "${parts[@]}"; do
+  case $part in
+    core)
+      heading "datcos-core: per wheel sample (criterion)"
+      cargo bench --locked -q -p datcos-core --bench pipeline 2>&1 | grep -E "^per_wheel_sample|time:|thrpt:"
+      heading "datcos-core: instructions per wheel sample (callgrind)"
+      cargo build --release --locked -q -p datcos-core --example per_sample
+      scripts/bench/callgrind.sh "$CARGO_TARGET_DIR/release/examples/per_sample"
+      ;;
+    agent)
+      heading "datcos-agent: wire, loop jitter, CPU and memory over the match"
+      cargo bench --locked -q -p datcos-agent --bench wire -- 120
+      ;;
+    server)
+      heading "datcos-server: ingest beside the raw mcap writer, event to WebSocket"
+      cargo bench --locked -q -p datcos-server --bench ingest
+      ;;
+    web)
+      heading "the dashboard in headless Chromium: frame rate, event to page"
+      cargo build --locked -q -p datcos-server
+      (cd web && CHROMIUM="$(command -v chromium)" npm test --silent 2>&1 | grep -E "^\| " || true)
+      ;;
+    review)
+      heading "datcos-server review: one hour of a 5-robot match"
+      cargo bench --locked -q -p datcos-server --bench review
+      ;;
+    memory)
+      heading "memory of each process over a match (${DATCOS_BENCH_MINUTES:-60} min, 5 robots)"
+      python3 scripts/bench/memory.py --bin "$CARGO_TARGET_DIR/release" --robots 5 \
+        --minutes "${DATCOS_BENCH_MINUTES:-60}"
+      ;;
+    eval)
+      heading "detection quality and traction control on the simulator"
+      cargo run --release --locked -q -p datcos-agent -- eval
+      ;;
+    *) echo "unknown part '$part': core agent server web review memory eval"; exit 2 ;;
+  esac
+done
+echo; echo "kept in $out"
