@@ -45,8 +45,7 @@ fn main() -> Result<(), String> {
             for _ in 0..seconds {
                 let mut last_ticks = samples[0].encoder_ticks;
                 for sample in &samples {
-                    let speed =
-                        (sample.encoder_ticks - last_ticks) as f32 * meters_per_tick / 1e-3;
+                    let speed = (sample.encoder_ticks - last_ticks) as f32 * meters_per_tick / 1e-3;
                     last_ticks = sample.encoder_ticks;
                     black_box(check.step(
                         black_box(speed),
