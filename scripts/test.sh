@@ -4,8 +4,8 @@
 # clients, schemathesis against the API, the multi-host fault harness, and
 # the dashboard in headless Chromium. Installs what it needs (npm packages, a
 # Python virtualenv, the stock zenohd, Debian's chromium); safe to run on a
-# fresh machine. PROPTEST_CASES and DATCOS_SCHEMATHESIS_EXAMPLES lengthen
-# the fuzz runs.
+# fresh machine. DATCOS_FUZZ_SECONDS, PROPTEST_CASES and
+# DATCOS_SCHEMATHESIS_EXAMPLES lengthen the fuzz runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,6 +16,7 @@ step() { printf '\n==> %s\n' "$*"; }
 
 step "format"
 cargo fmt --all --check
+cargo fmt --manifest-path fuzz/Cargo.toml --check
 
 step "lints"
 cargo clippy --workspace --all-targets --locked -- -D warnings
@@ -42,19 +43,8 @@ step "dashboard: npm packages and the build the server embeds"
 step "tests"
 cargo test --workspace --locked
 
-cases=${PROPTEST_CASES:-2000}
-step "fuzzing (proptest, $cases generated inputs per property; PROPTEST_CASES=N for longer)"
-fuzz() {
-  local name=$1; shift
-  local passed
-  passed=$(PROPTEST_CASES=$cases cargo test --locked -q "$@" 2>&1 | tee /dev/stderr | grep -o '[0-9]* passed' | awk '{s+=$1} END {print s+0}')
-  printf '  %-44s %3d tests passed, each property with %d inputs\n' "$name" "$passed" "$cases" >>"$fuzz_table"
-}
-fuzz_table=$(mktemp)
-fuzz "CAN frame decoder and messages" -p datcos-core --lib can::
-fuzz "JSON decoders and the thresholds validator" -p datcos-core --test integration hostile_input
-fuzz "candump parser" -p datcos-agent --lib candump::
-echo "inputs tried:"; cat "$fuzz_table"; rm -f "$fuzz_table"
+step "fuzzing (cargo-fuzz): every input decoder for ${DATCOS_FUZZ_SECONDS:-20} s; DATCOS_FUZZ_SECONDS=N for longer"
+./scripts/fuzz.sh
 
 step "third-party clients: eclipse-zenoh for Python reads the agent"
 venv="$CARGO_TARGET_DIR/python-venv"

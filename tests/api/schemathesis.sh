@@ -17,6 +17,7 @@ for _ in $(seq 100); do grep -q "http://" "$work/stdout" 2>/dev/null && break; s
 base=$(grep -o 'http://[^ ]*' "$work/stdout" | head -1)
 base=${base%/}
 sleep 3 # the robots online, so robot paths have data
+cd "$work" # schemathesis keeps its cache in the working directory
 "$schemathesis" run "$base/api/v1/openapi.json" \
   --url "$base" \
   --checks not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance \

@@ -466,9 +466,18 @@ def seq_check(m):
     m.stop("server")
     recorded = {r: [] for r in ROBOTS}
     files = sorted(m.records.glob("*.mcap"))
+    times = []
     for path in files:
-        for event, log_time in recorded_events(path):
-            recorded[event["robot"]].append((log_time, event["seq"], event["t_unix_us"]))
+        for schema, data, log_time in recorded_messages(path):
+            times.append(log_time)
+            if schema == "datcos.Event":
+                event = json.loads(data)
+                recorded[event["robot"]].append((log_time, event["seq"], event["t_unix_us"]))
+    times.sort()
+    gap_s = max(b - a for a, b in zip(times, times[1:])) / 1e9
+    m.record("end of the match", "the recordings are continuous across every fault",
+             f"{len(times)} messages in {len(files)} files, longest silence {gap_s:.2f} s",
+             gap_s < 5.0)
     for robot in ROBOTS:
         seqs = {seq for _, seq, _ in recorded[robot]}
         missing = sorted(set(range(1, sent[robot] + 1)) - seqs)
@@ -486,13 +495,12 @@ def seq_check(m):
              f"{arrived_after}, in seq order: {in_order}", outage and arrived_after and in_order)
 
 
-def recorded_events(path):
-    """(event, log time) of a recording, read up to any damage."""
+def recorded_messages(path):
+    """(schema name, payload, log time) of a recording, read up to any damage."""
     with open(path, "rb") as f:
         try:
             for schema, _, message in make_reader(f).iter_messages(log_time_order=False):
-                if schema and schema.name == "datcos.Event":
-                    yield json.loads(message.data), message.log_time
+                yield schema.name if schema else "", message.data, message.log_time
         except McapError as e:
             raise AssertionError(f"{path.name}: unreadable recording: {e}") from e
 

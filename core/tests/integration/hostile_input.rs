@@ -2,8 +2,8 @@
 //! thresholds validator take arbitrary bytes, mutated valid messages and
 //! arbitrary numbers without panicking; whatever they accept is valid, and
 //! whatever they refuse is refused with a field. Inputs per property:
-//! `PROPTEST_CASES` (proptest's 256 when unset; the test command runs 2000,
-//! and any larger number makes a longer run).
+//! `PROPTEST_CASES` (proptest's 256 when unset). The coverage-guided
+//! counterparts are the cargo-fuzz targets in `fuzz/`.
 
 #![allow(clippy::unwrap_used)]
 
