@@ -3,8 +3,6 @@
 //!
 //! Run: `cargo bench -p datcos-core --bench pipeline`
 
-use std::hint::black_box;
-
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use datcos_core::baseline::SpeedDifferenceCheck;
 use datcos_core::config::WheelConfig;
@@ -13,7 +11,7 @@ use datcos_core::thresholds::Thresholds;
 
 #[path = "common/trace.rs"]
 mod trace;
-use trace::{SAMPLES, samples};
+use trace::{SAMPLES, run_baseline, run_pipeline, samples};
 
 fn per_sample(c: &mut Criterion) {
     let samples = samples();
@@ -23,11 +21,7 @@ fn per_sample(c: &mut Criterion) {
     let mut pipeline =
         WheelPipeline::new(&WheelConfig::default(), &Thresholds::default()).expect("builds");
     group.bench_function("datcos_pipeline", |b| {
-        b.iter(|| {
-            for sample in &samples {
-                black_box(pipeline.step(black_box(sample), 1e-3));
-            }
-        });
+        b.iter(|| run_pipeline(&mut pipeline, &samples));
     });
 
     let mut without_ground = samples.clone();
@@ -37,29 +31,12 @@ fn per_sample(c: &mut Criterion) {
     let mut observer_only =
         WheelPipeline::new(&WheelConfig::default(), &Thresholds::default()).expect("builds");
     group.bench_function("datcos_pipeline_no_ground_speed", |b| {
-        b.iter(|| {
-            for sample in &without_ground {
-                black_box(observer_only.step(black_box(sample), 1e-3));
-            }
-        });
+        b.iter(|| run_pipeline(&mut observer_only, &without_ground));
     });
 
-    let meters_per_tick = WheelConfig::default().meters_per_tick();
     let mut check = SpeedDifferenceCheck::default();
     group.bench_function("vesc_speed_difference_baseline", |b| {
-        b.iter(|| {
-            let mut last_ticks = samples[0].encoder_ticks;
-            for sample in &samples {
-                // The baseline too must turn ticks into speed.
-                let speed = (sample.encoder_ticks - last_ticks) as f32 * meters_per_tick / 1e-3;
-                last_ticks = sample.encoder_ticks;
-                black_box(check.step(
-                    black_box(speed),
-                    black_box(sample.ground_speed_mps.unwrap_or(0.0)),
-                    1e-3,
-                ));
-            }
-        });
+        b.iter(|| run_baseline(&mut check, &samples));
     });
     group.finish();
 }

@@ -6,8 +6,6 @@
 //!
 //!     per_sample pipeline|no_ground_speed|baseline SECONDS
 
-use std::hint::black_box;
-
 use datcos_core::baseline::SpeedDifferenceCheck;
 use datcos_core::config::WheelConfig;
 use datcos_core::pipeline::WheelPipeline;
@@ -34,25 +32,13 @@ fn main() -> Result<(), String> {
             let mut pipeline = WheelPipeline::new(&WheelConfig::default(), &Thresholds::default())
                 .map_err(|e| e.to_string())?;
             for _ in 0..seconds {
-                for sample in &samples {
-                    black_box(pipeline.step(black_box(sample), 1e-3));
-                }
+                trace::run_pipeline(&mut pipeline, &samples);
             }
         }
         "baseline" => {
-            let meters_per_tick = WheelConfig::default().meters_per_tick();
             let mut check = SpeedDifferenceCheck::default();
             for _ in 0..seconds {
-                let mut last_ticks = samples[0].encoder_ticks;
-                for sample in &samples {
-                    let speed = (sample.encoder_ticks - last_ticks) as f32 * meters_per_tick / 1e-3;
-                    last_ticks = sample.encoder_ticks;
-                    black_box(check.step(
-                        black_box(speed),
-                        black_box(sample.ground_speed_mps.unwrap_or(0.0)),
-                        1e-3,
-                    ));
-                }
+                trace::run_baseline(&mut check, &samples);
             }
         }
         _ => return Err(usage.into()),

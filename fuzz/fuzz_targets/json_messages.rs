@@ -2,28 +2,13 @@
 //! refusal names the field at fault.
 #![no_main]
 
-use datcos_core::telemetry::{
-    CommandMsg, ConfigReply, EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg, decode,
-};
-use datcos_core::thresholds::Thresholds;
 use libfuzzer_sys::fuzz_target;
 
+#[path = "../../core/tests/common/every_decoder.rs"]
+mod every_decoder;
+
 fuzz_target!(|bytes: &[u8]| {
-    macro_rules! each {
-        ($($t:ty),*) => {$(
-            if let Err(e) = decode::<$t>(bytes) {
-                assert!(!e.field.is_empty(), "{}: {e:?}", stringify!($t));
-            }
-        )*};
+    if let Some(refusal) = every_decoder::unnamed_refusal(bytes) {
+        panic!("a refusal names no field: {refusal}");
     }
-    each!(
-        WheelStateMsg,
-        EventMsg,
-        SnapshotMsg,
-        HealthMsg,
-        PoseMsg,
-        CommandMsg,
-        ConfigReply,
-        Thresholds
-    );
 });

@@ -2,8 +2,11 @@
 //! slip-like surges, noise), shared by the criterion benchmark and the
 //! instruction counts (`examples/per_sample.rs`).
 
+use std::hint::black_box;
+
+use datcos_core::baseline::SpeedDifferenceCheck;
 use datcos_core::config::WheelConfig;
-use datcos_core::pipeline::WheelSample;
+use datcos_core::pipeline::{WheelPipeline, WheelSample};
 
 /// Samples per benchmark iteration: one second of one wheel at 1 kHz.
 pub const SAMPLES: usize = 1000;
@@ -38,4 +41,26 @@ pub fn samples() -> Vec<WheelSample> {
             }
         })
         .collect()
+}
+
+/// The whole pipeline over `samples`.
+pub fn run_pipeline(pipeline: &mut WheelPipeline, samples: &[WheelSample]) {
+    for sample in samples {
+        black_box(pipeline.step(black_box(sample), 1e-3));
+    }
+}
+
+/// The baseline over `samples`; it too must turn ticks into speed.
+pub fn run_baseline(check: &mut SpeedDifferenceCheck, samples: &[WheelSample]) {
+    let meters_per_tick = WheelConfig::default().meters_per_tick();
+    let mut last_ticks = samples[0].encoder_ticks;
+    for sample in samples {
+        let speed = (sample.encoder_ticks - last_ticks) as f32 * meters_per_tick / 1e-3;
+        last_ticks = sample.encoder_ticks;
+        black_box(check.step(
+            black_box(speed),
+            black_box(sample.ground_speed_mps.unwrap_or(0.0)),
+            1e-3,
+        ));
+    }
 }

@@ -7,38 +7,22 @@
 
 #![allow(clippy::unwrap_used)]
 
-use datcos_core::telemetry::{
-    CommandMsg, ConfigReply, EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg, decode,
-};
 use datcos_core::thresholds::{FIELDS, ORDER_RULES, Thresholds};
 use proptest::prelude::*;
 
 const STATE: &str = r#"{"v":1,"team":"t","robot":"r1","wheel":"left","seq":7,"t_unix_us":1700000000000000,"current_a":3.2,"speed_mps":1.5,"ref_mps":1.6,"state":"slipping","tcs_index":0.4,"slip_ratio":null,"mu_est":0.5,"optimal_slip":null,"contact_force_n":40.0,"accel_limit_mps2":null}"#;
 const EVENT: &str = r#"{"v":1,"team":"t","robot":"r1","wheel":"left","seq":3,"t_unix_us":1700000000000000,"kind":"slip","phase":"start","level":"local","action":"reduce_reference","severity":0.5,"duration_ms":null,"boot_unix_us":7}"#;
 
+#[path = "../common/every_decoder.rs"]
+mod every_decoder;
+
 /// Every decoder on `bytes`: none panics; a refusal names a field.
 fn decode_all(bytes: &[u8]) -> Result<(), TestCaseError> {
-    macro_rules! each {
-        ($($t:ty),*) => {$(
-            if let Err(e) = decode::<$t>(bytes) {
-                prop_assert!(!e.field.is_empty(), "{}: {e:?}", stringify!($t));
-            }
-        )*};
-    }
-    each!(
-        WheelStateMsg,
-        EventMsg,
-        SnapshotMsg,
-        HealthMsg,
-        PoseMsg,
-        CommandMsg,
-        ConfigReply,
-        Thresholds
-    );
+    let refusal = every_decoder::unnamed_refusal(bytes);
+    prop_assert!(refusal.is_none(), "{refusal:?}");
     Ok(())
 }
 
-/// A valid message with one byte replaced, one removed or one inserted.
 fn mutated(base: &'static str) -> impl Strategy<Value = Vec<u8>> {
     (0..base.len(), any::<u8>(), 0..3_u8).prop_map(move |(at, byte, how)| {
         let mut bytes = base.as_bytes().to_vec();
