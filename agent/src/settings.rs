@@ -492,4 +492,40 @@ mod tests {
         assert!(e.contains("turbo"), "{e}");
         std::fs::remove_file(path).unwrap();
     }
+
+    #[test]
+    fn a_zenoh_configuration_file_is_read_and_a_bad_one_named() {
+        let json5 = |name: &str, text: &str| {
+            let path =
+                std::env::temp_dir().join(format!("datcos-{name}-{}.json5", std::process::id()));
+            std::fs::write(&path, text).unwrap();
+            path
+        };
+        let good = json5(
+            "zenoh-good",
+            "{ transport: { link: { tls: { enable_mtls: true } } } }",
+        );
+        let mut a = args("r1");
+        a.zenoh_config = Some(good.clone());
+        let s = resolve(&a).unwrap();
+        assert_eq!(s.runtime.session.base_config.as_ref(), Some(&good));
+        // The session starts from it, with the settings' endpoints on top.
+        let config = crate::zenoh_io::peer_config(&s.runtime.session).unwrap();
+        assert_eq!(
+            config.get_json("transport/link/tls/enable_mtls").unwrap(),
+            "true"
+        );
+        assert!(
+            config
+                .get_json("connect/endpoints")
+                .unwrap()
+                .contains("7447")
+        );
+        let bad = json5("zenoh-bad", "{ mode: ");
+        a.zenoh_config = Some(bad.clone());
+        let e = resolve(&a).unwrap_err().to_string();
+        assert!(e.starts_with("zenoh_config:"), "{e}");
+        std::fs::remove_file(good).unwrap();
+        std::fs::remove_file(bad).unwrap();
+    }
 }

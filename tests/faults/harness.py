@@ -23,6 +23,7 @@ import argparse
 import contextlib
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -550,6 +551,9 @@ def main():
         live_flood(m)
         venue(m)
         seq_check(m)
+    except BaseException:
+        print(f"\nthe processes' logs and recordings are kept in {work}")
+        raise
     finally:
         if m:
             for name in list(m.procs):
@@ -561,6 +565,8 @@ def main():
     print("\nfaults survived:")
     for fault, assertion, measured, ok in m.results:
         print(f"  {'ok ' if ok else 'BAD'} {fault:<{width}}  {assertion}: {measured}")
+    # Every check passed (a failure raised before this): nothing to look at.
+    shutil.rmtree(work, ignore_errors=True)
 
 
 if __name__ == "__main__":
