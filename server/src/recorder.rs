@@ -269,9 +269,17 @@ impl Recorder {
                 self.backlog_bytes = 0;
                 self.stalled = false;
                 info!("recording resumed; {caught_up} held messages written");
-                // The file the disk cut short, finished beside it.
+                // The file the disk cut short, finished beside it: found
+                // here, where the file being written is known, and read on
+                // a thread of its own, as it may take seconds.
                 let writing = self.file.as_ref().map(|f| f.path.clone());
-                crate::serve::recover_cut_recordings(&self.config.dir, writing.as_deref());
+                let cut = crate::recover::unfinished(&self.config.dir, writing.as_deref());
+                let recovering = std::thread::Builder::new()
+                    .name("datcos-recover".into())
+                    .spawn(move || crate::serve::recover_cut_recordings(&cut));
+                if let Err(e) = recovering {
+                    warn!("recovering the cut recording: {e}");
+                }
                 if let Ok(mut s) = self.status.lock() {
                     s.stalled = None;
                     s.waiting = 0;

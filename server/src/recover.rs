@@ -161,15 +161,10 @@ fn is_finished(path: &Path) -> std::io::Result<bool> {
     Ok(end[..] == *mcap::MAGIC)
 }
 
-/// At the server's start: every recording in `dir` that a crash left
-/// unfinished is recovered beside it (`NAME-recovered.mcap`), and the cut
-/// original is kept as `NAME.mcap.cut`, out of the listing. Files that
-/// cannot be recovered are left as they are, with the reason. `writing`,
-/// the file being written, if any, is left alone.
-pub fn recover_unfinished(
-    dir: &Path,
-    writing: Option<&Path>,
-) -> Vec<Result<RecoverReport, RecoverError>> {
+/// The recordings in `dir` that a crash or a full disk left unfinished
+/// (no MCAP magic at their end), oldest name first; `writing`, the file
+/// being written, if any, is left out.
+pub fn unfinished(dir: &Path, writing: Option<&Path>) -> Vec<PathBuf> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Vec::new();
     };
@@ -180,19 +175,20 @@ pub fn recover_unfinished(
         .filter(|p| is_finished(p).is_ok_and(|done| !done))
         .collect();
     cut.sort();
-    cut.into_iter()
-        .map(|input| {
-            let output = default_output(&input);
-            let report = recover(&input, &output)?;
-            let mut aside = input.clone().into_os_string();
-            aside.push(".cut");
-            std::fs::rename(&input, &aside).map_err(|e| RecoverError::Io {
-                path: input.clone(),
-                reason: e.to_string(),
-            })?;
-            Ok(report)
-        })
-        .collect()
+    cut
+}
+
+/// `input`, cut short, recovered beside it (`NAME-recovered.mcap`); the
+/// original is kept as `NAME.mcap.cut`, out of the listing.
+pub fn recover_aside(input: &Path) -> Result<RecoverReport, RecoverError> {
+    let report = recover(input, &default_output(input))?;
+    let mut aside = input.as_os_str().to_owned();
+    aside.push(".cut");
+    std::fs::rename(input, &aside).map_err(|e| RecoverError::Io {
+        path: input.to_owned(),
+        reason: e.to_string(),
+    })?;
+    Ok(report)
 }
 
 #[cfg(test)]

@@ -90,7 +90,7 @@ pub async fn start(
     let session = ingest::open_session(&settings.zenoh)
         .await
         .map_err(|e| ServeError::Zenoh(e.to_string()))?;
-    recover_cut_recordings(&settings.record_dir, None);
+    recover_cut_recordings(&crate::recover::unfinished(&settings.record_dir, None));
     let (record_tx, record_rx) = std::sync::mpsc::sync_channel(RECORD_QUEUE);
     let recorder_status = Arc::new(Mutex::new(RecorderStatus::default()));
     let recorder = Recorder::new(
@@ -204,11 +204,11 @@ async fn watch_recording(state: Arc<AppState>, stop: CancellationToken) {
     }
 }
 
-/// Recordings a crash or a full disk cut short, recovered beside them;
-/// `writing` is the file being written, if any.
-pub fn recover_cut_recordings(dir: &Path, writing: Option<&Path>) {
-    for recovered in crate::recover::recover_unfinished(dir, writing) {
-        match recovered {
+/// `cut` recordings (a crash or a full disk cut them short), recovered
+/// beside them, each said in the log.
+pub fn recover_cut_recordings(cut: &[std::path::PathBuf]) {
+    for input in cut {
+        match crate::recover::recover_aside(input) {
             Ok(r) => info!(
                 "a recording cut short was recovered into {} ({} messages{})",
                 r.output.display(),
