@@ -230,6 +230,13 @@ class Match:
         with urllib.request.urlopen(request, timeout=10) as r:
             return json.load(r)
 
+    def serving(self):
+        try:
+            with urllib.request.urlopen(self.http + "/healthz", timeout=2):
+                return True
+        except OSError:
+            return False
+
     def online(self):
         try:
             team = self.get("/api/v1/team")
@@ -531,10 +538,14 @@ def main():
         m.start("router")
         time.sleep(0.5)
         m.start("server")
+        m.wait("the server serving", m.serving, 20)
         for robot in ROBOTS:
             m.start(robot)
         start = m.wait("every robot online", lambda: m.online() == set(ROBOTS), 30)
         m.record("start", "three robots online through TLS and access control", f"{start:.2f} s")
+        booted = [r for r in ROBOTS if "from=Server" in (m.work / "logs" / f"{r}.log").read_text()]
+        m.record("access control", "each robot fetches its own thresholds from the server at boot",
+                 f"booted from the server: {booted}", booted == ROBOTS)
         m.wait("events flowing", lambda: all(
             m.get(f"/api/v1/robots/{r}")["events_received"] > 0 for r in ROBOTS), 30)
         security(m)
