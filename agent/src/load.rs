@@ -242,7 +242,6 @@ pub async fn run(args: &LoadArgs, stop: CancellationToken) -> Result<LoadReport,
         connect: args.connect.clone(),
         lease_ms: Some(crate::settings::DEFAULT_LEASE_MS),
         compression: true,
-        base_config: None,
         ..SessionOptions::default()
     };
     let mut sessions = Vec::new();

@@ -337,10 +337,10 @@ thresholds! {
 impl Thresholds {
     /// Checks every field's range and the cross-field rules.
     pub fn validate(&self) -> Result<(), ThresholdError> {
-        for (spec, value) in FIELDS.iter().zip(self.values()) {
+        let values = self.values();
+        for (spec, value) in FIELDS.iter().zip(values) {
             spec.check(value)?;
         }
-        let values = self.values();
         let value = |path| Self::field(path).map(|(i, _)| values[i]);
         for rule in ORDER_RULES {
             if let (Some(low), Some(high)) = (value(rule.low), value(rule.high))

@@ -471,13 +471,16 @@ async fn review_recording(
     if !path.is_file() {
         return Err(ApiError::not_found(format!("no recording '{name}'")).field("name"));
     }
-    let _slot = state.review_slot.try_acquire().map_err(|_| {
-        ApiError::new(
-            StatusCode::TOO_MANY_REQUESTS,
-            "a review is already running: try again when it is done",
-        )
-    })?;
+    let slot = Arc::clone(&state.review_slot)
+        .try_acquire_owned()
+        .map_err(|_| {
+            ApiError::new(
+                StatusCode::TOO_MANY_REQUESTS,
+                "a review is already running: try again when it is done",
+            )
+        })?;
     let summary = tokio::task::spawn_blocking(move || {
+        let _slot = slot;
         let recording = crate::review::read::read(&path, &mut || {})?;
         let matches = crate::review::group(vec![recording]);
         Ok::<_, crate::review::read::ReadError>(crate::review::analyse(&matches, proposed.as_ref()))

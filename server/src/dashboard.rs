@@ -59,7 +59,11 @@ mod tests {
 
     #[test]
     fn paths_outside_the_assets_are_not_served() {
-        assert!(serve("../Cargo.toml").is_none());
-        assert!(serve("assets/../../Cargo.toml").is_none());
+        // web/package.json is there, beside web/dist: reachable by `..`
+        // if nothing stopped it (debug builds read from disk).
+        let beside = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/package.json");
+        assert!(beside.is_file());
+        assert!(serve("../package.json").is_none());
+        assert!(serve("assets/../../package.json").is_none());
     }
 }

@@ -47,7 +47,6 @@ pub fn spawn_robots(
                 connect: vec![endpoint.to_owned()],
                 lease_ms: Some(1000),
                 compression: true,
-                base_config: None,
                 ..SessionOptions::default()
             },
             state_batch: Duration::from_millis(200),

@@ -247,55 +247,62 @@ impl Recorder {
 
     /// While stalled: a new file takes the backlog, or is removed again.
     fn try_resume(&mut self) {
-        let resumed = self.open().map(|f| f.path.clone()).map_err(|e| (None, e));
-        let resumed = resumed.and_then(|path| {
-            let backlog = std::mem::take(&mut self.backlog);
-            for pending in &backlog {
-                if let Err(e) = self.write_pending(pending) {
-                    self.backlog = backlog;
-                    return Err((Some(path), e));
-                }
-            }
-            let flushed = self.file.as_mut().map_or(Ok(()), |f| f.writer.flush());
-            if let Err(e) = flushed {
-                self.backlog = backlog;
-                return Err((Some(path), with_causes(&e)));
-            }
-            self.unpublished += backlog.len() as u64;
-            Ok(backlog.len())
-        });
-        match resumed {
+        let path = match self.open() {
+            Ok(file) => file.path.clone(),
+            Err(e) => return self.still_stalled(None, &e),
+        };
+        match self.write_backlog() {
             Ok(caught_up) => {
-                self.backlog_bytes = 0;
                 self.stalled = false;
                 info!("recording resumed; {caught_up} held messages written");
-                // The file the disk cut short, finished beside it: found
-                // here, where the file being written is known, and read on
-                // a thread of its own, as it may take seconds.
-                let writing = self.file.as_ref().map(|f| f.path.clone());
-                let cut = crate::recover::unfinished(&self.config.dir, writing.as_deref());
-                let recovering = std::thread::Builder::new()
-                    .name("datcos-recover".into())
-                    .spawn(move || crate::serve::recover_cut_recordings(&cut));
-                if let Err(e) = recovering {
-                    warn!("recovering the cut recording: {e}");
-                }
                 if let Ok(mut s) = self.status.lock() {
                     s.stalled = None;
                     s.waiting = 0;
                 }
-            }
-            Err((path, e)) => {
-                // It holds nothing the backlog does not.
-                self.file = None;
-                if let Some(path) = path {
-                    let _ = std::fs::remove_file(path);
+                // The file the disk cut short, finished beside it: found
+                // here, where the file being written is known, and read on
+                // a thread of its own, as it may take seconds.
+                let cut = crate::recover::unfinished(&self.config.dir, Some(&path));
+                let recovering = std::thread::Builder::new()
+                    .name("datcos-recover".into())
+                    .spawn(move || crate::recover::recover_cut(&cut));
+                if let Err(e) = recovering {
+                    warn!("recovering the cut recording: {e}");
                 }
-                if let Ok(mut s) = self.status.lock() {
-                    s.current = None;
-                    s.stalled = Some(format!("starting a new file: {e}"));
-                }
             }
+            Err(e) => self.still_stalled(Some(&path), &e),
+        }
+    }
+
+    /// The backlog into the open file, flushed; on failure it stays whole.
+    fn write_backlog(&mut self) -> Result<usize, String> {
+        let backlog = std::mem::take(&mut self.backlog);
+        let written = backlog
+            .iter()
+            .try_for_each(|pending| self.write_pending(pending))
+            .and_then(|()| {
+                let file = self.file.as_mut().ok_or("no file")?;
+                file.writer.flush().map_err(|e| with_causes(&e))
+            });
+        if let Err(e) = written {
+            self.backlog = backlog;
+            return Err(e);
+        }
+        self.backlog_bytes = 0;
+        self.unpublished += backlog.len() as u64;
+        Ok(backlog.len())
+    }
+
+    /// A new file could not take the backlog: it goes (it holds nothing
+    /// the backlog does not), and the next flush tries again.
+    fn still_stalled(&mut self, started: Option<&Path>, e: &str) {
+        self.file = None;
+        if let Some(path) = started {
+            let _ = std::fs::remove_file(path);
+        }
+        if let Ok(mut s) = self.status.lock() {
+            s.current = None;
+            s.stalled = Some(format!("starting a new file: {e}"));
         }
     }
 
@@ -488,9 +495,8 @@ impl Recorder {
             self.try_resume();
             if self.stalled {
                 warn!(
-                    "{} held messages could not be written: {}",
-                    self.backlog.len(),
-                    "the recording is still stalled"
+                    "recording still stalled: {} held messages are not written",
+                    self.backlog.len()
                 );
             }
         }
@@ -647,10 +653,7 @@ pub struct SummaryCache(std::sync::Mutex<HashMap<PathBuf, Cached>>);
 
 impl SummaryCache {
     fn stats(&self, path: &Path, bytes: u64, modified: SystemTime) -> Option<Stats> {
-        let mut cache = self
-            .0
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut cache = crate::state::lock(&self.0);
         if let Some(c) = cache.get(path)
             && c.bytes == bytes
             && c.modified == modified

@@ -191,6 +191,24 @@ pub fn recover_aside(input: &Path) -> Result<RecoverReport, RecoverError> {
     Ok(report)
 }
 
+/// `cut` recordings (a crash or a full disk cut them short), each
+/// recovered beside it and said in the log.
+pub fn recover_cut(cut: &[PathBuf]) {
+    for input in cut {
+        match recover_aside(input) {
+            Ok(r) => tracing::info!(
+                "a recording cut short was recovered into {} ({} messages{})",
+                r.output.display(),
+                r.messages,
+                r.stopped_by
+                    .map(|s| format!("; read up to: {s}"))
+                    .unwrap_or_default()
+            ),
+            Err(e) => tracing::warn!("a recording cut short could not be recovered: {e}"),
+        }
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {

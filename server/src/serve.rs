@@ -90,7 +90,7 @@ pub async fn start(
     let session = ingest::open_session(&settings.zenoh)
         .await
         .map_err(|e| ServeError::Zenoh(e.to_string()))?;
-    recover_cut_recordings(&crate::recover::unfinished(&settings.record_dir, None));
+    crate::recover::recover_cut(&crate::recover::unfinished(&settings.record_dir, None));
     let (record_tx, record_rx) = std::sync::mpsc::sync_channel(RECORD_QUEUE);
     let recorder_status = Arc::new(Mutex::new(RecorderStatus::default()));
     let recorder = Recorder::new(
@@ -120,7 +120,7 @@ pub async fn start(
         counters: Counters::new(),
         live: Arc::default(),
         alerts: Mutex::new(crate::alerts::Alerts::new(settings.limits)),
-        review_slot: tokio::sync::Semaphore::new(1),
+        review_slot: Arc::new(tokio::sync::Semaphore::new(1)),
     });
     if let Ok(json) = serde_json::to_vec(&crate::state::lock(&state.book).team()) {
         state.record(crate::recorder::RecordCommand::Thresholds(json));
@@ -200,24 +200,6 @@ async fn watch_recording(state: Arc<AppState>, stop: CancellationToken) {
                     .live
                     .publish("alert", crate::alerts::SERVER, "", &data);
             }
-        }
-    }
-}
-
-/// `cut` recordings (a crash or a full disk cut them short), recovered
-/// beside them, each said in the log.
-pub fn recover_cut_recordings(cut: &[std::path::PathBuf]) {
-    for input in cut {
-        match crate::recover::recover_aside(input) {
-            Ok(r) => info!(
-                "a recording cut short was recovered into {} ({} messages{})",
-                r.output.display(),
-                r.messages,
-                r.stopped_by
-                    .map(|s| format!("; read up to: {s}"))
-                    .unwrap_or_default()
-            ),
-            Err(e) => tracing::warn!("a recording cut short could not be recovered: {e}"),
         }
     }
 }

@@ -112,9 +112,10 @@ pub struct AppState {
     /// Robots over the coach's limits.
     pub alerts: Mutex<crate::alerts::Alerts>,
     /// One review at a time: it is open to every reader and costs seconds
-    /// of CPU per match, so a second waits its turn (429) instead of
-    /// piling up.
-    pub review_slot: tokio::sync::Semaphore,
+    /// of CPU per match, so a second is turned away (429) instead of
+    /// piling up. The review holds it until it ends, even if its client
+    /// has gone.
+    pub review_slot: Arc<tokio::sync::Semaphore>,
 }
 
 /// Locks `mutex`, carrying on with its data if a panicking holder poisoned it:

@@ -203,11 +203,15 @@ class Match:
                 "--zenoh-config", str(self.configs["server"]),
                 "--record-dir", str(self.records), "--state-dir", str(self.work / "server-state")]
         else:
-            host, command = name, [
-                str(self.bin / "datcos-agent"), "--robot", name, "--team", TEAM,
+            # The rogue: a robot the team does not have (r4), on r3's host,
+            # with a certificate the team's authority made but no rule names.
+            robot, host, seed = ("r4", "r3", 7) if name == "rogue" else (
+                name, name, ROBOTS.index(name) + 1)
+            command = [
+                str(self.bin / "datcos-agent"), "--robot", robot, "--team", TEAM,
                 "--connect", self.net.router_endpoint(name),
                 "--zenoh-config", str(self.configs[name]),
-                "--state-dir", str(self.work / f"state-{name}"), "--seed", str(ROBOTS.index(name) + 1)]
+                "--state-dir", str(self.work / f"state-{name}"), "--seed", str(seed)]
         log = open(logs / f"{name}.log", "a")
         self.procs[name] = subprocess.Popen(
             self.net.prefix(host) + command, stdout=log, stderr=subprocess.STDOUT,
@@ -307,8 +311,15 @@ def security(m):
     except zenoh.ZError:
         refused = True
     m.record("TLS", "a client without the team's certificate cannot connect", "refused" if refused else "connected", refused)
-    m.record("access control", "the rogue certificate's robot is never seen",
-             f"online: {sorted(m.online())}", "rogue" not in m.online())
+    # A robot with a certificate the rules do not name runs, unheard.
+    m.start("rogue")
+    log = m.work / "logs" / "rogue.log"
+    m.wait("the rogue agent running", lambda: "robot datcos/r4 starts" in log.read_text(), 20)
+    time.sleep(2)
+    online = m.online()
+    m.stop("rogue")
+    m.record("access control", "a robot whose certificate no rule names is never seen",
+             f"the rogue r4 runs; online: {sorted(online)}", online == set(ROBOTS))
 
 
 def router_restart(m):

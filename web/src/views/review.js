@@ -3,9 +3,7 @@
 // in the page first; the chosen set can then be sent to the robots.
 import { h, fixed } from '../dom.js';
 import { ApiError, get, post, write } from '../api.js';
-import { check } from './thresholds.js';
-
-const at = (object, path) => path.split('.').reduce((o, k) => o?.[k], object);
+import { at, check } from './thresholds.js';
 
 export function reviewView() {
   const select = document.getElementById('review-recording');

@@ -23,7 +23,8 @@ export function check(spec, values) {
   return problems;
 }
 
-const at = (object, path) => path.split('.').reduce((o, k) => o?.[k], object);
+/** A set's value at a dotted field path (`events.slip_index_on`). */
+export const at = (object, path) => path.split('.').reduce((o, k) => o?.[k], object);
 
 export function thresholdsView(store) {
   const scope = document.getElementById('threshold-scope');
