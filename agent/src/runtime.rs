@@ -322,7 +322,31 @@ pub async fn boot_thresholds(
     }
 }
 
+/// Between two asks for the boot thresholds.
+const BOOT_ASK_AGAIN: Duration = Duration::from_millis(100);
+
 async fn fetch_from_server(
+    session: &Session,
+    keys: &RobotKeys,
+    timeout: Duration,
+) -> Result<Option<Thresholds>, String> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if let Some(set) = ask_server(session, keys, left).await? {
+            return Ok(Some(set));
+        }
+        // A query that no queryable is known for ends at once: just after
+        // the session opens, its router may not have told it of the
+        // server's yet.
+        if Instant::now() + BOOT_ASK_AGAIN >= deadline {
+            return Ok(None);
+        }
+        tokio::time::sleep(BOOT_ASK_AGAIN).await;
+    }
+}
+
+async fn ask_server(
     session: &Session,
     keys: &RobotKeys,
     timeout: Duration,
@@ -535,6 +559,7 @@ async fn resend(shared: &Shared, since: Instant) {
         .map(|log| log.put_since(since).cloned().collect())
         .unwrap_or_default();
     if again.is_empty() {
+        info!("the coach is back: no kept event to send again");
         return;
     }
     info!(

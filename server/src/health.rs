@@ -115,11 +115,21 @@ pub struct RobotAccumulator {
     boot_unix_us: Option<i64>,
     seen_seqs: std::collections::BTreeSet<u64>,
     highest_seq: u64,
+    // Every seq up to here is seen, or gone from the agent's buffer.
+    contiguous_seq: u64,
+    // The last `last_event_seq` the robot's health gave, this run.
+    claimed_seq: u64,
+    // When the robot was last asked for missing events, its clock.
+    asked_us: Option<i64>,
     events_received: u64,
     events_repeated: u64,
     first_us: Option<i64>,
     now_us: i64,
 }
+
+/// Robot time between two asks for the same missing events: an answer has
+/// had its time (the server's query timeout) before the next.
+pub const ASK_AGAIN_US: i64 = 3_000_000;
 
 /// What a new event was, for the caller to act on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -181,16 +191,16 @@ impl RobotAccumulator {
 
     /// Takes one event; says whether it is new, after a gap, or a repeat.
     pub fn on_event(&mut self, event: &EventMsg) -> EventNews {
-        // A new agent run counts seq from 1 again.
-        if event.boot_unix_us.is_some() && event.boot_unix_us != self.boot_unix_us {
-            self.boot_unix_us = event.boot_unix_us;
-            self.seen_seqs.clear();
-            self.highest_seq = 0;
+        if let Some(boot) = event.boot_unix_us
+            && self.boot_unix_us != Some(boot)
+        {
+            self.start_run(boot);
         }
         if !self.seen_seqs.insert(event.seq) {
             self.events_repeated += 1;
             return EventNews::Repeat;
         }
+        self.advance_contiguous();
         let news = if event.seq > self.highest_seq + 1 {
             EventNews::AfterGap(SeqGap {
                 from: self.highest_seq + 1,
@@ -244,10 +254,61 @@ impl RobotAccumulator {
         }
     }
 
-    /// Takes a health message.
-    pub fn on_health(&mut self, health: &HealthMsg) {
+    fn advance_contiguous(&mut self) {
+        while self.seen_seqs.contains(&(self.contiguous_seq + 1)) {
+            self.contiguous_seq += 1;
+        }
+    }
+
+    // A new agent run counts seq from 1 again.
+    fn start_run(&mut self, boot_unix_us: i64) {
+        self.boot_unix_us = Some(boot_unix_us);
+        self.seen_seqs.clear();
+        self.highest_seq = 0;
+        self.contiguous_seq = 0;
+        self.claimed_seq = 0;
+        self.asked_us = None;
+    }
+
+    /// Takes a health message. Gives `Some(since_seq)` when events the
+    /// robot had issued by its previous health are still missing, the
+    /// last of a burst included, which no later event would reveal: the
+    /// robot is to be asked for its kept events after `since_seq`.
+    pub fn on_health(&mut self, health: &HealthMsg) -> Option<u64> {
         self.now_us = self.now_us.max(health.t_unix_us);
         self.last_health = Some(health.clone());
+        if health.boot_unix_us != 0 && self.boot_unix_us != Some(health.boot_unix_us) {
+            self.start_run(health.boot_unix_us);
+        }
+        // Issued a health ago: put on the network by now, if ever.
+        let due = self.claimed_seq;
+        self.claimed_seq = self.claimed_seq.max(health.last_event_seq);
+        let asked_lately = self
+            .asked_us
+            .is_some_and(|t| (0..ASK_AGAIN_US).contains(&(health.t_unix_us - t)));
+        if due <= self.contiguous_seq || asked_lately {
+            return None;
+        }
+        self.asked_us = Some(health.t_unix_us);
+        Some(self.contiguous_seq)
+    }
+
+    /// Takes what an ask for the events after `since_seq` brought back
+    /// (already given to [`Self::on_event`]): the agent keeps its newest
+    /// events, so those between `since_seq` and the first it still had are
+    /// gone for good and not asked for again.
+    pub fn on_recovered(&mut self, since_seq: u64, events: &[EventMsg]) {
+        let first = events
+            .iter()
+            .filter(|e| e.boot_unix_us.is_none() || e.boot_unix_us == self.boot_unix_us)
+            .map(|e| e.seq)
+            .min();
+        if let Some(first) = first
+            && first > since_seq + 1
+        {
+            self.contiguous_seq = self.contiguous_seq.max(first - 1);
+            self.advance_contiguous();
+        }
     }
 
     /// The highest `seq` seen of the current agent run.
@@ -314,7 +375,10 @@ impl RobotAccumulator {
             last_health: self.last_health.clone(),
             events_received: self.events_received,
             events_repeated: self.events_repeated,
-            missing_seqs: self.highest_seq.saturating_sub(self.seen_seqs.len() as u64),
+            missing_seqs: self
+                .highest_seq
+                .max(self.claimed_seq)
+                .saturating_sub(self.seen_seqs.len() as u64),
         }
     }
 
@@ -503,6 +567,61 @@ mod tests {
             [5, 3, 4]
         );
         assert_eq!(r.events(0, Some(EventKind::Slip), 10).len(), 1);
+    }
+
+    fn health_at(t_s: i64, last_event_seq: u64) -> HealthMsg {
+        HealthMsg {
+            robot: "r1".into(),
+            t_unix_us: t_s * 1_000_000,
+            boot_unix_us: 1,
+            last_event_seq,
+            ..HealthMsg::default()
+        }
+    }
+
+    #[test]
+    fn the_last_events_of_a_burst_lost_are_asked_for_a_health_later() {
+        let mut r = RobotAccumulator::new("r1");
+        let slip = |seq| event(seq, 0, EventKind::Slip, Phase::Start);
+        r.on_event(&slip(1));
+        r.on_event(&slip(2));
+        // Events 3 and 4 issued; may still be on their way.
+        assert_eq!(r.on_health(&health_at(1, 4)), None);
+        assert_eq!(r.health().missing_seqs, 2);
+        r.on_event(&slip(3));
+        // A health later 4 is still missing: ask for those after 3.
+        assert_eq!(r.on_health(&health_at(2, 4)), Some(3));
+        // Not again while that ask may still be answered.
+        assert_eq!(r.on_health(&health_at(3, 4)), None);
+        assert_eq!(r.on_health(&health_at(5, 4)), Some(3));
+        r.on_event(&slip(4));
+        assert_eq!(r.on_health(&health_at(9, 4)), None);
+        assert_eq!(r.health().missing_seqs, 0);
+    }
+
+    #[test]
+    fn events_gone_from_the_agents_buffer_are_not_asked_for_again() {
+        let mut r = RobotAccumulator::new("r1");
+        let slip = |seq| event(seq, 0, EventKind::Slip, Phase::Start);
+        r.on_event(&slip(1));
+        r.on_health(&health_at(1, 9));
+        assert_eq!(r.on_health(&health_at(2, 9)), Some(1));
+        // The agent kept 6 to 9 only: 2 to 5 are gone.
+        let kept: Vec<EventMsg> = (6..=9).map(slip).collect();
+        for e in &kept {
+            r.on_event(e);
+        }
+        r.on_recovered(1, &kept);
+        assert_eq!(r.on_health(&health_at(9, 9)), None);
+        // Still missing, and said so.
+        assert_eq!(r.health().missing_seqs, 4);
+        // A health of a new run starts afresh.
+        let mut next = health_at(10, 2);
+        next.boot_unix_us = 2;
+        assert_eq!(r.on_health(&next), None);
+        assert_eq!(r.health().missing_seqs, 2);
+        next.t_unix_us += 1_000_000;
+        assert_eq!(r.on_health(&next), Some(0));
     }
 
     #[test]

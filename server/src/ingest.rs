@@ -3,8 +3,9 @@
 //! contract whose callbacks only `try_send` into a bounded queue (Zenoh's
 //! threads never wait on us), presence from the liveliness tokens, and the
 //! task that decodes, aggregates and records each message. A `seq` gap is
-//! filled from the agent's kept events; a robot coming online gets the
-//! thresholds waiting for it.
+//! filled from the agent's kept events, and so are the last events of a
+//! burst that no later event reveals missing: the robot's health gives its
+//! last `seq`. A robot coming online gets the thresholds waiting for it.
 
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -70,8 +71,16 @@ pub enum Incoming {
         /// Whether it is there now.
         online: bool,
     },
-    /// Events recovered from an agent's buffer.
-    Recovered(Vec<EventMsg>),
+    /// Events recovered from an agent's buffer: all it kept after
+    /// `since_seq`.
+    Recovered {
+        /// The robot asked.
+        robot: String,
+        /// What it was asked for.
+        since_seq: u64,
+        /// Its answer.
+        events: Vec<EventMsg>,
+    },
 }
 
 /// Opens the server's session.
@@ -256,20 +265,23 @@ fn take(
                 tokio::spawn(push_when_ready(Arc::clone(state), robot));
             }
         }
-        Incoming::Recovered(events) => {
+        Incoming::Recovered {
+            robot,
+            since_seq,
+            mut events,
+        } => {
+            // A robot answers for itself only.
+            events.retain(|event| event.robot == robot);
             // Taken in one hold of the lock: a reader sees all of the
             // recovered events or none of them.
             let news: Vec<EventNews> = {
                 let mut robots = lock(&state.robots);
-                events
-                    .iter()
-                    .map(|event| {
-                        robots
-                            .entry(event.robot.clone())
-                            .or_insert_with(|| RobotAccumulator::new(&event.robot))
-                            .on_event(event)
-                    })
-                    .collect()
+                let asked = robots
+                    .entry(robot.clone())
+                    .or_insert_with(|| RobotAccumulator::new(&robot));
+                let news = events.iter().map(|event| asked.on_event(event)).collect();
+                asked.on_recovered(since_seq, &events);
+                news
             };
             for (event, news) in events.iter().zip(news) {
                 if news != EventNews::Repeat {
@@ -332,10 +344,22 @@ fn on_sample(
         }),
         "snapshot" => decoded::<SnapshotMsg>(state, kind, key, &payload).map(|m| m.t0_unix_us),
         "health" => decoded::<HealthMsg>(state, kind, key, &payload).map(|m| {
-            let health = with_robot(state, &robot, |r| {
-                r.on_health(&m);
-                r.health()
+            let (health, missing_after) = with_robot(state, &robot, |r| {
+                let missing_after = r.on_health(&m);
+                (r.health(), missing_after)
             });
+            if let Some(since_seq) = missing_after {
+                info!(
+                    robot,
+                    since_seq, "events missing: asking the robot for those it kept"
+                );
+                tokio::spawn(recover(
+                    Arc::clone(state),
+                    requeue.clone(),
+                    robot.clone(),
+                    since_seq,
+                ));
+            }
             // Once a second per robot: the limits are judged on its health.
             for alert in lock(&state.alerts).check(&health, m.t_unix_us) {
                 tracing::warn!(
@@ -394,7 +418,12 @@ async fn recover(
         let Ok(sample) = reply.result() else { continue };
         match decode::<Vec<EventMsg>>(&sample.payload().to_bytes()) {
             Ok(events) => {
-                let _ = requeue.send(Incoming::Recovered(events)).await;
+                let recovered = Incoming::Recovered {
+                    robot: robot.clone(),
+                    since_seq,
+                    events,
+                };
+                let _ = requeue.send(recovered).await;
             }
             Err(e) => warn!(robot, "event history refused: {e}"),
         }

@@ -44,6 +44,9 @@ from websockets.sync.client import connect as ws_connect
 ROOT = Path(__file__).resolve().parents[2]
 TEAM = "datcos"
 ROBOTS = ["r1", "r2", "r3"]
+# r2's link is cut 30 s into its match scenario, so that the cut spans the
+# push at 33 s and its burst of events.
+LINK_CUT_AT_S = 30.0
 SUBNET = "10.77.0"
 NS = {"sw": "dtc-sw", "coach": "dtc-coach", **{r: f"dtc-{r}" for r in ROBOTS}}
 HOST_IP = {"coach": f"{SUBNET}.1", "bench": f"{SUBNET}.100",
@@ -335,6 +338,8 @@ def now_us():
 
 
 def link_down(m):
+    boot_us = m.get("/api/v1/robots/r2")["last_health"]["boot_unix_us"]
+    time.sleep(max(0.0, boot_us / 1e6 + LINK_CUT_AT_S - time.time()))
     down_us = now_us()
     m.net.link("r2", up=False)
     gone = m.wait("r2 offline", lambda: "r2" not in m.online(), 10)
@@ -348,6 +353,9 @@ def link_down(m):
     # Its outage's events come after (their order is checked in the recordings).
     m.wait("r2's outage events", lambda: m.get("/api/v1/robots/r2")["missing_seqs"] == 0
            and m.get("/api/v1/robots/r2")["events_received"] > before, 20)
+    # The recorder flushes every second: what the outage brought is on disk
+    # before the next fault kills the server.
+    time.sleep(1.5)
 
 
 def running(m, robot):
@@ -482,6 +490,9 @@ def seq_check(m):
         stops = [line for line in log.splitlines() if " stopped " in line and "events=" in line]
         sent[robot] = int(stops[-1].split("events=")[1].split()[0])
     time.sleep(2)
+    # What the server made of each robot, to tell a lost event from one
+    # received and not recorded.
+    views = {r: m.get(f"/api/v1/robots/{r}") for r in ROBOTS}
     m.stop("server")
     recorded = {r: [] for r in ROBOTS}
     files = sorted(m.records.glob("*.mcap"))
@@ -502,15 +513,19 @@ def seq_check(m):
         missing = sorted(set(range(1, sent[robot] + 1)) - seqs)
         m.record("end of the match", f"{robot}: every event seq sent is recorded",
                  f"sent {sent[robot]}, recorded {len(seqs)} distinct in {len(files)} files, "
-                 f"missing {missing[:10]}", sent[robot] > 0 and not missing)
+                 f"missing {missing[:10]}; the server received {views[robot]['events_received']}, "
+                 f"{views[robot]['missing_seqs']} missing", sent[robot] > 0 and not missing)
     # r2's events of its outage: recorded after the link came back, in order.
     down_us, up_us = m.outage
-    outage = sorted((log_ns, seq) for log_ns, seq, t_us in recorded["r2"]
-                    if down_us + 1_500_000 < t_us < up_us)
+    first = {}  # seq: when its first copy was recorded
+    for log_ns, seq, t_us in recorded["r2"]:
+        if down_us + 1_500_000 < t_us < up_us:
+            first[seq] = min(log_ns, first.get(seq, log_ns))
+    outage = sorted((log_ns, seq) for seq, log_ns in first.items())
     arrived_after = all(log_ns // 1000 >= up_us for log_ns, _ in outage)
     in_order = [seq for _, seq in outage] == sorted(seq for _, seq in outage)
     m.record("r2's link down for 10 s", "its outage events delivered after, in order",
-             f"{len(outage)} events made while cut off, all recorded after the link returned: "
+             f"{len(outage)} events made while cut off, each first recorded after the link returned: "
              f"{arrived_after}, in seq order: {in_order}", outage and arrived_after and in_order)
 
 
@@ -529,11 +544,14 @@ def main():
     parser.add_argument("--bin", required=True, help="directory of datcos-server and datcos-agent")
     parser.add_argument("--zenohd", required=True, help="the stock zenohd")
     parser.add_argument("--loopback", action="store_true", help="no namespaces")
+    parser.add_argument("--keep", action="store_true",
+                        help="keep the logs and recordings when every check passed too")
     args = parser.parse_args()
     net = Network(args.loopback)
     work = Path(tempfile.mkdtemp(prefix="datcos-faults-"))
     mounted = False
     m = None
+    keep = args.keep
     try:
         (work / "recordings").mkdir()
         try:
@@ -574,21 +592,27 @@ def main():
         venue(m)
         seq_check(m)
     except BaseException:
-        print(f"\nthe processes' logs and recordings are kept in {work}")
+        keep = True
         raise
     finally:
         if m:
             for name in list(m.procs):
                 m.procs[name].kill()
         if mounted:
+            if keep:
+                # The small disk goes with the run: its files stay beside it.
+                shutil.copytree(work / "recordings", work / "recordings-kept")
             sh("umount", str(work / "recordings"), check=False)
         net.teardown()
+        if keep:
+            print(f"\nthe processes' logs and recordings are kept in {work}")
     width = max(len(r[0]) for r in m.results)
     print("\nfaults survived:")
     for fault, assertion, measured, ok in m.results:
         print(f"  {'ok ' if ok else 'BAD'} {fault:<{width}}  {assertion}: {measured}")
-    # Every check passed (a failure raised before this): nothing to look at.
-    shutil.rmtree(work, ignore_errors=True)
+    if not keep:
+        # Every check passed (a failure raised before this): nothing to look at.
+        shutil.rmtree(work, ignore_errors=True)
 
 
 if __name__ == "__main__":

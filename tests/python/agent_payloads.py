@@ -7,6 +7,7 @@ Usage: python tests/python/agent_payloads.py PATH/TO/datcos-agent
 
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -81,6 +82,7 @@ def main():
         finally:
             robot.send_signal(signal.SIGTERM)
             _, stderr = robot.communicate(timeout=15)
+            shutil.rmtree(state_dir, ignore_errors=True)
         for s in subscribers:
             s.undeclare()
 

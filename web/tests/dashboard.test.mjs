@@ -26,7 +26,7 @@ before(async () => {
 
 after(async () => {
   await chrome?.close();
-  await demo?.stop();
+  await demo?.finish();
   if (Object.keys(figures).length) {
     console.log('\n| dashboard figure | value |\n|---|---|');
     for (const [name, value] of Object.entries(figures)) console.log(`| ${name} | ${value} |`);

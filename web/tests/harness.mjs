@@ -2,7 +2,7 @@
 // `datcos-server demo` on free loopback ports, and Debian's Chromium driven
 // by playwright-core.
 import { spawn } from 'node:child_process';
-import { mkdtempSync, writeFileSync, existsSync } from 'node:fs';
+import { mkdtempSync, rmSync, writeFileSync, existsSync } from 'node:fs';
 import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
@@ -80,6 +80,12 @@ export class Demo {
   async restart() {
     await this.stop();
     await this.launch();
+  }
+
+  /** Stops it and removes its state and recordings. */
+  async finish() {
+    await this.stop();
+    rmSync(this.dir, { recursive: true, force: true });
   }
 }
 

@@ -3,7 +3,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
-import { mkdtempSync } from 'node:fs';
+import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
 import { browser, serverBinary } from './harness.mjs';
@@ -34,5 +34,6 @@ test('the review report opens offline and shows its plots and tables', async () 
     assert.ok(robots.includes('r1') && robots.includes('r2'), robots.join());
   } finally {
     await chrome.close();
+    rmSync(out, { recursive: true, force: true });
   }
 });

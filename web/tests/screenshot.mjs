@@ -22,5 +22,5 @@ try {
   console.log(`wrote ${OUT}/dashboard-team.png and ${OUT}/dashboard-robot.png`);
 } finally {
   await chrome.close();
-  await demo.stop();
+  await demo.finish();
 }

@@ -327,7 +327,7 @@ async fn thresholds_are_applied_or_rejected_through_the_queryable() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
-async fn a_booting_agent_takes_the_servers_thresholds_and_else_its_saved_ones() {
+async fn a_booting_agent_takes_the_servers_thresholds_even_late_and_else_its_saved_ones() {
     let port = free_port();
     let router = coach(port).await;
     let dir = state_dir("boot");
@@ -364,11 +364,42 @@ async fn a_booting_agent_takes_the_servers_thresholds_and_else_its_saved_ones() 
     let router = coach(port).await;
     cfg.session.connect = vec![endpoint(port)];
     cfg.boot_timeout = Duration::from_millis(300);
-    let (token, task) = start_robot(cfg, "acceleration");
+    let (token, task) = start_robot(cfg.clone(), "acceleration");
     tokio::time::sleep(Duration::from_millis(1500)).await;
     let active: Thresholds =
         serde_json::from_slice(&ask_config(&router, "r3", None).await).unwrap();
     assert_eq!(active.version, 42, "from disk");
+    stop(token, task).await;
+    router.close().await.unwrap();
+
+    // The server's queryable comes a moment after the robot connects: the
+    // robot asks again within its boot timeout.
+    let port = free_port();
+    let router = coach(port).await;
+    cfg.session.connect = vec![endpoint(port)];
+    cfg.boot_timeout = Duration::from_secs(3);
+    let (token, task) = start_robot(cfg, "acceleration");
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let queryable = router
+        .declare_queryable("datcos/@v1/t/server/thresholds/r3")
+        .await
+        .unwrap();
+    let late = serde_json::to_string(&Thresholds {
+        version: 43,
+        ..Thresholds::default()
+    })
+    .unwrap();
+    let query = tokio::time::timeout(Duration::from_secs(3), queryable.recv_async())
+        .await
+        .expect("asked again")
+        .unwrap();
+    query.reply(query.key_expr().clone(), late).await.unwrap();
+    // The query ends when it is dropped: only then is its reply taken.
+    drop(query);
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    let active: Thresholds =
+        serde_json::from_slice(&ask_config(&router, "r3", None).await).unwrap();
+    assert_eq!(active.version, 43, "from the server, late");
     stop(token, task).await;
     router.close().await.unwrap();
     let _ = std::fs::remove_dir_all(dir);

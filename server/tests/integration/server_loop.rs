@@ -89,13 +89,18 @@ async fn send(method: reqwest::Method, url: &str, token: &str, body: String) -> 
 
 /// Waits until `check` holds of the team view, or panics after `within`.
 async fn until(base: &str, within: Duration, check: impl Fn(&Value) -> bool) -> Value {
+    until_at(&format!("{base}/api/v1/team"), within, check).await
+}
+
+/// Waits until `check` holds of what `url` answers, or panics after `within`.
+async fn until_at(url: &str, within: Duration, check: impl Fn(&Value) -> bool) -> Value {
     let deadline = Instant::now() + within;
     loop {
-        let (_, team) = get(&format!("{base}/api/v1/team")).await;
-        if check(&team) {
-            return team;
+        let (_, view) = get(url).await;
+        if check(&view) {
+            return view;
         }
-        assert!(Instant::now() < deadline, "never came true: {team}");
+        assert!(Instant::now() < deadline, "never came true: {view}");
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
 }
@@ -593,23 +598,35 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
     let server = run_server(&settings(&dir, zenoh_port)).await;
     let started = &server.started;
     let base = format!("http://{}", started.http);
-    // A robot whose event 2 got lost on the way, and that keeps it.
+    // A robot whose event 2 got lost on the way, then its last one, 4: no
+    // later event tells of that one, its health does.
     let robot = peer(zenoh_port).await;
     let event = |seq: u64| {
         json!({"v": 1, "team": "t", "robot": "rz", "wheel": "left", "seq": seq, "t_unix_us": 1_000 * seq,
                "kind": "slip", "phase": "start", "level": "local", "action": "reduce_reference",
                "severity": 0.5, "boot_unix_us": 7})
     };
+    let health = |t_s: i64, last_event_seq: u64| {
+        json!({"v": 1, "team": "t", "robot": "rz", "t_unix_us": t_s * 1_000_000, "loop_hz": 1000.0,
+               "loop_jitter_p99_us": 5.0, "events_by_kind": {}, "bytes_sent": 0, "dropped_samples": 0,
+               "boot_unix_us": 7, "last_event_seq": last_event_seq})
+        .to_string()
+    };
     let history = robot
         .declare_queryable("datcos/@v1/t/rz/event/history")
         .await
         .unwrap();
-    let kept = json!([event(2), event(3)]).to_string();
-    let asked = tokio::spawn(async move {
-        let query = history.recv_async().await.unwrap();
-        let parameters = query.parameters().to_string();
-        query.reply(query.key_expr().clone(), kept).await.unwrap();
-        parameters
+    let (asked_tx, mut asked) = tokio::sync::mpsc::unbounded_channel();
+    let answers = [json!([event(2), event(3)]), json!([event(4)])];
+    tokio::spawn(async move {
+        for kept in answers {
+            let query = history.recv_async().await.unwrap();
+            asked_tx.send(query.parameters().to_string()).unwrap();
+            query
+                .reply(query.key_expr().clone(), kept.to_string())
+                .await
+                .unwrap();
+        }
     });
     tokio::time::sleep(Duration::from_millis(500)).await;
     for seq in [1, 3] {
@@ -618,25 +635,27 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
             .await
             .unwrap();
     }
-    assert_eq!(
-        tokio::time::timeout(Duration::from_secs(5), asked)
+    let next_ask = async |asked: &mut tokio::sync::mpsc::UnboundedReceiver<String>| {
+        tokio::time::timeout(Duration::from_secs(5), asked.recv())
             .await
             .unwrap()
-            .unwrap(),
-        "since_seq=1"
-    );
-    let deadline = Instant::now() + Duration::from_secs(5);
-    let (_, view) = loop {
-        let view = get(&format!("{base}/api/v1/robots/rz")).await;
-        if view.1["events_received"] == 3 || Instant::now() > deadline {
-            break view;
-        }
-        tokio::time::sleep(Duration::from_millis(100)).await;
+            .unwrap()
     };
-    assert_eq!(view["events_received"], 3, "{view}");
+    assert_eq!(next_ask(&mut asked).await, "since_seq=1");
+    let rz = format!("{base}/api/v1/robots/rz");
+    let view = until_at(&rz, Duration::from_secs(5), |v| v["events_received"] == 3).await;
     assert_eq!(view["missing_seqs"], 0);
     // Event 3 came again from the buffer: counted as a repeat, never as new.
     assert_eq!(view["events_repeated"], 1, "{view}");
+    for t_s in [10, 11] {
+        robot
+            .put("datcos/@v1/t/rz/health", health(t_s, 4))
+            .await
+            .unwrap();
+    }
+    assert_eq!(next_ask(&mut asked).await, "since_seq=3");
+    let view = until_at(&rz, Duration::from_secs(5), |v| v["events_received"] == 4).await;
+    assert_eq!(view["missing_seqs"], 0, "{view}");
     let metrics = reqwest::get(format!("{base}/metrics"))
         .await
         .unwrap()
@@ -644,7 +663,7 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
         .await
         .unwrap();
     assert!(
-        metrics.contains("datcos_events_recovered_total 1"),
+        metrics.contains("datcos_events_recovered_total 2"),
         "{metrics}"
     );
     robot.close().await.unwrap();
