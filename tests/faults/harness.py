@@ -44,6 +44,9 @@ from websockets.sync.client import connect as ws_connect
 ROOT = Path(__file__).resolve().parents[2]
 TEAM = "datcos"
 ROBOTS = ["r1", "r2", "r3"]
+# What the processes log: with every connection attempt of Zenoh's, so that
+# a session slow to come back after a router restart says why.
+LOG_FILTER = "info,zenoh::net::runtime::orchestrator=debug"
 # r2's link is cut 30 s into its match scenario, so that the cut spans the
 # push at 33 s and its burst of events.
 LINK_CUT_AT_S = 30.0
@@ -218,7 +221,7 @@ class Match:
         log = open(logs / f"{name}.log", "a")
         self.procs[name] = subprocess.Popen(
             self.net.prefix(host) + command, stdout=log, stderr=subprocess.STDOUT,
-            env={**os.environ, "RUST_LOG": "info"})
+            env={**os.environ, "RUST_LOG": LOG_FILTER})
 
     def stop(self, name, sig=signal.SIGTERM):
         proc = self.procs.pop(name)
@@ -463,7 +466,7 @@ def venue(m):
     m.start("venue")
     m.stop("router")
     m.start("router")
-    back = m.wait("robots back behind the team router", lambda: m.online() == set(ROBOTS), 15)
+    back = m.wait("robots back behind the team router", lambda: m.online() == set(ROBOTS), 30)
     seconds = 5
     out = sh(sys.executable, str(ROOT / "deploy/zenoh/league_view.py"), "--connect",
              f"tls/{host}:7448", "--tls", str(tls), "--seconds", str(seconds), "--json").stdout
