@@ -125,6 +125,11 @@ fn conforms(validator: &jsonschema::Validator, payload: &[u8]) {
 }
 
 /// Asks `config` with `body` and reads the one reply.
+/// The thresholds `robot` runs, as its `config` answers.
+async fn active_thresholds(session: &Session, robot: &str) -> Thresholds {
+    serde_json::from_slice(&ask_config(session, robot, None).await).expect("thresholds")
+}
+
 async fn ask_config(session: &Session, robot: &str, body: Option<String>) -> Vec<u8> {
     let key = RobotKeys::new("t", robot).config();
     let get = session.get(&key).timeout(Duration::from_secs(5));
@@ -264,8 +269,7 @@ async fn thresholds_are_applied_or_rejected_through_the_queryable() {
     tokio::time::sleep(Duration::from_millis(1500)).await;
 
     // No body: the active set.
-    let active: Thresholds =
-        serde_json::from_slice(&ask_config(&router, "r2", None).await).unwrap();
+    let active = active_thresholds(&router, "r2").await;
     assert_eq!(active, Thresholds::default());
 
     // A valid set reaches both nodes over the simulated bus and is acked.
@@ -281,8 +285,7 @@ async fn thresholds_are_applied_or_rejected_through_the_queryable() {
         (ConfigResult::Applied, 7),
         "{reply:?}"
     );
-    let active: Thresholds =
-        serde_json::from_slice(&ask_config(&router, "r2", None).await).unwrap();
+    let active = active_thresholds(&router, "r2").await;
     assert_eq!(active, set);
     // ... and shows in the robot's next health.
     let deadline = Instant::now() + Duration::from_secs(5);
@@ -317,8 +320,7 @@ async fn thresholds_are_applied_or_rejected_through_the_queryable() {
     let reply: ConfigReply =
         decode(&ask_config(&router, "r2", Some("{\"version\": NaN".into())).await).unwrap();
     assert_eq!(reply.result, ConfigResult::Rejected);
-    let active: Thresholds =
-        serde_json::from_slice(&ask_config(&router, "r2", None).await).unwrap();
+    let active = active_thresholds(&router, "r2").await;
     assert_eq!(active.version, 7);
 
     stop(token, task).await;
@@ -352,8 +354,7 @@ async fn a_booting_agent_takes_the_servers_thresholds_even_late_and_else_its_sav
     cfg.boot_timeout = Duration::from_secs(3);
     let (token, task) = start_robot(cfg.clone(), "acceleration");
     tokio::time::sleep(Duration::from_secs(1)).await;
-    let active: Thresholds =
-        serde_json::from_slice(&ask_config(&router, "r3", None).await).unwrap();
+    let active = active_thresholds(&router, "r3").await;
     assert_eq!(active.version, 42);
     stop(token, task).await;
     server.abort();
@@ -366,8 +367,7 @@ async fn a_booting_agent_takes_the_servers_thresholds_even_late_and_else_its_sav
     cfg.boot_timeout = Duration::from_millis(300);
     let (token, task) = start_robot(cfg.clone(), "acceleration");
     tokio::time::sleep(Duration::from_millis(1500)).await;
-    let active: Thresholds =
-        serde_json::from_slice(&ask_config(&router, "r3", None).await).unwrap();
+    let active = active_thresholds(&router, "r3").await;
     assert_eq!(active.version, 42, "from disk");
     stop(token, task).await;
     router.close().await.unwrap();
@@ -397,8 +397,7 @@ async fn a_booting_agent_takes_the_servers_thresholds_even_late_and_else_its_sav
     // The query ends when it is dropped: only then is its reply taken.
     drop(query);
     tokio::time::sleep(Duration::from_secs(1)).await;
-    let active: Thresholds =
-        serde_json::from_slice(&ask_config(&router, "r3", None).await).unwrap();
+    let active = active_thresholds(&router, "r3").await;
     assert_eq!(active.version, 43, "from the server, late");
     stop(token, task).await;
     router.close().await.unwrap();
