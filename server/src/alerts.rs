@@ -38,7 +38,8 @@ impl Default for Limits {
 pub struct Alert {
     /// The robot.
     pub robot: String,
-    /// `slip_share` or `health_score`.
+    /// `slip_share` or `health_score` for a robot; `recording` or
+    /// `zenoh_router` for the server itself.
     pub kind: &'static str,
     /// The robot's value when it changed.
     pub value: f64,
@@ -55,6 +56,9 @@ pub struct Alert {
 
 /// The robot name of the server's own alerts.
 pub const SERVER: &str = "server";
+/// Seconds without a Zenoh router before the server says so: a router
+/// restart takes about one.
+pub const ROUTER_GRACE_S: f64 = 3.0;
 
 /// The alerts of the team.
 #[derive(Debug, Clone, Default)]
@@ -129,31 +133,60 @@ impl Alerts {
     /// stalled (its value the messages held in memory) and cleared when it
     /// goes on.
     pub fn recording(&mut self, status: &RecorderStatus, now_us: i64) -> Option<Alert> {
-        let key = (SERVER.to_owned(), "recording");
-        match (&status.stalled, self.active.get_mut(&key)) {
-            (Some(reason), None) => {
+        let stalled = status.stalled.as_ref().map(|reason| {
+            (
+                status.waiting as f64,
+                format!("recording stalled: {reason}"),
+            )
+        });
+        self.server_condition("recording", stalled, "recording resumed", now_us)
+    }
+
+    /// The server's link to its Zenoh router (when it joins one): kind
+    /// `zenoh_router` is raised once it has had none for
+    /// [`ROUTER_GRACE_S`] (its value the seconds without), and cleared
+    /// when one is back.
+    pub fn router(&mut self, without_s: Option<f64>, now_us: i64) -> Option<Alert> {
+        let without = without_s.filter(|s| *s >= ROUTER_GRACE_S).map(|s| {
+            let reason = "the server has no Zenoh router: no robot can be heard".to_owned();
+            (s.floor(), reason)
+        });
+        self.server_condition("zenoh_router", without, "Zenoh router back", now_us)
+    }
+
+    /// A condition of the server itself: raised with its value and reason
+    /// while `holds`, its value kept up to date in the API (the stream
+    /// hears of changes only), cleared with `cleared` as its reason.
+    fn server_condition(
+        &mut self,
+        kind: &'static str,
+        holds: Option<(f64, String)>,
+        cleared: &str,
+        now_us: i64,
+    ) -> Option<Alert> {
+        let key = (SERVER.to_owned(), kind);
+        match (holds, self.active.get_mut(&key)) {
+            (Some((value, reason)), None) => {
                 let alert = Alert {
                     robot: SERVER.to_owned(),
-                    kind: "recording",
-                    value: status.waiting as f64,
+                    kind,
+                    value,
                     limit: 0.0,
                     active: true,
                     since_unix_us: now_us,
-                    reason: Some(format!("recording stalled: {reason}")),
+                    reason: Some(reason),
                 };
                 self.active.insert(key, alert.clone());
                 Some(alert)
             }
-            (Some(_), Some(alert)) => {
-                // The count held goes up in the API; the stream hears of
-                // the change only.
-                alert.value = status.waiting as f64;
+            (Some((value, _)), Some(alert)) => {
+                alert.value = value;
                 None
             }
             (None, Some(_)) => self.active.remove(&key).map(|mut alert| {
                 alert.active = false;
                 alert.value = 0.0;
-                alert.reason = Some("recording resumed".to_owned());
+                alert.reason = Some(cleared.to_owned());
                 alert
             }),
             (None, None) => None,
@@ -199,6 +232,25 @@ mod tests {
         assert!(!cleared.active);
         assert!(alerts.active().is_empty());
         assert!(alerts.recording(&status, 4).is_none());
+    }
+
+    #[test]
+    fn a_server_without_its_router_for_a_few_seconds_is_an_alert() {
+        let mut alerts = Alerts::new(Limits::default());
+        // A router restart: gone for a moment, no alert.
+        assert!(alerts.router(Some(1.0), 1).is_none());
+        let raised = alerts.router(Some(ROUTER_GRACE_S + 0.4), 2).unwrap();
+        assert_eq!(
+            (raised.robot.as_str(), raised.kind),
+            (SERVER, "zenoh_router")
+        );
+        assert!(raised.active && raised.reason.unwrap().contains("no robot can be heard"));
+        assert!(alerts.router(Some(9.7), 3).is_none());
+        assert_eq!(alerts.active()[0].value, 9.0);
+        let cleared = alerts.router(None, 4).unwrap();
+        assert!(!cleared.active);
+        assert_eq!(cleared.reason.as_deref(), Some("Zenoh router back"));
+        assert!(alerts.active().is_empty());
     }
 
     #[test]

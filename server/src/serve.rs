@@ -134,7 +134,11 @@ pub async fn start(
         Arc::clone(&state),
         ingest_stop.clone(),
     ));
-    tokio::spawn(watch_recording(Arc::clone(&state), ingest_stop.clone()));
+    tokio::spawn(watch_server(
+        Arc::clone(&state),
+        !settings.zenoh.connect.is_empty(),
+        ingest_stop.clone(),
+    ));
     let ingest_task = tokio::spawn(ingest::run(
         Arc::clone(&state),
         queue_rx,
@@ -183,24 +187,44 @@ pub async fn start(
 
 /// Raises the `recording` alert while the recorder is stalled (a full
 /// disk) and clears it when recording goes on.
-async fn watch_recording(state: Arc<AppState>, stop: CancellationToken) {
+/// Once a second: the recording's state, and whether the server (joined to
+/// a router, not embedding one) still has its router; each raises and
+/// clears its alert.
+async fn watch_server(state: Arc<AppState>, joins_router: bool, stop: CancellationToken) {
     let mut every = tokio::time::interval(std::time::Duration::from_secs(1));
+    let mut router_gone_at: Option<std::time::Instant> = None;
     while stop.run_until_cancelled(every.tick()).await.is_some() {
         let status = crate::state::lock(&state.recorder_status).clone();
         let now_us = (crate::recorder::unix_ns() / 1000) as i64;
         let change = crate::state::lock(&state.alerts).recording(&status, now_us);
-        if let Some(alert) = change {
-            if alert.active {
-                tracing::error!("{}", alert.reason.as_deref().unwrap_or_default());
+        announce(&state, change);
+        if joins_router {
+            let has_router = state.session.info().routers_zid().await.next().is_some();
+            router_gone_at = if has_router {
+                None
             } else {
-                info!("recording resumed");
-            }
-            if let Ok(data) = serde_json::to_string(&alert) {
-                state
-                    .live
-                    .publish("alert", crate::alerts::SERVER, "", &data);
-            }
+                router_gone_at.or_else(|| Some(std::time::Instant::now()))
+            };
+            let without_s = router_gone_at.map(|t| t.elapsed().as_secs_f64());
+            let change = crate::state::lock(&state.alerts).router(without_s, now_us);
+            announce(&state, change);
         }
+    }
+}
+
+/// Logs a change of the server's own alerts and tells the live stream.
+fn announce(state: &AppState, change: Option<crate::alerts::Alert>) {
+    let Some(alert) = change else { return };
+    let reason = alert.reason.as_deref().unwrap_or_default();
+    if alert.active {
+        tracing::error!("{reason}");
+    } else {
+        info!("{reason}");
+    }
+    if let Ok(data) = serde_json::to_string(&alert) {
+        state
+            .live
+            .publish("alert", crate::alerts::SERVER, "", &data);
     }
 }
 

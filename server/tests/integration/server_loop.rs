@@ -400,13 +400,19 @@ async fn the_live_stream_filters_downsamples_and_keeps_up() {
 /// A plain Zenoh peer on the server's router, for sending what a broken
 /// client would.
 async fn peer(zenoh_port: u16) -> zenoh::Session {
+    zenoh_session("peer", "connect/endpoints", zenoh_port).await
+}
+
+/// A Zenoh router on `port`, as a team's `zenohd` would be.
+async fn zenoh_router(port: u16) -> zenoh::Session {
+    zenoh_session("router", "listen/endpoints", port).await
+}
+
+async fn zenoh_session(mode: &str, endpoints: &str, port: u16) -> zenoh::Session {
     let mut config = zenoh::Config::default();
     for (key, value) in [
-        ("mode", "\"peer\"".to_owned()),
-        (
-            "connect/endpoints",
-            format!("[\"tcp/127.0.0.1:{zenoh_port}\"]"),
-        ),
+        ("mode", format!("\"{mode}\"")),
+        (endpoints, format!("[\"tcp/127.0.0.1:{port}\"]")),
         ("scouting/multicast/enabled", "false".to_owned()),
     ] {
         config.insert_json5(key, &value).unwrap();
@@ -668,6 +674,50 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
     );
     robot.close().await.unwrap();
     server.stop().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_server_that_loses_its_zenoh_router_says_so_until_it_is_back() {
+    let dir = temp("no-router");
+    let router_port = free_port();
+    let router = zenoh_router(router_port).await;
+    let mut settings = settings(&dir, free_port());
+    settings.zenoh.listen.clear();
+    settings.zenoh.connect = vec![format!("tcp/127.0.0.1:{router_port}")];
+    let server = run_server(&settings).await;
+    let base = format!("http://{}", server.started.http);
+    let router_alert = |team: &Value| {
+        team["alerts"]
+            .as_array()
+            .and_then(|a| a.iter().find(|a| a["kind"] == "zenoh_router").cloned())
+    };
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let (_, team) = get(&format!("{base}/api/v1/team")).await;
+    assert_eq!(router_alert(&team), None, "{team}");
+    router.close().await.unwrap();
+    let team = until(&base, Duration::from_secs(10), |t| {
+        router_alert(t).is_some()
+    })
+    .await;
+    let alert = router_alert(&team).unwrap();
+    assert_eq!(alert["robot"], "server");
+    assert!(alert["value"].as_f64().unwrap() >= 3.0, "{alert}");
+    assert!(
+        alert["reason"]
+            .as_str()
+            .unwrap()
+            .contains("no Zenoh router"),
+        "{alert}"
+    );
+    // The router back on its port: the server joins it again and says so.
+    let router = zenoh_router(router_port).await;
+    until(&base, Duration::from_secs(15), |t| {
+        router_alert(t).is_none()
+    })
+    .await;
+    server.stop().await;
+    router.close().await.unwrap();
     let _ = std::fs::remove_dir_all(dir);
 }
 

@@ -20,9 +20,16 @@ function card(store, r) {
     alerts.map((a) => h('div', { class: 'alert small' }, `⚠ ${a.kind.replace('_', ' ')} ${fixed(a.value, 2)} (limit ${a.limit})`)));
 }
 
-// The server's own alerts (a stalled recording) say why in words.
+// What the value of each of the server's own alerts counts.
+const SERVER_ALERT_VALUE = { recording: 'messages held', zenoh_router: 's without a router' };
+
+// The server's own alerts (a stalled recording, no Zenoh router) say why in
+// words.
 function alertText(a) {
-  if (a.reason) return `${a.robot}: ${a.reason} (${fixed(a.value, 0)} messages held)`;
+  if (a.reason) {
+    const counts = SERVER_ALERT_VALUE[a.kind];
+    return counts ? `${a.robot}: ${a.reason} (${fixed(a.value, 0)} ${counts})` : `${a.robot}: ${a.reason}`;
+  }
   return `${a.robot}: ${a.kind.replace('_', ' ')} at ${fixed(a.value, 2)}, limit ${a.limit}`;
 }
 
