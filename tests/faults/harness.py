@@ -466,7 +466,12 @@ def venue(m):
     m.start("venue")
     m.stop("router")
     m.start("router")
-    back = m.wait("robots back behind the team router", lambda: m.online() == set(ROBOTS), 30)
+    try:
+        back = m.wait("robots back behind the team router", lambda: m.online() == set(ROBOTS), 30)
+    except AssertionError as e:
+        # Whether the server, or the robots, never came back.
+        alerts = [a["kind"] for a in m.get("/api/v1/team")["alerts"] if a["robot"] == "server"]
+        raise AssertionError(f"{e}; online: {sorted(m.online())}; the server's alerts: {alerts}")
     seconds = 5
     out = sh(sys.executable, str(ROOT / "deploy/zenoh/league_view.py"), "--connect",
              f"tls/{host}:7448", "--tls", str(tls), "--seconds", str(seconds), "--json").stdout
