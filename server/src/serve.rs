@@ -185,8 +185,6 @@ pub async fn start(
     })
 }
 
-/// Raises the `recording` alert while the recorder is stalled (a full
-/// disk) and clears it when recording goes on.
 /// Once a second: the recording's state, and whether the server (joined to
 /// a router, not embedding one) still has its router; each raises and
 /// clears its alert.
