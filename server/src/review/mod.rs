@@ -127,7 +127,9 @@ fn last_time(r: &Recording) -> i64 {
     r.span_unix_us().map_or(0, |(_, last)| last)
 }
 
-/// Groups recordings into matches: same label, in time order, gaps under a minute.
+/// Groups recordings into matches: same label, in time order, gaps under a
+/// minute. An event already in an earlier file of its match is dropped from
+/// the later one: a restarted server records again what the agents kept.
 pub fn group(mut recordings: Vec<Recording>) -> Vec<Vec<Recording>> {
     recordings.sort_by_key(first_time);
     let mut matches: Vec<Vec<Recording>> = Vec::new();
@@ -140,6 +142,13 @@ pub fn group(mut recordings: Vec<Recording>) -> Vec<Vec<Recording>> {
         match matches.last_mut() {
             Some(m) if joins => m.push(r),
             _ => matches.push(vec![r]),
+        }
+    }
+    for m in &mut matches {
+        let mut seen = std::collections::BTreeSet::new();
+        for r in m.iter_mut() {
+            r.events
+                .retain(|e| seen.insert((e.robot.clone(), e.boot_unix_us, e.seq)));
         }
     }
     matches

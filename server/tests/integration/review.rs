@@ -355,6 +355,26 @@ fn several_matches_are_compared() {
 }
 
 #[test]
+fn a_match_over_several_files_counts_each_event_once() {
+    // The same match in two files, as after a server restart when the
+    // agents' kept events are recorded again in the new file.
+    let dir = scratch("repeats");
+    let (a, b) = (dir.join("a.mcap"), dir.join("b.mcap"));
+    relabelled(&a, "one");
+    relabelled(&b, "one");
+    let once = run(vec![a.clone()], &dir.join("once"), None);
+    let twice = run(vec![a, b], &dir.join("twice"), None);
+    assert_eq!(twice["matches"].as_array().unwrap().len(), 1, "{twice}");
+    let per_bin = |summary: &Value| summary["matches"][0]["events_per_bin"].clone();
+    assert!(
+        per_bin(&once).as_object().is_some_and(|k| !k.is_empty()),
+        "{once}"
+    );
+    assert_eq!(per_bin(&twice), per_bin(&once));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
 fn every_topic_of_the_foxglove_layout_is_in_a_recording_of_the_demo() {
     let layout: Value = serde_json::from_slice(
         &std::fs::read(
