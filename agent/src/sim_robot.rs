@@ -6,7 +6,7 @@
 //! ends, for as long as the agent runs.
 
 use datcos_core::can::{CanFrame, CanMessage, NodeId, RejectReason, ThresholdAck};
-use datcos_core::events::robot::RobotEventBank;
+use datcos_core::events::robot::{RobotEventBank, Site};
 use datcos_core::pipeline::{PipelineError, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 use datcos_sim::scenario::{Scenario, ScenarioError};
@@ -60,7 +60,7 @@ impl SimRobot {
         epoch_unix_us: i64,
     ) -> Result<Self, SimRobotError> {
         let sim = Simulation::new(scenario, seed)?;
-        let wheel = sim.params().wheel_config();
+        let wheel = sim.node_config();
         let pipeline = WheelPipeline::new(&wheel, thresholds)?;
         // Nodes 1 and 2 serve the left and right wheel.
         let mut ids = NodeId::all().skip(1);
@@ -77,7 +77,7 @@ impl SimRobot {
             node_refs_mps: [0.0; 2],
             links: nodes.map(NodeLink::new),
             bus: SimBus::new(),
-            robot: RobotEventBank::new(),
+            robot: RobotEventBank::new(scenario.robot.robot_config()),
             epoch_unix_us,
             t_ms: 0,
             frames: Vec::with_capacity(FRAMES_PER_MS),
@@ -103,7 +103,7 @@ impl SimRobot {
     fn restart(&mut self) -> Result<(), SimRobotError> {
         self.seed += 1;
         self.sim = Simulation::new(&self.scenario, self.seed)?;
-        let wheel = self.sim.params().wheel_config();
+        let wheel = self.sim.node_config();
         for pipeline in &mut self.pipelines {
             *pipeline = WheelPipeline::new(&wheel, pipeline.thresholds())?;
         }
@@ -154,16 +154,20 @@ impl SimRobot {
             output
         });
         let running = *self.main.running();
-        for event in self
+        for (site, event) in self
             .robot
             .step(
                 [&outputs[0].detector_input, &outputs[1].detector_input],
-                [outputs[0].active, outputs[1].active],
-                &running.events,
+                &running,
             )
             .iter()
         {
-            tick.push_event(EventSite::Both, *event);
+            let site = match site {
+                Site::Left => EventSite::Left,
+                Site::Right => EventSite::Right,
+                Site::Both => EventSite::Both,
+            };
+            tick.push_event(site, *event);
         }
 
         // The bus delivers what completed this millisecond to its receivers.

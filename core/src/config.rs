@@ -71,6 +71,10 @@ pub struct WheelConfig {
     pub dob_cutoff_rad_s: f32,
     /// Wheel speed below which the slip ratio is regularised, m/s.
     pub slip_min_speed_mps: f32,
+    /// Whether the current sensor reads only the magnitude (the DATCOS
+    /// paper's nodes): the sign is then taken from the drive voltage
+    /// against the back-EMF, which sets the current's direction.
+    pub current_sensor_abs: bool,
 }
 
 impl Default for WheelConfig {
@@ -91,6 +95,7 @@ impl Default for WheelConfig {
             filter: LowpassSpec::default(),
             dob_cutoff_rad_s: DEFAULT_DOB_CUTOFF_RAD_S,
             slip_min_speed_mps: DEFAULT_SLIP_MIN_SPEED_MPS,
+            current_sensor_abs: false,
         }
     }
 }
@@ -177,6 +182,109 @@ impl WheelConfig {
     /// Sample period, s.
     pub fn sample_period_s(&self) -> f32 {
         1.0 / self.sample_rate_hz
+    }
+}
+
+/// Robot mass, kg (an ISePorto-class MSL robot).
+pub const DEFAULT_ROBOT_MASS_KG: f32 = 30.0;
+/// Yaw inertia about the centre of gravity, kg m^2.
+pub const DEFAULT_YAW_INERTIA_KG_M2: f32 = 0.9;
+/// Distance between the driven wheels' contact points, m.
+pub const DEFAULT_TRACK_WIDTH_M: f32 = 0.4;
+/// Rolling resistance of tyres and castors, share of the weight.
+pub const DEFAULT_ROLLING_RESISTANCE: f32 = 0.02;
+/// Distance from the driven axle forward to the castors, m.
+pub const DEFAULT_CASTOR_OFFSET_M: f32 = 0.25;
+/// Centre of gravity ahead of the driven axle, m.
+pub const DEFAULT_CG_FORWARD_M: f32 = 0.075;
+/// Height of the centre of gravity, m.
+pub const DEFAULT_CG_HEIGHT_M: f32 = 0.1;
+
+/// The robot as its main computer knows it: what the robot-level
+/// detectors need to balance both wheels' forces against the chassis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotConfig {
+    /// Total mass, kg.
+    pub mass_kg: f32,
+    /// Yaw inertia about the centre of gravity, kg m^2.
+    pub yaw_inertia_kg_m2: f32,
+    /// Distance between the driven wheels' contact points, m.
+    pub track_width_m: f32,
+    /// Rolling resistance of tyres and castors, share of the weight.
+    pub rolling_resistance: f32,
+    /// Distance from the driven axle forward to the castors, m.
+    pub castor_offset_m: f32,
+    /// Centre of gravity ahead of the driven axle, m.
+    pub cg_forward_m: f32,
+    /// Height of the centre of gravity, m (sets the weight transfer).
+    pub cg_height_m: f32,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        Self {
+            mass_kg: DEFAULT_ROBOT_MASS_KG,
+            yaw_inertia_kg_m2: DEFAULT_YAW_INERTIA_KG_M2,
+            track_width_m: DEFAULT_TRACK_WIDTH_M,
+            rolling_resistance: DEFAULT_ROLLING_RESISTANCE,
+            castor_offset_m: DEFAULT_CASTOR_OFFSET_M,
+            cg_forward_m: DEFAULT_CG_FORWARD_M,
+            cg_height_m: DEFAULT_CG_HEIGHT_M,
+        }
+    }
+}
+
+impl RobotConfig {
+    /// Checks that every quantity is finite and physically meaningful.
+    pub fn validate(&self) -> Result<(), WheelConfigError> {
+        let positive = [
+            ("robot.mass_kg", self.mass_kg),
+            ("robot.yaw_inertia_kg_m2", self.yaw_inertia_kg_m2),
+            ("robot.track_width_m", self.track_width_m),
+            ("robot.castor_offset_m", self.castor_offset_m),
+        ];
+        for (field, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(WheelConfigError {
+                    field,
+                    reason: "must be a finite number above zero",
+                });
+            }
+        }
+        let non_negative = [
+            ("robot.rolling_resistance", self.rolling_resistance),
+            ("robot.cg_height_m", self.cg_height_m),
+        ];
+        for (field, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(WheelConfigError {
+                    field,
+                    reason: "must be finite and not negative",
+                });
+            }
+        }
+        if !(self.cg_forward_m.is_finite()
+            && (0.0..self.castor_offset_m).contains(&self.cg_forward_m))
+        {
+            return Err(WheelConfigError {
+                field: "robot.cg_forward_m",
+                reason: "must lie between the driven axle and the castors",
+            });
+        }
+        Ok(())
+    }
+
+    /// Static normal load on one driven wheel, N.
+    pub fn static_wheel_load_n(&self) -> f32 {
+        self.mass_kg * GRAVITY_MPS2 * (self.castor_offset_m - self.cg_forward_m)
+            / self.castor_offset_m
+            / 2.0
+    }
+
+    /// Load one driven wheel gains per m/s^2 of forward acceleration, N s^2/m.
+    pub fn load_transfer_n_per_mps2(&self) -> f32 {
+        self.mass_kg * self.cg_height_m / self.castor_offset_m / 2.0
     }
 }
 

@@ -60,6 +60,9 @@ pub struct WheelOutput {
     pub slip_ratio: Option<f32>,
     /// Identified dmu/dlambda, where a ground speed was given.
     pub mu_gradient: Option<f32>,
+    /// Whether this sample moved the slip enough to update the gradient
+    /// (the identification's excitation gate was open).
+    pub gradient_updated: bool,
     /// Estimated optimal slip, where a ground speed was given.
     pub optimal_slip: Option<f32>,
     /// Events that started or ended this sample.
@@ -103,6 +106,8 @@ pub struct WheelPipeline {
     contact_slope: DefaultSlopeEstimator,
     last_ticks: Option<i32>,
     last_ref_mps: f32,
+    last_voltage_v: f32,
+    last_speed_mps: f32,
     ref_rate_mps2: f32,
     observer: SlipObserver,
     contact: DisturbanceObserver,
@@ -129,6 +134,8 @@ impl WheelPipeline {
             contact_slope: DefaultSlopeEstimator::new(),
             last_ticks: None,
             last_ref_mps: 0.0,
+            last_voltage_v: 0.0,
+            last_speed_mps: 0.0,
             ref_rate_mps2: 0.0,
             observer: SlipObserver::new(),
             contact: DisturbanceObserver::new(DisturbanceParams {
@@ -171,17 +178,27 @@ impl WheelPipeline {
         };
         let t = &self.thresholds;
 
-        if self.last_ticks.is_none() {
-            // Start from the first reading, not from zero history.
-            self.current_filter.reset(sample.current_a);
-        }
         let ticks = self
             .last_ticks
             .map_or(0, |last| sample.encoder_ticks.wrapping_sub(last));
-        self.last_ticks = Some(sample.encoder_ticks);
         let raw_speed_mps = ticks as f32 * self.wheel.meters_per_tick() / dt_s;
-        let current_a = self.current_filter.step(sample.current_a);
+        let raw_current_a = if self.wheel.current_sensor_abs {
+            // At 1 kHz the winding's current is quasi-static: it flows the
+            // way the bridge's voltage exceeds the back-EMF.
+            let drive_v =
+                self.last_voltage_v - self.wheel.back_emf_v_per_mps() * self.last_speed_mps;
+            sample.current_a.abs() * if drive_v < 0.0 { -1.0 } else { 1.0 }
+        } else {
+            sample.current_a
+        };
+        if self.last_ticks.is_none() {
+            // Start from the first reading, not from zero history.
+            self.current_filter.reset(raw_current_a);
+        }
+        self.last_ticks = Some(sample.encoder_ticks);
+        let current_a = self.current_filter.step(raw_current_a);
         let speed_mps = self.speed_filter.step(raw_speed_mps);
+        self.last_speed_mps = speed_mps;
         let di_a_per_s = self.current_slope.step(current_a, dt_s);
         let dv_mps2 = self.speed_slope.step(speed_mps, dt_s);
 
@@ -205,19 +222,22 @@ impl WheelPipeline {
             &t.observer,
             dt_s,
         );
-        let contact_force_n = self.contact.step(current_a, speed_mps, dt_s).force_n;
+        let contact = self.contact.step(current_a, speed_mps, dt_s);
+        let contact_force_n = contact.force_n;
+        let rotating_mass_kg = self.contact.params().nominal_mass_kg;
+        let accel_mps2 = contact.inertial_force_n / rotating_mass_kg.max(f32::EPSILON);
         let mu_est = mu_estimate(contact_force_n, self.wheel.normal_force_n);
         let contact_force_rate_n_per_s = self.contact_slope.step(contact_force_n, dt_s);
 
-        let (slip, mu_gradient, optimal_slip) =
+        let (slip, mu_gradient, optimal_slip, gradient_updated) =
             match sample.ground_speed_mps.filter(|v| v.is_finite()) {
                 Some(ground) => {
                     let slip = slip_ratio(speed_mps, ground, self.wheel.slip_min_speed_mps);
                     let rls = self.gradient.step(slip, mu_est);
                     let optimal = self.optimal.step(slip, rls.gradient, dt_s).optimal_slip;
-                    (Some(slip), Some(rls.gradient), Some(optimal))
+                    (Some(slip), Some(rls.gradient), Some(optimal), rls.updated)
                 }
-                None => (None, None, None),
+                None => (None, None, None, false),
             };
 
         let driven_mass_kg = self.wheel.driven_mass_kg + self.wheel.rotating_mass_kg();
@@ -228,6 +248,7 @@ impl WheelPipeline {
             ref_mps,
             current_a,
             dv_mps2,
+            accel_mps2,
             contact_force_n,
             mu_est,
             contact_force_rate_n_per_s,
@@ -251,6 +272,7 @@ impl WheelPipeline {
             &self.wheel,
             dt_s,
         );
+        self.last_voltage_v = command.voltage_cmd_v;
         WheelOutput {
             current_a,
             speed_mps,
@@ -265,6 +287,7 @@ impl WheelPipeline {
             detector_input,
             slip_ratio: slip,
             mu_gradient,
+            gradient_updated,
             optimal_slip,
             events,
             active,

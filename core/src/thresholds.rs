@@ -140,7 +140,9 @@ macro_rules! thresholds {
         pub const FIELD_COUNT: usize = FIELDS.len();
 
         /// The thresholds object of the DATCOS contract: one version number and
-        /// four sections, exactly what `GET` returns and `PUT` takes.
+        /// its sections, exactly what `GET` returns and `PUT` takes. A section
+        /// left out takes its defaults (a set written before the section
+        /// existed still reads); a section given must be whole.
         #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
         #[serde(deny_unknown_fields)]
         pub struct Thresholds {
@@ -151,6 +153,7 @@ macro_rules! thresholds {
             pub version: u32,
             $(
                 $(#[doc = $sdoc])+
+                #[serde(default)]
                 pub $section: $Section,
             )+
         }
@@ -313,6 +316,93 @@ thresholds! {
         accel_adapt_gain_per_s = 0.2 in 0.0 ..= 100.0;
         /// Whether traction control acts (1) or only observes (0).
         enabled = 1.0 in 0.0 ..= 1.0;
+    }
+
+    /// The robot level, where the main computer sees both wheels: the
+    /// chassis balance of forces and every reported event decided from it.
+    robot: RobotThresholds {
+        /// Time constant in ms of the external force and moment estimates.
+        external_filter_ms = 12.0 in 0.1 ..= 1000.0;
+        /// Time constant in ms over which the chassis model takes up a lasting external force (a push it drives against); faster changes are the wheels' own.
+        model_external_ms = 300.0 in 1.0 ..= 100_000.0;
+        /// Wheel acceleration in m/s^2 beyond what the chassis gets from the contact forces that makes a wheel suspect of losing traction.
+        slip_divergence_mps2 = 1.5 in 0.0 ..= 1000.0;
+        /// ... or this share of the chassis' acceleration, whichever is larger (the robot's mass and motors are known only so well).
+        slip_divergence_share = 0.3 in 0.0 ..= 10.0;
+        /// Time constant in ms of that divergence's filter (the encoder's steps make the acceleration spiky).
+        slip_divergence_filter_ms = 8.0 in 0.0 ..= 1000.0;
+        /// Time in ms the divergence must hold to make a wheel suspect.
+        slip_suspect_ms = 3.0 in 0.0 ..= 1000.0;
+        /// Estimated slip ratio magnitude from which a traction loss may start, with the grip no longer growing.
+        slip_ratio_min = 0.05 in 0.0 ..= 1.0;
+        /// Estimated slip ratio magnitude from which a traction loss starts whatever the grip does.
+        slip_ratio_hard = 0.6 in 0.0 ..= 1.0;
+        /// Slip ratio a wheel must have run past the highest friction it reached for it to be past the friction curve's peak.
+        slip_past_peak = 0.04 in 0.0 ..= 1.0;
+        /// Time constant in ms of the friction filter of that peak search.
+        slip_mu_filter_ms = 5.0 in 0.0 ..= 1000.0;
+        /// Estimated slip ratio magnitude below which a traction loss is over.
+        slip_release_ratio = 0.04 in 0.0 ..= 1.0;
+        /// Time in ms the slip must stay below the release ratio to end a loss.
+        slip_release_ms = 25.0 in 0.0 ..= 5000.0;
+        /// Longest time in ms the chassis model is trusted alone; a loss lasting longer is ended.
+        slip_max_ms = 3000.0 in 1.0 ..= 60_000.0;
+        /// Wheel or chassis speed in m/s below which no slip is judged.
+        slip_min_speed_mps = 0.15 in 0.0 ..= 20.0;
+        /// A loss at a friction under this share of the grip the wheels have shown is on changed ground.
+        line_grip_share = 0.7 in 0.0 ..= 1.0;
+        /// Grip in friction coefficient the wheels must have shown before a loss below it can be blamed on the ground.
+        line_min_grip_mu = 0.35 in 0.0 ..= 10.0;
+        /// Time in s over which the grip shown is forgotten.
+        line_grip_memory_s = 10.0 in 0.1 ..= 3600.0;
+        /// Time in ms within which both wheels lose traction on changed ground for a field line (tape or a patch lies under one wheel).
+        line_pair_ms = 25.0 in 0.0 ..= 1000.0;
+        /// External force in N along the motion that marks a push.
+        pushed_force_n = 40.0 in 0.0 ..= 10_000.0;
+        /// External yaw moment in N m, building slowly, that marks a push from the side.
+        pushed_moment_nm = 10.0 in 0.0 ..= 10_000.0;
+        /// Time in ms a push must hold.
+        pushed_min_ms = 60.0 in 0.0 ..= 10_000.0;
+        /// Share of its threshold under which a push or a block is over.
+        release_share = 0.5 in 0.0 ..= 1.0;
+        /// Time in ms a push or a block must stay released to end.
+        release_ms = 80.0 in 0.0 ..= 10_000.0;
+        /// External force in N holding the robot back while it is commanded forward that marks blocking.
+        blocking_force_n = 45.0 in 0.0 ..= 10_000.0;
+        /// Time in ms the block must hold.
+        blocking_min_ms = 40.0 in 0.0 ..= 10_000.0;
+        /// Speed command in m/s from which the robot pushes into what holds it.
+        blocking_min_ref_mps = 0.1 in 0.0 ..= 20.0;
+        /// Rise in N of the holding force within the impact window that marks a contact, not a push.
+        impact_force_n = 80.0 in 0.0 ..= 100_000.0;
+        /// Window in ms of that rise.
+        impact_rise_ms = 15.0 in 1.0 ..= 1000.0;
+        /// Robot speed in m/s before a contact from which it is a collision.
+        collision_min_speed_mps = 0.25 in 0.0 ..= 20.0;
+        /// Time in ms after an impact in which a landmark is told from a robot that gives way.
+        collision_window_ms = 150.0 in 1.0 ..= 10_000.0;
+        /// Share of its speed before the impact the robot keeps through it when the obstacle gives way.
+        give_way_share = 0.2 in 0.0 ..= 1.0;
+        /// External yaw moment in N m that marks a side hit.
+        lateral_moment_nm = 8.0 in 0.0 ..= 10_000.0;
+        /// Time in ms within which a side hit's moment builds (a slower one is a push).
+        lateral_rise_ms = 40.0 in 1.0 ..= 1000.0;
+        /// Longest side hit in ms.
+        lateral_max_ms = 300.0 in 1.0 ..= 10_000.0;
+        /// Mean contact force magnitude in N under which a wheel carries nothing.
+        lifted_force_n = 0.8 in 0.0 ..= 1000.0;
+        /// A wheel is judged only where a grounded one would carry at least this share more than that force: its part of the chassis' acceleration and of the rolling load.
+        lifted_rolling_share = 0.5 in 0.0 ..= 1.0;
+        /// Window in ms of the mean contact force of the lift test.
+        lifted_window_ms = 50.0 in 1.0 ..= 10_000.0;
+        /// Time in ms the lift conditions must hold.
+        lifted_min_ms = 40.0 in 0.0 ..= 10_000.0;
+        /// Command and motion in m/s under which a wheel has no direction, for reversals.
+        reversal_min_speed_mps = 0.05 in 0.0 ..= 20.0;
+        /// Contact force in N along the new direction that ends a reversal.
+        reversal_force_n = 5.0 in 0.0 ..= 10_000.0;
+        /// Time in ms the wheel must grip the new way to end a reversal.
+        reversal_settle_ms = 20.0 in 0.0 ..= 10_000.0;
     }
 
     /// What the node and the agent send, and how often.

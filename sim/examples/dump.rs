@@ -1,4 +1,6 @@
-//! Prints a scenario's run as columns, for looking at the physics.
+//! Prints a scenario's run as CSV, for looking at the physics: one row per
+//! millisecond and wheel, then the true and the detected intervals as
+//! `#` lines. `dump -- NAME|FILE.toml|random:SPLIT:BASE:INDEX [SEED] [grass]`.
 #![allow(
     clippy::print_stdout,
     clippy::unwrap_used,
@@ -7,17 +9,22 @@
     missing_docs
 )]
 use datcos_sim::closed_loop::run_scenario;
+use datcos_sim::generator::{self, Split};
 use datcos_sim::scenario::{Scenario, builtin};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let name = args.get(1).map_or("acceleration", String::as_str);
-    let every: usize = args.get(2).map_or(10, |s| s.parse().unwrap());
     let scenario = if name.ends_with(".toml") {
         Scenario::from_toml(&std::fs::read_to_string(name).unwrap()).unwrap()
+    } else if let Some(spec) = name.strip_prefix("random:") {
+        let parts: Vec<&str> = spec.split(':').collect();
+        let split = Split::from_name(parts[0]).unwrap();
+        generator::generate(split, parts[1].parse().unwrap(), parts[2].parse().unwrap())
     } else {
         builtin(name).unwrap()
     };
+    let seed: u64 = args.get(2).map_or(scenario.seed, |s| s.parse().unwrap());
     let scenario = if args.get(3).is_some_and(|s| s == "grass") {
         scenario.on_surface(datcos_sim::friction::Surface::Preset(
             datcos_sim::friction::SurfacePreset::ArtificialGrass,
@@ -29,13 +36,15 @@ fn main() {
     if std::env::var_os("TC_OFF").is_some() {
         thresholds.traction.enabled = 0.0;
     }
-    let run = run_scenario(&scenario, &thresholds, 1).unwrap();
+    let run = run_scenario(&scenario, &thresholds, seed).unwrap();
     let t = &run.trace;
-    println!("t_ms side ref refeff speed ground raw_i i di dv state idx mu slip N body fd");
-    for k in (0..t.len()).step_by(every) {
+    println!(
+        "t,side,ref,refeff,speed,ground,raw_i,i,di,dv,state,idx,mu,slip,normal,fdist,fc,ftrue,body,ext,yaw,acc,slipest,nest"
+    );
+    for k in 0..t.len() {
         for (s, w) in t.wheels.iter().enumerate() {
             println!(
-                "{} {} {:.2} {:.2} {:.3} {:.3} {:.2} {:.2} {:.0} {:.1} {:?} {:.2} {:.2} {:.3} {:.0} {:.3} {:.0}",
+                "{},{},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.1},{:.2},{:?},{:.3},{:.3},{:.4},{:.1},{:.1},{:.1},{:.1},{:.4},{:.1},{:.2},{:.2},{:.4},{:.1}",
                 t.t_ms[k],
                 s,
                 w.ref_mps[k],
@@ -51,18 +60,23 @@ fn main() {
                 w.mu_est[k],
                 w.true_slip[k],
                 w.normal_n[k],
+                w.disturbance_n[k],
+                w.contact_force_n[k],
+                w.true_force_n[k],
                 t.body_speed_mps[k],
-                w.disturbance_n[k]
+                t.external_force_n[k],
+                t.external_moment_nm[k],
+                w.accel_mps2[k],
+                w.slip_est[k],
+                w.normal_est_n[k],
             );
         }
     }
-    println!("TRUTH");
+    let wheel = |w: Option<datcos_sim::world::Side>| w.map_or("both", |w| w.name());
     for i in &run.truth {
-        println!("{:?} {:?} {} {}", i.kind, i.wheel, i.start_ms, i.end_ms);
+        println!("# truth {} {} {} {}", i.kind.name(), wheel(i.wheel), i.start_ms, i.end_ms);
     }
-    println!("DETECTED");
     for i in &run.detected {
-        println!("{:?} {:?} {} {}", i.kind, i.wheel, i.start_ms, i.end_ms);
+        println!("# detected {} {} {} {}", i.kind.name(), wheel(i.wheel), i.start_ms, i.end_ms);
     }
-    println!("BASELINE {}", run.baseline.len());
 }

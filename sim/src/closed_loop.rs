@@ -6,15 +6,17 @@
 //! the detected intervals.
 
 use datcos_core::baseline::SpeedDifferenceCheck;
-use datcos_core::events::robot::RobotEventBank;
-use datcos_core::events::{EventBatch, EventKind, Phase, WheelEvent};
+use datcos_core::events::robot::chassis::ChassisEstimate;
+use datcos_core::events::robot::{RobotEventBank, RobotEvents, Site};
+use datcos_core::events::{EventKind, Phase, WheelEvent};
 use datcos_core::observer::WheelState;
 use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 
+use crate::eval::optimal_slip::OptimalSlipSamples;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::simulation::{Simulation, Tick};
-use crate::truth::{Interval, Labeller, TruthFlags};
+use crate::truth::{Interval, Labeller, RobotFacts};
 use crate::world::Side;
 
 /// A closed-loop run could not start.
@@ -35,12 +37,14 @@ pub struct LoopTick {
     pub tick: Tick,
     /// Each node's pipeline output.
     pub outputs: [WheelOutput; 2],
-    /// Robot-level events from both wheels.
-    pub robot_events: EventBatch,
+    /// The events the robot level reports from both wheels.
+    pub robot_events: RobotEvents,
     /// Whether the baseline calls each wheel slipping.
     pub baseline_slip: [bool; 2],
-    /// What is truly happening.
-    pub truth: TruthFlags,
+    /// What the robot level's chassis balance showed.
+    pub chassis: ChassisEstimate,
+    /// Each wheel's slip ratio against the robot level's chassis model.
+    pub slip_est: [f32; 2],
 }
 
 /// Scenario, nodes, baseline and labeller stepping together.
@@ -58,13 +62,17 @@ impl ClosedLoop {
     /// Builds the loop for `scenario` with `thresholds`, noise from `seed`.
     pub fn new(scenario: &Scenario, thresholds: &Thresholds, seed: u64) -> Result<Self, RunError> {
         let sim = Simulation::new(scenario, seed)?;
-        let wheel = sim.params().wheel_config();
+        let wheel = sim.node_config();
         let pipeline = WheelPipeline::new(&wheel, thresholds)?;
         Ok(Self {
-            labeller: Labeller::new(sim.params().static_wheel_load_n()),
+            labeller: Labeller::new(RobotFacts {
+                static_load_n: sim.params().static_wheel_load_n(),
+                field_peak_mu: scenario.surface.curve().peak_mu(),
+                track_width_m: sim.params().chassis.track_width_m,
+            }),
             dt_s: wheel.sample_period_s(),
             pipelines: [pipeline.clone(), pipeline],
-            robot: RobotEventBank::new(),
+            robot: RobotEventBank::new(scenario.robot.robot_config()),
             baselines: [SpeedDifferenceCheck::default(); 2],
             sim,
         })
@@ -92,22 +100,21 @@ impl ClosedLoop {
         });
         let robot_events = self.robot.step(
             [&outputs[0].detector_input, &outputs[1].detector_input],
-            [outputs[0].active, outputs[1].active],
-            &self.pipelines[0].thresholds().events,
+            self.pipelines[0].thresholds(),
         );
         let baseline_slip = [
             self.baselines[0].step(outputs[0].speed_mps, outputs[1].speed_mps, self.dt_s),
             self.baselines[1].step(outputs[1].speed_mps, outputs[0].speed_mps, self.dt_s),
         ];
-        let truth = self
-            .labeller
+        self.labeller
             .step(tick.t_ms, &tick.truth, tick.references_mps);
         LoopTick {
             tick,
             outputs,
             robot_events,
             baseline_slip,
-            truth,
+            chassis: *self.robot.chassis(),
+            slip_est: self.robot.slip_ratio(),
         }
     }
 
@@ -118,18 +125,24 @@ impl ClosedLoop {
         let mut trace = Trace::with_capacity(samples, self.dt_s);
         let mut detections = DetectionLog::default();
         let mut baseline = [BaselineLog::new(Side::Left), BaselineLog::new(Side::Right)];
+        let mut optimal_slip = OptimalSlipSamples::default();
+        let static_load_n = self.sim.params().static_wheel_load_n();
         while !self.is_finished() {
             let step = self.step();
             trace.push(&step);
-            for side in Side::BOTH {
-                let i = side.index();
-                for event in step.outputs[i].events.iter() {
-                    detections.record(step.tick.t_ms, Some(side), event);
-                }
-                baseline[i].update(step.tick.t_ms, step.baseline_slip[i]);
+            for (contact, output) in step.tick.truth.contacts.iter().zip(&step.outputs) {
+                optimal_slip.record(contact, output, static_load_n);
             }
-            for event in step.robot_events.iter() {
-                detections.record(step.tick.t_ms, None, event);
+            for side in Side::BOTH {
+                baseline[side.index()].update(step.tick.t_ms, step.baseline_slip[side.index()]);
+            }
+            for (site, event) in step.robot_events.iter() {
+                let wheel = match site {
+                    Site::Left => Some(Side::Left),
+                    Site::Right => Some(Side::Right),
+                    Site::Both => None,
+                };
+                detections.record(step.tick.t_ms, wheel, event);
             }
         }
         let end_ms = self.sim.t_ms() + 1;
@@ -142,6 +155,7 @@ impl ClosedLoop {
                 .flat_map(|log| log.finish(end_ms))
                 .collect(),
             trace,
+            optimal_slip,
         }
     }
 }
@@ -159,6 +173,8 @@ pub struct Run {
     pub baseline: Vec<Interval>,
     /// Every sample's signals.
     pub trace: Trace,
+    /// The optimal-slip estimates against the truth.
+    pub optimal_slip: OptimalSlipSamples,
 }
 
 /// One wheel's signals, one entry per millisecond.
@@ -178,6 +194,12 @@ pub struct WheelTrace {
     pub di_a_per_s: Vec<f32>,
     /// Speed derivative, m/s^2.
     pub dv_mps2: Vec<f32>,
+    /// Acceleration filtered as the contact force, m/s^2.
+    pub accel_mps2: Vec<f32>,
+    /// Slip ratio the robot level estimates against its chassis model.
+    pub slip_est: Vec<f32>,
+    /// Normal load the robot level estimates, N.
+    pub normal_est_n: Vec<f32>,
     /// Observer state.
     pub state: Vec<WheelState>,
     /// Friction index.
@@ -186,6 +208,10 @@ pub struct WheelTrace {
     pub mu_est: Vec<f32>,
     /// Disturbance force of paper eq. 4, N.
     pub disturbance_n: Vec<f32>,
+    /// Estimated contact force, N.
+    pub contact_force_n: Vec<f32>,
+    /// True contact force, N.
+    pub true_force_n: Vec<f32>,
     /// True slip ratio.
     pub true_slip: Vec<f32>,
     /// True ground speed at the contact, m/s.
@@ -205,6 +231,10 @@ pub struct Trace {
     pub wheels: [WheelTrace; 2],
     /// Chassis forward speed, m/s.
     pub body_speed_mps: Vec<f32>,
+    /// External force along the axis that the robot level estimates, N.
+    pub external_force_n: Vec<f32>,
+    /// External yaw moment that the robot level estimates, N m.
+    pub external_moment_nm: Vec<f32>,
 }
 
 impl Trace {
@@ -217,10 +247,15 @@ impl Trace {
             ref_eff_mps: Vec::with_capacity(samples),
             di_a_per_s: Vec::with_capacity(samples),
             dv_mps2: Vec::with_capacity(samples),
+            accel_mps2: Vec::with_capacity(samples),
+            slip_est: Vec::with_capacity(samples),
+            normal_est_n: Vec::with_capacity(samples),
             state: Vec::with_capacity(samples),
             tcs_index: Vec::with_capacity(samples),
             mu_est: Vec::with_capacity(samples),
             disturbance_n: Vec::with_capacity(samples),
+            contact_force_n: Vec::with_capacity(samples),
+            true_force_n: Vec::with_capacity(samples),
             true_slip: Vec::with_capacity(samples),
             ground_mps: Vec::with_capacity(samples),
             normal_n: Vec::with_capacity(samples),
@@ -230,11 +265,15 @@ impl Trace {
             t_ms: Vec::with_capacity(samples),
             wheels: [wheel(), wheel()],
             body_speed_mps: Vec::with_capacity(samples),
+            external_force_n: Vec::with_capacity(samples),
+            external_moment_nm: Vec::with_capacity(samples),
         }
     }
 
     fn push(&mut self, step: &LoopTick) {
         self.t_ms.push(step.tick.t_ms);
+        self.external_force_n.push(step.chassis.external_force_n);
+        self.external_moment_nm.push(step.chassis.external_moment_nm);
         self.body_speed_mps
             .push(step.tick.truth.chassis.speed_mps as f32);
         for side in Side::BOTH {
@@ -249,10 +288,15 @@ impl Trace {
             w.ref_eff_mps.push(out.command.ref_eff_mps);
             w.di_a_per_s.push(out.di_a_per_s);
             w.dv_mps2.push(out.dv_mps2);
+            w.accel_mps2.push(out.detector_input.accel_mps2);
+            w.slip_est.push(step.slip_est[i]);
+            w.normal_est_n.push(step.chassis.normal_n[i]);
             w.state.push(out.observer.state);
             w.tcs_index.push(out.observer.tcs_index);
             w.mu_est.push(out.mu_est);
             w.disturbance_n.push(out.disturbance_n);
+            w.contact_force_n.push(out.contact_force_n);
+            w.true_force_n.push(contact.force_n as f32);
             w.true_slip.push(contact.slip_ratio as f32);
             w.ground_mps.push(contact.ground_mps as f32);
             w.normal_n.push(contact.normal_n as f32);

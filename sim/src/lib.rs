@@ -11,6 +11,7 @@
 //! - [`scenario`]: TOML scenarios and the built-in ones.
 //! - [`simulation`]: a scenario sampled at 1 kHz with its ground truth.
 //! - [`truth`]: true event intervals from the physics.
+//! - [`generator`]: randomized scenarios with a train and a test split.
 //! - [`closed_loop`]: the real node pipeline driving the plant.
 //! - [`eval`]: detection quality against the truth, and traction control on/off.
 //!
@@ -37,6 +38,7 @@
 pub mod closed_loop;
 pub mod eval;
 pub mod friction;
+pub mod generator;
 pub mod params;
 pub mod plant;
 pub mod scenario;

@@ -6,7 +6,7 @@
 use datcos_core::config::{
     DEFAULT_GEAR_EFFICIENCY, DEFAULT_GEAR_RATIO, DEFAULT_ROTOR_INERTIA_KG_M2,
     DEFAULT_SUPPLY_VOLTAGE_V, DEFAULT_TORQUE_CONSTANT_NM_PER_A, DEFAULT_WHEEL_INERTIA_KG_M2,
-    DEFAULT_WHEEL_RADIUS_M, DEFAULT_WINDING_RESISTANCE_OHM, GRAVITY_MPS2, WheelConfig,
+    DEFAULT_WHEEL_RADIUS_M, DEFAULT_WINDING_RESISTANCE_OHM, GRAVITY_MPS2, RobotConfig, WheelConfig,
 };
 use serde::{Deserialize, Serialize};
 
@@ -172,6 +172,9 @@ pub struct SensorParams {
     pub adc_range_a: f64,
     /// White noise on the current reading, standard deviation in A.
     pub adc_noise_a: f64,
+    /// Whether the current sensor reads only the magnitude (as on the
+    /// DATCOS paper's nodes): the node then takes the sign from its drive.
+    pub current_abs: bool,
     /// Spread of the ADC sampling instant around the PWM centre, share of a
     /// PWM period: how much of the ripple shows in a sample.
     pub adc_phase_spread: f64,
@@ -198,6 +201,7 @@ impl Default for SensorParams {
             adc_bits: 12,
             adc_range_a: 40.0,
             adc_noise_a: 0.05,
+            current_abs: false,
             adc_phase_spread: 0.1,
             encoder_ticks_per_rev: datcos_core::config::DEFAULT_ENCODER_TICKS_PER_REV,
             ground_speed: GroundSpeedSource::None,
@@ -347,6 +351,20 @@ impl RobotParams {
             + self.motor.rotor_inertia_kg_m2 * self.drive.gear_ratio * self.drive.gear_ratio
     }
 
+    /// The robot as its main computer knows it, as `datcos-core` takes it.
+    pub fn robot_config(&self) -> RobotConfig {
+        let c = &self.chassis;
+        RobotConfig {
+            mass_kg: c.mass_kg as f32,
+            yaw_inertia_kg_m2: c.yaw_inertia_kg_m2 as f32,
+            track_width_m: c.track_width_m as f32,
+            rolling_resistance: c.rolling_resistance as f32,
+            castor_offset_m: c.castor_offset_m as f32,
+            cg_forward_m: c.cg_forward_m as f32,
+            cg_height_m: c.cg_height_m as f32,
+        }
+    }
+
     /// The node description matching this robot, as `datcos-core` takes it.
     pub fn wheel_config(&self) -> WheelConfig {
         WheelConfig {
@@ -362,6 +380,7 @@ impl RobotParams {
             driven_mass_kg: (self.chassis.mass_kg / 2.0) as f32,
             encoder_ticks_per_rev: self.sensors.encoder_ticks_per_rev,
             sample_rate_hz: self.sensors.sample_hz as f32,
+            current_sensor_abs: self.sensors.current_abs,
             ..WheelConfig::default()
         }
     }

@@ -11,7 +11,7 @@
 
 use crate::friction::{Burckhardt, Surface, contact_force_n, slip_ratio};
 use crate::params::{GRAVITY, RobotParams};
-use crate::world::{Side, World};
+use crate::world::{Side, SideForce, World};
 
 /// Speed scale of the rolling-resistance regularisation, m/s.
 const ROLLING_REGULARISATION_MPS: f64 = 0.02;
@@ -52,6 +52,10 @@ pub struct ContactTruth {
     pub slip_ratio: f64,
     /// Peak slip ratio of the surface under the wheel.
     pub peak_slip: f64,
+    /// Peak friction coefficient of the surface under the wheel.
+    pub peak_mu: f64,
+    /// The surface under the wheel.
+    pub surface: Surface,
     /// Friction coefficient in use, |force| / normal.
     pub mu: f64,
     /// True gradient dmu/dlambda at the present slip.
@@ -73,10 +77,18 @@ pub struct ExternalForces {
     pub wall_n: f64,
     /// Contact force magnitude with the still robot.
     pub robot_n: f64,
-    /// Side hit, towards the right.
+    /// Side hits and pushes together, towards the right.
     pub side_n: f64,
+    /// Side hits alone.
+    pub side_hit: SideForce,
+    /// Pushes from the side alone.
+    pub side_push: SideForce,
+    /// Speed at which the bumper closes on the wall, m/s.
+    pub wall_closing_mps: f64,
     /// Speed at which the bumper closes on the still robot, m/s.
     pub robot_closing_mps: f64,
+    /// How far the still robot has been moved from where it stood, m.
+    pub robot_moved_m: f64,
 }
 
 /// The chassis state in the field frame.
@@ -215,7 +227,10 @@ impl Plant {
         let g = p.drive.gear_ratio;
         let j_axle = p.axle_inertia_kg_m2();
         let t_s = self.t_s;
-        let (side_n, side_moment_nm) = world.side_force(t_s);
+        let side_hit = world.side_hits(t_s);
+        let side_push = world.side_push(t_s);
+        let side_n = side_hit.force_n + side_push.force_n;
+        let side_moment_nm = side_hit.moment_nm + side_push.moment_nm;
         let loads = self.axle_loads(side_n);
         let half_track = c.track_width_m / 2.0;
         let (sin, cos) = self.chassis.heading_rad.sin_cos();
@@ -268,6 +283,8 @@ impl Plant {
                 ground_mps,
                 slip_ratio: lambda,
                 peak_slip: curve.peak_slip(),
+                peak_mu: curve.peak_mu(),
+                surface,
                 mu: if normal_n > 0.0 {
                     force_n.abs() / normal_n
                 } else {
@@ -280,9 +297,10 @@ impl Plant {
             };
         }
 
-        let push_n = world.push_force_n(t_s);
+        let push_n = world.push_force_n(t_s, self.chassis.speed_mps);
         let (wall_n, wall_fx, wall_moment) = self.wall_contact(world);
         let robot_closing_mps = self.robot_closing_mps();
+        let wall_closing_mps = self.bumper_point(0.0).1[0];
         let (robot_n, robot_fx, robot_moment) = self.robot_contact(world, dt_s);
         let rolling = c.rolling_resistance
             * c.mass_kg
@@ -309,7 +327,14 @@ impl Plant {
             wall_n,
             robot_n,
             side_n,
+            side_hit,
+            side_push,
+            wall_closing_mps,
             robot_closing_mps,
+            robot_moved_m: match (world.still_robot, self.other) {
+                (Some(spec), Some(body)) => body.x_m - spec.x_m,
+                _ => 0.0,
+            },
         };
         self.t_s += dt_s;
     }
@@ -479,6 +504,9 @@ mod tests {
                 },
                 force_n: 90.0,
                 rise_s: 0.0,
+                side: None,
+                forward_m: 0.0,
+                pusher_speed_mps: None,
             }],
             ..World::default()
         };

@@ -4,7 +4,7 @@
 //! the same way.
 
 use datcos_core::thresholds::Thresholds;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::friction::Surface;
 use crate::params::{ParamsError, RobotParams};
@@ -95,7 +95,7 @@ impl From<ParamsError> for ScenarioError {
 }
 
 /// Speed references for the two wheels, m/s.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WheelRefs {
     /// Left wheel, m/s.
@@ -105,7 +105,7 @@ pub struct WheelRefs {
 }
 
 /// A body motion command.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BodyRef {
     /// Forward speed, m/s.
@@ -116,27 +116,83 @@ pub struct BodyRef {
 }
 
 /// One step of the script: from `at_s` on, these references hold.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScriptStep {
     /// When the step begins, s.
     pub at_s: f64,
     /// Body command, turned into wheel references by the kinematics.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub body: Option<BodyRef>,
     /// Wheel references directly.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wheels: Option<WheelRefs>,
     /// Time to ramp from the previous references, s (0: a step).
     #[serde(default)]
     pub ramp_s: f64,
     /// Where the movable mass goes, m left of the centre line.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub movable_mass_left_m: Option<f64>,
 }
 
+/// How the real robot differs from the description its nodes are set up
+/// with: each factor scales the plant's value, while the pipeline keeps the
+/// nominal one (1 everywhere: the nodes know the robot exactly).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantMismatch {
+    /// The robot's true mass over the nominal one.
+    pub mass_factor: f64,
+    /// The motors' true torque constant over the nominal one.
+    pub torque_constant_factor: f64,
+    /// The wheels' true radius over the nominal one.
+    pub wheel_radius_factor: f64,
+}
+
+impl Default for PlantMismatch {
+    fn default() -> Self {
+        Self {
+            mass_factor: 1.0,
+            torque_constant_factor: 1.0,
+            wheel_radius_factor: 1.0,
+        }
+    }
+}
+
+impl PlantMismatch {
+    /// Most a factor may stray from 1.
+    pub const MAX_DEVIATION: f64 = 0.25;
+
+    fn validate(&self) -> Result<(), ScenarioError> {
+        for (field, value) in [
+            ("mismatch.mass_factor", self.mass_factor),
+            ("mismatch.torque_constant_factor", self.torque_constant_factor),
+            ("mismatch.wheel_radius_factor", self.wheel_radius_factor),
+        ] {
+            if !(value.is_finite() && (value - 1.0).abs() <= Self::MAX_DEVIATION) {
+                return Err(ScenarioError::invalid(
+                    field,
+                    format!("must lie within 1 +- {}", Self::MAX_DEVIATION),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The plant of a robot described by `nominal`.
+    pub fn apply(&self, nominal: &RobotParams) -> RobotParams {
+        let mut plant = *nominal;
+        plant.chassis.mass_kg *= self.mass_factor;
+        plant.chassis.yaw_inertia_kg_m2 *= self.mass_factor;
+        plant.chassis.movable_mass_kg *= self.mass_factor;
+        plant.motor.torque_constant_nm_per_a *= self.torque_constant_factor;
+        plant.drive.wheel_radius_m *= self.wheel_radius_factor;
+        plant
+    }
+}
+
 /// A whole scenario, as read from TOML.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Short name.
@@ -155,9 +211,12 @@ pub struct Scenario {
     /// The field's surface.
     #[serde(default)]
     pub surface: Surface,
-    /// Robot parameters (any subset; the rest default).
+    /// Robot parameters (any subset; the rest default), as the nodes know them.
     #[serde(default)]
     pub robot: RobotParams,
+    /// How the simulated robot differs from that description.
+    #[serde(default)]
+    pub mismatch: PlantMismatch,
     /// Obstacles, patches, lifts and pushes.
     #[serde(default)]
     pub world: World,
@@ -165,7 +224,7 @@ pub struct Scenario {
     #[serde(default)]
     pub script: Vec<ScriptStep>,
     /// Overrides of the default thresholds, section by section.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thresholds: Option<toml::Table>,
 }
 
@@ -233,6 +292,7 @@ impl Scenario {
             .validate()
             .map_err(|reason| ScenarioError::invalid("surface", reason))?;
         self.robot.validate()?;
+        self.mismatch.validate()?;
         self.world.validate()?;
         let mut last = 0.0;
         for (i, step) in self.script.iter().enumerate() {
@@ -273,6 +333,16 @@ impl Scenario {
         merge(&mut value, overrides);
         Thresholds::from_json(&value.to_string())
             .map_err(|e| ScenarioError::invalid(format!("thresholds.{}", e.field), e.reason))
+    }
+
+    /// The simulated robot: the description with the mismatch applied.
+    pub fn plant_params(&self) -> RobotParams {
+        self.mismatch.apply(&self.robot)
+    }
+
+    /// The scenario as a TOML file that reads back to the same scenario.
+    pub fn to_toml(&self) -> Result<String, ScenarioError> {
+        toml::to_string(self).map_err(|e| ScenarioError::Syntax(e.to_string()))
     }
 
     /// This scenario on another base surface.

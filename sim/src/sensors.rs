@@ -108,6 +108,7 @@ impl Sensors {
             0.5 * ripple_pp * (s.adc_phase_spread * self.noise.symmetric()).clamp(-1.0, 1.0);
         let analog = wheel.current_a + ripple + self.noise.gaussian(s.adc_noise_a);
         let lsb = 2.0 * s.adc_range_a / f64::from(1_u32 << s.adc_bits);
+        let analog = if s.current_abs { analog.abs() } else { analog };
         let code = (analog.clamp(-s.adc_range_a, s.adc_range_a - lsb) / lsb).round();
         let ticks_per_rad = f64::from(s.encoder_ticks_per_rev) / std::f64::consts::TAU;
         let count = (wheel.angle_rad * ticks_per_rad).floor();

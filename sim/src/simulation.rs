@@ -2,6 +2,8 @@
 //! 1 kHz sensor samples, the H-bridge voltages held in between (as the
 //! node's PWM holds its duty), and the ground truth of each sample.
 
+use datcos_core::config::WheelConfig;
+
 use crate::params::RobotParams;
 use crate::plant::{ChassisState, ContactTruth, ExternalForces, Plant};
 use crate::scenario::{Scenario, ScenarioError};
@@ -51,7 +53,7 @@ impl Simulation {
     /// Starts `scenario` at rest with noise from `seed`.
     pub fn new(scenario: &Scenario, seed: u64) -> Result<Self, ScenarioError> {
         scenario.validate()?;
-        let params = scenario.robot;
+        let params = scenario.plant_params();
         let substeps = params.substeps();
         Ok(Self {
             plant: Plant::new(&params, scenario.surface, &scenario.world),
@@ -70,9 +72,15 @@ impl Simulation {
         &self.scenario
     }
 
-    /// The robot's parameters.
+    /// The simulated robot's true parameters.
     pub fn params(&self) -> &RobotParams {
         self.plant.params()
+    }
+
+    /// The node description of each wheel: from the robot as described,
+    /// not from the plant, which may differ from it.
+    pub fn node_config(&self) -> WheelConfig {
+        self.scenario.robot.wheel_config()
     }
 
     /// The plant, for inspection.

@@ -1,23 +1,32 @@
-//! Ground truth: which event kind is really happening, per wheel or per
-//! robot and per millisecond, decided from the physics alone (slip ratio
-//! against the surface's peak, contact load, external forces, the script's
-//! references), and the true intervals of each kind.
+//! Ground truth: which event kind is really happening, per wheel or for the
+//! whole robot and per millisecond, decided from the plant's state alone
+//! (slip ratio against the surface's peak, normal loads, contact and
+//! external forces, the chassis' motion, the commanded direction), and the
+//! true intervals of each kind. Nothing here reads a detector's signal or
+//! threshold: the constants below are physical statements, each with its unit.
 //!
-//! | kind | true while |
-//! |---|---|
-//! | `slip` | the wheel overruns the ground past the surface's peak slip |
-//! | `braking_slip` | the wheel lags the ground past the peak slip |
-//! | `line_crossing` | either of those on a field line (or just after it) |
-//! | `wheel_lifted` | the wheel carries under 5 % of its load for at least 60 ms |
-//! | `uneven_ground` | the wheel rolls over uneven ground at speed |
-//! | `reversal` | from a reference sign change until the wheel has traction in the new direction |
-//! | `blocking` | an obstacle pushes back with 50 N or more, or resists so that the robot moves at under 35 % of its reference |
-//! | `pushed` | another robot pushes along the robot's axis |
-//! | `collision_landmark` | the bumper presses on a wall |
-//! | `collision_robot` | the bumper presses on another robot it ran into (not one it met gently) |
-//! | `lateral_collision` | a side hit acts |
+//! A force "felt" by the wheels is compared with the robot's traction
+//! force: the peak friction of the field's surface times the driven
+//! wheels' static load, per wheel or for both (`T`). Forces below a stated
+//! share of it change nothing a wheel could tell from its own grip, and are
+//! not events.
 //!
-//! Slips inside a reversal belong to the reversal; a lifted wheel has no slip.
+//! | kind | true while | constants |
+//! |---|---|---|
+//! | `slip` | the wheel overruns the ground: slip ratio above the peak slip of the surface under it (off below 0.85 of it), wheel or ground at 0.15 m/s or more, the wheel loaded | [`SLIP_ON_PEAK_FACTOR`], [`SLIP_OFF_PEAK_FACTOR`], [`SLIP_MIN_SPEED_MPS`], [`SLIP_MIN_MS`], [`SLIP_MERGE_MS`] |
+//! | `braking_slip` | the same with the wheel lagging the ground | same |
+//! | `line_crossing` | either of those on a field line, or within 30 ms of leaving it, where the line's peak friction is under 0.8 of the field's (elsewhere the line changes nothing and the loss is a plain slip) | [`LINE_TAIL_MS`], [`LINE_GRIP_SHARE`] |
+//! | `wheel_lifted` | the wheel carries under 5 % of its static load for 60 ms or more | [`LIFTED_LOAD_SHARE`], [`LIFTED_MIN_MS`] |
+//! | `uneven_ground` | the wheel rolls over uneven ground at 0.3 m/s or more, loaded | [`UNEVEN_MIN_SPEED_MPS`] |
+//! | `reversal` | from the moment the wheel's command turns to the direction opposite to the ground's motion under it (both at 0.05 m/s or more; a bounce that turns the motion against the command is none) until the wheel's contact force points the commanded way (5 N or more) with the slip ratio under the peak slip, for 20 ms | [`REVERSAL_MIN_SPEED_MPS`], [`REVERSAL_FORCE_N`], [`REVERSAL_SETTLE_MS`] |
+//! | `pushed` | a push along the robot's axis of 0.2 `T` or more (off under 0.1 `T`), or from the side with a yaw moment that asks each wheel for 0.2 `T`/2 or more | [`FELT_ON_SHARE`], [`FELT_OFF_SHARE`] |
+//! | `lateral_collision` | a side hit whose yaw moment asks each wheel for 0.2 `T`/2 or more: the wheels feel a hit through the turn it forces on them (a hit through the driven axle turns nothing) | same |
+//! | `collision_landmark` | the bumper meets an obstacle that does not give way (a wall, or a robot moved less than 3 cm in the first 300 ms of contact), closing at 0.3 m/s or more, until the contact force falls under 0.05 `T` (bounces within 500 ms are one collision) | [`COLLISION_MIN_CLOSING_MPS`], [`GIVE_WAY_M`], [`GIVE_WAY_MS`], [`COLLISION_MERGE_MS`] |
+//! | `collision_robot` | the same with a robot that gives way | same |
+//! | `blocking` | the robot is commanded towards an obstacle in contact (0.1 m/s or more) that presses back with 0.2 `T` or more (off under 0.1 `T`) | [`BLOCKING_MIN_REF_MPS`], [`FELT_ON_SHARE`] |
+//!
+//! A lifted wheel has no slip. Which traction losses belong to another
+//! event is the scoring's business ([`crate::eval::matching`]).
 
 use datcos_core::events::EventKind;
 use serde::Serialize;
@@ -33,41 +42,48 @@ pub const SLIP_OFF_PEAK_FACTOR: f64 = 0.85;
 pub const SLIP_MIN_MS: u64 = 3;
 /// Slip cycles closer than this are one event, ms (paper 4.1's cycles).
 pub const SLIP_MERGE_MS: u64 = 40;
+/// Slips count only with the wheel or the ground at this speed or more,
+/// m/s: at a crawl the slip ratio of a few mm/s means nothing.
+pub const SLIP_MIN_SPEED_MPS: f64 = 0.15;
 /// A slip this soon after leaving a line still counts as the line's, ms.
 pub const LINE_TAIL_MS: u64 = 30;
-/// Slips count only above this wheel or ground speed, m/s: at a crawl the
-/// slip ratio of a few mm/s means nothing.
-pub const SLIP_MIN_SPEED_MPS: f64 = 0.15;
+/// A line makes its losses line crossings only where its peak friction is
+/// under this share of the field's.
+pub const LINE_GRIP_SHARE: f64 = 0.8;
 /// A wheel carrying less than this share of its static load is lifted.
 pub const LIFTED_LOAD_SHARE: f64 = 0.05;
-/// Uneven ground counts from this wheel speed, m/s.
+/// A lift lasts at least this long, ms: an impact's nose-dive unloads a
+/// wheel for tens of ms.
+pub const LIFTED_MIN_MS: u64 = 60;
+/// Uneven ground counts from this ground speed, m/s.
 pub const UNEVEN_MIN_SPEED_MPS: f64 = 0.3;
-/// A reference change across zero of at least this is a reversal, m/s.
-pub const REVERSAL_MIN_DELTA_MPS: f64 = 0.8;
-/// References below this have no direction, m/s.
-pub const MIN_REF_MPS: f64 = 0.1;
-/// A reversed wheel has traction again within this speed error, m/s.
-pub const REVERSAL_TOLERANCE_MPS: f64 = 0.15;
-/// ... held for this long, ms.
+/// Commands and motions under this have no direction, m/s.
+pub const REVERSAL_MIN_SPEED_MPS: f64 = 0.05;
+/// A reversed wheel's contact force must point the new way by this much, N.
+pub const REVERSAL_FORCE_N: f64 = 5.0;
+/// ... with the slip ratio under the peak slip for this long, ms.
 pub const REVERSAL_SETTLE_MS: u64 = 20;
-/// Contact force with a wall or robot that starts a collision, N.
-pub const COLLISION_ON_N: f64 = 30.0;
-/// Contact force below which a collision is over, N.
-pub const COLLISION_OFF_N: f64 = 10.0;
-/// A contact with a robot that begins slower than this is a push, not a collision, m/s.
+/// A force of this share of the traction force or more is felt: it starts
+/// a push, a hit or a block.
+pub const FELT_ON_SHARE: f64 = 0.2;
+/// Under this share it is over.
+pub const FELT_OFF_SHARE: f64 = 0.1;
+/// A contact closing at least this fast is an impact, m/s; slower, the
+/// robot meets the obstacle and pushes it (blocking, not a collision).
 pub const COLLISION_MIN_CLOSING_MPS: f64 = 0.3;
+/// A collision is over when the contact force falls under this share of the
+/// traction force.
+pub const COLLISION_OFF_SHARE: f64 = 0.05;
 /// Bounces closer than this are one collision, ms.
 pub const COLLISION_MERGE_MS: u64 = 500;
-/// Resisting force that can block the robot, N.
-pub const BLOCKING_FORCE_N: f64 = 60.0;
-/// An obstacle pushing back this hard loads the robot: it blocks, N.
-pub const BLOCKING_LOAD_N: f64 = 50.0;
-/// A blocked robot moves at less than this share of its reference.
-pub const BLOCKING_SPEED_RATIO: f64 = 0.35;
-/// Push force that makes the robot pushed, N.
-pub const PUSH_ON_N: f64 = 40.0;
-/// Side force that makes a lateral collision, N.
-pub const SIDE_ON_N: f64 = 40.0;
+/// An obstacle moved at least this far in the first [`GIVE_WAY_MS`] of
+/// contact gives way: a robot, not a landmark, m.
+pub const GIVE_WAY_M: f64 = 0.03;
+/// See [`GIVE_WAY_M`], ms.
+pub const GIVE_WAY_MS: u64 = 300;
+/// A robot commanded at this speed or more towards an obstacle pushes
+/// against it, m/s.
+pub const BLOCKING_MIN_REF_MPS: f64 = 0.1;
 
 /// A true or detected event: its kind, wheel (none for the whole robot) and span.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -142,11 +158,6 @@ impl IntervalBuilder {
         }
     }
 
-    /// Whether an interval is open.
-    pub fn is_open(&self) -> bool {
-        self.open.is_some()
-    }
-
     /// Closes what is open and hands over the intervals.
     pub fn finish(mut self) -> Vec<Interval> {
         self.close();
@@ -154,25 +165,145 @@ impl IntervalBuilder {
     }
 }
 
+/// A flag with hysteresis: on at or above `on`, off below `off`.
+fn hysteresis(active: &mut bool, value: f64, on: f64, off: f64) -> bool {
+    *active = if *active { value >= off } else { value >= on };
+    *active
+}
+
 #[derive(Debug, Clone, Copy, Default)]
 struct WheelMemory {
     slipping: bool,
     last_line_ms: Option<u64>,
-    last_ref_mps: f64,
+    /// Sign of the last command with a direction (0 before the first).
+    command_direction: f64,
     reversing: bool,
     settled_ms: u64,
+}
+
+/// Which obstacle a collision is with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Obstacle {
+    Wall,
+    StillRobot,
+}
+
+/// One obstacle's contacts: impacts grouped into collisions whose kind is
+/// known once the obstacle has had time to give way.
+#[derive(Debug, Clone)]
+struct ContactTracker {
+    obstacle: Obstacle,
+    touching: bool,
+    /// Open collision: start, last touching ms, the obstacle's position at
+    /// its start, and whether it gave way.
+    open: Option<OpenCollision>,
+    done: Vec<Interval>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct OpenCollision {
+    start_ms: u64,
+    last_ms: u64,
+    moved_at_start_m: f64,
+    gave_way: Option<bool>,
+}
+
+impl ContactTracker {
+    fn new(obstacle: Obstacle) -> Self {
+        Self {
+            obstacle,
+            touching: false,
+            open: None,
+            done: Vec::new(),
+        }
+    }
+
+    fn update(&mut self, t_ms: u64, force_n: f64, closing_mps: f64, moved_m: f64, t: &Traction) {
+        let began = !self.touching && force_n >= FELT_ON_SHARE * t.robot_n;
+        self.touching = if self.touching {
+            force_n >= COLLISION_OFF_SHARE * t.robot_n
+        } else {
+            began
+        };
+        if let Some(open) = &mut self.open {
+            if self.touching {
+                open.last_ms = t_ms;
+            } else if t_ms > open.last_ms + COLLISION_MERGE_MS {
+                self.close();
+            }
+        }
+        if began && self.open.is_none() && closing_mps >= COLLISION_MIN_CLOSING_MPS {
+            self.open = Some(OpenCollision {
+                start_ms: t_ms,
+                last_ms: t_ms,
+                moved_at_start_m: moved_m,
+                gave_way: None,
+            });
+        }
+        if let Some(open) = &mut self.open
+            && open.gave_way.is_none()
+        {
+            let moved = (moved_m - open.moved_at_start_m).abs() >= GIVE_WAY_M;
+            if moved || t_ms >= open.start_ms + GIVE_WAY_MS {
+                open.gave_way = Some(moved && self.obstacle == Obstacle::StillRobot);
+            }
+        }
+    }
+
+    fn close(&mut self) {
+        if let Some(open) = self.open.take() {
+            let kind = if open.gave_way == Some(true) {
+                EventKind::CollisionRobot
+            } else {
+                EventKind::CollisionLandmark
+            };
+            self.done.push(Interval {
+                kind,
+                wheel: None,
+                start_ms: open.start_ms,
+                end_ms: open.last_ms + 1,
+            });
+        }
+    }
+
+    fn finish(mut self) -> Vec<Interval> {
+        self.close();
+        self.done
+    }
+}
+
+/// The traction force that felt forces are measured against, N.
+#[derive(Debug, Clone, Copy)]
+struct Traction {
+    /// One wheel's: peak friction of the field times its static load.
+    wheel_n: f64,
+    /// Both driven wheels'.
+    robot_n: f64,
+}
+
+/// What the labeller knows of the robot and its field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotFacts {
+    /// Static normal load on one driven wheel, N.
+    pub static_load_n: f64,
+    /// Peak friction coefficient of the field's surface.
+    pub field_peak_mu: f64,
+    /// Distance between the driven wheels, m.
+    pub track_width_m: f64,
 }
 
 /// Labels every sample with the kinds that are truly active.
 #[derive(Debug, Clone)]
 pub struct Labeller {
-    static_load_n: f64,
+    facts: RobotFacts,
+    traction: Traction,
     wheels: [WheelMemory; 2],
     wheel_builders: Vec<IntervalBuilder>,
     robot_builders: Vec<IntervalBuilder>,
-    in_collision: [bool; 2],
-    gentle_contact: bool,
-    since_robot_collision_ms: u64,
+    contacts: [ContactTracker; 2],
+    pushed: bool,
+    lateral: bool,
+    blocked: bool,
 }
 
 const WHEEL_KINDS: [EventKind; 6] = [
@@ -184,11 +315,10 @@ const WHEEL_KINDS: [EventKind; 6] = [
     EventKind::Reversal,
 ];
 
-const ROBOT_KINDS: [EventKind; 5] = [
+/// Robot-level kinds labelled flag by flag (collisions have their trackers).
+const ROBOT_KINDS: [EventKind; 3] = [
     EventKind::Blocking,
     EventKind::Pushed,
-    EventKind::CollisionLandmark,
-    EventKind::CollisionRobot,
     EventKind::LateralCollision,
 ];
 
@@ -198,8 +328,7 @@ fn wheel_builder(kind: EventKind, side: Side) -> IntervalBuilder {
             (SLIP_MERGE_MS, SLIP_MIN_MS)
         }
         EventKind::UnevenGround => (100, 40),
-        // An impact's nose-dive unloads the wheels for tens of ms: a lift is longer.
-        EventKind::WheelLifted => (20, 60),
+        EventKind::WheelLifted => (20, LIFTED_MIN_MS),
         _ => (0, 1),
     };
     IntervalBuilder::new(kind, Some(side), merge, min)
@@ -207,40 +336,26 @@ fn wheel_builder(kind: EventKind, side: Side) -> IntervalBuilder {
 
 fn robot_builder(kind: EventKind) -> IntervalBuilder {
     let (merge, min) = match kind {
-        EventKind::CollisionLandmark | EventKind::CollisionRobot => (COLLISION_MERGE_MS, 5),
         EventKind::Blocking => (50, 20),
         _ => (20, 10),
     };
     IntervalBuilder::new(kind, None, merge, min)
 }
 
-/// The kinds truly active in one sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct TruthFlags {
-    /// Per wheel, in [`Side`] order.
-    pub wheels: [u16; 2],
-    /// For the whole robot.
-    pub robot: u16,
-}
-
-impl TruthFlags {
-    /// Whether `kind` is active on `side` (robot-level kinds on either).
-    pub fn contains(&self, kind: EventKind, side: Side) -> bool {
-        let bit = 1 << kind.code();
-        (self.wheels[side.index()] | self.robot) & bit != 0
-    }
-
-    /// Whether nothing is happening.
-    pub fn is_empty(&self) -> bool {
-        self.wheels == [0, 0] && self.robot == 0
-    }
+fn bit(kind: EventKind) -> u16 {
+    1 << kind.code()
 }
 
 impl Labeller {
-    /// A labeller for a robot whose driven wheels each carry `static_load_n`.
-    pub fn new(static_load_n: f64) -> Self {
+    /// A labeller for a robot and its field.
+    pub fn new(facts: RobotFacts) -> Self {
+        let wheel_n = facts.field_peak_mu * facts.static_load_n;
         Self {
-            static_load_n,
+            facts,
+            traction: Traction {
+                wheel_n,
+                robot_n: 2.0 * wheel_n,
+            },
             wheels: [WheelMemory::default(); 2],
             wheel_builders: Side::BOTH
                 .iter()
@@ -250,148 +365,135 @@ impl Labeller {
                 .iter()
                 .map(|kind| robot_builder(*kind))
                 .collect(),
-            in_collision: [false; 2],
-            gentle_contact: false,
-            since_robot_collision_ms: u64::MAX,
+            contacts: [
+                ContactTracker::new(Obstacle::Wall),
+                ContactTracker::new(Obstacle::StillRobot),
+            ],
+            pushed: false,
+            lateral: false,
+            blocked: false,
         }
     }
 
     /// Labels one sample, given the wheel references commanded then.
-    pub fn step(&mut self, t_ms: u64, truth: &PhysicsTruth, refs_mps: [f32; 2]) -> TruthFlags {
-        let mut flags = TruthFlags::default();
+    pub fn step(&mut self, t_ms: u64, truth: &PhysicsTruth, refs_mps: [f32; 2]) {
+        let mut wheel_bits = [0_u16; 2];
         for side in Side::BOTH {
-            let bits = self.wheel_step(t_ms, truth, side, f64::from(refs_mps[side.index()]));
-            flags.wheels[side.index()] = bits;
+            wheel_bits[side.index()] =
+                self.wheel_step(t_ms, truth, side, f64::from(refs_mps[side.index()]));
         }
-        flags.robot = self.robot_step(truth, refs_mps);
+        let robot_bits = self.robot_step(t_ms, truth, refs_mps);
         for (i, builder) in self.wheel_builders.iter_mut().enumerate() {
             let side = Side::BOTH[i / WHEEL_KINDS.len()];
             let kind = WHEEL_KINDS[i % WHEEL_KINDS.len()];
-            builder.update(t_ms, flags.wheels[side.index()] & (1 << kind.code()) != 0);
+            builder.update(t_ms, wheel_bits[side.index()] & bit(kind) != 0);
         }
         for (builder, kind) in self.robot_builders.iter_mut().zip(ROBOT_KINDS) {
-            builder.update(t_ms, flags.robot & (1 << kind.code()) != 0);
+            builder.update(t_ms, robot_bits & bit(kind) != 0);
         }
-        flags
     }
 
     fn wheel_step(&mut self, t_ms: u64, truth: &PhysicsTruth, side: Side, ref_mps: f64) -> u16 {
         let contact = &truth.contacts[side.index()];
         let memory = &mut self.wheels[side.index()];
         let mut bits = 0_u16;
-        let mut set = |kind: EventKind| bits |= 1 << kind.code();
 
-        let lifted = contact.normal_n < LIFTED_LOAD_SHARE * self.static_load_n;
+        let lifted = contact.normal_n < LIFTED_LOAD_SHARE * self.facts.static_load_n;
         if lifted {
-            set(EventKind::WheelLifted);
-        }
-
-        // Reversal: from the reference's sign change until traction in the new direction.
-        if ref_mps.abs() >= MIN_REF_MPS {
-            if memory.last_ref_mps != 0.0
-                && ref_mps.signum() != memory.last_ref_mps.signum()
-                && (ref_mps - memory.last_ref_mps).abs() >= REVERSAL_MIN_DELTA_MPS
-            {
-                memory.reversing = true;
-                memory.settled_ms = 0;
-            }
-            memory.last_ref_mps = ref_mps;
-        }
-        if memory.reversing {
-            let following = contact.ground_mps.signum() == ref_mps.signum()
-                && (contact.ground_mps - ref_mps).abs() < REVERSAL_TOLERANCE_MPS
-                && contact.slip_ratio.abs() < contact.peak_slip;
-            memory.settled_ms = if following { memory.settled_ms + 1 } else { 0 };
-            if memory.settled_ms >= REVERSAL_SETTLE_MS || ref_mps.abs() < MIN_REF_MPS {
-                memory.reversing = false;
-            } else {
-                set(EventKind::Reversal);
-            }
+            bits |= bit(EventKind::WheelLifted);
         }
 
         let lambda = contact.slip_ratio.abs();
-        let moving = contact.wheel_mps.abs().max(contact.ground_mps.abs()) >= SLIP_MIN_SPEED_MPS;
+        let adherent = lambda < contact.peak_slip;
+        // Reversal: the command turns to point against the ground's motion
+        // under the wheel (a bounce that turns the motion against the
+        // command is none), until the wheel grips the new way.
+        let commanded = ref_mps.abs() >= REVERSAL_MIN_SPEED_MPS;
+        if commanded {
+            let flipped = memory.command_direction != 0.0
+                && ref_mps.signum() != memory.command_direction;
+            let moving_against = contact.ground_mps.abs() >= REVERSAL_MIN_SPEED_MPS
+                && contact.ground_mps.signum() != ref_mps.signum();
+            if flipped && moving_against {
+                memory.reversing = true;
+                memory.settled_ms = 0;
+            }
+            memory.command_direction = ref_mps.signum();
+        }
+        if memory.reversing {
+            let gripping = contact.force_n * ref_mps.signum() >= REVERSAL_FORCE_N && adherent;
+            memory.settled_ms = if gripping { memory.settled_ms + 1 } else { 0 };
+            if !commanded || memory.settled_ms >= REVERSAL_SETTLE_MS {
+                memory.reversing = false;
+            } else {
+                bits |= bit(EventKind::Reversal);
+            }
+        }
+
+        let fast = contact.wheel_mps.abs().max(contact.ground_mps.abs()) >= SLIP_MIN_SPEED_MPS;
         memory.slipping = !lifted
-            && moving
+            && fast
             && if memory.slipping {
                 lambda > SLIP_OFF_PEAK_FACTOR * contact.peak_slip
             } else {
                 lambda > SLIP_ON_PEAK_FACTOR * contact.peak_slip
             };
-        if contact.on_line {
+        if contact.on_line && contact.peak_mu < LINE_GRIP_SHARE * self.facts.field_peak_mu {
             memory.last_line_ms = Some(t_ms);
         }
         let near_line = memory
             .last_line_ms
             .is_some_and(|line| t_ms <= line + LINE_TAIL_MS);
-        if memory.slipping && !memory.reversing {
-            if near_line {
-                set(EventKind::LineCrossing);
+        if memory.slipping {
+            bits |= if near_line {
+                bit(EventKind::LineCrossing)
             } else if contact.slip_ratio > 0.0 {
-                set(EventKind::Slip);
+                bit(EventKind::Slip)
             } else {
-                set(EventKind::BrakingSlip);
-            }
+                bit(EventKind::BrakingSlip)
+            };
         }
         if contact.on_uneven && !lifted && contact.ground_mps.abs() >= UNEVEN_MIN_SPEED_MPS {
-            set(EventKind::UnevenGround);
+            bits |= bit(EventKind::UnevenGround);
         }
         bits
     }
 
-    fn robot_step(&mut self, truth: &PhysicsTruth, refs_mps: [f32; 2]) -> u16 {
+    fn robot_step(&mut self, t_ms: u64, truth: &PhysicsTruth, refs_mps: [f32; 2]) -> u16 {
         let f = &truth.forces;
+        let t = self.traction;
         let mut bits = 0_u16;
-        let mut set = |kind: EventKind| bits |= 1 << kind.code();
-        for (i, (force, kind)) in [
-            (f.wall_n, EventKind::CollisionLandmark),
-            (f.robot_n, EventKind::CollisionRobot),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let threshold = if self.in_collision[i] {
-                COLLISION_OFF_N
-            } else {
-                COLLISION_ON_N
-            };
-            let touching = force > threshold;
-            // A contact soon after a collision is still that collision.
-            if kind == EventKind::CollisionRobot
-                && touching
-                && !self.in_collision[i]
-                && self.since_robot_collision_ms > COLLISION_MERGE_MS
-            {
-                self.gentle_contact = f.robot_closing_mps < COLLISION_MIN_CLOSING_MPS;
-            }
-            self.in_collision[i] = touching;
-            let gentle = kind == EventKind::CollisionRobot && self.gentle_contact;
-            if touching && !gentle {
-                set(kind);
-            }
-            if kind == EventKind::CollisionRobot {
-                self.since_robot_collision_ms = if touching && !gentle {
-                    0
-                } else {
-                    self.since_robot_collision_ms.saturating_add(1)
-                };
-            }
+        self.contacts[0].update(t_ms, f.wall_n, f.wall_closing_mps, 0.0, &t);
+        self.contacts[1].update(
+            t_ms,
+            f.robot_n,
+            f.robot_closing_mps,
+            f.robot_moved_m,
+            &t,
+        );
+        // What a force across the robot asks of each wheel: its yaw moment
+        // shared by the two.
+        let per_wheel = |moment_nm: f64| moment_nm.abs() / self.facts.track_width_m / t.wheel_n;
+        let push_share = (f.push_n.abs() / t.robot_n).max(per_wheel(f.side_push.moment_nm));
+        if hysteresis(&mut self.pushed, push_share, FELT_ON_SHARE, FELT_OFF_SHARE) {
+            bits |= bit(EventKind::Pushed);
         }
-        if f.push_n.abs() >= PUSH_ON_N {
-            set(EventKind::Pushed);
+        let hit_share = per_wheel(f.side_hit.moment_nm);
+        if hysteresis(&mut self.lateral, hit_share, FELT_ON_SHARE, FELT_OFF_SHARE) {
+            bits |= bit(EventKind::LateralCollision);
         }
-        if f.side_n.abs() >= SIDE_ON_N {
-            set(EventKind::LateralCollision);
-        }
-        // Paper 4.2: the load rises against an obstacle the robot holds or
-        // pushes; or it is held back so that it barely moves.
+        // Obstacles face the robot from ahead: pushing into them takes a
+        // forward command.
         let ref_mps = 0.5 * f64::from(refs_mps[0] + refs_mps[1]);
-        let obstacle = f.wall_n + f.robot_n;
-        let against = (obstacle - f.push_n * ref_mps.signum()).max(0.0);
-        let held = against >= BLOCKING_FORCE_N
-            && truth.chassis.speed_mps.abs() < BLOCKING_SPEED_RATIO * ref_mps.abs();
-        if ref_mps.abs() >= MIN_REF_MPS && (obstacle >= BLOCKING_LOAD_N || held) {
-            set(EventKind::Blocking);
+        let obstacle_share = (f.wall_n + f.robot_n) / t.robot_n;
+        let pressing = hysteresis(
+            &mut self.blocked,
+            obstacle_share,
+            FELT_ON_SHARE,
+            FELT_OFF_SHARE,
+        );
+        if pressing && ref_mps >= BLOCKING_MIN_REF_MPS {
+            bits |= bit(EventKind::Blocking);
         }
         bits
     }
@@ -403,6 +505,7 @@ impl Labeller {
             .into_iter()
             .chain(self.robot_builders)
             .flat_map(IntervalBuilder::finish)
+            .chain(self.contacts.into_iter().flat_map(ContactTracker::finish))
             .collect();
         all.sort_by_key(|i| (i.start_ms, i.kind.code()));
         all
@@ -412,6 +515,53 @@ impl Labeller {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plant::{ChassisState, ContactTruth, ExternalForces};
+    use crate::world::SideForce;
+
+    const FACTS: RobotFacts = RobotFacts {
+        static_load_n: 100.0,
+        field_peak_mu: 1.0,
+        track_width_m: 0.4,
+    };
+
+    fn rolling(speed_mps: f64) -> ContactTruth {
+        ContactTruth {
+            normal_n: 100.0,
+            force_n: 2.0,
+            wheel_mps: speed_mps,
+            ground_mps: speed_mps,
+            slip_ratio: 0.0,
+            peak_slip: 0.2,
+            peak_mu: 1.0,
+            mu: 0.02,
+            ..ContactTruth::default()
+        }
+    }
+
+    fn physics(contact: ContactTruth, forces: ExternalForces) -> PhysicsTruth {
+        PhysicsTruth {
+            contacts: [contact, rolling(contact.ground_mps)],
+            forces,
+            chassis: ChassisState::default(),
+        }
+    }
+
+    /// Runs `ms` samples from `sample(t)`, and the wheel references `refs(t)`.
+    fn label(
+        ms: u64,
+        sample: impl Fn(u64) -> PhysicsTruth,
+        refs: impl Fn(u64) -> [f32; 2],
+    ) -> Vec<Interval> {
+        let mut labeller = Labeller::new(FACTS);
+        for t in 0..ms {
+            labeller.step(t, &sample(t), refs(t));
+        }
+        labeller.finish()
+    }
+
+    fn kinds(intervals: &[Interval]) -> Vec<(EventKind, u64)> {
+        intervals.iter().map(|i| (i.kind, i.start_ms)).collect()
+    }
 
     #[test]
     fn builder_merges_gaps_and_drops_blips() {
@@ -430,5 +580,142 @@ mod tests {
         assert!(is_robot_level(EventKind::Pushed));
         assert!(!is_robot_level(EventKind::Slip));
         assert!(!is_robot_level(EventKind::WheelLifted));
+    }
+
+    #[test]
+    fn a_slip_is_the_slip_ratio_past_the_peak_and_a_lifted_wheel_has_none() {
+        let spinning = |t: u64, normal_n: f64| {
+            let mut c = rolling(1.0);
+            if (100..200).contains(&t) {
+                c.wheel_mps = 1.5;
+                c.slip_ratio = 0.33;
+                c.normal_n = normal_n;
+            }
+            physics(c, ExternalForces::default())
+        };
+        let out = label(400, |t| spinning(t, 100.0), |_| [1.0, 1.0]);
+        assert_eq!(kinds(&out), vec![(EventKind::Slip, 100)]);
+        // The same spin without load is a lift, not a slip.
+        let out = label(400, |t| spinning(t, 1.0), |_| [1.0, 1.0]);
+        assert_eq!(kinds(&out), vec![(EventKind::WheelLifted, 100)]);
+    }
+
+    #[test]
+    fn a_line_counts_only_where_its_grip_is_below_the_fields() {
+        let on_line = |peak_mu: f64| {
+            move |t: u64| {
+                let mut c = rolling(1.0);
+                if (100..150).contains(&t) {
+                    c.on_line = true;
+                    c.peak_mu = peak_mu;
+                    c.wheel_mps = 1.3;
+                    c.slip_ratio = 0.25;
+                }
+                physics(c, ExternalForces::default())
+            }
+        };
+        let low = label(300, on_line(0.45), |_| [1.0, 1.0]);
+        assert_eq!(kinds(&low), vec![(EventKind::LineCrossing, 100)]);
+        let as_grippy = label(300, on_line(0.9), |_| [1.0, 1.0]);
+        assert_eq!(kinds(&as_grippy), vec![(EventKind::Slip, 100)]);
+    }
+
+    #[test]
+    fn a_reversal_lasts_until_the_wheel_grips_the_new_way() {
+        // Command -1 from 100 ms; the wheel slides backwards until 300 ms,
+        // then grips with its force pointing backwards.
+        let sample = |t: u64| {
+            let mut c = rolling(if t < 250 { 0.8 } else { -0.3 });
+            if (100..300).contains(&t) {
+                c.wheel_mps = -0.5;
+                c.slip_ratio = -1.0;
+                c.force_n = -60.0;
+            } else if t >= 300 {
+                c.force_n = -40.0;
+            }
+            physics(c, ExternalForces::default())
+        };
+        let refs = |t: u64| if t < 100 { [1.0, 1.0] } else { [-1.0, -1.0] };
+        let out = label(600, sample, refs);
+        let reversal = out
+            .iter()
+            .find(|i| i.kind == EventKind::Reversal && i.wheel == Some(Side::Left))
+            .expect("a reversal");
+        assert_eq!((reversal.start_ms, reversal.end_ms), (100, 319));
+        // A command to stop is no reversal, whatever the wheel does.
+        let stop = label(600, sample, |t| if t < 100 { [1.0, 1.0] } else { [0.0, 0.0] });
+        assert!(stop.iter().all(|i| i.kind != EventKind::Reversal), "{stop:?}");
+    }
+
+    #[test]
+    fn pushes_and_hits_count_only_when_the_wheels_feel_them() {
+        let robot_n = 2.0 * FACTS.field_peak_mu * FACTS.static_load_n;
+        let push = |force_n: f64| {
+            move |t: u64| {
+                let forces = ExternalForces {
+                    push_n: if (100..600).contains(&t) { force_n } else { 0.0 },
+                    ..ExternalForces::default()
+                };
+                physics(rolling(0.5), forces)
+            }
+        };
+        let felt = label(800, push(0.3 * robot_n), |_| [0.5, 0.5]);
+        assert_eq!(kinds(&felt), vec![(EventKind::Pushed, 100)]);
+        assert!(label(800, push(0.1 * robot_n), |_| [0.5, 0.5]).is_empty());
+        // A side hit through the axle turns nothing; ahead of it, it does.
+        let hit = |moment_nm: f64| {
+            move |t: u64| {
+                let forces = ExternalForces {
+                    side_hit: SideForce {
+                        force_n: 300.0,
+                        moment_nm: if (100..250).contains(&t) {
+                            moment_nm
+                        } else {
+                            0.0
+                        },
+                    },
+                    ..ExternalForces::default()
+                };
+                physics(rolling(0.5), forces)
+            }
+        };
+        assert!(label(400, hit(0.0), |_| [0.5, 0.5]).is_empty());
+        let turned = label(400, hit(-30.0), |_| [0.5, 0.5]);
+        assert_eq!(kinds(&turned), vec![(EventKind::LateralCollision, 100)]);
+    }
+
+    #[test]
+    fn an_obstacle_that_gives_way_is_a_robot_and_one_that_does_not_a_landmark() {
+        let contact = |moved_per_ms_m: f64| {
+            move |t: u64| {
+                let touching = (100..900).contains(&t);
+                let forces = ExternalForces {
+                    robot_n: if touching { 150.0 } else { 0.0 },
+                    robot_closing_mps: 1.0,
+                    robot_moved_m: t.saturating_sub(100) as f64 * moved_per_ms_m,
+                    ..ExternalForces::default()
+                };
+                physics(rolling(0.5), forces)
+            }
+        };
+        let gives_way = label(1600, contact(0.0002), |_| [1.0, 1.0]);
+        assert!(
+            kinds(&gives_way).contains(&(EventKind::CollisionRobot, 100)),
+            "{gives_way:?}"
+        );
+        assert!(kinds(&gives_way).contains(&(EventKind::Blocking, 100)));
+        let stands = label(1600, contact(0.0), |_| [1.0, 1.0]);
+        assert!(kinds(&stands).contains(&(EventKind::CollisionLandmark, 100)));
+        // Met slowly, it is blocking alone.
+        let gentle = label(
+            1600,
+            |t| {
+                let mut p = contact(0.0)(t);
+                p.forces.robot_closing_mps = 0.1;
+                p
+            },
+            |_| [1.0, 1.0],
+        );
+        assert_eq!(kinds(&gentle), vec![(EventKind::Blocking, 100)]);
     }
 }

@@ -79,18 +79,57 @@ impl Span {
     }
 }
 
-/// Another robot pushing along this robot's forward axis.
+/// Another robot pushing this one: along its forward axis from behind or
+/// the front, or from one side.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Push {
     /// When the push acts, s.
     #[serde(flatten)]
     pub span: Span,
-    /// Force along the robot's forward axis, N (negative pushes it back).
+    /// Force along the robot's forward axis, N (negative pushes it back);
+    /// with `side`, its magnitude pushes towards the other side.
     pub force_n: f64,
     /// Time to build up and to release, s.
     #[serde(default = "default_rise_s")]
     pub rise_s: f64,
+    /// The side pushed, for a push from the side; none pushes along the axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side: Option<Side>,
+    /// For a push from the side: where it lands, m ahead of the driven axle.
+    #[serde(default)]
+    pub forward_m: f64,
+    /// For a push along the axis: the pushing robot's own top speed, m/s.
+    /// It cannot push a robot that runs away from it faster: the force
+    /// fades to nothing over the next 0.2 m/s. None: a force whatever the speed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pusher_speed_mps: Option<f64>,
+}
+
+/// Speed above the pusher's over which its push fades out, m/s.
+const PUSH_FADE_MPS: f64 = 0.2;
+
+/// A force across the robot and its yaw moment.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SideForce {
+    /// Towards the right (positive when the left side is pushed), N.
+    pub force_n: f64,
+    /// Yaw moment, N m (positive turns left).
+    pub moment_nm: f64,
+}
+
+impl SideForce {
+    fn add(self, side: Side, magnitude_n: f64, forward_m: f64) -> Self {
+        let towards_right = match side {
+            Side::Left => magnitude_n,
+            Side::Right => -magnitude_n,
+        };
+        // A force towards -y at forward_m ahead of the axle turns the robot clockwise.
+        Self {
+            force_n: self.force_n + towards_right,
+            moment_nm: self.moment_nm - forward_m * towards_right,
+        }
+    }
 }
 
 /// A fixed landmark: a wall across the field at `x_m`, facing the robot.
@@ -309,6 +348,9 @@ impl World {
                     "force and rise must be finite",
                 ));
             }
+            if let Some(speed) = push.pusher_speed_mps {
+                check_positive(&format!("push[{i}].pusher_speed_mps"), speed)?;
+            }
         }
         if let Some(wall) = &self.wall {
             check_positive("wall.stiffness_n_per_m", wall.stiffness_n_per_m)?;
@@ -365,30 +407,45 @@ impl World {
         Ok(())
     }
 
-    /// Push force along the robot's forward axis at `t_s`, N.
-    pub fn push_force_n(&self, t_s: f64) -> f64 {
+    /// Force of the pushes along the robot's forward axis at `t_s` on a
+    /// robot moving forward at `speed_mps`, N.
+    pub fn push_force_n(&self, t_s: f64, speed_mps: f64) -> f64 {
         self.push
             .iter()
-            .map(|p| p.force_n * p.span.envelope(t_s, p.rise_s))
+            .filter(|p| p.side.is_none())
+            .map(|p| {
+                let reach = p.pusher_speed_mps.map_or(1.0, |pusher| {
+                    // How fast the robot runs away along the push.
+                    let away = speed_mps * p.force_n.signum();
+                    (1.0 - (away - pusher) / PUSH_FADE_MPS).clamp(0.0, 1.0)
+                });
+                p.force_n * p.span.envelope(t_s, p.rise_s) * reach
+            })
             .sum()
     }
 
-    /// Side hits at `t_s`: force towards the right (positive when the left
-    /// side is hit), N, and their yaw moment, N m.
-    pub fn side_force(&self, t_s: f64) -> (f64, f64) {
-        self.side_hit
-            .iter()
-            .fold((0.0, 0.0), |(force, moment), hit| {
-                let towards_right = match hit.side {
-                    Side::Left => hit.force_n,
-                    Side::Right => -hit.force_n,
-                } * hit.span.envelope(t_s, hit.rise_s);
-                // A force towards -y at forward_m ahead of the axle turns the robot clockwise.
-                (
-                    force + towards_right,
-                    moment - hit.forward_m * towards_right,
+    /// Pushes from the side at `t_s`.
+    pub fn side_push(&self, t_s: f64) -> SideForce {
+        self.push.iter().fold(SideForce::default(), |sum, p| {
+            p.side.map_or(sum, |side| {
+                sum.add(
+                    side,
+                    p.force_n.abs() * p.span.envelope(t_s, p.rise_s),
+                    p.forward_m,
                 )
             })
+        })
+    }
+
+    /// Side hits at `t_s`.
+    pub fn side_hits(&self, t_s: f64) -> SideForce {
+        self.side_hit.iter().fold(SideForce::default(), |sum, hit| {
+            sum.add(
+                hit.side,
+                hit.force_n * hit.span.envelope(t_s, hit.rise_s),
+                hit.forward_m,
+            )
+        })
     }
 
     /// Share of its load the wheel keeps, 0 when lifted.
@@ -537,8 +594,9 @@ mod tests {
             }],
             ..World::default()
         };
-        let (force, moment) = world.side_force(0.5);
-        assert_eq!(force, 100.0);
-        assert!(moment < 0.0);
+        let hit = world.side_hits(0.5);
+        assert_eq!(hit.force_n, 100.0);
+        assert!(hit.moment_nm < 0.0);
+        assert_eq!(world.side_push(0.5), SideForce::default());
     }
 }

@@ -257,6 +257,10 @@ pub struct DetectorInput {
     pub current_a: f32,
     /// Speed derivative, m/s^2.
     pub dv_mps2: f32,
+    /// The wheel's acceleration filtered as the contact force is (the
+    /// disturbance observer's inertial term), so that the two line up in
+    /// time when the robot level balances forces against accelerations, m/s^2.
+    pub accel_mps2: f32,
     /// Estimated contact force between wheel and ground, N.
     pub contact_force_n: f32,
     /// Estimated contact friction coefficient.

@@ -1,12 +1,9 @@
 //! Disturbance observer estimating a wheel's driving (friction) force from current and speed.
 
 use crate::config::{
-    DEFAULT_GEAR_EFFICIENCY, DEFAULT_GEAR_RATIO, DEFAULT_ROTOR_INERTIA_KG_M2,
-    DEFAULT_TORQUE_CONSTANT_NM_PER_A, DEFAULT_WHEEL_RADIUS_M,
+    DEFAULT_GEAR_EFFICIENCY, DEFAULT_GEAR_RATIO, DEFAULT_ROBOT_MASS_KG,
+    DEFAULT_ROTOR_INERTIA_KG_M2, DEFAULT_TORQUE_CONSTANT_NM_PER_A, DEFAULT_WHEEL_RADIUS_M,
 };
-
-/// Default robot mass, kg (the whole robot, shared by two driven wheels).
-pub const DEFAULT_ROBOT_MASS_KG: f32 = 30.0;
 
 /// Default force per amp at the tyre, N/A: `K_t * gear * efficiency / r` = 8.154 N/A.
 pub const DEFAULT_FORCE_PER_AMP_N: f32 =

@@ -8,6 +8,7 @@
 //! Runs are independent: the caller may run [`run_job`] in parallel.
 
 pub mod matching;
+pub mod optimal_slip;
 pub mod traction;
 
 use std::collections::BTreeMap;
@@ -18,8 +19,10 @@ use serde::Serialize;
 
 use crate::closed_loop::{RunError, run_scenario};
 use crate::friction::{Surface, SurfacePreset};
+use crate::generator::{self, Split};
 use crate::scenario::Scenario;
 use matching::{KindCounts, RunScore, score_run};
+use optimal_slip::{OptimalSlipSamples, SurfaceFigures};
 use traction::{Experiment, TractionFigures, run_experiment};
 
 /// One run of a sweep.
@@ -31,6 +34,8 @@ pub struct Job {
     pub seed: u64,
     /// Name of the surface the run is on.
     pub surface: String,
+    /// The runs whose F1 spread is reported are grouped by this.
+    pub group: String,
 }
 
 /// The sweep: every scenario with every seed on every surface. A surface
@@ -48,6 +53,7 @@ pub fn jobs(scenarios: &[Scenario], seeds: &[u64], surfaces: &[Surface]) -> Vec<
                 };
                 out.push(Job {
                     surface: scenario.surface.name(),
+                    group: format!("{} seed {seed}", scenario.surface.name()),
                     scenario,
                     seed,
                 });
@@ -57,6 +63,23 @@ pub fn jobs(scenarios: &[Scenario], seeds: &[u64], surfaces: &[Surface]) -> Vec<
     out
 }
 
+/// `n` generated scenarios of `split`, each a run on its own surface and
+/// seed; grouped by the kind of surface.
+pub fn random_jobs(split: Split, base_seed: u64, n: usize) -> Vec<Job> {
+    generator::scenarios(split, base_seed, n)
+        .into_iter()
+        .map(|scenario| Job {
+            surface: scenario.surface.name(),
+            group: match scenario.surface {
+                Surface::Preset(preset) => preset.name().to_owned(),
+                Surface::Custom(_) => "worn wheel set".to_owned(),
+            },
+            seed: scenario.seed,
+            scenario,
+        })
+        .collect()
+}
+
 /// What one run of a sweep produced.
 #[derive(Debug, Clone)]
 pub struct JobResult {
@@ -64,6 +87,8 @@ pub struct JobResult {
     pub score: RunScore,
     /// For the traction experiments: figures with control on and off.
     pub traction: Option<(Experiment, TractionFigures, TractionFigures)>,
+    /// The optimal-slip estimates against the truth.
+    pub optimal_slip: OptimalSlipSamples,
 }
 
 /// Runs and scores one job; `thresholds` replace the scenario's own.
@@ -84,18 +109,22 @@ pub fn run_job(job: &Job, thresholds: Option<&Thresholds>) -> Result<JobResult, 
         )),
         None => None,
     };
-    Ok(JobResult { score, traction })
+    Ok(JobResult {
+        score,
+        traction,
+        optimal_slip: run.optimal_slip,
+    })
 }
 
 /// The baseline's figures for one kind.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct BaselineFigures {
     /// Share of its calls that were right.
-    pub precision: f64,
+    pub precision: Option<f64>,
     /// Share of true events it called.
-    pub recall: f64,
+    pub recall: Option<f64>,
     /// F1.
-    pub f1: f64,
+    pub f1: Option<f64>,
     /// Whether the baseline can detect this kind at all (it only calls slip).
     pub applicable: bool,
 }
@@ -103,12 +132,15 @@ pub struct BaselineFigures {
 /// The figures of one kind over the sweep.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct KindFigures {
+    /// Whether the kind happened or was called at all in the sweep; when
+    /// not, it has no precision, recall or F1.
+    pub exercised: bool,
     /// Share of detections that were right.
-    pub precision: f64,
+    pub precision: Option<f64>,
     /// Share of true events found.
-    pub recall: f64,
+    pub recall: Option<f64>,
     /// F1 over the whole sweep.
-    pub f1: f64,
+    pub f1: Option<f64>,
     /// Median detection latency from true onset, ms.
     pub latency_ms_p50: Option<f64>,
     /// 95th percentile of the latency, ms.
@@ -119,10 +151,11 @@ pub struct KindFigures {
     pub true_detections: u32,
     /// Detections that matched none.
     pub false_detections: u32,
-    /// Lowest F1 of a seed and surface combination.
-    pub f1_min: f64,
-    /// Highest F1 of a seed and surface combination.
-    pub f1_max: f64,
+    /// Lowest F1 of a group of runs that exercised the kind (a seed and
+    /// surface of the built-ins; a kind of surface of generated scenarios).
+    pub f1_min: Option<f64>,
+    /// Highest F1 of such a group.
+    pub f1_max: Option<f64>,
     /// The baseline in the same runs.
     pub baseline: BaselineFigures,
 }
@@ -174,6 +207,8 @@ pub struct EvalReport {
     pub normal_minutes: f64,
     /// Traction control on versus off.
     pub traction_control: TractionReport,
+    /// The optimal-slip estimates against the truth, per surface.
+    pub optimal_slip: Vec<SurfaceFigures>,
 }
 
 /// Percentile `q` (0 to 1) by nearest rank.
@@ -219,10 +254,12 @@ pub fn report(jobs: &[Job], results: &[JobResult]) -> EvalReport {
     let mut pipeline: BTreeMap<EventKind, KindCounts> = BTreeMap::new();
     let mut baseline: BTreeMap<EventKind, KindCounts> = BTreeMap::new();
     let mut latencies: BTreeMap<EventKind, Vec<f64>> = BTreeMap::new();
-    let mut groups: BTreeMap<(String, u64), BTreeMap<EventKind, KindCounts>> = BTreeMap::new();
+    let mut groups: BTreeMap<String, BTreeMap<EventKind, KindCounts>> = BTreeMap::new();
+    let mut optimal_slip = OptimalSlipSamples::default();
     let (mut alarms, mut baseline_alarms, mut minutes) = (0_u32, 0_u32, 0.0);
     for (job, result) in jobs.iter().zip(results) {
-        let group = groups.entry((job.surface.clone(), job.seed)).or_default();
+        optimal_slip.merge(&result.optimal_slip);
+        let group = groups.entry(job.group.clone()).or_default();
         for (kind, counts) in &result.score.pipeline.kinds {
             pipeline.entry(*kind).or_default().add(counts);
             group.entry(*kind).or_default().add(counts);
@@ -244,12 +281,12 @@ pub fn report(jobs: &[Job], results: &[JobResult]) -> EvalReport {
             let group_f1: Vec<f64> = groups
                 .values()
                 .filter_map(|g| g.get(&kind))
-                .filter(|c| c.required + c.false_detections > 0)
-                .map(KindCounts::f1)
+                .filter_map(KindCounts::f1)
                 .collect();
             let lat = latencies.get(&kind).map_or(&[][..], Vec::as_slice);
             let b = baseline.get(&kind);
             let figures = KindFigures {
+                exercised: counts.exercised(),
                 precision: counts.precision(),
                 recall: counts.recall(),
                 f1: counts.f1(),
@@ -258,13 +295,13 @@ pub fn report(jobs: &[Job], results: &[JobResult]) -> EvalReport {
                 true_events: counts.required,
                 true_detections: counts.true_detections,
                 false_detections: counts.false_detections,
-                f1_min: group_f1.iter().copied().fold(f64::NAN, f64::min),
-                f1_max: group_f1.iter().copied().fold(f64::NAN, f64::max),
+                f1_min: group_f1.iter().copied().reduce(f64::min),
+                f1_max: group_f1.iter().copied().reduce(f64::max),
                 baseline: b.map_or(
                     BaselineFigures {
-                        precision: 0.0,
-                        recall: 0.0,
-                        f1: 0.0,
+                        precision: None,
+                        recall: None,
+                        f1: None,
                         applicable: false,
                     },
                     |c| BaselineFigures {
@@ -300,6 +337,7 @@ pub fn report(jobs: &[Job], results: &[JobResult]) -> EvalReport {
             accel_time_s: on_off(results, |f| f.accel_time_s),
             accel_mean_slip: on_off(results, |f| f.accel_mean_slip),
         },
+        optimal_slip: optimal_slip.figures(),
     }
 }
 

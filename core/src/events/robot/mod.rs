@@ -1,0 +1,422 @@
+//! The robot level: the main computer sees both wheels at once and the
+//! robot's build, and decides every reported event from them (paper sec. 3
+//! and 4.11: the robot level knows the wheel configuration). Each node's
+//! own detectors ([`super::EventBank`]) stay for its local traction
+//! control; what the robot reports comes from here.
+//!
+//! Layout:
+//! - [`chassis`]: the balance of both contact forces against the
+//!   chassis, leaving the external force and yaw moment, and the loads.
+//! - [`ground`]: the ground speed under each wheel from the chassis model.
+//! - [`traction`]: per wheel `slip` and `braking_slip` against that ground;
+//!   a loss on changed ground under both wheels at once is a `line_crossing`.
+//! - [`wheel`]: per wheel `wheel_lifted` and `reversal`.
+//! - [`load`]: for the robot `pushed`, `blocking`, `collision_landmark`,
+//!   `collision_robot` and `lateral_collision`.
+//!
+//! `uneven_ground` is the node's detector run here per wheel, judged only
+//! while nothing else moves the wheel's force. [`RobotEventBank`] allocates
+//! nothing per sample.
+
+pub mod chassis;
+pub mod ground;
+pub mod load;
+pub mod traction;
+pub mod wheel;
+
+use super::contact::UnevenGroundDetector;
+use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, WheelEvent};
+use crate::config::RobotConfig;
+use crate::thresholds::Thresholds;
+use chassis::{ChassisEstimate, ChassisObserver};
+use ground::GroundModel;
+use load::{LateralDetector, LoadDetectors, LoadSignals};
+use traction::{GripShown, TractionLossDetector, TractionPhase, WheelSignals};
+use wheel::{LiftDetector, ReversalDetector};
+
+/// Where an event happened.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Site {
+    /// The left wheel.
+    Left,
+    /// The right wheel.
+    Right,
+    /// The whole robot.
+    Both,
+}
+
+impl Site {
+    /// The site of wheel `index` (0 left, 1 right).
+    pub fn wheel(index: usize) -> Self {
+        if index == 0 { Self::Left } else { Self::Right }
+    }
+}
+
+/// Most events the robot level reports in one sample; more are counted.
+pub const MAX_ROBOT_EVENTS: usize = 16;
+
+/// The events of one sample with their sites, in a fixed-capacity list.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotEvents {
+    events: [Option<(Site, WheelEvent)>; MAX_ROBOT_EVENTS],
+    len: usize,
+    dropped: u32,
+}
+
+impl Default for RobotEvents {
+    fn default() -> Self {
+        Self {
+            events: [None; MAX_ROBOT_EVENTS],
+            len: 0,
+            dropped: 0,
+        }
+    }
+}
+
+impl RobotEvents {
+    /// Adds an event, or counts it as dropped when full.
+    pub fn push(&mut self, site: Site, event: WheelEvent) {
+        if let Some(slot) = self.events.get_mut(self.len) {
+            *slot = Some((site, event));
+            self.len += 1;
+        } else {
+            self.dropped += 1;
+        }
+    }
+
+    /// The events in detection order.
+    pub fn iter(&self) -> impl Iterator<Item = &(Site, WheelEvent)> {
+        self.events.iter().take(self.len).flatten()
+    }
+
+    /// Number of events held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether no event was detected.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Events that did not fit.
+    pub fn dropped(&self) -> u32 {
+        self.dropped
+    }
+}
+
+/// A loss on changed ground waiting for the other wheel to tell a line
+/// from a patch under one wheel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PendingLoss {
+    kind: EventKind,
+    waited_ms: f32,
+    severity: f32,
+}
+
+/// What one wheel reports of its traction.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct TractionReport {
+    reported: Option<(EventKind, f32)>,
+    pending: Option<PendingLoss>,
+    /// A line crossing began here this recently, ms.
+    line_age_ms: Option<f32>,
+    peak_severity: f32,
+}
+
+/// First-order low-pass filter.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct LowPass {
+    value: f32,
+}
+
+impl LowPass {
+    fn step(&mut self, input: f32, tau_ms: f32, dt_ms: f32) -> f32 {
+        if input.is_finite() {
+            self.value += (input - self.value) * (dt_ms / (tau_ms + dt_ms)).clamp(0.0, 1.0);
+        }
+        self.value
+    }
+}
+
+/// Every robot-level detector.
+#[derive(Debug, Clone)]
+pub struct RobotEventBank {
+    config: RobotConfig,
+    chassis: ChassisObserver,
+    estimate: ChassisEstimate,
+    force: LowPass,
+    moment: LowPass,
+    model_force: LowPass,
+    model_moment: LowPass,
+    ground: GroundModel,
+    traction: [TractionLossDetector; 2],
+    reports: [TractionReport; 2],
+    grip: GripShown,
+    lifts: [LiftDetector; 2],
+    reversals: [ReversalDetector; 2],
+    uneven: [UnevenGroundDetector; 2],
+    load: LoadDetectors,
+    lateral: LateralDetector,
+    slip_ratio: [f32; 2],
+}
+
+fn event(kind: EventKind, phase: Phase, severity: f32, duration_ms: f32) -> WheelEvent {
+    let (level, action) = match kind {
+        EventKind::WheelLifted => (Level::Global, Action::StopMotor),
+        EventKind::Reversal => (Level::Local, Action::RampReference),
+        EventKind::UnevenGround => (Level::Local, Action::None),
+        _ => (Level::Local, Action::ReduceReference),
+    };
+    WheelEvent {
+        kind,
+        phase,
+        level,
+        action,
+        severity: if severity.is_finite() {
+            severity.clamp(0.0, 1.0)
+        } else {
+            0.0
+        },
+        duration_ms: if phase == Phase::End { duration_ms } else { 0.0 },
+    }
+}
+
+impl RobotEventBank {
+    /// Fresh detectors for the robot `config` describes.
+    pub fn new(config: RobotConfig) -> Self {
+        Self {
+            config,
+            chassis: ChassisObserver::new(config),
+            estimate: ChassisEstimate::default(),
+            force: LowPass::default(),
+            moment: LowPass::default(),
+            model_force: LowPass::default(),
+            model_moment: LowPass::default(),
+            ground: GroundModel::new(config),
+            traction: [TractionLossDetector::default(), TractionLossDetector::default()],
+            reports: [TractionReport::default(); 2],
+            grip: GripShown::default(),
+            lifts: [LiftDetector::default(); 2],
+            reversals: [ReversalDetector::default(); 2],
+            uneven: [UnevenGroundDetector::default(), UnevenGroundDetector::default()],
+            load: LoadDetectors::default(),
+            lateral: LateralDetector::default(),
+            slip_ratio: [0.0; 2],
+        }
+    }
+
+    /// The robot this bank watches.
+    pub fn config(&self) -> &RobotConfig {
+        &self.config
+    }
+
+    /// What the chassis balance showed at the last step.
+    pub fn chassis(&self) -> &ChassisEstimate {
+        &self.estimate
+    }
+
+    /// Each wheel's estimated slip ratio at the last step.
+    pub fn slip_ratio(&self) -> [f32; 2] {
+        self.slip_ratio
+    }
+
+    /// Runs every robot-level detector on one sample of the left and right
+    /// wheel.
+    pub fn step(&mut self, wheels: [&DetectorInput; 2], t: &Thresholds) -> RobotEvents {
+        let rt = &t.robot;
+        let mut out = RobotEvents::default();
+        let dt_s = wheels[0].dt_s;
+        let dt_ms = dt_s * 1000.0;
+        self.estimate = self.chassis.step(wheels);
+        let e = self.estimate;
+        let force_n = self
+            .force
+            .step(e.external_force_n, rt.external_filter_ms, dt_ms);
+        let moment_nm = self
+            .moment
+            .step(e.external_moment_nm, rt.external_filter_ms, dt_ms);
+        let trusted = [self.traction[0].trusted(), self.traction[1].trusted()];
+        if trusted == [true, true] {
+            self.model_force
+                .step(e.external_force_n, rt.model_external_ms, dt_ms);
+            self.model_moment
+                .step(e.external_moment_nm, rt.model_external_ms, dt_ms);
+        }
+        let ground = self.ground.step(
+            wheels,
+            trusted,
+            (self.model_force.value, self.model_moment.value),
+        );
+
+        // Traction, wheel by wheel, then paired into lines.
+        let mut mu = [0.0; 2];
+        for i in 0..2 {
+            let w = wheels[i];
+            let step = self.traction[i].step(
+                &WheelSignals {
+                    dt_s,
+                    speed_mps: w.speed_mps,
+                    accel_mps2: w.accel_mps2,
+                    contact_force_n: w.contact_force_n,
+                    normal_n: e.normal_n[i],
+                    ground_mps: ground.ground_mps[i],
+                    ground_accel_mps2: ground.accel_mps2[i],
+                },
+                rt,
+            );
+            mu[i] = step.mu;
+            self.slip_ratio[i] = step.slip_ratio;
+            let report = &mut self.reports[i];
+            report.line_age_ms = report.line_age_ms.map(|age| age + dt_ms);
+            if let Some(sign) = step.started {
+                let kind = if sign > 0.0 {
+                    EventKind::Slip
+                } else {
+                    EventKind::BrakingSlip
+                };
+                let severity = step.slip_ratio.abs();
+                report.peak_severity = severity;
+                if self.grip.changed_ground(step.mu, rt) {
+                    report.pending = Some(PendingLoss {
+                        kind,
+                        waited_ms: 0.0,
+                        severity,
+                    });
+                } else {
+                    report.reported = Some((kind, 0.0));
+                    out.push(Site::wheel(i), event(kind, Phase::Start, severity, 0.0));
+                }
+            }
+            if let Some((_, duration)) = &mut report.reported {
+                *duration += dt_ms;
+                report.peak_severity = report.peak_severity.max(step.slip_ratio.abs());
+            }
+            if step.ended {
+                if let Some(pending) = report.pending.take() {
+                    // Too short to wait for the other wheel: a plain loss.
+                    out.push(
+                        Site::wheel(i),
+                        event(pending.kind, Phase::Start, pending.severity, 0.0),
+                    );
+                    out.push(
+                        Site::wheel(i),
+                        event(pending.kind, Phase::End, pending.severity, 0.0),
+                    );
+                }
+                if let Some((kind, duration)) = report.reported.take() {
+                    out.push(
+                        Site::wheel(i),
+                        event(kind, Phase::End, report.peak_severity, duration),
+                    );
+                }
+            }
+        }
+        self.pair_lines(dt_ms, rt.line_pair_ms, &mut out);
+        let rolling = [
+            self.traction[0].phase() == TractionPhase::Rolling,
+            self.traction[1].phase() == TractionPhase::Rolling,
+        ];
+        self.grip.step(mu, rolling, dt_s, rt.line_grip_memory_s);
+
+        let slipping = !(rolling[0] && rolling[1]);
+        // The robot's own kinds.
+        if let Some(hit) = self
+            .lateral
+            .step(moment_nm, dt_s, slipping || self.load.colliding(), rt)
+        {
+            out.push(Site::Both, hit);
+        }
+        let ref_mps = 0.5 * (wheels[0].ref_mps + wheels[1].ref_mps);
+        for load_event in self
+            .load
+            .step(
+                &LoadSignals {
+                    dt_s,
+                    external_force_n: force_n,
+                    external_moment_nm: moment_nm,
+                    speed_mps: e.speed_mps,
+                    ref_mps,
+                    slipping,
+                    side_hit: self.lateral.is_active(),
+                },
+                (&t.events, rt),
+            )
+            .into_iter()
+            .flatten()
+        {
+            out.push(Site::Both, load_event);
+        }
+
+        // Each wheel's own kinds.
+        for i in 0..2 {
+            let w = wheels[i];
+            if let Some(start) =
+                self.lifts[i].step(w, e.normal_n[i], &self.config, (&t.events, rt))
+            {
+                let phase = if start { Phase::Start } else { Phase::End };
+                out.push(Site::wheel(i), event(EventKind::WheelLifted, phase, 1.0, 0.0));
+            }
+            let gripping = self.traction[i].phase() == TractionPhase::Rolling;
+            if let Some(start) = self.reversals[i].step(w, gripping, rt) {
+                let phase = if start { Phase::Start } else { Phase::End };
+                let duration = self.reversals[i].duration_ms();
+                out.push(
+                    Site::wheel(i),
+                    event(EventKind::Reversal, phase, duration / 1000.0, duration),
+                );
+            }
+            let disturbed = !gripping
+                || self.lifts[i].is_active()
+                || self.load.in_contact()
+                || self.lateral.is_active();
+            let mut batch = EventBatch::default();
+            self.uneven[i].step(w, disturbed, &t.events, &mut batch);
+            for e in batch.iter() {
+                out.push(Site::wheel(i), *e);
+            }
+        }
+        out
+    }
+
+    /// Resolves losses on changed ground: both wheels within the pairing
+    /// window make a field line; one alone, once the window has passed, a
+    /// plain loss (tape or a patch under one wheel).
+    fn pair_lines(&mut self, dt_ms: f32, pair_ms: f32, out: &mut RobotEvents) {
+        for i in 0..2 {
+            let other = 1 - i;
+            let Some(mut pending) = self.reports[i].pending else {
+                continue;
+            };
+            let other_report = self.reports[other];
+            let other_on_line = other_report.pending.is_some()
+                || other_report.line_age_ms.is_some_and(|age| age <= pair_ms);
+            if other_on_line {
+                for side in [i, other] {
+                    let report = &mut self.reports[side];
+                    if let Some(p) = report.pending.take() {
+                        report.reported = Some((EventKind::LineCrossing, 0.0));
+                        report.line_age_ms = Some(0.0);
+                        out.push(
+                            Site::wheel(side),
+                            event(EventKind::LineCrossing, Phase::Start, p.severity, 0.0),
+                        );
+                    }
+                }
+                continue;
+            }
+            pending.waited_ms += dt_ms;
+            if pending.waited_ms >= pair_ms {
+                let report = &mut self.reports[i];
+                report.pending = None;
+                report.reported = Some((pending.kind, pending.waited_ms));
+                out.push(
+                    Site::wheel(i),
+                    event(pending.kind, Phase::Start, pending.severity, 0.0),
+                );
+            } else {
+                self.reports[i].pending = Some(pending);
+            }
+        }
+    }
+}

@@ -1,0 +1,252 @@
+//! Traction losses of one wheel, told at the robot level against the
+//! chassis model ([`super::ground`]): the wheel is suspect once it
+//! accelerates away from what its ground can do, and it has lost traction
+//! once its estimated slip ratio has run on past the slip at which its
+//! friction was highest (past the peak of the friction curve), or has grown
+//! past any grip. `slip` when it overruns the ground, `braking_slip` when it
+//! lags it; [`super::RobotEventBank`] turns a loss on changed ground into a
+//! `line_crossing` when both wheels meet it.
+
+use crate::thresholds::RobotThresholds;
+
+/// Friction a new high must beat the last by, so noise makes no peak.
+const PEAK_MARGIN_MU: f32 = 0.005;
+
+/// Where a wheel stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TractionPhase {
+    /// It rolls with the chassis.
+    #[default]
+    Rolling,
+    /// It accelerates away from the ground: the model carries on alone.
+    Suspect,
+    /// It has lost traction.
+    Lost,
+}
+
+/// What a wheel's traction did this sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TractionStep {
+    /// The phase after this sample.
+    pub phase: TractionPhase,
+    /// A loss began this sample, with its slip ratio's sign (+1 overrun, -1 lag).
+    pub started: Option<f32>,
+    /// A loss ended this sample.
+    pub ended: bool,
+    /// Estimated slip ratio, signed.
+    pub slip_ratio: f32,
+    /// Friction in use, |contact force| / normal load.
+    pub mu: f32,
+}
+
+/// What the detector reads for one wheel in one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelSignals {
+    /// Sample period, s.
+    pub dt_s: f32,
+    /// Wheel speed, m/s.
+    pub speed_mps: f32,
+    /// Wheel acceleration (filtered as the contact force), m/s^2.
+    pub accel_mps2: f32,
+    /// Contact force, N.
+    pub contact_force_n: f32,
+    /// Estimated normal load, N.
+    pub normal_n: f32,
+    /// Ground speed under the wheel from the chassis model, m/s.
+    pub ground_mps: f32,
+    /// Acceleration the forces give the ground point, m/s^2.
+    pub ground_accel_mps2: f32,
+}
+
+/// One wheel's traction-loss detector.
+#[derive(Debug, Clone, Default)]
+pub struct TractionLossDetector {
+    phase: TractionPhase,
+    divergence_mps2: f32,
+    diverging_ms: f32,
+    settled_ms: f32,
+    settled_slip: f32,
+    onset_slip: f32,
+    phase_ms: f32,
+    released_ms: f32,
+    mu_filtered: f32,
+    peak_mu: f32,
+    peak_slip: f32,
+}
+
+/// Slip ratio of a wheel at `wheel_mps` over ground at `ground_mps`, with
+/// the speed scale held at `min_mps` near standstill.
+pub fn slip_ratio(wheel_mps: f32, ground_mps: f32, min_mps: f32) -> f32 {
+    let scale = wheel_mps.abs().max(ground_mps.abs()).max(min_mps);
+    let direction = if wheel_mps.abs() >= ground_mps.abs() {
+        wheel_mps.signum()
+    } else {
+        ground_mps.signum()
+    };
+    (direction * (wheel_mps - ground_mps) / scale).clamp(-1.0, 1.0)
+}
+
+impl TractionLossDetector {
+    /// The phase after the last sample.
+    pub fn phase(&self) -> TractionPhase {
+        self.phase
+    }
+
+    /// Whether the wheel rolls with the chassis.
+    pub fn trusted(&self) -> bool {
+        self.phase == TractionPhase::Rolling
+    }
+
+    /// Follows the friction while the slip grows; returns whether the slip
+    /// has run past the highest friction by the margin.
+    fn past_peak(&mut self, slip: f32, mu: f32, dt_ms: f32, t: &RobotThresholds) -> bool {
+        let alpha = (dt_ms / (t.slip_mu_filter_ms + dt_ms)).clamp(0.0, 1.0);
+        self.mu_filtered += alpha * (mu - self.mu_filtered);
+        if self.mu_filtered > self.peak_mu + PEAK_MARGIN_MU {
+            self.peak_mu = self.mu_filtered;
+            self.peak_slip = slip.abs();
+        }
+        slip.abs() - self.peak_slip >= t.slip_past_peak
+    }
+
+    /// Advances one sample.
+    pub fn step(&mut self, w: &WheelSignals, t: &RobotThresholds) -> TractionStep {
+        let dt_ms = w.dt_s * 1000.0;
+        let slip = slip_ratio(w.speed_mps, w.ground_mps, t.slip_min_speed_mps);
+        let mu = if w.normal_n > 1.0 {
+            w.contact_force_n.abs() / w.normal_n
+        } else {
+            0.0
+        };
+        let mut out = TractionStep {
+            phase: self.phase,
+            slip_ratio: slip,
+            mu,
+            ..TractionStep::default()
+        };
+        let fast = w.speed_mps.abs().max(w.ground_mps.abs()) >= t.slip_min_speed_mps;
+        // A slipping wheel drives the chassis the way it slides: a lag
+        // under a driving force is a push, not a slide. The slip ratio is
+        // signed against the direction of travel, the force along the axis.
+        let travel = if w.speed_mps.abs() >= w.ground_mps.abs() {
+            w.speed_mps.signum()
+        } else {
+            w.ground_mps.signum()
+        };
+        let consistent = slip * w.contact_force_n * travel > 0.0;
+        self.phase_ms += dt_ms;
+        let raw = w.accel_mps2 - w.ground_accel_mps2;
+        if raw.is_finite() {
+            let alpha = (dt_ms / (t.slip_divergence_filter_ms + dt_ms)).clamp(0.0, 1.0);
+            self.divergence_mps2 += alpha * (raw - self.divergence_mps2);
+        }
+        let limit = t
+            .slip_divergence_mps2
+            .max(t.slip_divergence_share * w.ground_accel_mps2.abs());
+        // The wheel runs away the way its force drives it.
+        let along = self.divergence_mps2 * w.contact_force_n > 0.0;
+        let diverging = fast && along && self.divergence_mps2.abs() >= limit;
+        // Back with its ground: no divergence, and the slip no longer moving.
+        let settled = self.divergence_mps2.abs() < 0.5 * limit;
+        if settled && (slip - self.settled_slip).abs() < t.slip_release_ratio {
+            self.settled_ms += dt_ms;
+        } else {
+            self.settled_ms = 0.0;
+            self.settled_slip = slip;
+        }
+        match self.phase {
+            TractionPhase::Rolling => {
+                self.diverging_ms = if diverging {
+                    self.diverging_ms + dt_ms
+                } else {
+                    0.0
+                };
+                self.mu_filtered = mu;
+                if self.diverging_ms >= t.slip_suspect_ms.max(dt_ms) {
+                    self.enter(TractionPhase::Suspect);
+                    self.peak_mu = mu;
+                    self.peak_slip = slip.abs();
+                }
+            }
+            TractionPhase::Suspect => {
+                let past_peak = self.past_peak(slip, mu, dt_ms, t);
+                let lost = fast
+                    && consistent
+                    && (slip.abs() >= t.slip_ratio_hard
+                        || (slip.abs() >= t.slip_ratio_min && past_peak));
+                if lost {
+                    self.enter(TractionPhase::Lost);
+                    self.onset_slip = slip.abs();
+                    out.started = Some(slip.signum());
+                } else if self.released(slip, fast, dt_ms, t) {
+                    self.enter(TractionPhase::Rolling);
+                }
+            }
+            TractionPhase::Lost => {
+                if self.released(slip, fast, dt_ms, t) || self.phase_ms >= t.slip_max_ms {
+                    self.enter(TractionPhase::Rolling);
+                    out.ended = true;
+                }
+            }
+        }
+        out.phase = self.phase;
+        out
+    }
+
+    fn enter(&mut self, phase: TractionPhase) {
+        self.phase = phase;
+        self.phase_ms = 0.0;
+        self.released_ms = 0.0;
+        self.diverging_ms = 0.0;
+    }
+
+    /// Whether the wheel has been back on its ground long enough (its
+    /// slip small, or steady with nothing diverging), or stopped.
+    fn released(&mut self, slip: f32, fast: bool, dt_ms: f32, t: &RobotThresholds) -> bool {
+        // Back under the slip it broke loose at: in the friction curve's
+        // stable part again.
+        let release = if self.phase == TractionPhase::Lost {
+            t.slip_release_ratio.max(0.8 * self.onset_slip)
+        } else {
+            t.slip_release_ratio
+        };
+        self.released_ms = if slip.abs() < release || !fast {
+            self.released_ms + dt_ms
+        } else {
+            0.0
+        };
+        self.released_ms >= t.slip_release_ms
+            || self.settled_ms >= t.slip_release_ms
+            || self.phase_ms >= t.slip_max_ms
+    }
+}
+
+/// The largest friction the wheels carried lately while rolling with the
+/// chassis: a loss far below it happened on changed ground.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct GripShown {
+    mu: f32,
+}
+
+impl GripShown {
+    /// Remembers a rolling wheel's friction, forgetting over `memory_s`.
+    pub fn step(&mut self, mu: [f32; 2], rolling: [bool; 2], dt_s: f32, memory_s: f32) {
+        self.mu *= (-dt_s / memory_s.max(f32::EPSILON)).exp();
+        for (mu, rolling) in mu.into_iter().zip(rolling) {
+            if rolling && mu.is_finite() {
+                self.mu = self.mu.max(mu);
+            }
+        }
+    }
+
+    /// The grip shown, as a friction coefficient.
+    pub fn mu(&self) -> f32 {
+        self.mu
+    }
+
+    /// Whether a loss at friction `mu` is on ground that grips less than
+    /// the wheels have shown.
+    pub fn changed_ground(&self, mu: f32, t: &RobotThresholds) -> bool {
+        self.mu >= t.line_min_grip_mu && mu < t.line_grip_share * self.mu
+    }
+}
