@@ -20,19 +20,19 @@
 //!
 //! | family | share | what happens |
 //! |---|---|---|
-//! | `quiet` | 20 % | 20-40 s of ordinary driving within the grip: speed changes to 0.3-2 m/s at up to a third of the grip, cruising, gentle turns, stops before changing direction |
+//! | `quiet` | 22 % | 20-40 s of ordinary driving within the grip: speed changes to 0.3-2 m/s at up to a third of the grip, cruising, gentle turns, stops before changing direction |
 //! | `acceleration` | 9 % | steps and ramps (up to 0.5 s) to 0.3-2.5 m/s from rest or a cruise, the acceleration limit opened up in half |
 //! | `braking` | 9 % | from 0.8-2.5 m/s to rest or a slower cruise, steps or ramps up to 0.8 s |
-//! | `reversal` | 9 % | from 0.5-2 m/s to 0.5-2 m/s the other way, stepped or ramped over 0.1-0.6 s |
-//! | `push` | 8 % | 60-350 N from behind, the front or the side (0.4-2 s), at rest, cruising or accelerating |
-//! | `side_hit` | 8 % | 60-400 N for 0.08-0.25 s, 0.15 m behind to 0.25 m ahead of the axle, either side |
-//! | `wall` | 7 % | met at 0.3-2.5 m/s head-on or up to 0.18 m off-centre, pushed against for 0.5-2 s |
-//! | `still_robot` | 7 % | a robot of 15-80 kg with resistance 0.05-0.5, met at 0.2-2.5 m/s, pushed for 1-2 s: it gives way or not |
+//! | `reversal` | 8 % | from 0.5-2 m/s to 0.5-2 m/s the other way, stepped or ramped over 0.1-0.6 s |
+//! | `push` | 7 % | 60-350 N from behind, the front or the side (0.4-2 s), at rest, cruising or accelerating |
+//! | `side_hit` | 7 % | 60-400 N for 0.08-0.25 s, 0.15 m behind to 0.25 m ahead of the axle, either side |
+//! | `wall` | 6 % | met at 0.3-2.5 m/s head-on or up to 0.18 m off-centre, pushed against for 0.5-2 s |
+//! | `still_robot` | 6 % | a robot of 15-80 kg with resistance 0.05-0.5, met at 0.2-2.5 m/s, pushed for 1-2 s: it gives way or not |
 //! | `pushed_into_wall` | 3 % | from rest or a crawl, pushed from behind with 100-350 N into a wall 0.3-1 m ahead |
-//! | `lift` | 8 % | one wheel or both off the ground for 0.15-1 s, cruising, accelerating, braking or pushed |
-//! | `lines` | 6 % | one to three field lines (0.08-0.125 m) crossed accelerating, cruising or braking |
+//! | `lift` | 7 % | one wheel or both off the ground for 0.15-1 s, cruising, accelerating, braking or pushed |
+//! | `lines` | 7 % | one to three field lines (0.08-0.125 m) crossed accelerating, cruising or braking |
 //! | `patch` | 4 % | vinyl tape or another low-grip patch (0.2-1.5 m) under one wheel |
-//! | `uneven` | 2 % | 0.5-2.5 m of bumps (amplitude 0.15-0.6) under one wheel at 0.3-2 m/s |
+//! | `uneven` | 5 % | 0.5-2.5 m of bumps (amplitude 0.15-0.6) under one wheel at 0.3-2 m/s |
 
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -103,19 +103,19 @@ pub enum Family {
 
 /// Each family with its share of the scenarios, in per cent.
 pub const FAMILIES: [(Family, u32); 13] = [
-    (Family::Quiet, 20),
+    (Family::Quiet, 22),
     (Family::Acceleration, 9),
     (Family::Braking, 9),
-    (Family::Reversal, 9),
-    (Family::Push, 8),
-    (Family::SideHit, 8),
-    (Family::Wall, 7),
-    (Family::StillRobot, 7),
+    (Family::Reversal, 8),
+    (Family::Push, 7),
+    (Family::SideHit, 7),
+    (Family::Wall, 6),
+    (Family::StillRobot, 6),
     (Family::PushedIntoWall, 3),
-    (Family::Lift, 8),
-    (Family::Lines, 6),
+    (Family::Lift, 7),
+    (Family::Lines, 7),
     (Family::Patch, 4),
-    (Family::Uneven, 2),
+    (Family::Uneven, 5),
 ];
 
 impl Family {

@@ -34,8 +34,8 @@ pub struct LoadSignals {
     /// Whether a wheel is suspect of or losing traction (the balance then
     /// holds its slip as well).
     pub slipping: bool,
-    /// Whether a side hit is under way (its moment is no push).
-    pub side_hit: bool,
+    /// Whether a force from the side turns the robot slowly (a push).
+    pub side_push: bool,
 }
 
 /// Events of the whole robot, at most four in a sample.
@@ -289,11 +289,9 @@ impl LoadDetectors {
         rt: &RobotThresholds,
         out: &mut LoadEvents,
     ) {
-        // Along the axis with nothing touching the bumper, or turning the
-        // robot more slowly than a hit does.
+        // Along the axis with nothing touching the bumper, or from the side.
         let along = !self.contact && s.external_force_n.abs() >= rt.pushed_force_n;
-        let sideways = !s.side_hit && s.external_moment_nm.abs() >= rt.pushed_moment_nm;
-        let pushed = (along || sideways) && !s.slipping;
+        let pushed = (along || s.side_push) && !s.slipping;
         let over = s.external_force_n.abs() < rt.release_share * rt.pushed_force_n
             && s.external_moment_nm.abs() < rt.release_share * rt.pushed_moment_nm;
         let severity = s.external_force_n.abs().max(holding_n.abs())
@@ -312,83 +310,5 @@ impl LoadDetectors {
                     .event(EventKind::Pushed, phase, Level::Global, Action::Yield, severity),
             );
         }
-    }
-}
-
-/// A hit from the side: an external yaw moment that builds within a few
-/// tens of ms (paper 4.6); slower ones are pushes.
-#[derive(Debug, Clone)]
-pub struct LateralDetector {
-    moments: [f32; HISTORY],
-    next: usize,
-    filled: usize,
-    episode: Episode,
-}
-
-impl Default for LateralDetector {
-    fn default() -> Self {
-        Self {
-            moments: [0.0; HISTORY],
-            next: 0,
-            filled: 0,
-            episode: Episode::default(),
-        }
-    }
-}
-
-impl LateralDetector {
-    /// Whether a side hit is under way.
-    pub fn is_active(&self) -> bool {
-        self.episode.is_active()
-    }
-
-    /// Advances one sample; `explained` says a wheel's own traction loss
-    /// moves the balance now.
-    pub fn step(
-        &mut self,
-        moment_nm: f32,
-        dt_s: f32,
-        explained: bool,
-        rt: &RobotThresholds,
-    ) -> Option<WheelEvent> {
-        let dt_ms = dt_s * 1000.0;
-        let rise_samples =
-            ((rt.lateral_rise_ms / dt_ms.max(f32::EPSILON)).round() as usize).clamp(1, HISTORY - 1);
-        let then = if self.filled > rise_samples {
-            self.moments[(self.next + HISTORY - rise_samples) % HISTORY]
-        } else {
-            moment_nm
-        };
-        self.moments[self.next] = moment_nm;
-        self.next = (self.next + 1) % HISTORY;
-        self.filled = (self.filled + 1).min(HISTORY);
-        // Built within the rise window: most of it is new.
-        let built = (moment_nm - then).abs() >= 0.7 * moment_nm.abs();
-        let hit = !explained && moment_nm.abs() >= rt.lateral_moment_nm && built;
-        let over = moment_nm.abs() < rt.release_share * rt.lateral_moment_nm;
-        let severity = moment_nm.abs() / (4.0 * rt.lateral_moment_nm.max(f32::EPSILON));
-        let phase = self
-            .episode
-            .update(hit, over, severity, dt_ms, rt.release_ms * 0.25, dt_ms);
-        if let Some(phase) = phase {
-            return Some(self.episode.event(
-                EventKind::LateralCollision,
-                phase,
-                Level::Local,
-                Action::MarkOdometry,
-                severity,
-            ));
-        }
-        if self.episode.is_active() && self.episode.duration_ms() >= rt.lateral_max_ms {
-            self.episode.finish();
-            return Some(self.episode.event(
-                EventKind::LateralCollision,
-                Phase::End,
-                Level::Local,
-                Action::MarkOdometry,
-                severity,
-            ));
-        }
-        None
     }
 }

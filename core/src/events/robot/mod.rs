@@ -11,8 +11,9 @@
 //! - [`traction`]: per wheel `slip` and `braking_slip` against that ground;
 //!   a loss on changed ground under both wheels at once is a `line_crossing`.
 //! - [`wheel`]: per wheel `wheel_lifted` and `reversal`.
-//! - [`load`]: for the robot `pushed`, `blocking`, `collision_landmark`,
-//!   `collision_robot` and `lateral_collision`.
+//! - [`load`]: for the robot `pushed`, `blocking`, `collision_landmark` and
+//!   `collision_robot`.
+//! - [`lateral`]: for the robot `lateral_collision`, and pushes from the side.
 //!
 //! `uneven_ground` is the node's detector run here per wheel, judged only
 //! while nothing else moves the wheel's force. [`RobotEventBank`] allocates
@@ -20,6 +21,7 @@
 
 pub mod chassis;
 pub mod ground;
+pub mod lateral;
 pub mod load;
 pub mod traction;
 pub mod wheel;
@@ -30,7 +32,8 @@ use crate::config::RobotConfig;
 use crate::thresholds::Thresholds;
 use chassis::{ChassisEstimate, ChassisObserver};
 use ground::GroundModel;
-use load::{LateralDetector, LoadDetectors, LoadSignals};
+use lateral::LateralDetector;
+use load::{LoadDetectors, LoadSignals};
 use traction::{GripShown, TractionLossDetector, TractionPhase, WheelSignals};
 use wheel::{LiftDetector, ReversalDetector};
 
@@ -338,7 +341,7 @@ impl RobotEventBank {
                     speed_mps: e.speed_mps,
                     ref_mps,
                     slipping,
-                    side_hit: self.lateral.is_active(),
+                    side_push: self.lateral.side_push(moment_nm, rt),
                 },
                 (&t.events, rt),
             )
