@@ -323,8 +323,16 @@ thresholds! {
     robot: RobotThresholds {
         /// Time constant in ms of the external force and moment estimates.
         external_filter_ms = 12.0 in 0.1 ..= 1000.0;
+        /// Time in s over which the effective mass learnt from calm accelerations is forgotten.
+        mass_memory_s = 5.0 in 0.01 ..= 3600.0;
+        /// Acceleration in m/s^2 from which a calm sample teaches the effective mass.
+        mass_min_accel_mps2 = 1.0 in 0.0 ..= 100.0;
+        /// Time constant in ms of the filter on acceleration and force that the mass is learnt from.
+        mass_filter_ms = 20.0 in 0.0 ..= 10_000.0;
         /// Time constant in ms over which the chassis model takes up a lasting external force (a push it drives against); faster changes are the wheels' own.
         model_external_ms = 300.0 in 1.0 ..= 100_000.0;
+        /// Time constant in ms with which the wheels that roll with the chassis draw the chassis model to their speeds; a wheel running away faster is not followed.
+        ground_track_ms = 30.0 in 0.0 ..= 100_000.0;
         /// Wheel acceleration in m/s^2 beyond what the chassis gets from the contact forces that makes a wheel suspect of losing traction.
         slip_divergence_mps2 = 1.5 in 0.0 ..= 1000.0;
         /// ... or this share of the chassis' acceleration, whichever is larger (the robot's mass and motors are known only so well).
@@ -335,28 +343,38 @@ thresholds! {
         slip_suspect_ms = 3.0 in 0.0 ..= 1000.0;
         /// Estimated slip ratio magnitude from which a traction loss may start, with the grip no longer growing.
         slip_ratio_min = 0.05 in 0.0 ..= 1.0;
+        /// Friction coefficient a wheel must have asked for at the peak of its grip for a traction loss: a wheel that carries little does not break loose, and an apparent loss there is the model's error.
+        slip_mu_min = 0.2 in 0.0 ..= 10.0;
+        /// Speed in m/s by which a wheel must run ahead of or lag its ground for a traction loss (at a crawl a small slip speed makes a large ratio).
+        slip_speed_min_mps = 0.06 in 0.0 ..= 10.0;
         /// Estimated slip ratio magnitude from which a traction loss starts whatever the grip does.
         slip_ratio_hard = 0.6 in 0.0 ..= 1.0;
         /// Slip ratio a wheel must have run past the highest friction it reached for it to be past the friction curve's peak.
         slip_past_peak = 0.04 in 0.0 ..= 1.0;
         /// Time constant in ms of the friction filter of that peak search.
         slip_mu_filter_ms = 5.0 in 0.0 ..= 1000.0;
+        /// Time constant in ms over which the highest friction fades while the wheel rolls.
+        slip_peak_memory_ms = 100.0 in 1.0 ..= 100_000.0;
         /// Estimated slip ratio magnitude below which a traction loss is over.
         slip_release_ratio = 0.04 in 0.0 ..= 1.0;
         /// Time in ms the slip must stay below the release ratio to end a loss.
         slip_release_ms = 25.0 in 0.0 ..= 5000.0;
-        /// Longest time in ms the chassis model is trusted alone; a loss lasting longer is ended.
-        slip_max_ms = 3000.0 in 1.0 ..= 60_000.0;
+        /// A wheel losing traction again within this many ms of regaining it goes on with the same loss (the losing and recovering cycles of one slip, paper 4.1).
+        slip_merge_ms = 100.0 in 0.0 ..= 5000.0;
+        /// Longest time in ms a loss lasts with the other wheel rolling to anchor the chassis model.
+        slip_max_ms = 1500.0 in 1.0 ..= 60_000.0;
+        /// Longest time in ms the chassis model carries on from the forces alone, both wheels suspect: the world may have changed its push since.
+        slip_model_alone_ms = 400.0 in 1.0 ..= 60_000.0;
         /// Wheel or chassis speed in m/s below which no slip is judged.
         slip_min_speed_mps = 0.15 in 0.0 ..= 20.0;
         /// A loss at a friction under this share of the grip the wheels have shown is on changed ground.
-        line_grip_share = 0.7 in 0.0 ..= 1.0;
+        line_grip_share = 0.85 in 0.0 ..= 1.0;
         /// Grip in friction coefficient the wheels must have shown before a loss below it can be blamed on the ground.
         line_min_grip_mu = 0.35 in 0.0 ..= 10.0;
         /// Time in s over which the grip shown is forgotten.
         line_grip_memory_s = 10.0 in 0.1 ..= 3600.0;
         /// Time in ms within which both wheels lose traction on changed ground for a field line (tape or a patch lies under one wheel).
-        line_pair_ms = 25.0 in 0.0 ..= 1000.0;
+        line_pair_ms = 8.0 in 0.0 ..= 1000.0;
         /// External force in N along the motion that marks a push.
         pushed_force_n = 40.0 in 0.0 ..= 10_000.0;
         /// External yaw moment in N m, building slowly, that marks a push from the side.

@@ -39,12 +39,12 @@ fn main() {
     let run = run_scenario(&scenario, &thresholds, seed).unwrap();
     let t = &run.trace;
     println!(
-        "t,side,ref,refeff,speed,ground,raw_i,i,di,dv,state,idx,mu,slip,normal,fdist,fc,ftrue,body,ext,yaw,acc,slipest,nest"
+        "t,side,ref,refeff,speed,ground,raw_i,i,di,dv,state,idx,mu,slip,normal,fdist,fc,ftrue,body,ext,yaw,acc,slipest,nest,phase,mscale"
     );
     for k in 0..t.len() {
         for (s, w) in t.wheels.iter().enumerate() {
             println!(
-                "{},{},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.1},{:.2},{:?},{:.3},{:.3},{:.4},{:.1},{:.1},{:.1},{:.1},{:.4},{:.1},{:.2},{:.2},{:.4},{:.1}",
+                "{},{},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.1},{:.2},{:?},{:.3},{:.3},{:.4},{:.1},{:.1},{:.1},{:.1},{:.4},{:.1},{:.2},{:.2},{:.4},{:.1},{},{:.3}",
                 t.t_ms[k],
                 s,
                 w.ref_mps[k],
@@ -69,6 +69,8 @@ fn main() {
                 w.accel_mps2[k],
                 w.slip_est[k],
                 w.normal_est_n[k],
+                w.traction_phase[k],
+                t.mass_scale[k],
             );
         }
     }

@@ -26,6 +26,20 @@ fn show(i: &Interval) -> String {
     format!("{}/{wheel}@{}-{}", i.kind.name(), i.start_ms, i.end_ms)
 }
 
+/// The scenario's thresholds with `SET="section.field=value,..."` applied,
+/// for sweeping a value without rebuilding.
+fn thresholds_of(s: &Scenario) -> datcos_core::thresholds::Thresholds {
+    let mut value = serde_json::to_value(s.thresholds().unwrap()).unwrap();
+    if let Ok(set) = std::env::var("SET") {
+        for item in set.split(',').filter(|i| !i.is_empty()) {
+            let (path, v) = item.split_once('=').unwrap();
+            let (section, field) = path.split_once('.').unwrap();
+            value[section][field] = serde_json::json!(v.parse::<f64>().unwrap());
+        }
+    }
+    serde_json::from_value(value).unwrap()
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let arg = |i: usize| args.get(i).map(String::as_str);
@@ -68,7 +82,7 @@ fn main() {
                 scope.spawn(move || {
                     part.iter()
                         .map(|(s, seed)| {
-                            let run = run_scenario(s, &s.thresholds().unwrap(), *seed).unwrap();
+                            let run = run_scenario(s, &thresholds_of(s), *seed).unwrap();
                             let score = score_run(
                                 &run.truth,
                                 &run.detected,

@@ -45,6 +45,8 @@ pub struct LoopTick {
     pub chassis: ChassisEstimate,
     /// Each wheel's slip ratio against the robot level's chassis model.
     pub slip_est: [f32; 2],
+    /// Each wheel's traction phase at the robot level: 0 rolling, 1 suspect, 2 lost.
+    pub traction_phase: [u8; 2],
 }
 
 /// Scenario, nodes, baseline and labeller stepping together.
@@ -115,6 +117,7 @@ impl ClosedLoop {
             baseline_slip,
             chassis: *self.robot.chassis(),
             slip_est: self.robot.slip_ratio(),
+            traction_phase: self.robot.traction_phases().map(|p| p as u8),
         }
     }
 
@@ -200,6 +203,8 @@ pub struct WheelTrace {
     pub slip_est: Vec<f32>,
     /// Normal load the robot level estimates, N.
     pub normal_est_n: Vec<f32>,
+    /// The robot level's traction phase: 0 rolling, 1 suspect, 2 lost.
+    pub traction_phase: Vec<u8>,
     /// Observer state.
     pub state: Vec<WheelState>,
     /// Friction index.
@@ -235,6 +240,8 @@ pub struct Trace {
     pub external_force_n: Vec<f32>,
     /// External yaw moment that the robot level estimates, N m.
     pub external_moment_nm: Vec<f32>,
+    /// The effective mass the robot level has learnt, over the described one.
+    pub mass_scale: Vec<f32>,
 }
 
 impl Trace {
@@ -250,6 +257,7 @@ impl Trace {
             accel_mps2: Vec::with_capacity(samples),
             slip_est: Vec::with_capacity(samples),
             normal_est_n: Vec::with_capacity(samples),
+            traction_phase: Vec::with_capacity(samples),
             state: Vec::with_capacity(samples),
             tcs_index: Vec::with_capacity(samples),
             mu_est: Vec::with_capacity(samples),
@@ -267,6 +275,7 @@ impl Trace {
             body_speed_mps: Vec::with_capacity(samples),
             external_force_n: Vec::with_capacity(samples),
             external_moment_nm: Vec::with_capacity(samples),
+            mass_scale: Vec::with_capacity(samples),
         }
     }
 
@@ -274,6 +283,7 @@ impl Trace {
         self.t_ms.push(step.tick.t_ms);
         self.external_force_n.push(step.chassis.external_force_n);
         self.external_moment_nm.push(step.chassis.external_moment_nm);
+        self.mass_scale.push(step.chassis.mass_scale);
         self.body_speed_mps
             .push(step.tick.truth.chassis.speed_mps as f32);
         for side in Side::BOTH {
@@ -290,6 +300,7 @@ impl Trace {
             w.dv_mps2.push(out.dv_mps2);
             w.accel_mps2.push(out.detector_input.accel_mps2);
             w.slip_est.push(step.slip_est[i]);
+            w.traction_phase.push(step.traction_phase[i]);
             w.normal_est_n.push(step.chassis.normal_n[i]);
             w.state.push(out.observer.state);
             w.tcs_index.push(out.observer.tcs_index);

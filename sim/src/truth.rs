@@ -13,7 +13,7 @@
 //!
 //! | kind | true while | constants |
 //! |---|---|---|
-//! | `slip` | the wheel overruns the ground: slip ratio above the peak slip of the surface under it (off below 0.85 of it), wheel or ground at 0.15 m/s or more, the wheel loaded | [`SLIP_ON_PEAK_FACTOR`], [`SLIP_OFF_PEAK_FACTOR`], [`SLIP_MIN_SPEED_MPS`], [`SLIP_MIN_MS`], [`SLIP_MERGE_MS`] |
+//! | `slip` | the wheel overruns the ground: slip ratio above the peak slip of the surface under it (off below 0.85 of it), wheel or ground at 0.15 m/s or more, the wheel loaded; cycles less than 100 ms apart are one slip | [`SLIP_ON_PEAK_FACTOR`], [`SLIP_OFF_PEAK_FACTOR`], [`SLIP_MIN_SPEED_MPS`], [`SLIP_MIN_MS`], [`SLIP_MERGE_MS`] |
 //! | `braking_slip` | the same with the wheel lagging the ground | same |
 //! | `line_crossing` | either of those on a field line, or within 30 ms of leaving it, where the line's peak friction is under 0.8 of the field's (elsewhere the line changes nothing and the loss is a plain slip) | [`LINE_TAIL_MS`], [`LINE_GRIP_SHARE`] |
 //! | `wheel_lifted` | the wheel carries under 5 % of its static load for 60 ms or more | [`LIFTED_LOAD_SHARE`], [`LIFTED_MIN_MS`] |
@@ -40,8 +40,10 @@ pub const SLIP_ON_PEAK_FACTOR: f64 = 1.0;
 pub const SLIP_OFF_PEAK_FACTOR: f64 = 0.85;
 /// A slip shorter than this is not an event, ms.
 pub const SLIP_MIN_MS: u64 = 3;
-/// Slip cycles closer than this are one event, ms (paper 4.1's cycles).
-pub const SLIP_MERGE_MS: u64 = 40;
+/// Slip cycles closer than this are one event, ms: a wheel that grips
+/// again for less has not recovered (paper 4.1: the losing and recovering
+/// cycles of one slip over 0.25 s).
+pub const SLIP_MERGE_MS: u64 = 100;
 /// Slips count only with the wheel or the ground at this speed or more,
 /// m/s: at a crawl the slip ratio of a few mm/s means nothing.
 pub const SLIP_MIN_SPEED_MPS: f64 = 0.15;

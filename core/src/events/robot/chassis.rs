@@ -13,6 +13,12 @@
 //! Both hold while the wheels roll with the chassis; a wheel that slips
 //! shows up in them too, which the detectors read in the light of each
 //! wheel's own evidence.
+//!
+//! The nodes know their motors and wheels and the main computer its mass
+//! only so well: the balance learns the robot's effective mass from its own
+//! calm accelerations (both wheels rolling, nothing else going on), so a
+//! heavier robot or a weaker motor than described does not read as a
+//! lasting push or a slip.
 
 use crate::config::{GRAVITY_MPS2, RobotConfig};
 use crate::events::DetectorInput;
@@ -37,18 +43,82 @@ pub struct ChassisEstimate {
     pub speed_mps: f32,
     /// Yaw rate from both wheels, rad/s.
     pub yaw_rate_rad_s: f32,
+    /// The robot's effective mass over the described one.
+    pub mass_scale: f32,
 }
+
+/// Range the effective mass may take, as a share of the described one.
+const MASS_SCALE_RANGE: (f32, f32) = (0.7, 1.4);
+/// Starting and smallest covariance of the effective-mass estimate.
+const MASS_COVARIANCE: f32 = 1e-4;
 
 /// The balance of forces on the chassis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChassisObserver {
     config: RobotConfig,
+    mass_scale: f32,
+    covariance: f32,
+    /// Acceleration and net force, low-passed alike for the mass estimate:
+    /// the encoder's steps make the raw acceleration too noisy to regress on.
+    smoothed: (f32, f32),
 }
 
 impl ChassisObserver {
     /// An observer for the robot `config` describes.
     pub fn new(config: RobotConfig) -> Self {
-        Self { config }
+        Self {
+            config,
+            mass_scale: 1.0,
+            covariance: MASS_COVARIANCE,
+            smoothed: (0.0, 0.0),
+        }
+    }
+
+    /// The effective mass over the described one, as learnt so far.
+    pub fn mass_scale(&self) -> f32 {
+        self.mass_scale
+    }
+
+    /// Learns the effective mass from one calm sample: the contact forces
+    /// less the rolling resistance against the acceleration both wheels
+    /// show (a scalar recursive least squares forgetting over `memory_s`).
+    /// `calm` says nothing else moves the chassis now: only then does the
+    /// sample teach.
+    pub fn learn(
+        &mut self,
+        wheels: [&DetectorInput; 2],
+        calm: bool,
+        t: (f32, f32, f32),
+    ) {
+        let (memory_s, min_accel_mps2, filter_ms) = t;
+        let c = &self.config;
+        let [left, right] = wheels;
+        let speed_mps = 0.5 * (left.speed_mps + right.speed_mps);
+        let rolling_n = c.rolling_resistance
+            * self.mass_scale
+            * c.mass_kg
+            * GRAVITY_MPS2
+            * (speed_mps / ROLLING_SIGN_MPS).tanh();
+        let accel = 0.5 * (left.accel_mps2 + right.accel_mps2);
+        let net_n = left.contact_force_n + right.contact_force_n - rolling_n;
+        if !(accel.is_finite() && net_n.is_finite()) {
+            return;
+        }
+        let dt_ms = left.dt_s * 1000.0;
+        let alpha = (dt_ms / (filter_ms + dt_ms)).clamp(0.0, 1.0);
+        self.smoothed.0 += alpha * (accel - self.smoothed.0);
+        self.smoothed.1 += alpha * (net_n - self.smoothed.1);
+        if !calm || self.smoothed.0.abs() < min_accel_mps2 {
+            return;
+        }
+        let x = c.mass_kg * self.smoothed.0;
+        let y = self.smoothed.1;
+        let forget = (-left.dt_s / memory_s.max(f32::EPSILON)).exp();
+        let gain = self.covariance * x / (forget + x * self.covariance * x);
+        self.mass_scale += gain * (y - self.mass_scale * x);
+        self.mass_scale = self.mass_scale.clamp(MASS_SCALE_RANGE.0, MASS_SCALE_RANGE.1);
+        self.covariance = ((self.covariance - gain * x * self.covariance) / forget)
+            .clamp(MASS_COVARIANCE * 0.01, MASS_COVARIANCE);
     }
 
     /// The robot observed.
@@ -59,21 +129,26 @@ impl ChassisObserver {
     /// One sample of both wheels, left and right.
     pub fn step(&self, wheels: [&DetectorInput; 2]) -> ChassisEstimate {
         let c = &self.config;
+        let scale = self.mass_scale;
+        let mass_kg = scale * c.mass_kg;
         let [left, right] = wheels;
         let half_track = c.track_width_m / 2.0;
         let speed_mps = 0.5 * (left.speed_mps + right.speed_mps);
         let rolling_n = c.rolling_resistance
-            * c.mass_kg
+            * mass_kg
             * GRAVITY_MPS2
             * (speed_mps / ROLLING_SIGN_MPS).tanh();
         let force_sum_n = left.contact_force_n + right.contact_force_n;
         let wheel_accel_mps2 = 0.5 * (left.accel_mps2 + right.accel_mps2);
         let yaw_accel = (right.accel_mps2 - left.accel_mps2) / c.track_width_m;
-        let force_accel_mps2 = (force_sum_n - rolling_n) / c.mass_kg;
-        let external_force_n = c.mass_kg * wheel_accel_mps2 - force_sum_n + rolling_n;
-        let external_moment_nm = c.yaw_inertia_kg_m2 * yaw_accel
+        let force_accel_mps2 = (force_sum_n - rolling_n) / mass_kg;
+        let external_force_n = mass_kg * wheel_accel_mps2 - force_sum_n + rolling_n;
+        let external_moment_nm = scale * c.yaw_inertia_kg_m2 * yaw_accel
             - half_track * (right.contact_force_n - left.contact_force_n);
-        let load_n = c.static_wheel_load_n() + c.load_transfer_n_per_mps2() * force_accel_mps2;
+        // Loads in the units the forces are measured in: a force scale
+        // error cancels out of the friction coefficient.
+        let load_n =
+            scale * (c.static_wheel_load_n() + c.load_transfer_n_per_mps2() * force_accel_mps2);
         let finite = |x: f32| if x.is_finite() { x } else { 0.0 };
         ChassisEstimate {
             external_force_n: finite(external_force_n),
@@ -83,6 +158,7 @@ impl ChassisObserver {
             normal_n: [finite(load_n).max(0.0); 2],
             speed_mps: finite(speed_mps),
             yaw_rate_rad_s: finite((right.speed_mps - left.speed_mps) / c.track_width_m),
+            mass_scale: scale,
         }
     }
 }

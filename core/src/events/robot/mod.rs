@@ -125,6 +125,9 @@ struct TractionReport {
     /// A line crossing began here this recently, ms.
     line_age_ms: Option<f32>,
     peak_severity: f32,
+    /// The loss was over this long ago; it is reported over once the
+    /// merge window has passed without another.
+    ending_ms: Option<f32>,
 }
 
 /// First-order low-pass filter.
@@ -162,6 +165,8 @@ pub struct RobotEventBank {
     load: LoadDetectors,
     lateral: LateralDetector,
     slip_ratio: [f32; 2],
+    rough: [bool; 2],
+    model_alone_ms: f32,
 }
 
 fn event(kind: EventKind, phase: Phase, severity: f32, duration_ms: f32) -> WheelEvent {
@@ -206,6 +211,8 @@ impl RobotEventBank {
             load: LoadDetectors::default(),
             lateral: LateralDetector::default(),
             slip_ratio: [0.0; 2],
+            rough: [false; 2],
+            model_alone_ms: 0.0,
         }
     }
 
@@ -222,6 +229,11 @@ impl RobotEventBank {
     /// Each wheel's estimated slip ratio at the last step.
     pub fn slip_ratio(&self) -> [f32; 2] {
         self.slip_ratio
+    }
+
+    /// Each wheel's traction phase after the last step.
+    pub fn traction_phases(&self) -> [TractionPhase; 2] {
+        [self.traction[0].phase(), self.traction[1].phase()]
     }
 
     /// Runs every robot-level detector on one sample of the left and right
@@ -250,6 +262,8 @@ impl RobotEventBank {
             wheels,
             trusted,
             (self.model_force.value, self.model_moment.value),
+            rt.ground_track_ms,
+            e.mass_scale,
         );
 
         // Traction, wheel by wheel, then paired into lines.
@@ -265,11 +279,16 @@ impl RobotEventBank {
                     normal_n: e.normal_n[i],
                     ground_mps: ground.ground_mps[i],
                     ground_accel_mps2: ground.accel_mps2[i],
+                    rough: self.rough[i],
                 },
                 rt,
             );
             mu[i] = step.mu;
             self.slip_ratio[i] = step.slip_ratio;
+            let mut step = step;
+            if self.model_alone_ms >= rt.slip_model_alone_ms && self.traction[i].reset() {
+                step.ended = true;
+            }
             let report = &mut self.reports[i];
             report.line_age_ms = report.line_age_ms.map(|age| age + dt_ms);
             if let Some(sign) = step.started {
@@ -279,16 +298,31 @@ impl RobotEventBank {
                     EventKind::BrakingSlip
                 };
                 let severity = step.slip_ratio.abs();
-                report.peak_severity = severity;
-                if self.grip.changed_ground(step.mu, rt) {
-                    report.pending = Some(PendingLoss {
-                        kind,
-                        waited_ms: 0.0,
-                        severity,
-                    });
-                } else {
-                    report.reported = Some((kind, 0.0));
-                    out.push(Site::wheel(i), event(kind, Phase::Start, severity, 0.0));
+                match report.reported {
+                    // Lost again soon after regaining grip: the same loss goes on.
+                    Some((reported, _)) if report.ending_ms.is_some() && reported != EventKind::LineCrossing && reported == kind => {
+                        report.ending_ms = None;
+                    }
+                    _ => {
+                        if let Some((reported, duration)) = report.reported.take() {
+                            out.push(
+                                Site::wheel(i),
+                                event(reported, Phase::End, report.peak_severity, duration),
+                            );
+                        }
+                        report.ending_ms = None;
+                        report.peak_severity = severity;
+                        if self.grip.changed_ground(step.mu, rt) {
+                            report.pending = Some(PendingLoss {
+                                kind,
+                                waited_ms: 0.0,
+                                severity,
+                            });
+                        } else {
+                            report.reported = Some((kind, 0.0));
+                            out.push(Site::wheel(i), event(kind, Phase::Start, severity, 0.0));
+                        }
+                    }
                 }
             }
             if let Some((_, duration)) = &mut report.reported {
@@ -298,24 +332,41 @@ impl RobotEventBank {
             if step.ended {
                 if let Some(pending) = report.pending.take() {
                     // Too short to wait for the other wheel: a plain loss.
+                    report.reported = Some((pending.kind, 0.0));
                     out.push(
                         Site::wheel(i),
                         event(pending.kind, Phase::Start, pending.severity, 0.0),
                     );
-                    out.push(
-                        Site::wheel(i),
-                        event(pending.kind, Phase::End, pending.severity, 0.0),
-                    );
                 }
-                if let Some((kind, duration)) = report.reported.take() {
-                    out.push(
-                        Site::wheel(i),
-                        event(kind, Phase::End, report.peak_severity, duration),
-                    );
+                if report.reported.is_some() {
+                    report.ending_ms = Some(0.0);
+                }
+            }
+            if let Some(ending) = &mut report.ending_ms {
+                *ending += dt_ms;
+                if *ending >= rt.slip_merge_ms {
+                    report.ending_ms = None;
+                    if let Some((kind, duration)) = report.reported.take() {
+                        out.push(
+                            Site::wheel(i),
+                            event(kind, Phase::End, report.peak_severity, duration),
+                        );
+                    }
                 }
             }
         }
         self.pair_lines(dt_ms, rt.line_pair_ms, &mut out);
+        // With neither wheel rolling the model runs on the forces alone.
+        self.model_alone_ms = if self.traction.iter().all(|d| !d.trusted()) {
+            self.model_alone_ms + dt_ms
+        } else {
+            0.0
+        };
+        if self.model_alone_ms >= rt.slip_model_alone_ms {
+            self.ground.snap(wheels);
+            self.model_force = LowPass::default();
+            self.model_moment = LowPass::default();
+        }
         let rolling = [
             self.traction[0].phase() == TractionPhase::Rolling,
             self.traction[1].phase() == TractionPhase::Rolling,
@@ -323,6 +374,19 @@ impl RobotEventBank {
         self.grip.step(mu, rolling, dt_s, rt.line_grip_memory_s);
 
         let slipping = !(rolling[0] && rolling[1]);
+        // Calm: both wheels roll and nothing pushes, holds or lifts the
+        // robot; then the balance may learn its mass.
+        let calm = !slipping
+            && !self.load.in_contact()
+            && !self.lateral.is_active()
+            && !self.lifts.iter().any(LiftDetector::is_active)
+            && !self.rough.iter().any(|r| *r)
+            && force_n.abs() < rt.release_share * rt.pushed_force_n;
+        self.chassis.learn(
+            wheels,
+            calm,
+            (rt.mass_memory_s, rt.mass_min_accel_mps2, rt.mass_filter_ms),
+        );
         // The robot's own kinds.
         if let Some(hit) = self
             .lateral
@@ -376,6 +440,7 @@ impl RobotEventBank {
             let mut batch = EventBatch::default();
             self.uneven[i].step(w, disturbed, &t.events, &mut batch);
             for e in batch.iter() {
+                self.rough[i] = e.phase == Phase::Start;
                 out.push(Site::wheel(i), *e);
             }
         }

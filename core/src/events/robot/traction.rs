@@ -14,6 +14,7 @@ const PEAK_MARGIN_MU: f32 = 0.005;
 
 /// Where a wheel stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(u8)]
 pub enum TractionPhase {
     /// It rolls with the chassis.
     #[default]
@@ -56,6 +57,9 @@ pub struct WheelSignals {
     pub ground_mps: f32,
     /// Acceleration the forces give the ground point, m/s^2.
     pub ground_accel_mps2: f32,
+    /// Whether the wheel rolls over uneven ground, whose bumps push the
+    /// chassis where the model cannot see: only a gross slip is told there.
+    pub rough: bool,
 }
 
 /// One wheel's traction-loss detector.
@@ -97,12 +101,16 @@ impl TractionLossDetector {
         self.phase == TractionPhase::Rolling
     }
 
-    /// Follows the friction while the slip grows; returns whether the slip
-    /// has run past the highest friction by the margin.
+    /// Follows the highest friction lately and the slip it came at (the
+    /// high fades while the wheel rolls, so it is the last manoeuvre's);
+    /// returns whether the slip has run past it by the margin.
     fn past_peak(&mut self, slip: f32, mu: f32, dt_ms: f32, t: &RobotThresholds) -> bool {
         let alpha = (dt_ms / (t.slip_mu_filter_ms + dt_ms)).clamp(0.0, 1.0);
         self.mu_filtered += alpha * (mu - self.mu_filtered);
-        if self.mu_filtered > self.peak_mu + PEAK_MARGIN_MU {
+        if self.phase == TractionPhase::Rolling {
+            self.peak_mu -= dt_ms / t.slip_peak_memory_ms.max(f32::EPSILON) * self.peak_mu;
+        }
+        if self.mu_filtered > self.peak_mu + PEAK_MARGIN_MU || self.peak_mu <= 0.0 {
             self.peak_mu = self.mu_filtered;
             self.peak_slip = slip.abs();
         }
@@ -154,6 +162,7 @@ impl TractionLossDetector {
             self.settled_ms = 0.0;
             self.settled_slip = slip;
         }
+        let past_peak = self.past_peak(slip, mu, dt_ms, t);
         match self.phase {
             TractionPhase::Rolling => {
                 self.diverging_ms = if diverging {
@@ -161,19 +170,21 @@ impl TractionLossDetector {
                 } else {
                     0.0
                 };
-                self.mu_filtered = mu;
                 if self.diverging_ms >= t.slip_suspect_ms.max(dt_ms) {
                     self.enter(TractionPhase::Suspect);
-                    self.peak_mu = mu;
-                    self.peak_slip = slip.abs();
                 }
             }
             TractionPhase::Suspect => {
-                let past_peak = self.past_peak(slip, mu, dt_ms, t);
+                // Still running away now, and by a speed that means something.
+                let running = diverging || slip.abs() >= t.slip_ratio_hard;
+                let slip_speed = (w.speed_mps - w.ground_mps).abs();
                 let lost = fast
                     && consistent
+                    && running
+                    && self.peak_mu.max(mu) >= t.slip_mu_min
+                    && slip_speed >= t.slip_speed_min_mps
                     && (slip.abs() >= t.slip_ratio_hard
-                        || (slip.abs() >= t.slip_ratio_min && past_peak));
+                        || (slip.abs() >= t.slip_ratio_min && past_peak && !w.rough));
                 if lost {
                     self.enter(TractionPhase::Lost);
                     self.onset_slip = slip.abs();
@@ -191,6 +202,14 @@ impl TractionLossDetector {
         }
         out.phase = self.phase;
         out
+    }
+
+    /// Ends whatever the wheel is suspect of or losing, trusting it again;
+    /// returns whether a loss ended.
+    pub fn reset(&mut self) -> bool {
+        let lost = self.phase == TractionPhase::Lost;
+        self.enter(TractionPhase::Rolling);
+        lost
     }
 
     fn enter(&mut self, phase: TractionPhase) {
@@ -215,9 +234,10 @@ impl TractionLossDetector {
         } else {
             0.0
         };
-        self.released_ms >= t.slip_release_ms
-            || self.settled_ms >= t.slip_release_ms
-            || self.phase_ms >= t.slip_max_ms
+        // A suspect wheel back at a steady slip with nothing diverging was
+        // the model's error; a lost one may slide steadily.
+        let settled = self.phase == TractionPhase::Suspect && self.settled_ms >= t.slip_release_ms;
+        self.released_ms >= t.slip_release_ms || settled || self.phase_ms >= t.slip_max_ms
     }
 }
 
