@@ -76,9 +76,21 @@ fn main() {
     }
     let wheel = |w: Option<datcos_sim::world::Side>| w.map_or("both", |w| w.name());
     for i in &run.truth {
-        println!("# truth {} {} {} {}", i.kind.name(), wheel(i.wheel), i.start_ms, i.end_ms);
+        println!(
+            "# truth {} {} {} {}",
+            i.kind.name(),
+            wheel(i.wheel),
+            i.start_ms,
+            i.end_ms
+        );
     }
     for i in &run.detected {
-        println!("# detected {} {} {} {}", i.kind.name(), wheel(i.wheel), i.start_ms, i.end_ms);
+        println!(
+            "# detected {} {} {} {}",
+            i.kind.name(),
+            wheel(i.wheel),
+            i.start_ms,
+            i.end_ms
+        );
     }
 }

@@ -95,7 +95,10 @@ fn main() {
                 })
             })
             .collect();
-        handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
     });
     let mut total: std::collections::BTreeMap<_, KindCounts> = std::collections::BTreeMap::new();
     let mut latencies: std::collections::BTreeMap<_, Vec<f64>> = std::collections::BTreeMap::new();
@@ -126,12 +129,7 @@ fn main() {
         }
         println!("{line}");
         for d in &score.pipeline.false_alarms {
-            let around: Vec<String> = run
-                .truth
-                .iter()
-                .filter(|t| near(t, d))
-                .map(show)
-                .collect();
+            let around: Vec<String> = run.truth.iter().filter(|t| near(t, d)).map(show).collect();
             println!("   FP {} near [{}]", show(d), around.join(" "));
         }
         for t in &score.pipeline.misses {
@@ -148,7 +146,10 @@ fn main() {
     for (kind, c) in &total {
         let mut l = latencies.get(kind).cloned().unwrap_or_default();
         l.sort_by(f64::total_cmp);
-        let at = |q: f64| l.get(((l.len().max(1) - 1) as f64 * q).round() as usize).copied();
+        let at = |q: f64| {
+            l.get(((l.len().max(1) - 1) as f64 * q).round() as usize)
+                .copied()
+        };
         println!(
             "{:<20} {:>5} {:>5} {:>5} {:>5} {:>6} {:>6}",
             kind.name(),

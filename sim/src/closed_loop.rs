@@ -282,7 +282,8 @@ impl Trace {
     fn push(&mut self, step: &LoopTick) {
         self.t_ms.push(step.tick.t_ms);
         self.external_force_n.push(step.chassis.external_force_n);
-        self.external_moment_nm.push(step.chassis.external_moment_nm);
+        self.external_moment_nm
+            .push(step.chassis.external_moment_nm);
         self.mass_scale.push(step.chassis.mass_scale);
         self.body_speed_mps
             .push(step.tick.truth.chassis.speed_mps as f32);

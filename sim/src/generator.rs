@@ -4,35 +4,10 @@
 //! scenario's seed is even in `train` and odd in `test`, so no run of one
 //! split is ever a run of the other. Tune on `train`, report `test`.
 //!
-//! Every scenario is one draw of [`Family`] and of the robot around it:
-//!
-//! | draw | distribution |
-//! |---|---|
-//! | mass | 18-42 kg, yaw inertia in proportion |
-//! | gear ratio, wheel radius | 12-18, 0.045-0.06 m |
-//! | field | carpet 35 %, artificial grass 35 %, a worn wheel set 30 % (Burckhardt c1 0.6-1.2, c2 10-30, c3 0.2-0.5) |
-//! | plant against the nodes' description | in 60 %: mass, torque constant and wheel radius each off by up to 10 % |
-//! | current sensor | magnitude only in 30 % |
-//! | ground speed | a free measuring wheel in 20 %, else none |
-//! | turning | in 40 % of the manoeuvres a yaw rate of 0.2-1.5 rad/s either way |
-//!
-//! and the families, with their shares:
-//!
-//! | family | share | what happens |
-//! |---|---|---|
-//! | `quiet` | 22 % | 20-40 s of ordinary driving within the grip: speed changes to 0.3-2 m/s at up to a third of the grip, cruising, gentle turns, stops before changing direction |
-//! | `acceleration` | 9 % | steps and ramps (up to 0.5 s) to 0.3-2.5 m/s from rest or a cruise, the acceleration limit opened up in half |
-//! | `braking` | 9 % | from 0.8-2.5 m/s to rest or a slower cruise, steps or ramps up to 0.8 s |
-//! | `reversal` | 8 % | from 0.5-2 m/s to 0.5-2 m/s the other way, stepped or ramped over 0.1-0.6 s |
-//! | `push` | 7 % | 60-350 N from behind, the front or the side (0.4-2 s), at rest, cruising or accelerating |
-//! | `side_hit` | 7 % | 60-400 N for 0.08-0.25 s, 0.15 m behind to 0.25 m ahead of the axle, either side |
-//! | `wall` | 6 % | met at 0.3-2.5 m/s head-on or up to 0.18 m off-centre, pushed against for 0.5-2 s |
-//! | `still_robot` | 6 % | a robot of 15-80 kg with resistance 0.05-0.5, met at 0.2-2.5 m/s, pushed for 1-2 s: it gives way or not |
-//! | `pushed_into_wall` | 3 % | from rest or a crawl, pushed from behind with 100-350 N into a wall 0.3-1 m ahead |
-//! | `lift` | 7 % | one wheel or both off the ground for 0.15-1 s, cruising, accelerating, braking or pushed |
-//! | `lines` | 7 % | one to three field lines (0.08-0.125 m) crossed accelerating, cruising or braking |
-//! | `patch` | 4 % | vinyl tape or another low-grip patch (0.2-1.5 m) under one wheel |
-//! | `uneven` | 5 % | 0.5-2.5 m of bumps (amplitude 0.15-0.6) under one wheel at 0.3-2 m/s |
+//! Every scenario draws its robot (mass, drive, field, plant mismatch,
+//! current sensor, ground-speed source) and one [`Family`] of situations
+//! with its share in [`FAMILIES`]; `sim/README.md` tabulates every
+//! distribution (a test holds its family table to [`FAMILIES`]).
 
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -159,7 +134,11 @@ pub fn generate(split: Split, base_seed: u64, index: u64) -> Scenario {
     let mut draw = Draw::new(seed);
     let family = draw.family();
     let mut scenario = Scenario {
-        name: format!("random-{}-{base_seed}-{index}-{}", split.name(), family.name()),
+        name: format!(
+            "random-{}-{base_seed}-{index}-{}",
+            split.name(),
+            family.name()
+        ),
         description: String::new(),
         paper: String::new(),
         duration_s: 6.0,
@@ -398,7 +377,11 @@ fn quiet(draw: &mut Draw, plan: &mut Plan, scenario: &Scenario) {
             0.0
         };
         let accel = draw.uniform(0.3, 1.0) * gentle;
-        plan.go(direction * target, yaw, ramp_for(target - plan.speed_mps.abs(), accel));
+        plan.go(
+            direction * target,
+            yaw,
+            ramp_for(target - plan.speed_mps.abs(), accel),
+        );
         plan.hold(draw.uniform(1.0, 4.0));
         if draw.chance(0.25) {
             // Stop and wait before driving the other way: no reversal.
@@ -427,7 +410,11 @@ fn acceleration(draw: &mut Draw, plan: &mut Plan, scenario: &mut Scenario) {
         plan.hold(draw.uniform(0.5, 1.0));
     }
     let target = draw.uniform(0.3, 2.5).max(plan.speed_mps.abs() + 0.3);
-    let ramp = if draw.chance(0.5) { 0.0 } else { draw.uniform(0.0, 0.5) };
+    let ramp = if draw.chance(0.5) {
+        0.0
+    } else {
+        draw.uniform(0.0, 0.5)
+    };
     plan.go(direction * target, draw.yaw(), ramp);
     plan.hold(draw.uniform(1.0, 2.0));
     plan.go(0.0, 0.0, ramp_for(target, 2.0));
@@ -443,7 +430,11 @@ fn braking(draw: &mut Draw, plan: &mut Plan) {
     } else {
         start * draw.uniform(0.0, 0.5)
     };
-    let ramp = if draw.chance(0.4) { 0.0 } else { draw.uniform(0.0, 0.8) };
+    let ramp = if draw.chance(0.4) {
+        0.0
+    } else {
+        draw.uniform(0.0, 0.8)
+    };
     plan.go(direction * end, draw.yaw(), ramp);
     plan.hold(draw.uniform(1.0, 1.5));
     plan.go(0.0, 0.0, ramp_for(end, 2.0));
@@ -455,7 +446,11 @@ fn reversal(draw: &mut Draw, plan: &mut Plan) {
     plan.go(direction * from, 0.0, ramp_for(from, 2.5));
     plan.hold(draw.uniform(0.6, 1.2));
     let to = draw.uniform(0.5, 2.0);
-    let ramp = if draw.chance(0.5) { 0.0 } else { draw.uniform(0.1, 0.6) };
+    let ramp = if draw.chance(0.5) {
+        0.0
+    } else {
+        draw.uniform(0.1, 0.6)
+    };
     plan.go(-direction * to, draw.yaw(), ramp);
     plan.hold(draw.uniform(1.2, 2.0));
     plan.go(0.0, 0.0, ramp_for(to, 2.0));
@@ -481,7 +476,11 @@ fn motion_before(draw: &mut Draw, plan: &mut Plan) -> f64 {
             plan.hold(0.5);
             let at = plan.t_s + 0.1;
             let target = draw.uniform(1.2, 2.2);
-            plan.go(target, draw.yaw(), ramp_for(target - cruise, draw.uniform(1.5, 4.0)));
+            plan.go(
+                target,
+                draw.yaw(),
+                ramp_for(target - cruise, draw.uniform(1.5, 4.0)),
+            );
             at
         }
     }
@@ -580,7 +579,11 @@ fn still_robot(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
 
 fn pushed_into_wall(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
     let robot = RobotParams::default();
-    let crawl = if draw.chance(0.5) { 0.0 } else { draw.uniform(0.1, 0.3) };
+    let crawl = if draw.chance(0.5) {
+        0.0
+    } else {
+        draw.uniform(0.1, 0.3)
+    };
     plan.go(crawl, 0.0, 0.2);
     plan.hold(0.3);
     world.wall = Some(Wall {
@@ -615,7 +618,11 @@ fn lift(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
         1 => {
             at += 0.05;
             let target = draw.uniform(1.6, 2.4);
-            plan.go(target, 0.0, ramp_for(target - cruise, draw.uniform(2.0, 5.0)));
+            plan.go(
+                target,
+                0.0,
+                ramp_for(target - cruise, draw.uniform(2.0, 5.0)),
+            );
         }
         // Braking.
         2 => {
@@ -721,7 +728,11 @@ fn patch(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
     plan.hold(0.4);
     let x0 = plan.x_m;
     let target = draw.uniform(1.5, 2.5);
-    plan.go(target, 0.0, ramp_for(target - cruise, draw.uniform(3.0, 8.0)));
+    plan.go(
+        target,
+        0.0,
+        ramp_for(target - cruise, draw.uniform(3.0, 8.0)),
+    );
     let start = x0 + (plan.x_m - x0) * draw.uniform(0.1, 0.6);
     let length = draw.uniform(0.2, 1.5);
     world.patch.push(Patch {
@@ -781,6 +792,15 @@ mod tests {
             assert_eq!(&back, scenario, "{text}");
         }
         assert_ne!(a, scenarios(Split::Test, 3, 60));
+    }
+
+    #[test]
+    fn the_readme_gives_every_familys_share() {
+        let readme = include_str!("../README.md");
+        for (family, share) in FAMILIES {
+            let row = format!("| `{}` | {share} % |", family.name());
+            assert!(readme.contains(&row), "sim/README.md lacks {row}");
+        }
     }
 
     #[test]

@@ -166,7 +166,10 @@ impl PlantMismatch {
     fn validate(&self) -> Result<(), ScenarioError> {
         for (field, value) in [
             ("mismatch.mass_factor", self.mass_factor),
-            ("mismatch.torque_constant_factor", self.torque_constant_factor),
+            (
+                "mismatch.torque_constant_factor",
+                self.torque_constant_factor,
+            ),
             ("mismatch.wheel_radius_factor", self.wheel_radius_factor),
         ] {
             if !(value.is_finite() && (value - 1.0).abs() <= Self::MAX_DEVIATION) {

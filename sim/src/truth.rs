@@ -412,8 +412,8 @@ impl Labeller {
         // command is none), until the wheel grips the new way.
         let commanded = ref_mps.abs() >= REVERSAL_MIN_SPEED_MPS;
         if commanded {
-            let flipped = memory.command_direction != 0.0
-                && ref_mps.signum() != memory.command_direction;
+            let flipped =
+                memory.command_direction != 0.0 && ref_mps.signum() != memory.command_direction;
             let moving_against = contact.ground_mps.abs() >= REVERSAL_MIN_SPEED_MPS
                 && contact.ground_mps.signum() != ref_mps.signum();
             if flipped && moving_against {
@@ -466,13 +466,7 @@ impl Labeller {
         let t = self.traction;
         let mut bits = 0_u16;
         self.contacts[0].update(t_ms, f.wall_n, f.wall_closing_mps, 0.0, &t);
-        self.contacts[1].update(
-            t_ms,
-            f.robot_n,
-            f.robot_closing_mps,
-            f.robot_moved_m,
-            &t,
-        );
+        self.contacts[1].update(t_ms, f.robot_n, f.robot_closing_mps, f.robot_moved_m, &t);
         // What a force across the robot asks of each wheel: its yaw moment
         // shared by the two.
         let per_wheel = |moment_nm: f64| moment_nm.abs() / self.facts.track_width_m / t.wheel_n;
@@ -645,8 +639,54 @@ mod tests {
             .expect("a reversal");
         assert_eq!((reversal.start_ms, reversal.end_ms), (100, 319));
         // A command to stop is no reversal, whatever the wheel does.
-        let stop = label(600, sample, |t| if t < 100 { [1.0, 1.0] } else { [0.0, 0.0] });
-        assert!(stop.iter().all(|i| i.kind != EventKind::Reversal), "{stop:?}");
+        let stop = label(
+            600,
+            sample,
+            |t| if t < 100 { [1.0, 1.0] } else { [0.0, 0.0] },
+        );
+        assert!(
+            stop.iter().all(|i| i.kind != EventKind::Reversal),
+            "{stop:?}"
+        );
+    }
+
+    #[test]
+    fn a_ramped_reversal_counts_and_a_bounce_does_not() {
+        // The command ramps from +1 to -1 over 400 ms from 100 ms; the ground
+        // lags it by 0.2 m/s and the wheel grips all along, braking.
+        let command = |t: u64| 1.0 - 2.0 * (t.saturating_sub(100) as f64 / 400.0).min(1.0);
+        let sample = |t: u64| {
+            let mut c = rolling(command(t) + 0.2);
+            c.force_n = if t > 100 { -30.0 } else { 2.0 };
+            physics(c, ExternalForces::default())
+        };
+        let refs = |t: u64| [command(t) as f32; 2];
+        let out = label(800, sample, refs);
+        let reversal = out
+            .iter()
+            .find(|i| i.kind == EventKind::Reversal && i.wheel == Some(Side::Left))
+            .expect("a reversal");
+        // It starts where the command turns against the motion (-0.05 m/s).
+        assert!((309..=311).contains(&reversal.start_ms), "{reversal:?}");
+        // Bounced off a wall, the robot moves back against a forward
+        // command: the command never turned, so there is no reversal.
+        let bounce = |t: u64| {
+            let mut c = rolling(if t < 300 { 0.8 } else { -0.3 });
+            c.force_n = 20.0;
+            physics(c, ExternalForces::default())
+        };
+        let out = label(800, bounce, |_| [1.0, 1.0]);
+        assert!(out.iter().all(|i| i.kind != EventKind::Reversal), "{out:?}");
+    }
+
+    #[test]
+    fn truth_reads_no_detector_threshold() {
+        let source = include_str!("truth.rs");
+        let forbidden = ["datcos_core", "::thresholds"].concat();
+        assert!(
+            !source.contains(&forbidden),
+            "truth must not use the detectors' thresholds"
+        );
     }
 
     #[test]
@@ -655,7 +695,11 @@ mod tests {
         let push = |force_n: f64| {
             move |t: u64| {
                 let forces = ExternalForces {
-                    push_n: if (100..600).contains(&t) { force_n } else { 0.0 },
+                    push_n: if (100..600).contains(&t) {
+                        force_n
+                    } else {
+                        0.0
+                    },
                     ..ExternalForces::default()
                 };
                 physics(rolling(0.5), forces)

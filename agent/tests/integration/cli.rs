@@ -30,19 +30,24 @@ fn eval_json_has_the_contract_shape() {
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
     assert_eq!(report["scenarios"], serde_json::json!(["braking"]));
     assert_eq!(report["seeds"], serde_json::json!([1]));
-    for kind in [
-        "slip",
-        "braking_slip",
-        "pushed",
-        "wheel_lifted",
-        "uneven_ground",
-    ] {
-        let figures = &report["kinds"][kind];
-        for field in ["precision", "recall", "f1"] {
-            assert!(figures[field].is_f64(), "{kind}.{field}: {figures}");
+    for (kind, figures) in report["kinds"].as_object().expect("kinds") {
+        let exercised = figures["exercised"].as_bool().expect("exercised");
+        // A kind that neither happened nor was called has no figures at all.
+        for field in ["f1", "f1_min", "f1_max"] {
+            assert_eq!(
+                figures[field].is_f64(),
+                exercised,
+                "{kind}.{field}: {figures}"
+            );
         }
-        assert!(figures["baseline"]["f1"].is_f64(), "{kind} baseline");
     }
+    assert!(
+        report["kinds"]["braking_slip"]["exercised"]
+            .as_bool()
+            .expect("bool")
+    );
+    assert!(report["kinds"]["braking_slip"]["baseline"]["f1"].is_f64());
+    assert!(report["kinds"]["pushed"]["baseline"]["f1"].is_null());
     assert!(report["false_alarms_per_min"].is_f64());
     let stop = &report["traction_control"]["stop_time_s"];
     assert!(
@@ -53,6 +58,77 @@ fn eval_json_has_the_contract_shape() {
         stop["off"].as_f64().is_some_and(|s| s > 0.0 && s < 2.0),
         "{stop}"
     );
+}
+
+#[test]
+fn generated_scenarios_are_evaluated_and_written_out_to_replay() {
+    let dir = std::env::temp_dir().join(format!("datcos-random-cli-{}", std::process::id()));
+    let out = agent()
+        .args([
+            "eval", "--random", "4", "--split", "test", "--seed", "9", "--json", "--write",
+        ])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(report["runs"], 4);
+    let seeds = report["seeds"].as_array().expect("seeds");
+    // The test split's seeds are odd: no run of it is a run of the train split.
+    assert!(
+        seeds.iter().all(|s| s.as_u64().expect("u64") % 2 == 1),
+        "{seeds:?}"
+    );
+    assert!(report["optimal_slip"].is_array());
+    let mut written: Vec<_> = std::fs::read_dir(&dir)
+        .expect("written")
+        .map(|e| e.expect("entry").path())
+        .collect();
+    written.sort();
+    assert_eq!(written.len(), 4);
+    // A written scenario replays on its own.
+    let replay = agent()
+        .args([
+            "eval",
+            "--json",
+            "--surface",
+            "carpet",
+            "--seed",
+            "1",
+            "--scenario",
+        ])
+        .arg(&written[0])
+        .output()
+        .expect("runs");
+    assert!(
+        replay.status.success(),
+        "{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    let replayed: serde_json::Value = serde_json::from_slice(&replay.stdout).expect("JSON");
+    let name = written[0]
+        .file_stem()
+        .and_then(|n| n.to_str())
+        .expect("name");
+    assert_eq!(replayed["scenarios"], serde_json::json!([name]));
+    std::fs::remove_dir_all(&dir).expect("clean up");
+
+    let out = agent()
+        .args(["eval", "--random", "4", "--split", "holdout"])
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown split 'holdout'"));
+    let out = agent()
+        .args(["eval", "--random", "4"])
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--split"));
 }
 
 #[test]

@@ -15,8 +15,9 @@ fn pipeline_allocates_nothing_in_100k_steps() {
     let wheel = datcos_core::config::WheelConfig::default();
     let mut pipeline =
         datcos_core::pipeline::WheelPipeline::new(&wheel, &thresholds).expect("builds");
-    let mut robot =
-        datcos_core::events::robot::RobotEventBank::new(datcos_core::config::RobotConfig::default());
+    let mut robot = datcos_core::events::robot::RobotEventBank::new(
+        datcos_core::config::RobotConfig::default(),
+    );
     let mut previous = None;
     let samples: Vec<_> = trace.samples();
     let mut stricter = thresholds;
@@ -31,9 +32,7 @@ fn pipeline_allocates_nothing_in_100k_steps() {
             events += out.events.len();
             // The other wheel lags by one sample: the robot level sees two wheels.
             let other = previous.unwrap_or(out.detector_input);
-            events += robot
-                .step([&out.detector_input, &other], &thresholds)
-                .len();
+            events += robot.step([&out.detector_input, &other], &thresholds).len();
             previous = Some(out.detector_input);
             if steps == 50_000 {
                 pipeline.set_thresholds(&stricter).expect("valid");

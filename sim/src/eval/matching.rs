@@ -455,16 +455,16 @@ mod tests {
         let truth = [interval(EventKind::Slip, LEFT, 1000, 1100)];
         let other_wheel = [interval(EventKind::Slip, Some(Side::Right), 1010, 1090)];
         assert_eq!(
-            counts(
-                &score_run(&truth, &other_wheel, &[], 5000),
-                EventKind::Slip
-            ),
+            counts(&score_run(&truth, &other_wheel, &[], 5000), EventKind::Slip),
             (1, 0, 0, 1)
         );
         let other_kind = [interval(EventKind::LineCrossing, LEFT, 1010, 1090)];
         let score = score_run(&truth, &other_kind, &[], 5000);
         assert_eq!(counts(&score, EventKind::LineCrossing), (0, 0, 0, 1));
-        assert_eq!(score.pipeline.kinds[&EventKind::LineCrossing].f1(), Some(0.0));
+        assert_eq!(
+            score.pipeline.kinds[&EventKind::LineCrossing].f1(),
+            Some(0.0)
+        );
         assert_eq!(score.pipeline.kinds[&EventKind::Slip].recall(), Some(0.0));
     }
 
@@ -500,7 +500,10 @@ mod tests {
             interval(EventKind::Reversal, Some(Side::Right), 1000, 1800),
             interval(EventKind::BrakingSlip, LEFT, 1050, 1300),
         ];
-        assert_eq!(counts(&score_run(&truth, &[], &[], 5000), EventKind::BrakingSlip).0, 1);
+        assert_eq!(
+            counts(&score_run(&truth, &[], &[], 5000), EventKind::BrakingSlip).0,
+            1
+        );
     }
 
     #[test]

@@ -84,12 +84,7 @@ impl ChassisObserver {
     /// show (a scalar recursive least squares forgetting over `memory_s`).
     /// `calm` says nothing else moves the chassis now: only then does the
     /// sample teach.
-    pub fn learn(
-        &mut self,
-        wheels: [&DetectorInput; 2],
-        calm: bool,
-        t: (f32, f32, f32),
-    ) {
+    pub fn learn(&mut self, wheels: [&DetectorInput; 2], calm: bool, t: (f32, f32, f32)) {
         let (memory_s, min_accel_mps2, filter_ms) = t;
         let c = &self.config;
         let [left, right] = wheels;
@@ -116,7 +111,9 @@ impl ChassisObserver {
         let forget = (-left.dt_s / memory_s.max(f32::EPSILON)).exp();
         let gain = self.covariance * x / (forget + x * self.covariance * x);
         self.mass_scale += gain * (y - self.mass_scale * x);
-        self.mass_scale = self.mass_scale.clamp(MASS_SCALE_RANGE.0, MASS_SCALE_RANGE.1);
+        self.mass_scale = self
+            .mass_scale
+            .clamp(MASS_SCALE_RANGE.0, MASS_SCALE_RANGE.1);
         self.covariance = ((self.covariance - gain * x * self.covariance) / forget)
             .clamp(MASS_COVARIANCE * 0.01, MASS_COVARIANCE);
     }
@@ -134,10 +131,8 @@ impl ChassisObserver {
         let [left, right] = wheels;
         let half_track = c.track_width_m / 2.0;
         let speed_mps = 0.5 * (left.speed_mps + right.speed_mps);
-        let rolling_n = c.rolling_resistance
-            * mass_kg
-            * GRAVITY_MPS2
-            * (speed_mps / ROLLING_SIGN_MPS).tanh();
+        let rolling_n =
+            c.rolling_resistance * mass_kg * GRAVITY_MPS2 * (speed_mps / ROLLING_SIGN_MPS).tanh();
         let force_sum_n = left.contact_force_n + right.contact_force_n;
         let wheel_accel_mps2 = 0.5 * (left.accel_mps2 + right.accel_mps2);
         let yaw_accel = (right.accel_mps2 - left.accel_mps2) / c.track_width_m;

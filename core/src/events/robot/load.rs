@@ -105,11 +105,7 @@ impl LoadDetectors {
     }
 
     /// Advances one sample.
-    pub fn step(
-        &mut self,
-        s: &LoadSignals,
-        t: (&EventThresholds, &RobotThresholds),
-    ) -> LoadEvents {
+    pub fn step(&mut self, s: &LoadSignals, t: (&EventThresholds, &RobotThresholds)) -> LoadEvents {
         let (events, rt) = t;
         let mut out: LoadEvents = [None; 4];
         let dt_ms = s.dt_s * 1000.0;
@@ -123,8 +119,8 @@ impl LoadDetectors {
             1.0
         };
         let holding_n = -direction * s.external_force_n;
-        let rise_samples = ((rt.impact_rise_ms / dt_ms.max(f32::EPSILON)).round() as usize)
-            .clamp(1, HISTORY - 1);
+        let rise_samples =
+            ((rt.impact_rise_ms / dt_ms.max(f32::EPSILON)).round() as usize).clamp(1, HISTORY - 1);
         let (then_holding, then_speed) = if self.filled > rise_samples {
             let i = (self.next + HISTORY - rise_samples) % HISTORY;
             (self.holding[i], self.speeds[i])
@@ -187,14 +183,21 @@ impl LoadDetectors {
                     && share >= rt.give_way_share
                     && !s.slipping;
                 let (kind, level, action) = if gave_way {
-                    (EventKind::CollisionRobot, Level::Local, Action::LimitCurrent)
+                    (
+                        EventKind::CollisionRobot,
+                        Level::Local,
+                        Action::LimitCurrent,
+                    )
                 } else {
                     (EventKind::CollisionLandmark, Level::Global, Action::BackOff)
                 };
                 let severity = (1.0 - window.lowest_share).clamp(0.0, 1.0);
                 let mut episode = Episode::default();
                 episode.update(true, false, severity, 0.0, 0.0, dt_ms);
-                push(out, episode.event(kind, Phase::Start, level, action, severity));
+                push(
+                    out,
+                    episode.event(kind, Phase::Start, level, action, severity),
+                );
                 self.collision = Some((kind, episode));
                 self.window = None;
             }
@@ -224,7 +227,8 @@ impl LoadDetectors {
         let (events, rt) = t;
         let commanded = s.ref_mps.abs() >= rt.blocking_min_ref_mps;
         let blocked = self.contact && commanded && holding_n >= rt.blocking_force_n;
-        let over = !commanded || !self.contact || holding_n < rt.release_share * rt.blocking_force_n;
+        let over =
+            !commanded || !self.contact || holding_n < rt.release_share * rt.blocking_force_n;
         let severity = holding_n / (4.0 * rt.blocking_force_n.max(f32::EPSILON));
         let (level, action) = if self.blocking_persistent {
             (Level::Global, Action::BackOff)
@@ -306,8 +310,13 @@ impl LoadDetectors {
         ) {
             push(
                 out,
-                self.pushed
-                    .event(EventKind::Pushed, phase, Level::Global, Action::Yield, severity),
+                self.pushed.event(
+                    EventKind::Pushed,
+                    phase,
+                    Level::Global,
+                    Action::Yield,
+                    severity,
+                ),
             );
         }
     }

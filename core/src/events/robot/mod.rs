@@ -186,7 +186,11 @@ fn event(kind: EventKind, phase: Phase, severity: f32, duration_ms: f32) -> Whee
         } else {
             0.0
         },
-        duration_ms: if phase == Phase::End { duration_ms } else { 0.0 },
+        duration_ms: if phase == Phase::End {
+            duration_ms
+        } else {
+            0.0
+        },
     }
 }
 
@@ -202,12 +206,18 @@ impl RobotEventBank {
             model_force: LowPass::default(),
             model_moment: LowPass::default(),
             ground: GroundModel::new(config),
-            traction: [TractionLossDetector::default(), TractionLossDetector::default()],
+            traction: [
+                TractionLossDetector::default(),
+                TractionLossDetector::default(),
+            ],
             reports: [TractionReport::default(); 2],
             grip: GripShown::default(),
             lifts: [LiftDetector::default(); 2],
             reversals: [ReversalDetector::default(); 2],
-            uneven: [UnevenGroundDetector::default(), UnevenGroundDetector::default()],
+            uneven: [
+                UnevenGroundDetector::default(),
+                UnevenGroundDetector::default(),
+            ],
             load: LoadDetectors::default(),
             lateral: LateralDetector::default(),
             slip_ratio: [0.0; 2],
@@ -300,7 +310,11 @@ impl RobotEventBank {
                 let severity = step.slip_ratio.abs();
                 match report.reported {
                     // Lost again soon after regaining grip: the same loss goes on.
-                    Some((reported, _)) if report.ending_ms.is_some() && reported != EventKind::LineCrossing && reported == kind => {
+                    Some((reported, _))
+                        if report.ending_ms.is_some()
+                            && reported != EventKind::LineCrossing
+                            && reported == kind =>
+                    {
                         report.ending_ms = None;
                     }
                     _ => {
@@ -418,11 +432,13 @@ impl RobotEventBank {
         // Each wheel's own kinds.
         for i in 0..2 {
             let w = wheels[i];
-            if let Some(start) =
-                self.lifts[i].step(w, e.normal_n[i], &self.config, (&t.events, rt))
+            if let Some(start) = self.lifts[i].step(w, e.normal_n[i], &self.config, (&t.events, rt))
             {
                 let phase = if start { Phase::Start } else { Phase::End };
-                out.push(Site::wheel(i), event(EventKind::WheelLifted, phase, 1.0, 0.0));
+                out.push(
+                    Site::wheel(i),
+                    event(EventKind::WheelLifted, phase, 1.0, 0.0),
+                );
             }
             let gripping = self.traction[i].phase() == TractionPhase::Rolling;
             if let Some(start) = self.reversals[i].step(w, gripping, rt) {

@@ -58,10 +58,14 @@ impl LiftDetector {
         let expected = self.mean_expected_n.abs();
         let carried = self.mean_force_n.abs();
         let measurable = expected * rt.lifted_rolling_share >= rt.lifted_force_n;
-        let mu = if normal_n > 1.0 { carried / normal_n } else { 0.0 };
+        let mu = if normal_n > 1.0 {
+            carried / normal_n
+        } else {
+            0.0
+        };
         if self.active {
-            let grounded = mu > events.lifted_contact_mu
-                || (measurable && carried >= 2.0 * rt.lifted_force_n);
+            let grounded =
+                mu > events.lifted_contact_mu || (measurable && carried >= 2.0 * rt.lifted_force_n);
             self.held_ms = if grounded { self.held_ms + dt_ms } else { 0.0 };
             if self.held_ms >= contact_ms(rt) {
                 self.active = false;
