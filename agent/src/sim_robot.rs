@@ -163,8 +163,8 @@ impl SimRobot {
             .iter()
         {
             let site = match site {
-                Site::Left => EventSite::Left,
-                Site::Right => EventSite::Right,
+                Site::Left => EventSite::Wheel(0),
+                Site::Right => EventSite::Wheel(1),
                 Site::Both => EventSite::Both,
             };
             tick.push_event(site, *event);

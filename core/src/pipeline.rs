@@ -169,6 +169,36 @@ impl WheelPipeline {
         Ok(())
     }
 
+    /// The winding's current with its sign: a magnitude-only sensor's
+    /// reading takes the sign of the last drive, since at 1 kHz the current
+    /// is quasi-static and flows the way the bridge's voltage exceeds the
+    /// back-EMF.
+    fn signed_current_a(&self, reading_a: f32) -> f32 {
+        if !self.wheel.current_sensor_abs {
+            return reading_a;
+        }
+        let drive_v = self.last_voltage_v - self.wheel.back_emf_v_per_mps() * self.last_speed_mps;
+        reading_a.abs() * if drive_v < 0.0 { -1.0 } else { 1.0 }
+    }
+
+    /// Slip ratio, friction gradient, optimal slip and whether the gradient
+    /// was updated, where a ground speed is known.
+    fn road_condition(
+        &mut self,
+        ground_speed_mps: Option<f32>,
+        speed_mps: f32,
+        mu_est: f32,
+        dt_s: f32,
+    ) -> (Option<f32>, Option<f32>, Option<f32>, bool) {
+        let Some(ground) = ground_speed_mps.filter(|v| v.is_finite()) else {
+            return (None, None, None, false);
+        };
+        let slip = slip_ratio(speed_mps, ground, self.wheel.slip_min_speed_mps);
+        let rls = self.gradient.step(slip, mu_est);
+        let optimal = self.optimal.step(slip, rls.gradient, dt_s).optimal_slip;
+        (Some(slip), Some(rls.gradient), Some(optimal), rls.updated)
+    }
+
     /// Processes one sample taken `dt_s` after the previous one.
     pub fn step(&mut self, sample: &WheelSample, dt_s: f32) -> WheelOutput {
         let dt_s = if dt_s.is_finite() && dt_s > 0.0 {
@@ -176,21 +206,13 @@ impl WheelPipeline {
         } else {
             self.wheel.sample_period_s()
         };
-        let t = &self.thresholds;
+        let t = self.thresholds;
 
         let ticks = self
             .last_ticks
             .map_or(0, |last| sample.encoder_ticks.wrapping_sub(last));
         let raw_speed_mps = ticks as f32 * self.wheel.meters_per_tick() / dt_s;
-        let raw_current_a = if self.wheel.current_sensor_abs {
-            // At 1 kHz the winding's current is quasi-static: it flows the
-            // way the bridge's voltage exceeds the back-EMF.
-            let drive_v =
-                self.last_voltage_v - self.wheel.back_emf_v_per_mps() * self.last_speed_mps;
-            sample.current_a.abs() * if drive_v < 0.0 { -1.0 } else { 1.0 }
-        } else {
-            sample.current_a
-        };
+        let raw_current_a = self.signed_current_a(sample.current_a);
         if self.last_ticks.is_none() {
             // Start from the first reading, not from zero history.
             self.current_filter.reset(raw_current_a);
@@ -230,15 +252,7 @@ impl WheelPipeline {
         let contact_force_rate_n_per_s = self.contact_slope.step(contact_force_n, dt_s);
 
         let (slip, mu_gradient, optimal_slip, gradient_updated) =
-            match sample.ground_speed_mps.filter(|v| v.is_finite()) {
-                Some(ground) => {
-                    let slip = slip_ratio(speed_mps, ground, self.wheel.slip_min_speed_mps);
-                    let rls = self.gradient.step(slip, mu_est);
-                    let optimal = self.optimal.step(slip, rls.gradient, dt_s).optimal_slip;
-                    (Some(slip), Some(rls.gradient), Some(optimal), rls.updated)
-                }
-                None => (None, None, None, false),
-            };
+            self.road_condition(sample.ground_speed_mps, speed_mps, mu_est, dt_s);
 
         let driven_mass_kg = self.wheel.driven_mass_kg + self.wheel.rotating_mass_kg();
         let disturbance_n = self.wheel.force_per_amp_n() * current_a - driven_mass_kg * dv_mps2;

@@ -40,10 +40,12 @@ fn thresholds_of(s: &Scenario) -> datcos_core::thresholds::Thresholds {
     serde_json::from_value(value).unwrap()
 }
 
-fn main() {
+/// The runs the command line asks for: generated scenarios of a split, or
+/// built-ins with one seed.
+fn runs() -> Vec<(Scenario, u64)> {
     let args: Vec<String> = std::env::args().collect();
     let arg = |i: usize| args.get(i).map(String::as_str);
-    let runs: Vec<(Scenario, u64)> = if arg(1) == Some("random") {
+    if arg(1) == Some("random") {
         let split = Split::from_name(arg(2).unwrap_or("train")).unwrap();
         let n: usize = arg(3).map_or(100, |s| s.parse().unwrap());
         let base: u64 = arg(4).map_or(1, |s| s.parse().unwrap());
@@ -71,7 +73,11 @@ fn main() {
                 (s, seed)
             })
             .collect()
-    };
+    }
+}
+
+fn main() {
+    let runs = runs();
     let quiet = std::env::var_os("SUMMARY").is_some();
     let workers = std::thread::available_parallelism().map_or(1, usize::from);
     let chunk = runs.len().div_ceil(workers).max(1);

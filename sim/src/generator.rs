@@ -269,12 +269,12 @@ impl Draw {
             0.0
         }
     }
+}
 
-    fn span(&mut self, from_s: f64, length_s: f64) -> Span {
-        Span {
-            from_s: round3(from_s),
-            to_s: round3(from_s + length_s),
-        }
+fn span(from_s: f64, length_s: f64) -> Span {
+    Span {
+        from_s: round3(from_s),
+        to_s: round3(from_s + length_s),
     }
 }
 
@@ -487,8 +487,8 @@ fn motion_before(draw: &mut Draw, plan: &mut Plan) -> f64 {
 }
 
 /// A pushing robot's top speed: it pushes no robot faster than it drives.
-fn pusher_speed(draw: &mut Draw) -> Option<f64> {
-    Some(round3(draw.uniform(0.5, 2.0)))
+fn pusher_speed(draw: &mut Draw) -> f64 {
+    round3(draw.uniform(0.5, 2.0))
 }
 
 fn push(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
@@ -501,12 +501,12 @@ fn push(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
         _ => (force, Some(draw.side()), round3(draw.uniform(-0.15, 0.25))),
     };
     world.push.push(Push {
-        span: draw.span(at, length),
+        span: span(at, length),
         force_n: round3(force_n),
         rise_s: round3(draw.uniform(0.03, 0.2)),
         side,
         forward_m,
-        pusher_speed_mps: pusher_speed(draw),
+        pusher_speed_mps: Some(pusher_speed(draw)),
     });
     let left = (at + length - plan.t_s).max(0.0);
     plan.hold(left + draw.uniform(0.3, 0.8));
@@ -517,7 +517,7 @@ fn side_hit(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
     let at = motion_before(draw, plan);
     let length = draw.uniform(0.08, 0.25);
     world.side_hit.push(SideHit {
-        span: draw.span(at, length),
+        span: span(at, length),
         side: draw.side(),
         force_n: round3(draw.uniform(60.0, 400.0)),
         forward_m: round3(draw.uniform(-0.15, 0.25)),
@@ -594,12 +594,12 @@ fn pushed_into_wall(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
     });
     let length = draw.uniform(1.5, 2.5);
     world.push.push(Push {
-        span: draw.span(plan.t_s, length),
+        span: span(plan.t_s, length),
         force_n: round3(draw.uniform(100.0, 350.0)),
         rise_s: round3(draw.uniform(0.05, 0.2)),
         side: None,
         forward_m: 0.0,
-        pusher_speed_mps: pusher_speed(draw),
+        pusher_speed_mps: Some(pusher_speed(draw)),
     });
     plan.hold(length + 0.5);
     plan.go(0.0, 0.0, 0.2);
@@ -632,12 +632,12 @@ fn lift(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
         // Pushed.
         _ => {
             world.push.push(Push {
-                span: draw.span(at - 0.3, length + 0.6),
+                span: span(at - 0.3, length + 0.6),
                 force_n: round3(draw.sign() * draw.uniform(100.0, 250.0)),
                 rise_s: 0.1,
                 side: None,
                 forward_m: 0.0,
-                pusher_speed_mps: pusher_speed(draw),
+                pusher_speed_mps: Some(pusher_speed(draw)),
             });
         }
     }
@@ -648,7 +648,7 @@ fn lift(draw: &mut Draw, plan: &mut Plan, world: &mut World) {
     };
     for wheel in wheels {
         world.lift.push(Lift {
-            span: draw.span(at, length),
+            span: span(at, length),
             wheel,
             rise_s: round3(draw.uniform(0.005, 0.03)),
         });

@@ -224,8 +224,6 @@ impl Plant {
         let p = self.params;
         let c = p.chassis;
         let r = p.drive.wheel_radius_m;
-        let g = p.drive.gear_ratio;
-        let j_axle = p.axle_inertia_kg_m2();
         let t_s = self.t_s;
         let side_hit = world.side_hits(t_s);
         let side_push = world.side_push(t_s);
@@ -256,23 +254,8 @@ impl Plant {
             let wheel = &mut self.wheels[i];
             wheel.voltage_v =
                 voltages_v[i].clamp(-p.motor.supply_voltage_v, p.motor.supply_voltage_v);
-            advance_current(wheel, &p, dt_s);
-
             let wheel_mps = wheel.omega_rad_s * r;
-            let force_n = contact_force_n(&curve, normal_n, wheel_mps, ground_mps);
-            let stiffness = friction_stiffness(&curve, normal_n, wheel_mps, ground_mps);
-            let motor_torque =
-                p.drive.gear_efficiency * g * p.motor.torque_constant_nm_per_a * wheel.current_a;
-            let drag = p.motor.viscous_friction_nm_s * g * g * wheel.omega_rad_s;
-            let net = motor_torque - force_n * r - drag;
-            // Semi-implicit in the friction force: stable however stiff the contact.
-            let damping = (stiffness * r * r).max(0.0);
-            let d_omega = dt_s * net / j_axle / (1.0 + dt_s * damping / j_axle);
-            wheel.omega_rad_s += d_omega;
-            wheel.angle_rad += wheel.omega_rad_s * dt_s;
-            // The force the implicit step used, so the chassis gets the same
-            // and momentum is kept.
-            let force_n = force_n + stiffness.max(0.0) * d_omega * r;
+            let force_n = advance_axle(wheel, &p, (&curve, normal_n, ground_mps), dt_s);
 
             let lambda = slip_ratio(wheel_mps, ground_mps);
             wheel_forces[i] = force_n;
@@ -420,6 +403,35 @@ impl Plant {
 }
 
 /// Exact RL response over `dt_s` with the back-EMF held.
+/// Advances one wheel's current and axle by `dt_s` on its contact (the
+/// surface's curve, the normal force and the ground speed under it);
+/// returns the contact force the step used, so the chassis gets the same
+/// and momentum is kept.
+fn advance_axle(
+    wheel: &mut WheelState,
+    p: &RobotParams,
+    (curve, normal_n, ground_mps): (&Burckhardt, f64, f64),
+    dt_s: f64,
+) -> f64 {
+    let r = p.drive.wheel_radius_m;
+    let g = p.drive.gear_ratio;
+    let j_axle = p.axle_inertia_kg_m2();
+    advance_current(wheel, p, dt_s);
+    let wheel_mps = wheel.omega_rad_s * r;
+    let force_n = contact_force_n(curve, normal_n, wheel_mps, ground_mps);
+    let stiffness = friction_stiffness(curve, normal_n, wheel_mps, ground_mps);
+    let motor_torque =
+        p.drive.gear_efficiency * g * p.motor.torque_constant_nm_per_a * wheel.current_a;
+    let drag = p.motor.viscous_friction_nm_s * g * g * wheel.omega_rad_s;
+    let net = motor_torque - force_n * r - drag;
+    // Semi-implicit in the friction force: stable however stiff the contact.
+    let damping = (stiffness * r * r).max(0.0);
+    let d_omega = dt_s * net / j_axle / (1.0 + dt_s * damping / j_axle);
+    wheel.omega_rad_s += d_omega;
+    wheel.angle_rad += wheel.omega_rad_s * dt_s;
+    force_n + stiffness.max(0.0) * d_omega * r
+}
+
 fn advance_current(wheel: &mut WheelState, p: &RobotParams, dt_s: f64) {
     let back_emf = p.motor.torque_constant_nm_per_a * p.drive.gear_ratio * wheel.omega_rad_s;
     let steady_a = (wheel.voltage_v - back_emf) / p.motor.resistance_ohm;

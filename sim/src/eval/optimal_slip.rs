@@ -32,13 +32,14 @@ pub struct OptimalSlipSamples {
 
 impl OptimalSlipSamples {
     fn entry(&mut self, surface: Surface) -> &mut SurfaceSamples {
-        let at = match self.surfaces.iter().position(|(s, _)| *s == surface) {
-            Some(at) => at,
-            None => {
+        let at = self
+            .surfaces
+            .iter()
+            .position(|(s, _)| *s == surface)
+            .unwrap_or_else(|| {
                 self.surfaces.push((surface, SurfaceSamples::default()));
                 self.surfaces.len() - 1
-            }
-        };
+            });
         &mut self.surfaces[at].1
     }
 

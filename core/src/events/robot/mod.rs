@@ -29,12 +29,12 @@ pub mod wheel;
 use super::contact::UnevenGroundDetector;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, WheelEvent};
 use crate::config::RobotConfig;
-use crate::thresholds::Thresholds;
+use crate::thresholds::{RobotThresholds, Thresholds};
 use chassis::{ChassisEstimate, ChassisObserver};
 use ground::GroundModel;
 use lateral::LateralDetector;
 use load::{LoadDetectors, LoadSignals};
-use traction::{GripShown, TractionLossDetector, TractionPhase, WheelSignals};
+use traction::{GripShown, TractionLossDetector, TractionPhase, TractionStep, WheelSignals};
 use wheel::{LiftDetector, ReversalDetector};
 
 /// Where an event happened.
@@ -299,75 +299,7 @@ impl RobotEventBank {
             if self.model_alone_ms >= rt.slip_model_alone_ms && self.traction[i].reset() {
                 step.ended = true;
             }
-            let report = &mut self.reports[i];
-            report.line_age_ms = report.line_age_ms.map(|age| age + dt_ms);
-            if let Some(sign) = step.started {
-                let kind = if sign > 0.0 {
-                    EventKind::Slip
-                } else {
-                    EventKind::BrakingSlip
-                };
-                let severity = step.slip_ratio.abs();
-                match report.reported {
-                    // Lost again soon after regaining grip: the same loss goes on.
-                    Some((reported, _))
-                        if report.ending_ms.is_some()
-                            && reported != EventKind::LineCrossing
-                            && reported == kind =>
-                    {
-                        report.ending_ms = None;
-                    }
-                    _ => {
-                        if let Some((reported, duration)) = report.reported.take() {
-                            out.push(
-                                Site::wheel(i),
-                                event(reported, Phase::End, report.peak_severity, duration),
-                            );
-                        }
-                        report.ending_ms = None;
-                        report.peak_severity = severity;
-                        if self.grip.changed_ground(step.mu, rt) {
-                            report.pending = Some(PendingLoss {
-                                kind,
-                                waited_ms: 0.0,
-                                severity,
-                            });
-                        } else {
-                            report.reported = Some((kind, 0.0));
-                            out.push(Site::wheel(i), event(kind, Phase::Start, severity, 0.0));
-                        }
-                    }
-                }
-            }
-            if let Some((_, duration)) = &mut report.reported {
-                *duration += dt_ms;
-                report.peak_severity = report.peak_severity.max(step.slip_ratio.abs());
-            }
-            if step.ended {
-                if let Some(pending) = report.pending.take() {
-                    // Too short to wait for the other wheel: a plain loss.
-                    report.reported = Some((pending.kind, 0.0));
-                    out.push(
-                        Site::wheel(i),
-                        event(pending.kind, Phase::Start, pending.severity, 0.0),
-                    );
-                }
-                if report.reported.is_some() {
-                    report.ending_ms = Some(0.0);
-                }
-            }
-            if let Some(ending) = &mut report.ending_ms {
-                *ending += dt_ms;
-                if *ending >= rt.slip_merge_ms {
-                    report.ending_ms = None;
-                    if let Some((kind, duration)) = report.reported.take() {
-                        out.push(
-                            Site::wheel(i),
-                            event(kind, Phase::End, report.peak_severity, duration),
-                        );
-                    }
-                }
-            }
+            self.report_traction(i, step, dt_ms, rt, &mut out);
         }
         self.pair_lines(dt_ms, rt.line_pair_ms, &mut out);
         // With neither wheel rolling the model runs on the forces alone.
@@ -401,7 +333,23 @@ impl RobotEventBank {
             calm,
             (rt.mass_memory_s, rt.mass_min_accel_mps2, rt.mass_filter_ms),
         );
-        // The robot's own kinds.
+        self.robot_kinds(wheels, (force_n, moment_nm), slipping, t, &mut out);
+        self.wheel_kinds(wheels, t, &mut out);
+        out
+    }
+
+    /// The robot's own kinds: side hits, pushes, blocking and collisions.
+    fn robot_kinds(
+        &mut self,
+        wheels: [&DetectorInput; 2],
+        (force_n, moment_nm): (f32, f32),
+        slipping: bool,
+        t: &Thresholds,
+        out: &mut RobotEvents,
+    ) {
+        let rt = &t.robot;
+        let dt_s = wheels[0].dt_s;
+        let e = self.estimate;
         if let Some(hit) = self
             .lateral
             .step(moment_nm, dt_s, slipping || self.load.colliding(), rt)
@@ -428,10 +376,13 @@ impl RobotEventBank {
         {
             out.push(Site::Both, load_event);
         }
+    }
 
-        // Each wheel's own kinds.
-        for i in 0..2 {
-            let w = wheels[i];
+    /// Each wheel's own kinds: lifts, reversals and uneven ground.
+    fn wheel_kinds(&mut self, wheels: [&DetectorInput; 2], t: &Thresholds, out: &mut RobotEvents) {
+        let rt = &t.robot;
+        let e = self.estimate;
+        for (i, w) in wheels.into_iter().enumerate() {
             if let Some(start) = self.lifts[i].step(w, e.normal_n[i], &self.config, (&t.events, rt))
             {
                 let phase = if start { Phase::Start } else { Phase::End };
@@ -460,7 +411,89 @@ impl RobotEventBank {
                 out.push(Site::wheel(i), *e);
             }
         }
-        out
+    }
+
+    /// Turns one wheel's traction step into reported losses: a new loss
+    /// soon after the last one ended goes on as the same, a loss on changed
+    /// ground waits for the other wheel, a loss is over once the merge
+    /// window has passed.
+    fn report_traction(
+        &mut self,
+        i: usize,
+        step: TractionStep,
+        dt_ms: f32,
+        rt: &RobotThresholds,
+        out: &mut RobotEvents,
+    ) {
+        let report = &mut self.reports[i];
+        report.line_age_ms = report.line_age_ms.map(|age| age + dt_ms);
+        if let Some(sign) = step.started {
+            let kind = if sign > 0.0 {
+                EventKind::Slip
+            } else {
+                EventKind::BrakingSlip
+            };
+            let severity = step.slip_ratio.abs();
+            match report.reported {
+                // Lost again soon after regaining grip: the same loss goes on.
+                Some((reported, _))
+                    if report.ending_ms.is_some()
+                        && reported != EventKind::LineCrossing
+                        && reported == kind =>
+                {
+                    report.ending_ms = None;
+                }
+                _ => {
+                    if let Some((reported, duration)) = report.reported.take() {
+                        out.push(
+                            Site::wheel(i),
+                            event(reported, Phase::End, report.peak_severity, duration),
+                        );
+                    }
+                    report.ending_ms = None;
+                    report.peak_severity = severity;
+                    if self.grip.changed_ground(step.mu, rt) {
+                        report.pending = Some(PendingLoss {
+                            kind,
+                            waited_ms: 0.0,
+                            severity,
+                        });
+                    } else {
+                        report.reported = Some((kind, 0.0));
+                        out.push(Site::wheel(i), event(kind, Phase::Start, severity, 0.0));
+                    }
+                }
+            }
+        }
+        if let Some((_, duration)) = &mut report.reported {
+            *duration += dt_ms;
+            report.peak_severity = report.peak_severity.max(step.slip_ratio.abs());
+        }
+        if step.ended {
+            if let Some(pending) = report.pending.take() {
+                // Too short to wait for the other wheel: a plain loss.
+                report.reported = Some((pending.kind, 0.0));
+                out.push(
+                    Site::wheel(i),
+                    event(pending.kind, Phase::Start, pending.severity, 0.0),
+                );
+            }
+            if report.reported.is_some() {
+                report.ending_ms = Some(0.0);
+            }
+        }
+        if let Some(ending) = &mut report.ending_ms {
+            *ending += dt_ms;
+            if *ending >= rt.slip_merge_ms {
+                report.ending_ms = None;
+                if let Some((kind, duration)) = report.reported.take() {
+                    out.push(
+                        Site::wheel(i),
+                        event(kind, Phase::End, report.peak_severity, duration),
+                    );
+                }
+            }
+        }
     }
 
     /// Resolves losses on changed ground: both wheels within the pairing
