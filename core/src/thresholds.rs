@@ -375,52 +375,129 @@ thresholds! {
         line_grip_memory_s = 10.0 in 0.1 ..= 3600.0;
         /// Time in ms within which both wheels lose traction on changed ground for a field line (tape or a patch lies under one wheel).
         line_pair_ms = 8.0 in 0.0 ..= 1000.0;
-        /// External force in N along the motion that marks a push.
-        pushed_force_n = 40.0 in 0.0 ..= 10_000.0;
-        /// External yaw moment in N m, building slowly, that marks a push from the side.
-        pushed_moment_nm = 10.0 in 0.0 ..= 10_000.0;
+        /// External force along the axis, share of the robot's weight on its driven wheels, that marks a push.
+        pushed_share = 0.18 in 0.0 ..= 10.0;
+        /// Smallest external yaw moment in N m taken for a push from the side (its release is a share of it).
+        pushed_moment_nm = 4.0 in 0.0 ..= 10_000.0;
         /// Time in ms a push must hold.
         pushed_min_ms = 60.0 in 0.0 ..= 10_000.0;
         /// Share of its threshold under which a push or a block is over.
         release_share = 0.5 in 0.0 ..= 1.0;
         /// Time in ms a push or a block must stay released to end.
         release_ms = 80.0 in 0.0 ..= 10_000.0;
-        /// External force in N holding the robot back while it is commanded forward that marks blocking.
-        blocking_force_n = 45.0 in 0.0 ..= 10_000.0;
+        /// Force holding the robot back while it is commanded forward, share of its weight on its driven wheels, that marks blocking.
+        blocking_share = 0.15 in 0.0 ..= 10.0;
         /// Time in ms the block must hold.
         blocking_min_ms = 40.0 in 0.0 ..= 10_000.0;
         /// Speed command in m/s from which the robot pushes into what holds it.
         blocking_min_ref_mps = 0.1 in 0.0 ..= 20.0;
-        /// Rise in N of the holding force within the impact window that marks a contact, not a push.
-        impact_force_n = 80.0 in 0.0 ..= 100_000.0;
+        /// Rise of the holding force within the impact window, share of the robot's weight on its driven wheels, that marks a contact, not a push.
+        impact_share = 0.3 in 0.0 ..= 100.0;
         /// Window in ms of that rise.
         impact_rise_ms = 15.0 in 1.0 ..= 1000.0;
         /// Robot speed in m/s before a contact from which it is a collision.
         collision_min_speed_mps = 0.25 in 0.0 ..= 20.0;
         /// Time in ms after an impact in which a landmark is told from a robot that gives way.
-        collision_window_ms = 150.0 in 1.0 ..= 10_000.0;
-        /// Share of its speed before the impact the robot keeps through it when the obstacle gives way.
-        give_way_share = 0.2 in 0.0 ..= 1.0;
-        /// External yaw moment in N m that marks a side hit.
-        lateral_moment_nm = 8.0 in 0.0 ..= 10_000.0;
-        /// Time in ms within which a side hit's moment builds (a slower one is a push).
-        lateral_rise_ms = 40.0 in 1.0 ..= 1000.0;
+        collision_window_ms = 220.0 in 1.0 ..= 10_000.0;
+        /// Share of their speed before an impact under which the wheels come down with a chassis the obstacle stopped (a landmark); a robot that gives way takes only part of the momentum.
+        give_way_share = 0.17 in 0.0 ..= 1.0;
+        /// Smallest external yaw moment in N m ever taken for a side hit (below it the estimate is noise).
+        lateral_moment_nm = 2.0 in 0.0 ..= 10_000.0;
+        /// Time in ms within which a side hit's moment builds from quiet (a slower one is a push).
+        lateral_rise_ms = 30.0 in 1.0 ..= 60.0;
         /// Longest side hit in ms.
         lateral_max_ms = 300.0 in 1.0 ..= 10_000.0;
-        /// Mean contact force magnitude in N under which a wheel carries nothing.
-        lifted_force_n = 0.8 in 0.0 ..= 1000.0;
-        /// A wheel is judged only where a grounded one would carry at least this share more than that force: its part of the chassis' acceleration and of the rolling load.
-        lifted_rolling_share = 0.5 in 0.0 ..= 1.0;
-        /// Window in ms of the mean contact force of the lift test.
-        lifted_window_ms = 50.0 in 1.0 ..= 10_000.0;
-        /// Time in ms the lift conditions must hold.
-        lifted_min_ms = 40.0 in 0.0 ..= 10_000.0;
         /// Command and motion in m/s under which a wheel has no direction, for reversals.
         reversal_min_speed_mps = 0.05 in 0.0 ..= 20.0;
         /// Contact force in N along the new direction that ends a reversal.
         reversal_force_n = 5.0 in 0.0 ..= 10_000.0;
         /// Time in ms the wheel must grip the new way to end a reversal.
         reversal_settle_ms = 20.0 in 0.0 ..= 10_000.0;
+        // Load: pushes, blocking and collisions (load.rs).
+        /// Share of an axial push the wheels' own force must brake against (the speed loop answers a push; a force it does not answer is the balance's error).
+        push_resist_share = 0.75 in 0.0 ..= 10.0;
+        /// Share of their speed before an impact from which the wheels kept it through the impact: they broke loose from a chassis the obstacle stopped (a robot that gives way takes at least this much of the momentum).
+        loose_share = 0.86 in 0.0 ..= 10.0;
+        /// Speed in m/s before an impact on a landmark from which the robot rebounds and meets it again.
+        bounce_min_speed_mps = 0.6 in 0.0 ..= 20.0;
+        /// Time in ms after an impact on a landmark by which a rebounding robot presses on it anew (a new blocking).
+        bounce_ms = 330.0 in 0.0 ..= 10_000.0;
+        /// Speed in m/s towards an obstacle from which the robot can meet it.
+        contact_min_speed_mps = 0.05 in 0.0 ..= 20.0;
+        /// Largest difference in m/s between command and speed at which an impact is judged (the robot drives at the speed it is asked).
+        impact_follow_mps = 0.3 in 0.0 ..= 20.0;
+        /// Share of the other wheel's half of the external force each wheel's half must reach, the same way, for a force along the axis (an impact on the bumper, a push; a side hit or a lifted wheel moves one half).
+        axial_symmetry = 0.4 in 0.0 ..= 1.0;
+        /// Time in ms both wheels must have rolled for a push to start (a wheel settling on its ground after a traction loss moves the balance).
+        push_settle_ms = 150.0 in 0.0 ..= 10_000.0;
+        /// Jump of the external force within the impact window, either way, share of the robot's weight on its driven wheels, after which the wheels are watched for a chassis an obstacle stopped.
+        jolt_share = 0.15 in 0.0 ..= 100.0;
+        /// Share of its speed before an impact the command must still ask for while the wheels come down, for a landmark (a robot told to stop stops its wheels).
+        impact_asked_share = 0.5 in 0.0 ..= 10.0;
+        /// Acceleration in m/s^2 along an external force that the command did not ask for, from which the robot gives way to a push its speed loop has not answered yet.
+        push_yield_mps2 = 0.8 in 0.0 ..= 1000.0;
+        /// Deceleration in m/s^2 the command did not ask for with which an obstacle the robot meets slows its wheels.
+        impact_decel_mps2 = 0.5 in 0.0 ..= 1000.0;
+        /// Longest time in ms after an impact in which wheels still coming down may find a chassis the obstacle stopped (a landmark).
+        collision_stop_ms = 280.0 in 1.0 ..= 10_000.0;
+        /// Time in ms within which wheels that came lower after an impact are still coming down (traction control lowers them in steps).
+        falling_ms = 70.0 in 0.0 ..= 10_000.0;
+        // Side hits and pushes from the side (events/robot/lateral.rs).
+        /// Time constant in ms of the moment and force a side hit is judged on.
+        lateral_filter_ms = 6.0 in 0.1 ..= 1000.0;
+        /// Moment of a side hit as a share of the static wheel load times the track width: it asks each wheel for 0.2 of its grip at a friction of 0.6.
+        lateral_share = 0.12 in 0.0 ..= 10.0;
+        /// Share of the side hit moment from which the onset of a hit is judged.
+        lateral_onset_share = 0.5 in 0.0 ..= 1.0;
+        /// A hit's moment exceeds this multiple of what the axial external force could turn through a contact inside the track (half the track width times it): a force across the robot, not along it.
+        lateral_track_ratio = 1.4 in 0.0 ..= 100.0;
+        /// Share of the side hit moment under which the moment stays, with both wheels rolling, before a rise.
+        lateral_quiet_share = 0.3 in 0.0 ..= 1.0;
+        /// Time in ms of that quiet, ending the rise time before the onset.
+        lateral_quiet_ms = 20.0 in 1.0 ..= 60.0;
+        /// Time in ms the onset conditions must hold.
+        lateral_hold_ms = 3.0 in 0.0 ..= 1000.0;
+        /// Time in ms after the onset over which a side hit's moment must last before it is reported.
+        lateral_confirm_ms = 60.0 in 1.0 ..= 1000.0;
+        /// Share of the side hit moment that the moment keeps, the same way, through the confirmation once built (while it builds, the onset share).
+        lateral_keep_share = 0.7 in 0.0 ..= 1.0;
+        /// Share of its largest value in the confirmation that the moment has reached one rise time after the onset (a push keeps building).
+        lateral_built_share = 0.8 in 0.0 ..= 1.0;
+        /// Time constant in ms of the moment and force a push from the side is judged on.
+        side_push_filter_ms = 12.0 in 0.1 ..= 1000.0;
+        /// Time in ms a moment across the robot must hold, with both wheels rolling, to be a push from the side.
+        side_push_hold_ms = 100.0 in 0.0 ..= 10_000.0;
+        /// Time in ms after a side hit during which no push from the side is taken (the wheels still slide).
+        side_push_after_hit_ms = 300.0 in 0.0 ..= 10_000.0;
+        // Lifted wheels.
+        /// Time constant in ms of the contact force the lift test reads (the disturbance observer's own lag is a few ms).
+        lifted_force_filter_ms = 3.0 in 0.0 ..= 1000.0;
+        /// Time constant in ms of the accelerations and of the other wheel's force the lift test reads (the encoder's steps make the acceleration spiky).
+        lifted_window_ms = 20.0 in 1.0 ..= 10_000.0;
+        /// Wheel speed in m/s under which a wheel's motion tells nothing of its load.
+        lifted_min_speed_mps = 0.1 in 0.0 ..= 20.0;
+        /// Share of its static load under which a wheel's contact force is no more than a lifted wheel could carry (under a twentieth of its load, times its grip).
+        lifted_force_share = 0.08 in 0.0 ..= 1.0;
+        /// Share of its static load that a grounded wheel would need for the chassis' accelerations before a wheel carrying far less is driven freely.
+        lifted_needed_share = 0.15 in 0.0 ..= 10.0;
+        /// Share of what a grounded wheel would carry (its part of the motion, or what the other wheel takes from outside) under which a wheel carries nothing of it.
+        lifted_carried_share = 0.15 in 0.0 ..= 1.0;
+        /// Share of its static load that the other wheel must take from outside (beyond its part of the motion) for a wheel carrying nothing of it to be lifted.
+        lifted_alone_share = 0.35 in 0.0 ..= 10.0;
+        /// Time constant in ms of the settled load difference between the wheels: a load the other wheel took over faster is new.
+        lifted_onset_ms = 150.0 in 1.0 ..= 100_000.0;
+        /// Share of the load difference that must be new for the other wheel to have just taken it over.
+        lifted_onset_share = 0.5 in 0.0 ..= 1.0;
+        /// Time in ms after its own lift within which the other wheel's force is its landing slide, not a load from outside.
+        lifted_landing_ms = 300.0 in 0.0 ..= 60_000.0;
+        /// Time in ms the lift evidence must build up to start a lift (an impact's nose-dive unloads the wheels for tens of ms).
+        lifted_min_ms = 60.0 in 0.0 ..= 10_000.0;
+        /// How many ms of evidence one ms without it takes back.
+        lifted_forget_rate = 2.0 in 0.0 ..= 1000.0;
+        /// Share of its static load that a wheel's contact force must reach to touch the ground again.
+        lifted_contact_share = 0.12 in 0.0 ..= 10.0;
+        /// Time in ms the contact must last to end a lift.
+        lifted_contact_ms = 10.0 in 0.0 ..= 10_000.0;
     }
 
     /// What the node and the agent send, and how often.

@@ -1,22 +1,34 @@
 //! What the world does to the whole robot, read from the chassis balance
-//! ([`super::chassis`]):
+//! ([`super::chassis`]), its forces measured against the robot's weight on
+//! its driven wheels (what they can push with is that times the grip):
 //!
 //! - a **contact** begins where the force holding the robot back rises
 //!   steeply (a bumper meeting something), where a pushing robot's force
 //!   builds over tens of ms;
-//! - a contact met at speed is a **collision**: the robot's speed through
-//!   the impact tells a **landmark** (it stops the robot dead) from a
-//!   **robot** that gives way (the two share the momentum and go on);
-//! - a robot commanded into what holds it is **blocking** (paper 4.2);
+//! - a contact met at speed is a **collision**: how far the wheels' speed
+//!   falls through the impact tells a **landmark** (it stops the robot, the
+//!   wheels come down to it) from a **robot** that gives way (the two share
+//!   the momentum and go on); wheels that keep their speed through an impact
+//!   broke loose from a chassis the obstacle stopped;
+//! - a robot commanded into what holds it is **blocking** (paper 4.2); one
+//!   that rebounds from a landmark presses anew when it meets it again;
 //! - a lasting external force with no contact, along the axis or turning
-//!   the robot slowly, is a **push** (paper 4.3).
+//!   the robot slowly, that the speed loop brakes against is a **push**
+//!   (paper 4.3).
 
 use super::super::episode::Episode;
-use super::super::{Action, EventKind, Level, Phase, WheelEvent};
+use super::super::{Action, DetectorInput, EventKind, Level, Phase, WheelEvent};
+use super::chassis::ChassisEstimate;
+use super::ground::GroundEstimate;
+use super::traction::TractionPhase;
+use crate::config::{GRAVITY_MPS2, RobotConfig};
 use crate::thresholds::{EventThresholds, RobotThresholds};
 
-/// Samples of holding force kept for the impact rise.
+/// Samples of external force kept for the impact rise.
 const HISTORY: usize = 128;
+
+/// Speed scale of the rolling-resistance sign, m/s.
+const ROLLING_SIGN_MPS: f32 = 0.02;
 
 /// What the load detectors read in one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,6 +48,16 @@ pub struct LoadSignals {
     pub slipping: bool,
     /// Whether a force from the side turns the robot slowly (a push).
     pub side_push: bool,
+    /// The chassis balance, unfiltered.
+    pub chassis: ChassisEstimate,
+    /// The chassis model's ground under each wheel.
+    pub ground: GroundEstimate,
+    /// Each wheel's traction phase.
+    pub phases: [TractionPhase; 2],
+    /// Each wheel's estimated slip ratio.
+    pub slip_ratio: [f32; 2],
+    /// Each wheel's node signals.
+    pub wheels: [DetectorInput; 2],
 }
 
 /// Events of the whole robot, at most four in a sample.
@@ -47,48 +69,77 @@ fn push(out: &mut LoadEvents, event: WheelEvent) {
     }
 }
 
+/// The time after an impact in which its obstacle is judged.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct CollisionWindow {
     elapsed_ms: f32,
     speed_before_mps: f32,
     lowest_share: f32,
+    /// Time since the wheels last came lower, ms.
+    since_lowest_ms: f32,
+    /// Whether a contact showed: a holding force rising steeply, or the
+    /// wheels finding a stopped chassis.
+    confirmed: bool,
 }
 
 /// Push, blocking and collision detection.
 #[derive(Debug, Clone)]
 pub struct LoadDetectors {
-    holding: [f32; HISTORY],
+    /// The robot's weight on its driven wheels, N.
+    weight_n: f32,
+    mass_kg: f32,
+    rolling_n: f32,
+    /// Each wheel's half of the external force, filtered as the whole, N.
+    halves_n: [f32; 2],
+    forces: [f32; HISTORY],
+    half_forces: [[f32; 2]; HISTORY],
     speeds: [f32; HISTORY],
     next: usize,
     filled: usize,
+    slipping_ms: f32,
+    rolling_ms: f32,
+    last_ref_mps: f32,
+    /// The command's rate of change, filtered as the external force, m/s^2.
+    ref_rate_mps2: f32,
     contact: bool,
     released_ms: f32,
     window: Option<CollisionWindow>,
     collision: Option<(EventKind, Episode)>,
+    /// Time since an impact on a landmark met fast enough to rebound, ms.
+    rebound_ms: Option<f32>,
     blocking: Episode,
     blocking_persistent: bool,
     pushed: Episode,
 }
 
-impl Default for LoadDetectors {
-    fn default() -> Self {
+impl LoadDetectors {
+    /// Fresh detectors for the robot `config` describes.
+    pub fn new(config: RobotConfig) -> Self {
         Self {
-            holding: [0.0; HISTORY],
+            weight_n: 2.0 * config.static_wheel_load_n(),
+            mass_kg: config.mass_kg,
+            halves_n: [0.0; 2],
+            rolling_n: config.rolling_resistance * config.mass_kg * GRAVITY_MPS2,
+            forces: [0.0; HISTORY],
+            half_forces: [[0.0; 2]; HISTORY],
             speeds: [0.0; HISTORY],
             next: 0,
             filled: 0,
+            slipping_ms: 0.0,
+            rolling_ms: 0.0,
+            last_ref_mps: 0.0,
+            ref_rate_mps2: 0.0,
             contact: false,
             released_ms: 0.0,
             window: None,
             collision: None,
+            rebound_ms: None,
             blocking: Episode::default(),
             blocking_persistent: false,
             pushed: Episode::default(),
         }
     }
-}
 
-impl LoadDetectors {
     /// Whether something holds the robot (a contact is on).
     pub fn in_contact(&self) -> bool {
         self.contact
@@ -102,6 +153,59 @@ impl LoadDetectors {
     /// Whether a collision is active.
     pub fn colliding(&self) -> bool {
         self.collision.is_some()
+    }
+
+    /// Follows each wheel's half of the balance and the command's rate, and
+    /// keeps the sample; returns the holding force, the halves and the
+    /// speed one impact rise ago.
+    fn record(
+        &mut self,
+        s: &LoadSignals,
+        direction: f32,
+        holding_n: f32,
+        dt_ms: f32,
+        rt: &RobotThresholds,
+    ) -> (f32, [f32; 2], f32) {
+        // Each wheel's half of the chassis balance: an obstacle met by the
+        // bumper holds both halves back; a hit from the side or a wheel
+        // off the ground moves one half against the other.
+        let alpha = (dt_ms / (rt.external_filter_ms + dt_ms)).clamp(0.0, 1.0);
+        let ref_rate = (s.ref_mps - self.last_ref_mps) / s.dt_s.max(f32::EPSILON);
+        if ref_rate.is_finite() {
+            self.ref_rate_mps2 += alpha * (ref_rate - self.ref_rate_mps2);
+        }
+        self.last_ref_mps = s.ref_mps;
+        for (half, w) in self.halves_n.iter_mut().zip(&s.wheels) {
+            let rolling = 0.5 * self.rolling_n * (w.speed_mps / ROLLING_SIGN_MPS).tanh();
+            let raw = 0.5 * self.mass_kg * w.accel_mps2 - w.contact_force_n + rolling;
+            if raw.is_finite() {
+                *half += alpha * (raw - *half);
+            }
+        }
+        let rise_samples =
+            ((rt.impact_rise_ms / dt_ms.max(f32::EPSILON)).round() as usize).clamp(1, HISTORY - 1);
+        let then = if self.filled > rise_samples {
+            let i = (self.next + HISTORY - rise_samples) % HISTORY;
+            // Held against the direction now: a reversal turns no force
+            // into a rise.
+            (
+                -direction * self.forces[i],
+                self.half_forces[i].map(|f| -direction * f),
+                self.speeds[i],
+            )
+        } else {
+            (
+                holding_n,
+                self.halves_n.map(|f| -direction * f),
+                s.speed_mps,
+            )
+        };
+        self.forces[self.next] = s.external_force_n;
+        self.half_forces[self.next] = self.halves_n;
+        self.speeds[self.next] = s.speed_mps;
+        self.next = (self.next + 1) % HISTORY;
+        self.filled = (self.filled + 1).min(HISTORY);
+        then
     }
 
     /// Advances one sample.
@@ -119,35 +223,82 @@ impl LoadDetectors {
             1.0
         };
         let holding_n = -direction * s.external_force_n;
-        let rise_samples =
-            ((rt.impact_rise_ms / dt_ms.max(f32::EPSILON)).round() as usize).clamp(1, HISTORY - 1);
-        let (then_holding, then_speed) = if self.filled > rise_samples {
-            let i = (self.next + HISTORY - rise_samples) % HISTORY;
-            (self.holding[i], self.speeds[i])
+        self.slipping_ms = if s.slipping {
+            self.slipping_ms + dt_ms
         } else {
-            (holding_n, s.speed_mps)
+            0.0
         };
-        self.holding[self.next] = holding_n;
-        self.speeds[self.next] = s.speed_mps;
-        self.next = (self.next + 1) % HISTORY;
-        self.filled = (self.filled + 1).min(HISTORY);
+        self.rolling_ms = if s.slipping {
+            0.0
+        } else {
+            self.rolling_ms + dt_ms
+        };
+        let (then_holding, then_halves, then_speed) =
+            self.record(s, direction, holding_n, dt_ms, rt);
 
-        // A slipping wheel's acceleration is not the chassis': the balance
-        // then shows no contact.
-        let sharp = !s.slipping && holding_n - then_holding >= rt.impact_force_n;
+        // A slipping wheel's acceleration is not the chassis': the rise
+        // must have come while both rolled.
+        let rolled = self.rolling_ms >= rt.impact_rise_ms;
+        let rises = [0, 1].map(|i| -direction * self.halves_n[i] - then_halves[i]);
+        // The bumper holds both halves back alike; a side hit or a lifted
+        // wheel moves one half and not the other.
+        let both_halves = rises[0] * rises[1] > 0.0
+            && rises[0].abs().min(rises[1].abs())
+                >= rt.axial_symmetry * rises[0].abs().max(rises[1].abs());
+        // A push from ahead that grows is no contact.
+        let pushed_ahead = self.pushed.is_active() && holding_n > 0.0;
+        // An obstacle is met at the speed the robot drives, moving towards
+        // it: while the wheels still change speed for a new command (a
+        // brake, a reversal) their own slips move the balance.
+        let toward = then_speed * direction;
+        // Within an impact's window the speed it was met at is the measure.
+        let driven = self.window.map_or(toward, |w| w.speed_before_mps);
+        let following = toward >= rt.contact_min_speed_mps
+            && (s.ref_mps * direction - driven).abs() <= rt.impact_follow_mps;
+        let rise_n = holding_n - then_holding;
+        let steady = rolled && following && both_halves && !pushed_ahead;
+        // Held back now, by an obstacle that slows the wheels down (the end
+        // of a speed change leaves the chassis catching up with its wheels,
+        // and a push that stops lets the robot go).
+        let slowing = (0.5 * (s.wheels[0].accel_mps2 + s.wheels[1].accel_mps2)
+            - self.ref_rate_mps2)
+            * direction
+            <= -rt.impact_decel_mps2;
+        let sharp = steady
+            && slowing
+            && holding_n >= rt.blocking_share * self.weight_n
+            && rise_n >= rt.impact_share * self.weight_n;
+        // An impact may also unload the driven wheels (the robot noses onto
+        // its castors) and leave them spinning free: the balance jumps either
+        // way, and only the wheels finding a stopped chassis tell it.
+        let jolt = steady && rise_n.abs() >= rt.jolt_share * self.weight_n;
+        // A pushed robot's chassis outruns wheels that slide.
+        let fast = toward >= rt.collision_min_speed_mps || self.pushed.is_active();
+        if (sharp || jolt)
+            && fast
+            && !self.contact
+            && self.window.is_none()
+            && self.collision.is_none()
+        {
+            self.window = Some(CollisionWindow {
+                elapsed_ms: 0.0,
+                speed_before_mps: toward.max(rt.collision_min_speed_mps),
+                lowest_share: 1.0,
+                since_lowest_ms: 0.0,
+                confirmed: false,
+            });
+            self.rebound_ms = None;
+        }
         if sharp && !self.contact {
             self.contact = true;
             self.released_ms = 0.0;
-            let before = then_speed * direction;
-            if before >= rt.collision_min_speed_mps && self.collision.is_none() {
-                self.window = Some(CollisionWindow {
-                    elapsed_ms: 0.0,
-                    speed_before_mps: before,
-                    lowest_share: 1.0,
-                });
-            }
         }
-        let released = holding_n < rt.release_share * rt.blocking_force_n;
+        if sharp && let Some(window) = &mut self.window {
+            window.confirmed = true;
+        }
+        let blocking_n = rt.blocking_share * self.weight_n;
+        // While a wheel slips the balance shows its slip: the contact holds.
+        let released = !s.slipping && holding_n < rt.release_share * blocking_n;
         if self.contact {
             self.released_ms = if released {
                 self.released_ms + dt_ms
@@ -159,7 +310,7 @@ impl LoadDetectors {
             }
         }
         self.collisions(s, direction, dt_ms, rt, &mut out);
-        self.blocking_step(s, holding_n, dt_ms, (events, rt), &mut out);
+        self.blocking_step(s, holding_n, direction, dt_ms, (events, rt), &mut out);
         self.pushed_step(s, holding_n, dt_ms, rt, &mut out);
         out
     }
@@ -174,14 +325,43 @@ impl LoadDetectors {
     ) {
         if let Some(window) = &mut self.window {
             window.elapsed_ms += dt_ms;
-            let share = (s.speed_mps * direction) / window.speed_before_mps.max(f32::EPSILON);
-            window.lowest_share = window.lowest_share.min(share);
-            if window.elapsed_ms >= rt.collision_window_ms {
+            // A wheel driven forward runs at its ground or faster: the
+            // slower one bounds the chassis.
+            let slowest =
+                (s.wheels[0].speed_mps * direction).min(s.wheels[1].speed_mps * direction);
+            let share = slowest / window.speed_before_mps.max(f32::EPSILON);
+            if share < window.lowest_share {
+                window.lowest_share = share;
+                window.since_lowest_ms = 0.0;
+            } else {
+                window.since_lowest_ms += dt_ms;
+            }
+            // Wheels brought down to a stopped chassis while still asked to
+            // drive tell a landmark at once; a robot that gives way is known
+            // only once the window has shown the wheels did not come down
+            // further.
+            let asked = s.ref_mps * direction >= rt.impact_asked_share * window.speed_before_mps;
+            let stopped = asked && window.lowest_share < rt.give_way_share;
+            if stopped {
+                window.confirmed = true;
+                if !self.contact {
+                    self.contact = true;
+                    self.released_ms = 0.0;
+                }
+            }
+            // Wheels still coming down may yet find a stopped chassis.
+            let falling = window.since_lowest_ms < rt.falling_ms;
+            let over = window.elapsed_ms >= rt.collision_stop_ms
+                || (window.confirmed && window.elapsed_ms >= rt.collision_window_ms && !falling);
+            if !window.confirmed && (over || !asked) {
+                // A jolt the wheels came through: no impact.
+                self.window = None;
+            } else if stopped || over {
                 // A robot that gives way shares the momentum and goes on; a
-                // landmark stops the robot, or leaves its wheels spinning.
-                let gave_way = window.lowest_share >= rt.give_way_share
-                    && share >= rt.give_way_share
-                    && !s.slipping;
+                // landmark stops the robot, or leaves its wheels spinning
+                // at the speed they had.
+                let loose = window.lowest_share >= rt.loose_share;
+                let gave_way = !stopped && !loose;
                 let (kind, level, action) = if gave_way {
                     (
                         EventKind::CollisionRobot,
@@ -191,6 +371,9 @@ impl LoadDetectors {
                 } else {
                     (EventKind::CollisionLandmark, Level::Global, Action::BackOff)
                 };
+                if !gave_way && window.speed_before_mps >= rt.bounce_min_speed_mps {
+                    self.rebound_ms = Some(window.elapsed_ms);
+                }
                 let severity = (1.0 - window.lowest_share).clamp(0.0, 1.0);
                 let mut episode = Episode::default();
                 episode.update(true, false, severity, 0.0, 0.0, dt_ms);
@@ -220,16 +403,51 @@ impl LoadDetectors {
         &mut self,
         s: &LoadSignals,
         holding_n: f32,
+        direction: f32,
         dt_ms: f32,
         t: (&EventThresholds, &RobotThresholds),
         out: &mut LoadEvents,
     ) {
         let (events, rt) = t;
-        let commanded = s.ref_mps.abs() >= rt.blocking_min_ref_mps;
-        let blocked = self.contact && commanded && holding_n >= rt.blocking_force_n;
-        let over =
-            !commanded || !self.contact || holding_n < rt.release_share * rt.blocking_force_n;
-        let severity = holding_n / (4.0 * rt.blocking_force_n.max(f32::EPSILON));
+        let blocking_n = rt.blocking_share * self.weight_n;
+        let commanded = s.ref_mps * direction >= rt.blocking_min_ref_mps;
+        // A wheel that slips against what holds the robot pushes on it too.
+        let pressing = holding_n >= blocking_n || s.slipping;
+        let blocked = self.contact && commanded && pressing;
+        let over = !commanded
+            || !self.contact
+            || (!s.slipping && holding_n < rt.release_share * blocking_n);
+        let severity = holding_n / (4.0 * blocking_n.max(f32::EPSILON));
+        // A robot rebounding from a landmark meets it again: the press
+        // after the rebound is a new blocking.
+        let mut rebound = false;
+        if let Some(since) = &mut self.rebound_ms {
+            *since += dt_ms;
+            if *since >= rt.bounce_ms {
+                self.rebound_ms = None;
+                rebound = self.blocking.is_active();
+            }
+        }
+        if rebound {
+            let level = if self.blocking_persistent {
+                Level::Global
+            } else {
+                Level::Local
+            };
+            self.blocking.finish();
+            push(
+                out,
+                self.blocking.event(
+                    EventKind::Blocking,
+                    Phase::End,
+                    level,
+                    Action::LimitCurrent,
+                    severity,
+                ),
+            );
+            self.blocking_persistent = false;
+            return;
+        }
         let (level, action) = if self.blocking_persistent {
             (Level::Global, Action::BackOff)
         } else {
@@ -285,6 +503,13 @@ impl LoadDetectors {
         }
     }
 
+    /// Acceleration along `force_n` the command did not ask for, m/s^2:
+    /// the robot giving way to a push before its speed loop answers.
+    fn yielding(&self, s: &LoadSignals, force_n: f32) -> f32 {
+        let accel = 0.5 * (s.wheels[0].accel_mps2 + s.wheels[1].accel_mps2);
+        (accel - self.ref_rate_mps2) * force_n.signum()
+    }
+
     fn pushed_step(
         &mut self,
         s: &LoadSignals,
@@ -293,13 +518,29 @@ impl LoadDetectors {
         rt: &RobotThresholds,
         out: &mut LoadEvents,
     ) {
+        let force_n = s.external_force_n;
+        let pushed_n = rt.pushed_share * self.weight_n;
+        // The speed loop brakes against a push: the wheels' force answers
+        // it. An external force the wheels do not answer is the balance's
+        // own error (a wheel's force misjudged, a wheel running away).
+        let wheels_n = s.wheels[0].contact_force_n + s.wheels[1].contact_force_n
+            - self.rolling_n * (s.speed_mps / ROLLING_SIGN_MPS).tanh();
+        let answered = -wheels_n * force_n.signum() >= rt.push_resist_share * force_n.abs()
+            || self.yielding(s, force_n) >= rt.push_yield_mps2;
+        // After a traction loss the wheels take a while to settle on their
+        // ground, and the balance holds that too.
+        let settled = self.rolling_ms >= rt.push_settle_ms;
+        // A push along the axis loads both halves of the balance alike.
+        let [left_n, right_n] = self.halves_n;
+        let both_halves = left_n * right_n > 0.0
+            && left_n.abs().min(right_n.abs())
+                >= rt.axial_symmetry * left_n.abs().max(right_n.abs());
         // Along the axis with nothing touching the bumper, or from the side.
-        let along = !self.contact && s.external_force_n.abs() >= rt.pushed_force_n;
-        let pushed = (along || s.side_push) && !s.slipping;
-        let over = s.external_force_n.abs() < rt.release_share * rt.pushed_force_n
+        let along = !self.contact && force_n.abs() >= pushed_n && answered && both_halves;
+        let pushed = settled && (along || s.side_push);
+        let over = force_n.abs() < rt.release_share * pushed_n
             && s.external_moment_nm.abs() < rt.release_share * rt.pushed_moment_nm;
-        let severity = s.external_force_n.abs().max(holding_n.abs())
-            / (4.0 * rt.pushed_force_n.max(f32::EPSILON));
+        let severity = force_n.abs().max(holding_n.abs()) / (4.0 * pushed_n.max(f32::EPSILON));
         if let Some(phase) = self.pushed.update(
             pushed,
             over,

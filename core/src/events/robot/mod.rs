@@ -31,11 +31,11 @@ use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, WheelEve
 use crate::config::RobotConfig;
 use crate::thresholds::{RobotThresholds, Thresholds};
 use chassis::{ChassisEstimate, ChassisObserver};
-use ground::GroundModel;
-use lateral::LateralDetector;
+use ground::{GroundEstimate, GroundModel};
+use lateral::{LateralDetector, LateralSignals};
 use load::{LoadDetectors, LoadSignals};
 use traction::{GripShown, TractionLossDetector, TractionPhase, TractionStep, WheelSignals};
-use wheel::{LiftDetector, ReversalDetector};
+use wheel::{LiftDetector, LiftSignals, ReversalDetector};
 
 /// Where an event happened.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -145,6 +145,19 @@ impl LowPass {
     }
 }
 
+/// What the chassis balance and the ground model showed this sample, for
+/// the robot's own kinds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Balance {
+    /// External force along the axis, filtered, N.
+    force_n: f32,
+    /// External yaw moment, filtered, N m.
+    moment_nm: f32,
+    /// Which wheels rolled with the chassis before this sample.
+    trusted: [bool; 2],
+    ground: GroundEstimate,
+}
+
 /// Every robot-level detector.
 #[derive(Debug, Clone)]
 pub struct RobotEventBank {
@@ -218,7 +231,7 @@ impl RobotEventBank {
                 UnevenGroundDetector::default(),
                 UnevenGroundDetector::default(),
             ],
-            load: LoadDetectors::default(),
+            load: LoadDetectors::new(config),
             lateral: LateralDetector::default(),
             slip_ratio: [0.0; 2],
             rough: [false; 2],
@@ -327,13 +340,20 @@ impl RobotEventBank {
             && !self.lateral.is_active()
             && !self.lifts.iter().any(LiftDetector::is_active)
             && !self.rough.iter().any(|r| *r)
-            && force_n.abs() < rt.release_share * rt.pushed_force_n;
+            && force_n.abs()
+                < rt.release_share * rt.pushed_share * 2.0 * self.config.static_wheel_load_n();
         self.chassis.learn(
             wheels,
             calm,
             (rt.mass_memory_s, rt.mass_min_accel_mps2, rt.mass_filter_ms),
         );
-        self.robot_kinds(wheels, (force_n, moment_nm), slipping, t, &mut out);
+        let balance = Balance {
+            force_n,
+            moment_nm,
+            trusted,
+            ground,
+        };
+        self.robot_kinds(wheels, &balance, slipping, t, &mut out);
         self.wheel_kinds(wheels, t, &mut out);
         out
     }
@@ -342,7 +362,7 @@ impl RobotEventBank {
     fn robot_kinds(
         &mut self,
         wheels: [&DetectorInput; 2],
-        (force_n, moment_nm): (f32, f32),
+        balance: &Balance,
         slipping: bool,
         t: &Thresholds,
         out: &mut RobotEvents,
@@ -350,10 +370,17 @@ impl RobotEventBank {
         let rt = &t.robot;
         let dt_s = wheels[0].dt_s;
         let e = self.estimate;
-        if let Some(hit) = self
-            .lateral
-            .step(moment_nm, dt_s, slipping || self.load.colliding(), rt)
-        {
+        let lateral = LateralSignals {
+            dt_s,
+            external_force_n: e.external_force_n,
+            external_moment_nm: e.external_moment_nm,
+            trusted: [
+                balance.trusted[0] && !self.lifts[0].is_active(),
+                balance.trusted[1] && !self.lifts[1].is_active(),
+            ],
+            contact: self.load.colliding() || self.load.in_contact(),
+        };
+        if let Some(hit) = self.lateral.step(&lateral, &self.config, rt) {
             out.push(Site::Both, hit);
         }
         let ref_mps = 0.5 * (wheels[0].ref_mps + wheels[1].ref_mps);
@@ -362,12 +389,17 @@ impl RobotEventBank {
             .step(
                 &LoadSignals {
                     dt_s,
-                    external_force_n: force_n,
-                    external_moment_nm: moment_nm,
+                    external_force_n: balance.force_n,
+                    external_moment_nm: balance.moment_nm,
                     speed_mps: e.speed_mps,
                     ref_mps,
                     slipping,
-                    side_push: self.lateral.side_push(moment_nm, rt),
+                    side_push: self.lateral.side_push(rt),
+                    chassis: e,
+                    ground: balance.ground,
+                    phases: self.traction_phases(),
+                    slip_ratio: self.slip_ratio,
+                    wheels: [*wheels[0], *wheels[1]],
                 },
                 (&t.events, rt),
             )
@@ -381,10 +413,14 @@ impl RobotEventBank {
     /// Each wheel's own kinds: lifts, reversals and uneven ground.
     fn wheel_kinds(&mut self, wheels: [&DetectorInput; 2], t: &Thresholds, out: &mut RobotEvents) {
         let rt = &t.robot;
-        let e = self.estimate;
         for (i, w) in wheels.into_iter().enumerate() {
-            if let Some(start) = self.lifts[i].step(w, e.normal_n[i], &self.config, (&t.events, rt))
-            {
+            let lift = LiftSignals {
+                own: w,
+                other: wheels[1 - i],
+                other_gripping: self.traction[1 - i].phase() == TractionPhase::Rolling,
+                other_landed_ms: self.lifts[1 - i].landed_ms(),
+            };
+            if let Some(start) = self.lifts[i].step(&lift, &self.config, rt) {
                 let phase = if start { Phase::Start } else { Phase::End };
                 out.push(
                     Site::wheel(i),

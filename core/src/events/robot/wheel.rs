@@ -1,28 +1,68 @@
 //! One wheel's events at the robot level, where the chassis balance tells
-//! what the wheel should carry: `wheel_lifted` (its load has vanished:
-//! driven or braked hard with no friction, or carrying nothing of the
-//! rolling load the chassis puts on it) and `reversal` (its command turned
-//! against the way it moves, until it grips the new way).
+//! what the wheel should carry: `wheel_lifted` (its load has vanished: it
+//! carries no more than a wheel off the ground could while a grounded one
+//! would carry clearly more) and `reversal` (its command turned against the
+//! way it moves, until it grips the new way).
 
+use super::LowPass;
 use crate::config::{GRAVITY_MPS2, RobotConfig};
 use crate::events::DetectorInput;
-use crate::thresholds::{EventThresholds, RobotThresholds};
+use crate::thresholds::RobotThresholds;
 
-/// How long in ms regained contact must last to end a lift.
-fn contact_ms(t: &RobotThresholds) -> f32 {
-    t.lifted_min_ms * 0.5
+/// What the lift test of one wheel reads in one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiftSignals<'a> {
+    /// The wheel judged.
+    pub own: &'a DetectorInput,
+    /// The other driven wheel.
+    pub other: &'a DetectorInput,
+    /// Whether the other wheel rolls with the chassis (no traction loss).
+    pub other_gripping: bool,
+    /// Time since the other wheel's last lift ended, ms (infinite if none).
+    pub other_landed_ms: f32,
 }
 
-/// Whether a wheel is off the ground: it carries less than a share of
-/// what a grounded wheel needs for its own acceleration and its part of the
-/// rolling load, and almost no friction at all (a wheel spinning on the
-/// ground still carries its sliding friction).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// Whether a wheel is off the ground. A lifted wheel carries next to
+/// nothing (a wheel under a twentieth of its load can carry no more than
+/// that share of its grip), where a grounded one would carry clearly more:
+///
+/// - it is driven or braked freely: the chassis, rigid on two grounded
+///   wheels, would need a large force from it for the accelerations both
+///   wheels show (a lifted wheel follows its speed loop on its own inertia,
+///   and stops dead when its motor is stopped);
+/// - the other wheel has just taken over alone a large load from outside
+///   (a push, a hit) that two grounded wheels would share.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LiftDetector {
     active: bool,
-    mean_force_n: f32,
-    mean_expected_n: f32,
+    force_n: LowPass,
+    own_accel: LowPass,
+    other_force_n: LowPass,
+    other_accel: LowPass,
+    /// The load difference between the wheels, and its slow mean.
+    imbalance_n: LowPass,
+    settled_imbalance_n: LowPass,
     held_ms: f32,
+    contact_ms: f32,
+    /// Time since the last lift ended, ms.
+    landed_ms: f32,
+}
+
+impl Default for LiftDetector {
+    fn default() -> Self {
+        Self {
+            active: false,
+            force_n: LowPass::default(),
+            own_accel: LowPass::default(),
+            other_force_n: LowPass::default(),
+            other_accel: LowPass::default(),
+            imbalance_n: LowPass::default(),
+            settled_imbalance_n: LowPass::default(),
+            held_ms: 0.0,
+            contact_ms: 0.0,
+            landed_ms: f32::INFINITY,
+        }
+    }
 }
 
 impl LiftDetector {
@@ -31,57 +71,107 @@ impl LiftDetector {
         self.active
     }
 
-    /// Advances one sample; `normal_n` is the wheel's estimated load.
-    /// Returns whether the lift starts (`Some(true)`) or ends (`Some(false)`).
+    /// Time since the wheel's last lift ended, ms: 0 while lifted, infinite
+    /// before any.
+    pub fn landed_ms(&self) -> f32 {
+        if self.active { 0.0 } else { self.landed_ms }
+    }
+
+    /// Advances one sample. Returns whether the lift starts (`Some(true)`)
+    /// or ends (`Some(false)`).
     pub fn step(
         &mut self,
-        input: &DetectorInput,
-        normal_n: f32,
+        s: &LiftSignals,
         robot: &RobotConfig,
-        t: (&EventThresholds, &RobotThresholds),
+        t: &RobotThresholds,
     ) -> Option<bool> {
-        let (events, rt) = t;
-        let dt_ms = input.dt_ms();
-        let alpha = (dt_ms / (rt.lifted_window_ms + dt_ms)).clamp(0.0, 1.0);
-        let rolling_n = if input.speed_mps.abs() > 0.05 {
-            0.5 * robot.rolling_resistance * robot.mass_kg * GRAVITY_MPS2 * input.speed_mps.signum()
-        } else {
-            0.0
-        };
-        let expected_n = 0.5 * robot.mass_kg * input.accel_mps2 + rolling_n;
-        if input.contact_force_n.is_finite() && expected_n.is_finite() {
-            self.mean_force_n += alpha * (input.contact_force_n - self.mean_force_n);
-            self.mean_expected_n += alpha * (expected_n - self.mean_expected_n);
-        }
-        // A grounded wheel would carry clearly more than the floor; this
-        // one carries next to nothing.
-        let expected = self.mean_expected_n.abs();
-        let carried = self.mean_force_n.abs();
-        let measurable = expected * rt.lifted_rolling_share >= rt.lifted_force_n;
-        let mu = if normal_n > 1.0 {
-            carried / normal_n
-        } else {
-            0.0
-        };
+        let dt_ms = s.own.dt_ms();
+        let force_n = self
+            .force_n
+            .step(s.own.contact_force_n, t.lifted_force_filter_ms, dt_ms);
+        let own_accel = self
+            .own_accel
+            .step(s.own.accel_mps2, t.lifted_window_ms, dt_ms);
+        let other_force_n =
+            self.other_force_n
+                .step(s.other.contact_force_n, t.lifted_window_ms, dt_ms);
+        let other_accel = self
+            .other_accel
+            .step(s.other.accel_mps2, t.lifted_window_ms, dt_ms);
+        let imbalance_n = self.imbalance_n.step(
+            s.other.contact_force_n - s.own.contact_force_n,
+            t.lifted_window_ms,
+            dt_ms,
+        );
+        let settled_imbalance_n =
+            self.settled_imbalance_n
+                .step(imbalance_n, t.lifted_onset_ms, dt_ms);
+        let static_n = robot.static_wheel_load_n();
+
+        // Each wheel's share of the rigid chassis' motion: half of the
+        // forward push, and the turn's moment over the track.
+        let speed_mps = 0.5 * (s.own.speed_mps + s.other.speed_mps);
+        let rolling_n = 0.5
+            * robot.rolling_resistance
+            * robot.mass_kg
+            * GRAVITY_MPS2
+            * (speed_mps / t.lifted_min_speed_mps.max(f32::EPSILON)).clamp(-1.0, 1.0);
+        let forward = 0.25 * robot.mass_kg;
+        let turn = robot.yaw_inertia_kg_m2 / (robot.track_width_m * robot.track_width_m);
+        let share = |a: f32, b: f32| forward * (a + b) + turn * (a - b) + rolling_n;
+        let own_needed_n = share(own_accel, other_accel);
+        let other_needed_n = share(other_accel, own_accel);
+
+        let carried = force_n.abs();
+        let nothing = carried < t.lifted_force_share * static_n;
+        let driven_freely = own_needed_n.abs() >= t.lifted_needed_share * static_n
+            && carried < t.lifted_carried_share * own_needed_n.abs();
+        // The other wheel's load is from outside if its motion does not
+        // explain it, and new if the wheels shared it until just now; one
+        // that has just landed carries its own sliding friction instead.
+        let outside_n = other_force_n - other_needed_n;
+        let alone_n = t.lifted_alone_share * static_n;
+        let other_alone = s.other_gripping
+            && s.other_landed_ms >= t.lifted_landing_ms
+            && other_force_n.abs() >= alone_n
+            && outside_n.abs() >= alone_n
+            && carried < t.lifted_carried_share * other_force_n.abs()
+            && (imbalance_n - settled_imbalance_n).abs()
+                >= t.lifted_onset_share * imbalance_n.abs();
+        let lifted = nothing && (driven_freely || other_alone);
+
         if self.active {
-            let grounded =
-                mu > events.lifted_contact_mu || (measurable && carried >= 2.0 * rt.lifted_force_n);
-            self.held_ms = if grounded { self.held_ms + dt_ms } else { 0.0 };
-            if self.held_ms >= contact_ms(rt) {
+            // The force must also be more than the rotor's own inertia
+            // leaves unexplained when its motor stops it or it spins up.
+            let contact = carried >= t.lifted_contact_share * static_n
+                && carried >= t.lifted_carried_share * own_needed_n.abs();
+            self.contact_ms = if contact {
+                self.contact_ms + dt_ms
+            } else {
+                0.0
+            };
+            if self.contact_ms >= t.lifted_contact_ms {
                 self.active = false;
+                self.contact_ms = 0.0;
                 self.held_ms = 0.0;
+                self.landed_ms = 0.0;
                 return Some(false);
             }
             return None;
         }
-        let lifted = input.speed_mps.abs() >= 0.1
-            && measurable
-            && carried < rt.lifted_force_n
-            && mu < events.lifted_mu_max;
-        self.held_ms = if lifted { self.held_ms + dt_ms } else { 0.0 };
-        if self.held_ms >= rt.lifted_min_ms {
+        self.landed_ms += dt_ms;
+        // A sample that breaks the evidence costs more than one that
+        // holds it gains, so noise cannot add up to a lift but a spike
+        // cannot reset one either.
+        self.held_ms = if lifted {
+            self.held_ms + dt_ms
+        } else {
+            (self.held_ms - t.lifted_forget_rate * dt_ms).max(0.0)
+        };
+        if self.held_ms >= t.lifted_min_ms {
             self.active = true;
             self.held_ms = 0.0;
+            self.contact_ms = 0.0;
             return Some(true);
         }
         None
