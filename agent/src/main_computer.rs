@@ -330,7 +330,10 @@ mod tests {
         let mut main = MainComputer::new(nodes(), 0.4, &version(1));
         let mut links = nodes().map(NodeLink::new);
         main.command(LoopCommand::ApplyThresholds(version(2)));
-        let outcomes = run(&mut main, &mut links, 100, |_, r| Some(ack_of(r)));
+        // Both nodes' frames at the transfer's pace, and a few ms for the acks.
+        let frames = 2 * (datcos_core::thresholds::FIELD_COUNT + 2);
+        let ms = frames.div_ceil(TRANSFER_FRAMES_PER_MS) + 10;
+        let outcomes = run(&mut main, &mut links, ms, |_, r| Some(ack_of(r)));
         assert_eq!(outcomes, vec![ApplyOutcome::Applied { version: 2 }]);
         assert_eq!(main.running().version, 2);
         assert!(!main.transfer_open());
