@@ -126,6 +126,9 @@ pub struct Delivered {
     pub frame: CanFrame,
 }
 
+/// Frames the simulated bus holds without growing its queue.
+const BACKLOG_FRAMES: usize = 64;
+
 /// A 1 Mbit/s CAN bus: frames queue, the lowest identifier wins arbitration
 /// whenever the bus falls idle, and each frame occupies it for its
 /// worst-case bit time.
@@ -137,9 +140,13 @@ pub struct SimBus {
 }
 
 impl SimBus {
-    /// An idle bus.
+    /// An idle bus, with room for the backlog a thresholds transfer
+    /// leaves beside the 1 kHz traffic (so the loop never allocates).
     pub fn new() -> Self {
-        Self::default()
+        Self {
+            pending: VecDeque::with_capacity(BACKLOG_FRAMES),
+            ..Self::default()
+        }
     }
 
     /// Queues `frame`, ready to send at `t_us`.
