@@ -258,11 +258,19 @@ pub fn render_table(report: &EvalReport) -> String {
         report.false_alarms_per_min, report.baseline_false_alarms_per_min, report.normal_minutes
     );
     let tc = &report.traction_control;
-    let _ = writeln!(out, "\ntraction control (median)     on      off");
-    on_off_row(&mut out, "stop from 1.2 m/s, s", &tc.stop_time_s, 3);
-    on_off_row(&mut out, "reversal recovery, s", &tc.reversal_recovery_s, 3);
-    on_off_row(&mut out, "time to 2 m/s, s", &tc.accel_time_s, 3);
-    on_off_row(&mut out, "mean slip to 2 m/s", &tc.accel_mean_slip, 3);
+    let rows = [
+        ("stop from 1.2 m/s, s", &tc.stop_time_s),
+        ("reversal recovery, s", &tc.reversal_recovery_s),
+        ("time to 2 m/s, s", &tc.accel_time_s),
+        ("mean slip to 2 m/s", &tc.accel_mean_slip),
+    ];
+    // Generated scenarios have no traction experiments: no empty table.
+    if rows.iter().any(|(_, f)| f.on.is_some() || f.off.is_some()) {
+        let _ = writeln!(out, "\ntraction control (median)     on      off");
+        for (name, figure) in rows {
+            on_off_row(&mut out, name, figure, 3);
+        }
+    }
     if !report.optimal_slip.is_empty() {
         let _ = writeln!(
             out,

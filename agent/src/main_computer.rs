@@ -331,7 +331,7 @@ mod tests {
         let mut links = nodes().map(NodeLink::new);
         main.command(LoopCommand::ApplyThresholds(version(2)));
         // Both nodes' frames at the transfer's pace, and a few ms for the acks.
-        let frames = 2 * (datcos_core::thresholds::FIELD_COUNT + 2);
+        let frames = 2 * (FIELD_COUNT + 2);
         let ms = frames.div_ceil(TRANSFER_FRAMES_PER_MS) + 10;
         let outcomes = run(&mut main, &mut links, ms, |_, r| Some(ack_of(r)));
         assert_eq!(outcomes, vec![ApplyOutcome::Applied { version: 2 }]);

@@ -3,11 +3,13 @@
 //! true one while the identification's excitation gate is open, how far
 //! the progressive optimal slip lies from the surface's true peak slip, and
 //! how far the contact friction estimate lies from the friction in use.
+//! The presets are reported one by one; every custom curve (a worn wheel
+//! set, a generated surface) is pooled into one `custom curves` row.
 
 use datcos_core::pipeline::WheelOutput;
 use serde::Serialize;
 
-use crate::friction::Surface;
+use crate::friction::{Surface, SurfacePreset};
 use crate::plant::ContactTruth;
 
 /// A wheel this slow tells nothing of its surface, m/s.
@@ -24,14 +26,29 @@ struct SurfaceSamples {
     mu_errors: Vec<f32>,
 }
 
+/// The row a surface's samples go to: its preset, or `None` for the
+/// pooled custom curves.
+type SurfaceRow = Option<SurfacePreset>;
+
+fn row_of(surface: Surface) -> SurfaceRow {
+    match surface {
+        Surface::Preset(preset) => Some(preset),
+        Surface::Custom(_) => None,
+    }
+}
+
+fn row_name(row: SurfaceRow) -> String {
+    row.map_or_else(|| "custom curves".to_owned(), |p| p.name().to_owned())
+}
+
 /// The samples of a run or a sweep, by surface.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct OptimalSlipSamples {
-    surfaces: Vec<(Surface, SurfaceSamples)>,
+    surfaces: Vec<(SurfaceRow, SurfaceSamples)>,
 }
 
 impl OptimalSlipSamples {
-    fn entry(&mut self, surface: Surface) -> &mut SurfaceSamples {
+    fn entry(&mut self, surface: SurfaceRow) -> &mut SurfaceSamples {
         let at = self
             .surfaces
             .iter()
@@ -50,7 +67,7 @@ impl OptimalSlipSamples {
         {
             return;
         }
-        let samples = self.entry(contact.surface);
+        let samples = self.entry(row_of(contact.surface));
         samples
             .mu_errors
             .push((f64::from(output.mu_est.abs()) - contact.mu).abs() as f32);
@@ -84,7 +101,7 @@ impl OptimalSlipSamples {
             .surfaces
             .iter()
             .map(|(surface, s)| SurfaceFigures {
-                surface: surface.name(),
+                surface: row_name(*surface),
                 samples: s.mu_errors.len(),
                 gated_samples: s.gated,
                 sign_agreement: (s.gated > 0).then(|| s.sign_agreed as f64 / s.gated as f64),
