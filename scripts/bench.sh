@@ -53,7 +53,12 @@ for part in "${parts[@]}"; do
       ;;
     eval)
       heading "detection quality and traction control on the simulator"
-      cargo run --release --locked -q -p datcos-agent -- eval
+      for args in "--random 300 --split test" "--random 300 --split train" "" \
+        "--seed 100 --seed 101 --seed 102 --seed 103 --seed 104"; do
+        echo "### eval $args"
+        # shellcheck disable=SC2086 # the flags are words
+        cargo run --release --locked -q -p datcos-agent -- eval $args
+      done
       ;;
     *) echo "unknown part '$part': core agent server web review memory eval"; exit 2 ;;
   esac

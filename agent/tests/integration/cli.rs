@@ -7,27 +7,29 @@ fn agent() -> Command {
     Command::new(env!("CARGO_BIN_EXE_datcos-agent"))
 }
 
-#[test]
-fn eval_json_has_the_contract_shape() {
-    let out = agent()
-        .args([
-            "eval",
-            "--scenario",
-            "braking",
-            "--seed",
-            "1",
-            "--surface",
-            "carpet",
-            "--json",
-        ])
-        .output()
-        .expect("runs");
+/// Runs an `eval --json` command line; its one JSON object.
+fn eval_json(command: &mut Command) -> serde_json::Value {
+    let out = command.output().expect("runs");
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+#[test]
+fn eval_json_has_the_contract_shape() {
+    let report = eval_json(agent().args([
+        "eval",
+        "--scenario",
+        "braking",
+        "--seed",
+        "1",
+        "--surface",
+        "carpet",
+        "--json",
+    ]));
     assert_eq!(report["scenarios"], serde_json::json!(["braking"]));
     assert_eq!(report["seeds"], serde_json::json!([1]));
     for (kind, figures) in report["kinds"].as_object().expect("kinds") {
@@ -63,19 +65,13 @@ fn eval_json_has_the_contract_shape() {
 #[test]
 fn generated_scenarios_are_evaluated_and_written_out_to_replay() {
     let dir = std::env::temp_dir().join(format!("datcos-random-cli-{}", std::process::id()));
-    let out = agent()
-        .args([
-            "eval", "--random", "4", "--split", "test", "--seed", "9", "--json", "--write",
-        ])
-        .arg(&dir)
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let report = eval_json(
+        agent()
+            .args([
+                "eval", "--random", "4", "--split", "test", "--seed", "9", "--json", "--write",
+            ])
+            .arg(&dir),
     );
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
     assert_eq!(report["runs"], 4);
     let seeds = report["seeds"].as_array().expect("seeds");
     // The test split's seeds are odd: no run of it is a run of the train split.

@@ -2,7 +2,7 @@
 //! hold for a while to start an event and its end condition for a while to
 //! end it; duration and peak severity are tracked in between.
 
-use super::{Action, EventBatch, EventKind, Level, Phase, WheelEvent};
+use super::{Action, EventBatch, EventKind, Level, Phase, WheelEvent, unit_severity};
 
 /// One event's life cycle.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -101,11 +101,7 @@ impl Episode {
             phase,
             level,
             action,
-            severity: if severity.is_finite() {
-                severity.clamp(0.0, 1.0)
-            } else {
-                0.0
-            },
+            severity: unit_severity(severity),
             duration_ms,
         }
     }

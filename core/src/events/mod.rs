@@ -194,53 +194,66 @@ pub struct WheelEvent {
 /// Most events one sample can produce; more are counted as dropped.
 pub const MAX_EVENTS_PER_STEP: usize = 8;
 
-/// A fixed-capacity list of the events of one sample.
+/// A fixed-capacity list: what does not fit is counted, not kept, so a
+/// sample's events never allocate.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EventBatch {
-    events: [Option<WheelEvent>; MAX_EVENTS_PER_STEP],
+pub struct Bounded<T: Copy, const N: usize> {
+    items: [Option<T>; N],
     len: usize,
     dropped: u32,
 }
 
-impl Default for EventBatch {
+impl<T: Copy, const N: usize> Default for Bounded<T, N> {
     fn default() -> Self {
         Self {
-            events: [None; MAX_EVENTS_PER_STEP],
+            items: [None; N],
             len: 0,
             dropped: 0,
         }
     }
 }
 
-impl EventBatch {
-    /// Adds an event, or counts it as dropped when full.
-    pub fn push(&mut self, event: WheelEvent) {
-        if let Some(slot) = self.events.get_mut(self.len) {
-            *slot = Some(event);
+impl<T: Copy, const N: usize> Bounded<T, N> {
+    /// Adds an item, or counts it as dropped when full.
+    pub fn push(&mut self, item: T) {
+        if let Some(slot) = self.items.get_mut(self.len) {
+            *slot = Some(item);
             self.len += 1;
         } else {
             self.dropped += 1;
         }
     }
 
-    /// The events in detection order.
-    pub fn iter(&self) -> impl Iterator<Item = &WheelEvent> {
-        self.events.iter().take(self.len).flatten()
+    /// The items in the order they came.
+    pub fn iter(&self) -> impl Iterator<Item = &T> {
+        self.items.iter().take(self.len).flatten()
     }
 
-    /// Number of events held.
+    /// Number of items held.
     pub fn len(&self) -> usize {
         self.len
     }
 
-    /// Whether no event was detected.
+    /// Whether none is held.
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
 
-    /// Events that did not fit.
+    /// Items that did not fit.
     pub fn dropped(&self) -> u32 {
         self.dropped
+    }
+}
+
+/// The events of one sample, in detection order.
+pub type EventBatch = Bounded<WheelEvent, MAX_EVENTS_PER_STEP>;
+
+/// A severity as reported: within 0 to 1, and 0 where it is not a number.
+pub(crate) fn unit_severity(severity: f32) -> f32 {
+    if severity.is_finite() {
+        severity.clamp(0.0, 1.0)
+    } else {
+        0.0
     }
 }
 

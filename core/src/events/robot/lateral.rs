@@ -15,6 +15,7 @@
 
 use super::super::episode::Episode;
 use super::super::{Action, EventKind, Level, Phase, WheelEvent};
+use super::LowPass;
 use crate::config::RobotConfig;
 use crate::thresholds::RobotThresholds;
 
@@ -58,20 +59,13 @@ struct Confirm {
 }
 
 /// First-order low-pass step.
-fn low_pass(value: &mut f32, input: f32, tau_ms: f32, dt_ms: f32) -> f32 {
-    if input.is_finite() {
-        *value += (input - *value) * (dt_ms / (tau_ms + dt_ms)).clamp(0.0, 1.0);
-    }
-    *value
-}
-
 /// Side hits and pushes from the side.
 #[derive(Debug, Clone)]
 pub struct LateralDetector {
-    moment_nm: f32,
-    force_n: f32,
-    push_moment_nm: f32,
-    push_force_n: f32,
+    moment_nm: LowPass,
+    force_n: LowPass,
+    push_moment_nm: LowPass,
+    push_force_n: LowPass,
     history: [Past; HISTORY],
     next: usize,
     filled: usize,
@@ -89,10 +83,10 @@ pub struct LateralDetector {
 impl Default for LateralDetector {
     fn default() -> Self {
         Self {
-            moment_nm: 0.0,
-            force_n: 0.0,
-            push_moment_nm: 0.0,
-            push_force_n: 0.0,
+            moment_nm: LowPass::default(),
+            force_n: LowPass::default(),
+            push_moment_nm: LowPass::default(),
+            push_force_n: LowPass::default(),
             history: [Past::default(); HISTORY],
             next: 0,
             filled: 0,
@@ -139,11 +133,11 @@ impl LateralDetector {
     /// carries it on with the axial force since `base_force_n` taken as the
     /// other's own doing.
     fn carried_nm(&self, trusted: [bool; 2], base_force_n: f32, per_force_m: f32) -> f32 {
-        let other = per_force_m * (self.force_n - base_force_n);
+        let other = per_force_m * (self.force_n.value - base_force_n);
         match trusted {
-            [true, false] => self.moment_nm - other,
-            [false, true] => self.moment_nm + other,
-            _ => self.moment_nm,
+            [true, false] => self.moment_nm.value - other,
+            [false, true] => self.moment_nm.value + other,
+            _ => self.moment_nm.value,
         }
     }
 
@@ -209,18 +203,12 @@ impl LateralDetector {
         let hit_nm = (rt.lateral_share * config.static_wheel_load_n() * config.track_width_m)
             .max(rt.lateral_moment_nm)
             .max(f32::EPSILON);
-        let moment = low_pass(
-            &mut self.moment_nm,
-            s.external_moment_nm,
-            rt.lateral_filter_ms,
-            dt_ms,
-        );
-        let force = low_pass(
-            &mut self.force_n,
-            s.external_force_n,
-            rt.lateral_filter_ms,
-            dt_ms,
-        );
+        let moment = self
+            .moment_nm
+            .step(s.external_moment_nm, rt.lateral_filter_ms, dt_ms);
+        let force = self
+            .force_n
+            .step(s.external_force_n, rt.lateral_filter_ms, dt_ms);
         let both = s.trusted[0] && s.trusted[1];
 
         // Quiet and rolling before the rise window, and the force then.
@@ -321,18 +309,12 @@ impl LateralDetector {
         dt_ms: f32,
         rt: &RobotThresholds,
     ) {
-        let moment = low_pass(
-            &mut self.push_moment_nm,
-            s.external_moment_nm,
-            rt.side_push_filter_ms,
-            dt_ms,
-        );
-        let force = low_pass(
-            &mut self.push_force_n,
-            s.external_force_n,
-            rt.side_push_filter_ms,
-            dt_ms,
-        );
+        let moment = self
+            .push_moment_nm
+            .step(s.external_moment_nm, rt.side_push_filter_ms, dt_ms);
+        let force = self
+            .push_force_n
+            .step(s.external_force_n, rt.side_push_filter_ms, dt_ms);
         let pushing = s.trusted[0]
             && s.trusted[1]
             && !s.contact

@@ -27,7 +27,9 @@ pub mod traction;
 pub mod wheel;
 
 use super::contact::UnevenGroundDetector;
-use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, WheelEvent};
+use super::{
+    Action, Bounded, DetectorInput, EventBatch, EventKind, Level, Phase, WheelEvent, unit_severity,
+};
 use crate::config::RobotConfig;
 use crate::thresholds::{RobotThresholds, Thresholds};
 use chassis::{ChassisEstimate, ChassisObserver};
@@ -58,55 +60,8 @@ impl Site {
 /// Most events the robot level reports in one sample; more are counted.
 pub const MAX_ROBOT_EVENTS: usize = 16;
 
-/// The events of one sample with their sites, in a fixed-capacity list.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RobotEvents {
-    events: [Option<(Site, WheelEvent)>; MAX_ROBOT_EVENTS],
-    len: usize,
-    dropped: u32,
-}
-
-impl Default for RobotEvents {
-    fn default() -> Self {
-        Self {
-            events: [None; MAX_ROBOT_EVENTS],
-            len: 0,
-            dropped: 0,
-        }
-    }
-}
-
-impl RobotEvents {
-    /// Adds an event, or counts it as dropped when full.
-    pub fn push(&mut self, site: Site, event: WheelEvent) {
-        if let Some(slot) = self.events.get_mut(self.len) {
-            *slot = Some((site, event));
-            self.len += 1;
-        } else {
-            self.dropped += 1;
-        }
-    }
-
-    /// The events in detection order.
-    pub fn iter(&self) -> impl Iterator<Item = &(Site, WheelEvent)> {
-        self.events.iter().take(self.len).flatten()
-    }
-
-    /// Number of events held.
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    /// Whether no event was detected.
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
-    /// Events that did not fit.
-    pub fn dropped(&self) -> u32 {
-        self.dropped
-    }
-}
+/// The events of one sample with their sites, in detection order.
+pub type RobotEvents = Bounded<(Site, WheelEvent), MAX_ROBOT_EVENTS>;
 
 /// A loss on changed ground waiting for the other wheel to tell a line
 /// from a patch under one wheel.
@@ -194,11 +149,7 @@ fn event(kind: EventKind, phase: Phase, severity: f32, duration_ms: f32) -> Whee
         phase,
         level,
         action,
-        severity: if severity.is_finite() {
-            severity.clamp(0.0, 1.0)
-        } else {
-            0.0
-        },
+        severity: unit_severity(severity),
         duration_ms: if phase == Phase::End {
             duration_ms
         } else {
@@ -381,7 +332,7 @@ impl RobotEventBank {
             contact: self.load.colliding() || self.load.in_contact(),
         };
         if let Some(hit) = self.lateral.step(&lateral, &self.config, rt) {
-            out.push(Site::Both, hit);
+            out.push((Site::Both, hit));
         }
         let ref_mps = 0.5 * (wheels[0].ref_mps + wheels[1].ref_mps);
         for load_event in self
@@ -406,7 +357,7 @@ impl RobotEventBank {
             .into_iter()
             .flatten()
         {
-            out.push(Site::Both, load_event);
+            out.push((Site::Both, load_event));
         }
     }
 
@@ -422,19 +373,19 @@ impl RobotEventBank {
             };
             if let Some(start) = self.lifts[i].step(&lift, &self.config, rt) {
                 let phase = if start { Phase::Start } else { Phase::End };
-                out.push(
+                out.push((
                     Site::wheel(i),
                     event(EventKind::WheelLifted, phase, 1.0, 0.0),
-                );
+                ));
             }
             let gripping = self.traction[i].phase() == TractionPhase::Rolling;
             if let Some(start) = self.reversals[i].step(w, gripping, rt) {
                 let phase = if start { Phase::Start } else { Phase::End };
                 let duration = self.reversals[i].duration_ms();
-                out.push(
+                out.push((
                     Site::wheel(i),
                     event(EventKind::Reversal, phase, duration / 1000.0, duration),
-                );
+                ));
             }
             let disturbed = !gripping
                 || self.lifts[i].is_active()
@@ -444,7 +395,7 @@ impl RobotEventBank {
             self.uneven[i].step(w, disturbed, &t.events, &mut batch);
             for e in batch.iter() {
                 self.rough[i] = e.phase == Phase::Start;
-                out.push(Site::wheel(i), *e);
+                out.push((Site::wheel(i), *e));
             }
         }
     }
@@ -481,10 +432,10 @@ impl RobotEventBank {
                 }
                 _ => {
                     if let Some((reported, duration)) = report.reported.take() {
-                        out.push(
+                        out.push((
                             Site::wheel(i),
                             event(reported, Phase::End, report.peak_severity, duration),
-                        );
+                        ));
                     }
                     report.ending_ms = None;
                     report.peak_severity = severity;
@@ -496,7 +447,7 @@ impl RobotEventBank {
                         });
                     } else {
                         report.reported = Some((kind, 0.0));
-                        out.push(Site::wheel(i), event(kind, Phase::Start, severity, 0.0));
+                        out.push((Site::wheel(i), event(kind, Phase::Start, severity, 0.0)));
                     }
                 }
             }
@@ -509,10 +460,10 @@ impl RobotEventBank {
             if let Some(pending) = report.pending.take() {
                 // Too short to wait for the other wheel: a plain loss.
                 report.reported = Some((pending.kind, 0.0));
-                out.push(
+                out.push((
                     Site::wheel(i),
                     event(pending.kind, Phase::Start, pending.severity, 0.0),
-                );
+                ));
             }
             if report.reported.is_some() {
                 report.ending_ms = Some(0.0);
@@ -523,10 +474,10 @@ impl RobotEventBank {
             if *ending >= rt.slip_merge_ms {
                 report.ending_ms = None;
                 if let Some((kind, duration)) = report.reported.take() {
-                    out.push(
+                    out.push((
                         Site::wheel(i),
                         event(kind, Phase::End, report.peak_severity, duration),
-                    );
+                    ));
                 }
             }
         }
@@ -550,10 +501,10 @@ impl RobotEventBank {
                     if let Some(p) = report.pending.take() {
                         report.reported = Some((EventKind::LineCrossing, 0.0));
                         report.line_age_ms = Some(0.0);
-                        out.push(
+                        out.push((
                             Site::wheel(side),
                             event(EventKind::LineCrossing, Phase::Start, p.severity, 0.0),
-                        );
+                        ));
                     }
                 }
                 continue;
@@ -563,10 +514,10 @@ impl RobotEventBank {
                 let report = &mut self.reports[i];
                 report.pending = None;
                 report.reported = Some((pending.kind, pending.waited_ms));
-                out.push(
+                out.push((
                     Site::wheel(i),
                     event(pending.kind, Phase::Start, pending.severity, 0.0),
-                );
+                ));
             } else {
                 self.reports[i].pending = Some(pending);
             }
