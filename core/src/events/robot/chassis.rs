@@ -20,11 +20,9 @@
 //! heavier robot or a weaker motor than described does not read as a
 //! lasting push or a slip.
 
+use super::ROLLING_SIGN_MPS;
 use crate::config::{GRAVITY_MPS2, RobotConfig};
 use crate::events::DetectorInput;
-
-/// Speed scale of the rolling-resistance sign, m/s.
-const ROLLING_SIGN_MPS: f32 = 0.02;
 
 /// What the chassis balance shows this sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -8,11 +8,9 @@
 //! model stays right through a traction loss as long as nothing new pushes
 //! the robot: the external force and moment are held at what they were.
 
+use super::ROLLING_SIGN_MPS;
 use crate::config::{GRAVITY_MPS2, RobotConfig};
 use crate::events::DetectorInput;
-
-/// Speed scale of the rolling-resistance sign, m/s.
-const ROLLING_SIGN_MPS: f32 = 0.02;
 
 /// The ground speed under each wheel, and the chassis acceleration at it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

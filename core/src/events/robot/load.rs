@@ -18,6 +18,7 @@
 
 use super::super::episode::Episode;
 use super::super::{Action, DetectorInput, EventKind, Level, Phase, WheelEvent};
+use super::ROLLING_SIGN_MPS;
 use super::chassis::ChassisEstimate;
 use super::ground::GroundEstimate;
 use super::traction::TractionPhase;
@@ -26,9 +27,6 @@ use crate::thresholds::{EventThresholds, RobotThresholds};
 
 /// Samples of external force kept for the impact rise.
 const HISTORY: usize = 128;
-
-/// Speed scale of the rolling-resistance sign, m/s.
-const ROLLING_SIGN_MPS: f32 = 0.02;
 
 /// What the load detectors read in one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -57,6 +57,10 @@ impl Site {
     }
 }
 
+/// Speed scale of the rolling resistance's sign, m/s: it turns smoothly
+/// through standstill instead of flipping on the encoder's noise.
+const ROLLING_SIGN_MPS: f32 = 0.02;
+
 /// Most events the robot level reports in one sample; more are counted.
 pub const MAX_ROBOT_EVENTS: usize = 16;
 
