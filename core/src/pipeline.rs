@@ -206,8 +206,6 @@ impl WheelPipeline {
         } else {
             self.wheel.sample_period_s()
         };
-        let t = self.thresholds;
-
         let ticks = self
             .last_ticks
             .map_or(0, |last| sample.encoder_ticks.wrapping_sub(last));
@@ -241,7 +239,7 @@ impl WheelPipeline {
                 ref_mps,
                 ref_rate_mps2: self.ref_rate_mps2,
             },
-            &t.observer,
+            &self.thresholds.observer,
             dt_s,
         );
         let contact = self.contact.step(current_a, speed_mps, dt_s);
@@ -253,6 +251,7 @@ impl WheelPipeline {
 
         let (slip, mu_gradient, optimal_slip, gradient_updated) =
             self.road_condition(sample.ground_speed_mps, speed_mps, mu_est, dt_s);
+        let t = &self.thresholds;
 
         let driven_mass_kg = self.wheel.driven_mass_kg + self.wheel.rotating_mass_kg();
         let disturbance_n = self.wheel.force_per_amp_n() * current_a - driven_mass_kg * dv_mps2;

@@ -402,7 +402,6 @@ impl Plant {
     }
 }
 
-/// Exact RL response over `dt_s` with the back-EMF held.
 /// Advances one wheel's current and axle by `dt_s` on its contact (the
 /// surface's curve, the normal force and the ground speed under it);
 /// returns the contact force the step used, so the chassis gets the same
@@ -432,6 +431,7 @@ fn advance_axle(
     force_n + stiffness.max(0.0) * d_omega * r
 }
 
+/// Exact RL response over `dt_s` with the back-EMF held.
 fn advance_current(wheel: &mut WheelState, p: &RobotParams, dt_s: f64) {
     let back_emf = p.motor.torque_constant_nm_per_a * p.drive.gear_ratio * wheel.omega_rad_s;
     let steady_a = (wheel.voltage_v - back_emf) / p.motor.resistance_ohm;

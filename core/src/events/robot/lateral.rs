@@ -15,7 +15,7 @@
 
 use super::super::episode::Episode;
 use super::super::{Action, EventKind, Level, Phase, WheelEvent};
-use super::LowPass;
+use super::ExternalFilter;
 use crate::config::RobotConfig;
 use crate::thresholds::RobotThresholds;
 
@@ -62,10 +62,10 @@ struct Confirm {
 /// Side hits and pushes from the side.
 #[derive(Debug, Clone)]
 pub struct LateralDetector {
-    moment_nm: LowPass,
-    force_n: LowPass,
-    push_moment_nm: LowPass,
-    push_force_n: LowPass,
+    /// The force and moment a side hit is judged on.
+    hit_external: ExternalFilter,
+    /// The force and moment a push from the side is judged on.
+    push_external: ExternalFilter,
     history: [Past; HISTORY],
     next: usize,
     filled: usize,
@@ -83,10 +83,8 @@ pub struct LateralDetector {
 impl Default for LateralDetector {
     fn default() -> Self {
         Self {
-            moment_nm: LowPass::default(),
-            force_n: LowPass::default(),
-            push_moment_nm: LowPass::default(),
-            push_force_n: LowPass::default(),
+            hit_external: ExternalFilter::default(),
+            push_external: ExternalFilter::default(),
             history: [Past::default(); HISTORY],
             next: 0,
             filled: 0,
@@ -133,11 +131,12 @@ impl LateralDetector {
     /// carries it on with the axial force since `base_force_n` taken as the
     /// other's own doing.
     fn carried_nm(&self, trusted: [bool; 2], base_force_n: f32, per_force_m: f32) -> f32 {
-        let other = per_force_m * (self.force_n.value - base_force_n);
+        let (force_n, moment_nm) = self.hit_external.value();
+        let other = per_force_m * (force_n - base_force_n);
         match trusted {
-            [true, false] => self.moment_nm.value - other,
-            [false, true] => self.moment_nm.value + other,
-            _ => self.moment_nm.value,
+            [true, false] => moment_nm - other,
+            [false, true] => moment_nm + other,
+            _ => moment_nm,
         }
     }
 
@@ -203,12 +202,12 @@ impl LateralDetector {
         let hit_nm = (rt.lateral_share * config.static_wheel_load_n() * config.track_width_m)
             .max(rt.lateral_moment_nm)
             .max(f32::EPSILON);
-        let moment = self
-            .moment_nm
-            .step(s.external_moment_nm, rt.lateral_filter_ms, dt_ms);
-        let force = self
-            .force_n
-            .step(s.external_force_n, rt.lateral_filter_ms, dt_ms);
+        let (force, moment) = self.hit_external.step(
+            s.external_force_n,
+            s.external_moment_nm,
+            rt.lateral_filter_ms,
+            dt_ms,
+        );
         let both = s.trusted[0] && s.trusted[1];
 
         // Quiet and rolling before the rise window, and the force then.
@@ -309,12 +308,12 @@ impl LateralDetector {
         dt_ms: f32,
         rt: &RobotThresholds,
     ) {
-        let moment = self
-            .push_moment_nm
-            .step(s.external_moment_nm, rt.side_push_filter_ms, dt_ms);
-        let force = self
-            .push_force_n
-            .step(s.external_force_n, rt.side_push_filter_ms, dt_ms);
+        let (force, moment) = self.push_external.step(
+            s.external_force_n,
+            s.external_moment_nm,
+            rt.side_push_filter_ms,
+            dt_ms,
+        );
         let pushing = s.trusted[0]
             && s.trusted[1]
             && !s.contact

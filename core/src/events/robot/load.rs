@@ -19,9 +19,6 @@
 use super::super::episode::Episode;
 use super::super::{Action, DetectorInput, EventKind, Level, Phase, WheelEvent};
 use super::ROLLING_SIGN_MPS;
-use super::chassis::ChassisEstimate;
-use super::ground::GroundEstimate;
-use super::traction::TractionPhase;
 use crate::config::{GRAVITY_MPS2, RobotConfig};
 use crate::thresholds::{EventThresholds, RobotThresholds};
 
@@ -46,14 +43,6 @@ pub struct LoadSignals {
     pub slipping: bool,
     /// Whether a force from the side turns the robot slowly (a push).
     pub side_push: bool,
-    /// The chassis balance, unfiltered.
-    pub chassis: ChassisEstimate,
-    /// The chassis model's ground under each wheel.
-    pub ground: GroundEstimate,
-    /// Each wheel's traction phase.
-    pub phases: [TractionPhase; 2],
-    /// Each wheel's estimated slip ratio.
-    pub slip_ratio: [f32; 2],
     /// Each wheel's node signals.
     pub wheels: [DetectorInput; 2],
 }

@@ -33,7 +33,7 @@ use super::{
 use crate::config::RobotConfig;
 use crate::thresholds::{RobotThresholds, Thresholds};
 use chassis::{ChassisEstimate, ChassisObserver};
-use ground::{GroundEstimate, GroundModel};
+use ground::GroundModel;
 use lateral::{LateralDetector, LateralSignals};
 use load::{LoadDetectors, LoadSignals};
 use traction::{GripShown, TractionLossDetector, TractionPhase, TractionStep, WheelSignals};
@@ -104,8 +104,7 @@ impl LowPass {
     }
 }
 
-/// What the chassis balance and the ground model showed this sample, for
-/// the robot's own kinds.
+/// What the chassis balance showed this sample, for the robot's own kinds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Balance {
     /// External force along the axis, filtered, N.
@@ -114,7 +113,28 @@ struct Balance {
     moment_nm: f32,
     /// Which wheels rolled with the chassis before this sample.
     trusted: [bool; 2],
-    ground: GroundEstimate,
+}
+
+/// The external force along the axis and the yaw moment, filtered alike.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct ExternalFilter {
+    force_n: LowPass,
+    moment_nm: LowPass,
+}
+
+impl ExternalFilter {
+    /// Takes one sample of both; the filtered force and moment.
+    fn step(&mut self, force_n: f32, moment_nm: f32, tau_ms: f32, dt_ms: f32) -> (f32, f32) {
+        (
+            self.force_n.step(force_n, tau_ms, dt_ms),
+            self.moment_nm.step(moment_nm, tau_ms, dt_ms),
+        )
+    }
+
+    /// The filtered force and moment.
+    fn value(self) -> (f32, f32) {
+        (self.force_n.value, self.moment_nm.value)
+    }
 }
 
 /// Every robot-level detector.
@@ -123,10 +143,8 @@ pub struct RobotEventBank {
     config: RobotConfig,
     chassis: ChassisObserver,
     estimate: ChassisEstimate,
-    force: LowPass,
-    moment: LowPass,
-    model_force: LowPass,
-    model_moment: LowPass,
+    external: ExternalFilter,
+    model_external: ExternalFilter,
     ground: GroundModel,
     traction: [TractionLossDetector; 2],
     reports: [TractionReport; 2],
@@ -169,10 +187,8 @@ impl RobotEventBank {
             config,
             chassis: ChassisObserver::new(config),
             estimate: ChassisEstimate::default(),
-            force: LowPass::default(),
-            moment: LowPass::default(),
-            model_force: LowPass::default(),
-            model_moment: LowPass::default(),
+            external: ExternalFilter::default(),
+            model_external: ExternalFilter::default(),
             ground: GroundModel::new(config),
             traction: [
                 TractionLossDetector::default(),
@@ -223,23 +239,25 @@ impl RobotEventBank {
         let dt_ms = dt_s * 1000.0;
         self.estimate = self.chassis.step(wheels);
         let e = self.estimate;
-        let force_n = self
-            .force
-            .step(e.external_force_n, rt.external_filter_ms, dt_ms);
-        let moment_nm = self
-            .moment
-            .step(e.external_moment_nm, rt.external_filter_ms, dt_ms);
+        let (force_n, moment_nm) = self.external.step(
+            e.external_force_n,
+            e.external_moment_nm,
+            rt.external_filter_ms,
+            dt_ms,
+        );
         let trusted = [self.traction[0].trusted(), self.traction[1].trusted()];
         if trusted == [true, true] {
-            self.model_force
-                .step(e.external_force_n, rt.model_external_ms, dt_ms);
-            self.model_moment
-                .step(e.external_moment_nm, rt.model_external_ms, dt_ms);
+            self.model_external.step(
+                e.external_force_n,
+                e.external_moment_nm,
+                rt.model_external_ms,
+                dt_ms,
+            );
         }
         let ground = self.ground.step(
             wheels,
             trusted,
-            (self.model_force.value, self.model_moment.value),
+            self.model_external.value(),
             rt.ground_track_ms,
             e.mass_scale,
         );
@@ -278,8 +296,7 @@ impl RobotEventBank {
         };
         if self.model_alone_ms >= rt.slip_model_alone_ms {
             self.ground.snap(wheels);
-            self.model_force = LowPass::default();
-            self.model_moment = LowPass::default();
+            self.model_external = ExternalFilter::default();
         }
         let rolling = [
             self.traction[0].phase() == TractionPhase::Rolling,
@@ -306,7 +323,6 @@ impl RobotEventBank {
             force_n,
             moment_nm,
             trusted,
-            ground,
         };
         self.robot_kinds(wheels, &balance, slipping, t, &mut out);
         self.wheel_kinds(wheels, t, &mut out);
@@ -350,10 +366,6 @@ impl RobotEventBank {
                     ref_mps,
                     slipping,
                     side_push: self.lateral.side_push(rt),
-                    chassis: e,
-                    ground: balance.ground,
-                    phases: self.traction_phases(),
-                    slip_ratio: self.slip_ratio,
                     wheels: [*wheels[0], *wheels[1]],
                 },
                 (&t.events, rt),
