@@ -124,21 +124,33 @@ fn conforms(validator: &jsonschema::Validator, payload: &[u8]) {
     }
 }
 
-/// Asks `config` with `body` and reads the one reply.
 /// The thresholds `robot` runs, as its `config` answers.
 async fn active_thresholds(session: &Session, robot: &str) -> Thresholds {
     serde_json::from_slice(&ask_config(session, robot, None).await).expect("thresholds")
 }
 
+/// Asks `config` with `body` and reads the one reply. A robot still
+/// connecting has no queryable yet: a plain ask then ends with no reply and
+/// is asked again, for 10 s at most.
 async fn ask_config(session: &Session, robot: &str, body: Option<String>) -> Vec<u8> {
     let key = RobotKeys::new("t", robot).config();
-    let get = session.get(&key).timeout(Duration::from_secs(5));
-    let replies = match body {
-        Some(body) => get.payload(body).await,
-        None => get.await,
-    }
-    .expect("query");
-    let reply = replies.recv_async().await.expect("a reply");
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(10);
+    let reply = loop {
+        let get = session.get(&key).timeout(Duration::from_secs(5));
+        let replies = match &body {
+            Some(body) => get.payload(body.clone()).await,
+            None => get.await,
+        }
+        .expect("query");
+        match replies.recv_async().await {
+            Ok(reply) => break reply,
+            // A set is never sent twice.
+            Err(_) if body.is_none() && tokio::time::Instant::now() < deadline => {
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+            Err(e) => panic!("no reply from {robot} in 10 s: {e}"),
+        }
+    };
     reply
         .result()
         .expect("an answer, not an error")
