@@ -155,6 +155,20 @@ where
     W: Step<Output = Tick, Command = LoopCommand> + Send + 'static,
     E: std::fmt::Display,
 {
+    // Boxed: the run keeps thresholds sets and the robot's work across its
+    // awaits, too large a future to move around on the stack.
+    Box::pin(serve(config, build, shutdown)).await
+}
+
+async fn serve<W, E>(
+    config: RuntimeConfig,
+    build: impl FnOnce(&Thresholds) -> Result<W, E>,
+    shutdown: CancellationToken,
+) -> Result<RunSummary, RuntimeError>
+where
+    W: Step<Output = Tick, Command = LoopCommand> + Send + 'static,
+    E: std::fmt::Display,
+{
     let session = zenoh::open(peer_config(&config.session)?)
         .await
         .map_err(|e| ZenohError::from_display(&e))?;

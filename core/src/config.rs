@@ -8,6 +8,9 @@ use crate::signal::LowpassSpec;
 
 /// Standard gravity, m/s^2.
 pub const GRAVITY_MPS2: f32 = 9.81;
+/// Speed scale of the rolling resistance's sign, m/s: the resistance turns
+/// smoothly through standstill instead of flipping on the encoder's noise.
+pub const ROLLING_SIGN_MPS: f32 = 0.02;
 /// Wheel radius of the ISePorto-class robot, m.
 pub const DEFAULT_WHEEL_RADIUS_M: f32 = 0.05;
 /// Motor turns per wheel turn.

@@ -41,7 +41,7 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::thresholds::ObserverThresholds;
+use crate::thresholds::{DetectorDetail, ObserverThresholds};
 
 /// Friction state of one wheel.
 #[derive(
@@ -153,6 +153,7 @@ impl RefCondition {
         ref_rate_mps2: f32,
         speed_mps: f32,
         t: &ObserverThresholds,
+        d: &DetectorDetail,
     ) -> Self {
         let direction = direction_of(ref_mps, speed_mps);
         if direction == 0.0 {
@@ -161,8 +162,8 @@ impl RefCondition {
         let error_dir = direction * (ref_mps - speed_mps);
         let rate_dir = direction * ref_rate_mps2;
         // Where the wheel must be shortly: error now plus the reference's drift.
-        let demand = error_dir + rate_dir * REF_LOOKAHEAD_S;
-        if demand.abs() < t.fast_error_mps * CONSTANT_BAND_SHARE
+        let demand = error_dir + rate_dir * d.ref_lookahead_s;
+        if demand.abs() < t.fast_error_mps * d.constant_band_share
             && rate_dir.abs() < t.fast_ref_accel_mps2
         {
             return Self::Constant;
@@ -186,10 +187,6 @@ impl RefCondition {
     }
 }
 
-/// How far ahead the reference's drift counts toward the demand, in s.
-const REF_LOOKAHEAD_S: f32 = 0.1;
-/// Share of `fast_error_mps` within which the wheel counts as following.
-const CONSTANT_BAND_SHARE: f32 = 0.25;
 /// Speeds below this (m/s) have no direction of their own.
 const DIRECTION_MIN_SPEED_MPS: f32 = 0.02;
 
@@ -281,6 +278,7 @@ impl SlipObserver {
         &mut self,
         input: &ObserverInput,
         t: &ObserverThresholds,
+        d: &DetectorDetail,
         dt_s: f32,
     ) -> ObserverOutput {
         let direction = direction_of(input.ref_mps, input.speed_mps);
@@ -291,7 +289,7 @@ impl SlipObserver {
         self.dwell(raw_state, t.min_dwell_ms, dt_s * 1000.0);
 
         let ref_condition =
-            RefCondition::classify(input.ref_mps, input.ref_rate_mps2, input.speed_mps, t);
+            RefCondition::classify(input.ref_mps, input.ref_rate_mps2, input.speed_mps, t, d);
         let depth_evidence = slip_depth_evidence(di_dir, dv_dir, t);
         if depth_evidence == 0.0 || ref_condition.is_fast() {
             self.gate_condition = ref_condition;
@@ -386,9 +384,19 @@ mod tests {
         let t = thresholds();
         let mut observer = SlipObserver::new();
         // Driving backwards: speed grows more negative while current magnitude falls.
-        let mut out = observer.step(&input(50.0, -3.0, -1.0, -1.0, 0.0), &t, 0.001);
+        let mut out = observer.step(
+            &input(50.0, -3.0, -1.0, -1.0, 0.0),
+            &t,
+            &DetectorDetail::default(),
+            0.001,
+        );
         for _ in 0..10 {
-            out = observer.step(&input(50.0, -3.0, -1.0, -1.0, 0.0), &t, 0.001);
+            out = observer.step(
+                &input(50.0, -3.0, -1.0, -1.0, 0.0),
+                &t,
+                &DetectorDetail::default(),
+                0.001,
+            );
         }
         assert_eq!(out.direction, -1.0);
         assert_eq!(out.state, WheelState::Slipping);
@@ -401,13 +409,23 @@ mod tests {
         // Alternating one-sample blips never last the 5 ms dwell.
         for k in 0..100 {
             let di = if k % 2 == 0 { -50.0 } else { 50.0 };
-            let out = observer.step(&input(di, 3.0, 1.0, 1.0, 0.0), &t, 0.001);
+            let out = observer.step(
+                &input(di, 3.0, 1.0, 1.0, 0.0),
+                &t,
+                &DetectorDetail::default(),
+                0.001,
+            );
             assert_eq!(out.state, WheelState::Steady, "sample {k}");
         }
         // A state that persists is adopted once the dwell has passed.
         let mut adopted_after = None;
         for k in 1..=20 {
-            let out = observer.step(&input(-50.0, 3.0, 1.0, 1.0, 0.0), &t, 0.001);
+            let out = observer.step(
+                &input(-50.0, 3.0, 1.0, 1.0, 0.0),
+                &t,
+                &DetectorDetail::default(),
+                0.001,
+            );
             if out.state == WheelState::Slipping {
                 adopted_after = Some(k);
                 break;
@@ -419,7 +437,9 @@ mod tests {
     #[test]
     fn table_1_conditions() {
         let t = thresholds();
-        let c = |reference, rate, speed| RefCondition::classify(reference, rate, speed, &t);
+        let c = |reference, rate, speed| {
+            RefCondition::classify(reference, rate, speed, &t, &DetectorDetail::default())
+        };
         assert_eq!(c(1.2, 0.0, 0.2), RefCondition::FastAcceleration);
         assert_eq!(c(1.2, 0.0, 0.2).table_row(1.2), Some("1a"));
         assert_eq!(c(1.2, 0.5, 1.1), RefCondition::SlowAcceleration);
@@ -453,7 +473,12 @@ mod tests {
         ] {
             let mut observer = SlipObserver::new();
             for _ in 0..200 {
-                observer.step(&input(di, dv, 0.5, 1.5, 0.0), &t, 0.001);
+                observer.step(
+                    &input(di, dv, 0.5, 1.5, 0.0),
+                    &t,
+                    &DetectorDetail::default(),
+                    0.001,
+                );
             }
             assert_eq!(observer.tcs_index(), 0.0, "dI {di} dV {dv}");
         }
@@ -495,10 +520,10 @@ mod tests {
             0.0,
         );
         let mut observer = SlipObserver::new();
-        let mut out = observer.step(&slip, &t, 0.001);
+        let mut out = observer.step(&slip, &t, &DetectorDetail::default(), 0.001);
         assert_eq!(out.ref_condition, RefCondition::FastAcceleration);
         for _ in 0..300 {
-            out = observer.step(&slip, &t, 0.001);
+            out = observer.step(&slip, &t, &DetectorDetail::default(), 0.001);
         }
         let expected = 1.0 - (-1.0_f32).exp();
         assert!((out.tcs_index - expected).abs() < 1e-3, "{}", out.tcs_index);
@@ -506,7 +531,7 @@ mod tests {
         let quiet = input(0.0, 0.0, 1.5, 1.5, 0.0);
         let steps = t.index_tau_ms as usize;
         for _ in 0..steps {
-            out = observer.step(&quiet, &t, 0.001);
+            out = observer.step(&quiet, &t, &DetectorDetail::default(), 0.001);
         }
         let ratio = out.tcs_index / expected;
         assert!(
@@ -524,11 +549,31 @@ mod tests {
         );
         let mut fast = SlipObserver::new();
         let mut still = SlipObserver::new();
-        let mut fast_out = fast.step(&input(di, dv, 0.3, 1.5, 0.0), &t, 0.001);
-        let mut still_out = still.step(&input(di, dv, 1.0, 1.0, 0.0), &t, 0.001);
+        let mut fast_out = fast.step(
+            &input(di, dv, 0.3, 1.5, 0.0),
+            &t,
+            &DetectorDetail::default(),
+            0.001,
+        );
+        let mut still_out = still.step(
+            &input(di, dv, 1.0, 1.0, 0.0),
+            &t,
+            &DetectorDetail::default(),
+            0.001,
+        );
         for _ in 0..300 {
-            fast_out = fast.step(&input(di, dv, 0.3, 1.5, 0.0), &t, 0.001);
-            still_out = still.step(&input(di, dv, 1.0, 1.0, 0.0), &t, 0.001);
+            fast_out = fast.step(
+                &input(di, dv, 0.3, 1.5, 0.0),
+                &t,
+                &DetectorDetail::default(),
+                0.001,
+            );
+            still_out = still.step(
+                &input(di, dv, 1.0, 1.0, 0.0),
+                &t,
+                &DetectorDetail::default(),
+                0.001,
+            );
         }
         assert_eq!(still_out.ref_condition, RefCondition::Constant);
         assert!((still_out.tcs_index / fast_out.tcs_index - t.steady_gate_weight).abs() < 1e-3);
@@ -538,7 +583,12 @@ mod tests {
     fn non_finite_derivatives_do_not_poison_the_index() {
         let t = thresholds();
         let mut observer = SlipObserver::new();
-        let out = observer.step(&input(f32::NAN, f32::INFINITY, 1.0, 1.0, 0.0), &t, 0.001);
+        let out = observer.step(
+            &input(f32::NAN, f32::INFINITY, 1.0, 1.0, 0.0),
+            &t,
+            &DetectorDetail::default(),
+            0.001,
+        );
         assert_eq!(out.tcs_index, 0.0);
         assert_eq!(out.raw_state, WheelState::Steady);
     }

@@ -199,6 +199,20 @@ impl WheelPipeline {
         (Some(slip), Some(rls.gradient), Some(optimal), rls.updated)
     }
 
+    /// Takes this sample's reference (the last one when it is not a number)
+    /// and updates its smoothed rate of change.
+    fn follow_reference(&mut self, ref_mps: f32, dt_s: f32) -> f32 {
+        let ref_mps = if ref_mps.is_finite() {
+            ref_mps
+        } else {
+            self.last_ref_mps
+        };
+        let alpha = dt_s / (REF_RATE_TAU_S + dt_s);
+        self.ref_rate_mps2 += alpha * ((ref_mps - self.last_ref_mps) / dt_s - self.ref_rate_mps2);
+        self.last_ref_mps = ref_mps;
+        ref_mps
+    }
+
     /// Processes one sample taken `dt_s` after the previous one.
     pub fn step(&mut self, sample: &WheelSample, dt_s: f32) -> WheelOutput {
         let dt_s = if dt_s.is_finite() && dt_s > 0.0 {
@@ -222,15 +236,7 @@ impl WheelPipeline {
         let di_a_per_s = self.current_slope.step(current_a, dt_s);
         let dv_mps2 = self.speed_slope.step(speed_mps, dt_s);
 
-        let ref_mps = if sample.ref_mps.is_finite() {
-            sample.ref_mps
-        } else {
-            self.last_ref_mps
-        };
-        let alpha = dt_s / (REF_RATE_TAU_S + dt_s);
-        self.ref_rate_mps2 += alpha * ((ref_mps - self.last_ref_mps) / dt_s - self.ref_rate_mps2);
-        self.last_ref_mps = ref_mps;
-
+        let ref_mps = self.follow_reference(sample.ref_mps, dt_s);
         let observer = self.observer.step(
             &ObserverInput {
                 di_a_per_s,
@@ -240,6 +246,7 @@ impl WheelPipeline {
                 ref_rate_mps2: self.ref_rate_mps2,
             },
             &self.thresholds.observer,
+            &self.thresholds.detectors,
             dt_s,
         );
         let contact = self.contact.step(current_a, speed_mps, dt_s);
@@ -269,7 +276,7 @@ impl WheelPipeline {
             disturbance_n,
             observer,
         };
-        let events = self.events.step(&detector_input, &t.events);
+        let events = self.events.step(&detector_input, &t.events, &t.detectors);
         let active = self.events.active();
         let command = self.traction.step(
             &TractionInput {

@@ -73,7 +73,7 @@ pub struct OrderRule {
 }
 
 /// The rules between fields that `validate` checks after the ranges.
-pub const ORDER_RULES: [OrderRule; 4] = [
+pub const ORDER_RULES: [OrderRule; 5] = [
     OrderRule {
         low: "events.slip_index_off",
         high: "events.slip_index_on",
@@ -93,6 +93,11 @@ pub const ORDER_RULES: [OrderRule; 4] = [
         low: "traction.blocking_current_limit_a",
         high: "traction.current_limit_a",
         reason: "must not exceed traction.current_limit_a",
+    },
+    OrderRule {
+        low: "detectors.mass_scale_min",
+        high: "detectors.mass_scale_max",
+        reason: "must not exceed detectors.mass_scale_max",
     },
 ];
 
@@ -517,6 +522,82 @@ thresholds! {
         /// Largest snapshots sent per minute per robot; more are counted but dropped.
         snapshots_per_min = 30.0 in 0.0 ..= 6000.0;
     }
+
+    /// The detectors' finer levels, times and hold-offs: the per-wheel
+    /// observer and event bank (the node's) and the robot level's chassis
+    /// model.
+    detectors: DetectorDetail {
+        // Observer reference gating (observer.rs).
+        /// Time in s ahead that the reference's drift counts toward what the wheel must do.
+        ref_lookahead_s = 0.1 in 0.0 ..= 10.0;
+        /// Share of `observer.fast_error_mps` within which a wheel follows a constant reference.
+        constant_band_share = 0.25 in 0.0 ..= 1.0;
+        // Traction losses (events/traction_loss.rs).
+        /// Wheel speed in m/s under which a measured slip ratio is not trusted (a few mm/s of sensor noise make a large ratio at a crawl).
+        measured_slip_min_speed_mps = 0.3 in 0.0 ..= 20.0;
+        /// Deceleration in m/s^2 that a sliding wheel has at least.
+        slide_min_decel_mps2 = 1.0 in 0.0 ..= 1000.0;
+        /// Acceleration in m/s^2 that a wheel spinning up has at least.
+        spin_min_accel_mps2 = 1.5 in 0.0 ..= 1000.0;
+        /// Contact force in N a wheel must have carried in a direction before a loss below it can be blamed on the ground.
+        line_min_grip_n = 30.0 in 0.0 ..= 10_000.0;
+        /// Share of the grip a wheel has carried under which a loss is the ground's (a line).
+        line_grip_share = 0.75 in 0.0 ..= 1.0;
+        /// Time in s over which the grip a wheel has carried is forgotten.
+        grip_memory_s = 5.0 in 0.01 ..= 3600.0;
+        /// Time constant in s of the recent force peak a loss is judged by (the force falls past the peak before the loss is confirmed).
+        recent_peak_s = 0.03 in 0.0001 ..= 10.0;
+        // Loads (events/load.rs).
+        /// Reference in m/s under which a wheel is asked for no motion worth judging (blocking, pushes, reversals).
+        min_ref_mps = 0.1 in 0.0 ..= 20.0;
+        /// Time in ms a released block or push must stay released.
+        load_release_ms = 50.0 in 0.0 ..= 10_000.0;
+        /// Speed error in m/s within which a wheel follows its reference: a steady force then is a load or a push.
+        tracking_mps = 0.25 in 0.0 ..= 20.0;
+        /// Acceleration in m/s^2 above which a wheel is still gaining speed, not blocked.
+        blocked_max_accel_mps2 = 1.5 in 0.0 ..= 1000.0;
+        // Collisions (events/collision.rs) and the bank's hold-offs (events/mod.rs).
+        /// Wheel speed in m/s under which a resisting force is not an impact.
+        impact_min_speed_mps = 0.3 in 0.0 ..= 20.0;
+        /// Share of its speed at impact that a wheel keeps through it when it broke loose from a body that stopped dead.
+        loose_dip_share = 0.5 in 0.0 ..= 1.0;
+        /// Multiple of `events.landmark_speed_mps` above which a wheel that a robot gave way to runs again.
+        robot_recovery_factor = 1.5 in 0.0 ..= 100.0;
+        /// Share of its reference from which a wheel runs at it (spinning on a held obstacle, or no longer slowed by a robot).
+        at_reference_share = 0.9 in 0.0 ..= 1.0;
+        /// Time in ms a collision's end condition must hold.
+        collision_release_ms = 50.0 in 0.0 ..= 10_000.0;
+        /// Time in ms after a traction loss or a reversal before an impact may be seen (a wheel regaining grip decelerates too).
+        impact_holdoff_ms = 150.0 in 0.0 ..= 10_000.0;
+        /// Time in ms after a collision in which a new impact is its rebound.
+        collision_repeat_ms = 500.0 in 0.0 ..= 60_000.0;
+        /// Time in ms after a reversal before a steady load counts as blocking (the body still catches up with the wheel).
+        reversal_spin_holdoff_ms = 300.0 in 0.0 ..= 60_000.0;
+        // Reversals (events/reversal.rs) and contact (events/contact.rs).
+        /// Time in ms a reversed wheel must follow its new reference.
+        reversal_settle_ms = 20.0 in 0.0 ..= 10_000.0;
+        /// Recovery time in ms of a reversal that counts as severity 1.
+        reversal_worst_ms = 1000.0 in 1.0 ..= 60_000.0;
+        /// Time in ms regained contact must last to end a lift.
+        lift_contact_ms = 10.0 in 0.0 ..= 10_000.0;
+        /// Time in ms the reference must have held before the ground is judged (the force settling after a speed change is not unevenness).
+        uneven_settle_ms = 250.0 in 0.0 ..= 60_000.0;
+        /// Time in ms the force spread must exceed its threshold for uneven ground.
+        uneven_hold_ms = 100.0 in 0.0 ..= 60_000.0;
+        /// Share of its threshold under which the force spread is calm again.
+        uneven_release_share = 0.8 in 0.0 ..= 1.0;
+        /// Time in ms calm ground must last to end unevenness.
+        uneven_release_ms = 100.0 in 0.0 ..= 60_000.0;
+        // The robot level's chassis model (events/robot/).
+        /// Smallest effective mass learnt, share of the configured mass.
+        mass_scale_min = 0.7 in 0.01 ..= 10.0;
+        /// Largest effective mass learnt, share of the configured mass.
+        mass_scale_max = 1.4 in 0.01 ..= 10.0;
+        /// Variance of the learnt mass share at the start and at most (how fast calm accelerations move it).
+        mass_covariance = 0.0001 in 0.0 ..= 1.0;
+        /// Rise in friction coefficient that counts as a new grip peak (the filtered friction's noise).
+        peak_margin_mu = 0.005 in 0.0 ..= 1.0;
+    }
 }
 
 impl Thresholds {
@@ -573,6 +654,21 @@ mod tests {
         assert_eq!(Thresholds::from_json(&json), Ok(defaults));
         assert_eq!(default_json()["v"], 1);
         assert_eq!(default_json()["events"]["blocking_current_a"], 12.0);
+    }
+
+    #[test]
+    fn a_set_written_before_the_newer_sections_still_reads() {
+        let mut json = default_json();
+        json["version"] = 7.into();
+        json["events"]["blocking_current_a"] = 10.0.into();
+        for section in ["robot", "detectors"] {
+            json.as_object_mut().expect("an object").remove(section);
+        }
+        let read = Thresholds::from_json(&json.to_string()).expect("reads");
+        assert_eq!(read.version, 7);
+        assert_eq!(read.events.blocking_current_a, 10.0);
+        assert_eq!(read.robot, RobotThresholds::default());
+        assert_eq!(read.detectors, DetectorDetail::default());
     }
 
     #[test]

@@ -6,18 +6,8 @@
 //! hits need both wheels: see [`super::robot`].
 
 use super::episode::Episode;
-use super::{Action, DetectorInput, EventBatch, EventKind, Level};
+use super::{Action, DetectorInput, EventBatch, EventKind, Level, Tuning};
 use crate::thresholds::EventThresholds;
-
-/// A wheel that kept more than this share of its speed through an impact
-/// broke loose from a body that stopped dead.
-const LOOSE_DIP_SHARE: f32 = 0.5;
-/// Below this wheel speed (m/s) a resisting force is not an impact.
-const IMPACT_MIN_SPEED_MPS: f32 = 0.3;
-/// How long in ms a collision's end condition must hold.
-const RELEASE_MS: f32 = 50.0;
-/// A robot that gives way lets the wheel back above this share of the landmark speed.
-const ROBOT_RECOVERY_FACTOR: f32 = 1.5;
 
 /// Watches for an impact and reports the speed and current at the end of the
 /// collision window after it.
@@ -50,7 +40,7 @@ impl ImpactWindow {
         &mut self,
         input: &DetectorInput,
         explained: bool,
-        t: &EventThresholds,
+        (t, d): Tuning<'_>,
     ) -> Option<ImpactVerdict> {
         let decel = -input.direction() * input.dv_mps2;
         let unasked = !input.ref_condition().is_deceleration() && !explained;
@@ -59,7 +49,7 @@ impl ImpactWindow {
                 // Moving: at a start the current leads the measured
                 // acceleration and looks like resistance.
                 let resisted = input.direction() * input.disturbance_n > t.impact_force_n
-                    && input.speed_mps.abs() >= IMPACT_MIN_SPEED_MPS;
+                    && input.speed_mps.abs() >= d.impact_min_speed_mps;
                 if unasked && (decel > t.impact_decel_mps2 || resisted) {
                     self.elapsed_ms = Some(0.0);
                     self.peak_decel_mps2 = decel;
@@ -108,15 +98,16 @@ impl LandmarkCollisionDetector {
         input: &DetectorInput,
         verdict: Option<ImpactVerdict>,
         blocked: bool,
-        t: &EventThresholds,
+        (t, d): Tuning<'_>,
         out: &mut EventBatch,
     ) {
         // Held at zero with current up, or blocked with the wheel spinning at
         // its reference: either way the robot did not move the obstacle.
-        let spinning_at_reference = |v: &ImpactVerdict| v.speed_mps >= 0.9 * input.ref_mps.abs();
+        let spinning_at_reference =
+            |v: &ImpactVerdict| v.speed_mps >= d.at_reference_share * input.ref_mps.abs();
         // A wall stops the body so hard that the wheel breaks loose and keeps
         // turning; a robot that gives way takes the wheel's speed down with it.
-        let broke_loose = |v: &ImpactVerdict| v.dip_share > LOOSE_DIP_SHARE && blocked;
+        let broke_loose = |v: &ImpactVerdict| v.dip_share > d.loose_dip_share && blocked;
         let stuck = verdict.is_some_and(|v| {
             (v.speed_mps < t.landmark_speed_mps && v.current_a >= t.landmark_current_a)
                 || (blocked && spinning_at_reference(&v))
@@ -135,7 +126,7 @@ impl LandmarkCollisionDetector {
             Action::BackOff,
             (stuck, released),
             self.severity,
-            (0.0, RELEASE_MS),
+            (0.0, d.collision_release_ms),
             input.dt_ms(),
         );
     }
@@ -157,13 +148,13 @@ impl RobotCollisionDetector {
         input: &DetectorInput,
         verdict: Option<ImpactVerdict>,
         blocked: bool,
-        t: &EventThresholds,
+        (t, d): Tuning<'_>,
         out: &mut EventBatch,
     ) {
         let pushing = verdict.is_some_and(|v| {
-            v.dip_share <= LOOSE_DIP_SHARE
-                && v.speed_mps >= ROBOT_RECOVERY_FACTOR * t.landmark_speed_mps
-                && v.speed_mps < 0.9 * input.ref_mps.abs()
+            v.dip_share <= d.loose_dip_share
+                && v.speed_mps >= d.robot_recovery_factor * t.landmark_speed_mps
+                && v.speed_mps < d.at_reference_share * input.ref_mps.abs()
         });
         if let Some(v) = verdict.filter(|_| pushing) {
             self.severity = impact_severity(&v, t);
@@ -178,7 +169,7 @@ impl RobotCollisionDetector {
             Action::LimitCurrent,
             (pushing, released),
             self.severity,
-            (0.0, RELEASE_MS),
+            (0.0, d.collision_release_ms),
             input.dt_ms(),
         );
     }

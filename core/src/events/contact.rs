@@ -3,21 +3,8 @@
 //! (a fluctuating disturbance force at constant reference, paper 4.9).
 
 use super::episode::Episode;
-use super::{Action, DetectorInput, EventBatch, EventKind, Level};
+use super::{Action, DetectorInput, EventBatch, EventKind, Level, Tuning};
 use crate::observer::RefCondition;
-use crate::thresholds::EventThresholds;
-
-/// How long in ms regained contact must last to end a lift.
-const CONTACT_MS: f32 = 10.0;
-/// Below this share of its threshold the force spread counts as calm again.
-const UNEVEN_RELEASE_SHARE: f32 = 0.8;
-/// How long in ms calm ground must last to end unevenness.
-const UNEVEN_RELEASE_MS: f32 = 100.0;
-/// How long in ms the spread must exceed its threshold.
-const UNEVEN_HOLD_MS: f32 = 100.0;
-/// How long in ms the reference must have held before the ground is judged:
-/// the force settling after a speed change is not unevenness.
-const UNEVEN_SETTLE_MS: f32 = 250.0;
 
 /// The wheel accelerates with no contact force: only its own inertia resists.
 #[derive(Debug, Clone, Default)]
@@ -27,7 +14,7 @@ pub struct WheelLiftedDetector {
 
 impl WheelLiftedDetector {
     /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+    pub fn step(&mut self, input: &DetectorInput, (t, d): Tuning<'_>, out: &mut EventBatch) {
         let mu = input.mu_est.abs();
         let speeding_up = input.direction() * input.dv_mps2 > t.lifted_accel_mps2;
         let lifted = mu < t.lifted_mu_max && speeding_up;
@@ -39,7 +26,7 @@ impl WheelLiftedDetector {
             Action::StopMotor,
             (lifted, mu > t.lifted_contact_mu),
             severity,
-            (t.lifted_min_ms, CONTACT_MS),
+            (t.lifted_min_ms, d.lift_contact_ms),
             input.dt_ms(),
         );
     }
@@ -63,7 +50,7 @@ impl UnevenGroundDetector {
         &mut self,
         input: &DetectorInput,
         disturbed: bool,
-        t: &EventThresholds,
+        (t, d): Tuning<'_>,
         out: &mut EventBatch,
     ) {
         let alpha = (input.dt_ms() / (t.uneven_window_ms + input.dt_ms())).clamp(0.0, 1.0);
@@ -82,7 +69,7 @@ impl UnevenGroundDetector {
         } else {
             0.0
         };
-        if self.cruise_ms < UNEVEN_SETTLE_MS {
+        if self.cruise_ms < d.uneven_settle_ms {
             // Forget the transient: the spread is measured from the settled force.
             self.mean_force_n = force;
             self.variance_n2 = 0.0;
@@ -91,7 +78,7 @@ impl UnevenGroundDetector {
         self.mean_force_n += alpha * deviation;
         self.variance_n2 += alpha * (deviation * deviation - self.variance_n2);
         let spread_n = self.variance_n2.sqrt();
-        let cruising = self.cruise_ms >= UNEVEN_SETTLE_MS;
+        let cruising = self.cruise_ms >= d.uneven_settle_ms;
         self.episode.update_into(
             out,
             EventKind::UnevenGround,
@@ -99,10 +86,10 @@ impl UnevenGroundDetector {
             Action::None,
             (
                 cruising && spread_n > t.uneven_force_std_n,
-                spread_n < UNEVEN_RELEASE_SHARE * t.uneven_force_std_n,
+                spread_n < d.uneven_release_share * t.uneven_force_std_n,
             ),
             spread_n / (3.0 * t.uneven_force_std_n.max(f32::EPSILON)),
-            (UNEVEN_HOLD_MS, UNEVEN_RELEASE_MS),
+            (d.uneven_hold_ms, d.uneven_release_ms),
             input.dt_ms(),
         );
     }

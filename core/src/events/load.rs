@@ -5,23 +5,14 @@
 //! brakes against, paper 4.3, a robot-level event).
 
 use super::episode::Episode;
-use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
-use crate::thresholds::EventThresholds;
+use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, Tuning};
+use crate::thresholds::DetectorDetail;
 
-/// References below this (m/s) ask for no motion worth judging.
-const MIN_REF_MPS: f32 = 0.1;
-/// How long in ms a released condition must stay released.
-const RELEASE_MS: f32 = 50.0;
-/// A wheel within this of its reference (m/s) follows it: a steady
-/// disturbance force then is a load or a push, not a speed change.
-const TRACKING_MPS: f32 = 0.25;
-/// A wheel still gaining speed faster than this (m/s^2) is accelerating, not blocked.
-const BLOCKED_MAX_ACCEL_MPS2: f32 = 1.5;
-
-/// The wheel holds its reference at a steady speed.
-fn steady_on_reference(input: &DetectorInput) -> bool {
-    input.dv_mps2.abs() < BLOCKED_MAX_ACCEL_MPS2
-        && (input.speed_mps - input.ref_mps).abs() < TRACKING_MPS
+/// The wheel holds its reference at a steady speed: a steady disturbance
+/// force then is a load or a push, not a speed change.
+fn steady_on_reference(input: &DetectorInput, d: &DetectorDetail) -> bool {
+    input.dv_mps2.abs() < d.blocked_max_accel_mps2
+        && (input.speed_mps - input.ref_mps).abs() < d.tracking_mps
 }
 
 /// High current while the wheel cannot follow its reference, or a steady
@@ -39,18 +30,18 @@ impl BlockingDetector {
         &mut self,
         input: &DetectorInput,
         spinning_explained: bool,
-        t: &EventThresholds,
+        (t, d): Tuning<'_>,
         out: &mut EventBatch,
     ) {
         let along = input.ref_mps.signum();
         let stalled = input.current_a.abs() >= t.blocking_current_a
             && input.speed_mps.abs() < t.blocking_speed_ratio * input.ref_mps.abs()
-            && along * input.dv_mps2 < BLOCKED_MAX_ACCEL_MPS2;
+            && along * input.dv_mps2 < d.blocked_max_accel_mps2;
         // At steady speed the load itself shows: the wheel may spin on a held obstacle.
         let loaded = along * input.disturbance_n >= t.blocking_force_n
-            && steady_on_reference(input)
+            && steady_on_reference(input, d)
             && !spinning_explained;
-        let blocked = input.ref_mps.abs() >= MIN_REF_MPS && (stalled || loaded);
+        let blocked = input.ref_mps.abs() >= d.min_ref_mps && (stalled || loaded);
         let severity = input.current_a.abs() / (2.0 * t.blocking_current_a.max(f32::EPSILON));
         let (level, action) = self.level_action();
         let phase = self.episode.update_into(
@@ -60,7 +51,7 @@ impl BlockingDetector {
             action,
             (blocked, !blocked),
             severity,
-            (t.blocking_min_ms, RELEASE_MS),
+            (t.blocking_min_ms, d.load_release_ms),
             input.dt_ms(),
         );
         if phase == Some(Phase::End) {
@@ -114,13 +105,13 @@ pub struct PushedDetector {
 
 impl PushedDetector {
     /// Advances one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds, out: &mut EventBatch) {
+    pub fn step(&mut self, input: &DetectorInput, (t, d): Tuning<'_>, out: &mut EventBatch) {
         let direction = input.direction();
         let helping_n = -direction * input.disturbance_n;
         let pushed = direction != 0.0
-            && input.speed_mps.abs() > MIN_REF_MPS
+            && input.speed_mps.abs() > d.min_ref_mps
             && helping_n >= t.pushed_force_n
-            && steady_on_reference(input);
+            && steady_on_reference(input, d);
         self.episode.update_into(
             out,
             EventKind::Pushed,
@@ -128,7 +119,7 @@ impl PushedDetector {
             Action::Yield,
             (pushed, !pushed),
             helping_n / (4.0 * t.pushed_force_n.max(f32::EPSILON)),
-            (t.pushed_min_ms, RELEASE_MS),
+            (t.pushed_min_ms, d.load_release_ms),
             input.dt_ms(),
         );
     }

@@ -26,7 +26,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::observer::{ObserverOutput, RefCondition, WheelState};
-use crate::thresholds::EventThresholds;
+use crate::thresholds::{DetectorDetail, EventThresholds};
 
 /// What happened to the wheel (the contract's `kind`).
 #[derive(
@@ -367,6 +367,10 @@ pub struct EventBank {
     after_collision: Holdoff,
 }
 
+/// What a per-wheel detector is tuned by: the levels of its kinds and the
+/// detectors' finer detail.
+pub type Tuning<'a> = (&'a EventThresholds, &'a DetectorDetail);
+
 /// Holds for a while after a condition ends; a fresh bank holds nothing.
 #[derive(Debug, Clone, Copy, Default)]
 struct Holdoff {
@@ -385,13 +389,6 @@ impl Holdoff {
     }
 }
 
-/// Time in ms after a traction loss or a reversal before an impact may be seen.
-const IMPACT_HOLDOFF_MS: f32 = 150.0;
-/// Time in ms after a collision in which a new impact is its rebound.
-const COLLISION_REPEAT_MS: f32 = 500.0;
-/// Time in ms after a reversal before a steady load counts as blocking.
-const SPIN_HOLDOFF_MS: f32 = 300.0;
-
 impl EventBank {
     /// Fresh detectors, nothing active.
     pub fn new() -> Self {
@@ -404,53 +401,63 @@ impl EventBank {
     }
 
     /// Runs every detector on one sample.
-    pub fn step(&mut self, input: &DetectorInput, t: &EventThresholds) -> EventBatch {
+    pub fn step(
+        &mut self,
+        input: &DetectorInput,
+        t: &EventThresholds,
+        d: &DetectorDetail,
+    ) -> EventBatch {
         let mut batch = EventBatch::default();
-        let ground_changed = self.grip.ground_changed(input);
-        self.slip.step(input, ground_changed, t, &mut batch);
-        self.braking_slip.step(input, ground_changed, t, &mut batch);
+        let ground_changed = self.grip.ground_changed(input, d);
+        self.slip.step(input, ground_changed, (t, d), &mut batch);
+        self.braking_slip
+            .step(input, ground_changed, (t, d), &mut batch);
         self.line_crossing
-            .step(input, ground_changed, t, &mut batch);
+            .step(input, ground_changed, (t, d), &mut batch);
         let dt_ms = input.dt_ms();
         let reversing = self.active.contains(EventKind::Reversal);
         // Just after a reversal the body may still be catching up with a wheel
         // spinning at its new reference: that steady load is not blocking.
-        let after_reversal = self.after_reversal.step(reversing, SPIN_HOLDOFF_MS, dt_ms);
+        let after_reversal = self
+            .after_reversal
+            .step(reversing, d.reversal_spin_holdoff_ms, dt_ms);
         let spinning_explained = self.active.traction_lost() || after_reversal;
-        self.blocking.step(input, spinning_explained, t, &mut batch);
-        self.pushed.step(input, t, &mut batch);
-        self.lifted.step(input, t, &mut batch);
+        self.blocking
+            .step(input, spinning_explained, (t, d), &mut batch);
+        self.pushed.step(input, (t, d), &mut batch);
+        self.lifted.step(input, (t, d), &mut batch);
         let disturbed = self.active.traction_lost()
             || self.active.contains(EventKind::WheelLifted)
             || self.active.contains(EventKind::Blocking);
-        self.uneven.step(input, disturbed, t, &mut batch);
+        self.uneven.step(input, disturbed, (t, d), &mut batch);
         // A wheel regaining grip decelerates too: no impact during a traction
         // loss or a reversal, or shortly after; and a collision explains its
         // own bumps, for a while after it too.
         let regaining = self.after_loss_or_reversal.step(
             self.active.traction_lost() || reversing,
-            IMPACT_HOLDOFF_MS,
+            d.impact_holdoff_ms,
             dt_ms,
         );
         let colliding = self.after_collision.step(
             self.active.contains(EventKind::CollisionLandmark)
                 || self.active.contains(EventKind::CollisionRobot),
-            COLLISION_REPEAT_MS,
+            d.collision_repeat_ms,
             dt_ms,
         );
         let explained = regaining || colliding;
-        let verdict = self.impact.step(input, explained, t);
+        let verdict = self.impact.step(input, explained, (t, d));
         let blocked = self.blocking.is_active();
-        self.landmark.step(input, verdict, blocked, t, &mut batch);
-        self.robot.step(input, verdict, blocked, t, &mut batch);
-        self.reversal.step(input, t, &mut batch);
+        self.landmark
+            .step(input, verdict, blocked, (t, d), &mut batch);
+        self.robot.step(input, verdict, blocked, (t, d), &mut batch);
+        self.reversal.step(input, (t, d), &mut batch);
         for event in batch.iter() {
             self.active.set(event.kind, event.phase == Phase::Start);
             if event.kind.is_traction_loss() && event.phase == Phase::Start {
                 self.grip.on_loss(input, ground_changed);
             }
         }
-        self.grip.step(input, self.active.traction_lost());
+        self.grip.step(input, self.active.traction_lost(), d);
         batch
     }
 }
@@ -488,6 +495,40 @@ mod tests {
         assert_eq!(batch.len(), MAX_EVENTS_PER_STEP);
         assert_eq!(batch.dropped(), 2);
         assert_eq!(batch.iter().count(), MAX_EVENTS_PER_STEP);
+    }
+
+    /// Every level, time and share a detector judges by is a thresholds
+    /// field (retunable over REST, covered by the review's what-if): no
+    /// detector file declares a number of its own but sizes.
+    #[test]
+    fn detectors_declare_no_tunable_constants() {
+        let sources = [
+            ("collision.rs", include_str!("collision.rs")),
+            ("contact.rs", include_str!("contact.rs")),
+            ("episode.rs", include_str!("episode.rs")),
+            ("load.rs", include_str!("load.rs")),
+            ("mod.rs", include_str!("mod.rs")),
+            ("reversal.rs", include_str!("reversal.rs")),
+            ("traction_loss.rs", include_str!("traction_loss.rs")),
+            ("robot/chassis.rs", include_str!("robot/chassis.rs")),
+            ("robot/ground.rs", include_str!("robot/ground.rs")),
+            ("robot/lateral.rs", include_str!("robot/lateral.rs")),
+            ("robot/load.rs", include_str!("robot/load.rs")),
+            ("robot/mod.rs", include_str!("robot/mod.rs")),
+            ("robot/traction.rs", include_str!("robot/traction.rs")),
+            ("robot/wheel.rs", include_str!("robot/wheel.rs")),
+        ];
+        for (file, source) in sources {
+            let tunables: Vec<&str> = source
+                .lines()
+                .map(str::trim_start)
+                .filter(|line| {
+                    let declaration = line.strip_prefix("pub ").unwrap_or(line);
+                    declaration.starts_with("const ") && declaration.contains(": f32")
+                })
+                .collect();
+            assert!(tunables.is_empty(), "{file} declares {tunables:?}");
+        }
     }
 
     #[test]

@@ -6,9 +6,9 @@
 //! grip.
 
 use super::episode::Episode;
-use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase};
+use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, Tuning};
 use crate::observer::RefCondition;
-use crate::thresholds::EventThresholds;
+use crate::thresholds::{DetectorDetail, EventThresholds};
 
 /// The grip fades: the contact force's magnitude falls faster than the threshold.
 fn grip_fading(input: &DetectorInput, t: &EventThresholds) -> bool {
@@ -17,24 +17,14 @@ fn grip_fading(input: &DetectorInput, t: &EventThresholds) -> bool {
 
 /// Where a ground-speed source exists, the measured slip ratio decides:
 /// positive when the wheel overruns the ground, negative when it lags.
-fn measured_slip(input: &DetectorInput, t: &EventThresholds) -> Option<f32> {
-    // At a crawl a few mm/s of sensor noise make a large ratio.
-    if input.speed_mps.abs() < MEASURED_SLIP_MIN_SPEED_MPS {
+fn measured_slip(input: &DetectorInput, (t, d): Tuning<'_>) -> Option<f32> {
+    if input.speed_mps.abs() < d.measured_slip_min_speed_mps {
         return None;
     }
     input
         .slip_ratio
         .filter(|s| s.is_finite() && s.abs() >= t.slip_ratio_on)
 }
-
-/// Below this wheel speed, m/s, the measured slip ratio is not trusted.
-const MEASURED_SLIP_MIN_SPEED_MPS: f32 = 0.3;
-
-/// A sliding wheel loses speed at least this fast, m/s^2.
-const SLIDE_MIN_DECEL_MPS2: f32 = 1.0;
-
-/// A spinning wheel gains speed at least this fast, m/s^2.
-const SPIN_MIN_ACCEL_MPS2: f32 = 1.5;
 
 /// The wheel runs ahead of the robot: the disturbance force of paper eq. 4
 /// drops against the motion. The end of a speed ramp, where current and
@@ -51,17 +41,6 @@ fn falls_behind(input: &DetectorInput, t: &EventThresholds) -> bool {
     input.direction() * input.disturbance_n >= t.slip_force_drop_n
 }
 
-/// Grip shown in a direction must reach this (N) before a loss below it can
-/// be blamed on the ground.
-const LINE_MIN_GRIP_N: f32 = 30.0;
-/// A loss at less than this share of the grip shown is the ground's (a line).
-const LINE_GRIP_SHARE: f32 = 0.75;
-/// Time constant in s over which the grip shown is forgotten.
-const GRIP_MEMORY_S: f32 = 5.0;
-/// Time constant in s of the recent force peak a loss is judged by (the
-/// force falls past the peak before the loss is confirmed).
-const RECENT_PEAK_S: f32 = 0.03;
-
 /// The largest contact force each wheel carried lately without slipping,
 /// driving and braking apart (weight transfer makes them differ).
 #[derive(Debug, Clone, Copy, Default)]
@@ -74,15 +53,15 @@ pub struct GripMemory {
 
 impl GripMemory {
     /// Remembers this sample's contact force unless the wheel is slipping.
-    pub fn step(&mut self, input: &DetectorInput, slipping: bool) {
-        let decay = (-input.dt_s / GRIP_MEMORY_S).exp();
+    pub fn step(&mut self, input: &DetectorInput, slipping: bool, d: &DetectorDetail) {
+        let decay = (-input.dt_s / d.grip_memory_s).exp();
         self.driving_n *= decay;
         self.braking_n *= decay;
         let along = input.direction() * input.contact_force_n;
         if !along.is_finite() {
             return;
         }
-        self.recent_n = (self.recent_n * (-input.dt_s / RECENT_PEAK_S).exp()).max(along.abs());
+        self.recent_n = (self.recent_n * (-input.dt_s / d.recent_peak_s).exp()).max(along.abs());
         if slipping {
             return;
         }
@@ -109,42 +88,45 @@ impl GripMemory {
 
     /// Whether a traction loss now happens at a force the wheel usually carries
     /// in this direction with ease: the ground changed.
-    pub fn ground_changed(&self, input: &DetectorInput) -> bool {
+    pub fn ground_changed(&self, input: &DetectorInput, d: &DetectorDetail) -> bool {
         let along = input.direction() * input.contact_force_n;
         // Until the wheel has braked hard, its driving grip stands in.
-        let shown = if along >= 0.0 || self.braking_n < LINE_MIN_GRIP_N {
+        let shown = if along >= 0.0 || self.braking_n < d.line_min_grip_n {
             self.driving_n
         } else {
             self.braking_n
         };
-        shown >= LINE_MIN_GRIP_N && self.recent_n < LINE_GRIP_SHARE * shown
+        shown >= d.line_min_grip_n && self.recent_n < d.line_grip_share * shown
     }
 }
 
 /// A slip begins: the wheel runs ahead, the observer or a spin-up says so,
 /// unless the reference decelerates; or the measured slip ratio says so.
-fn slip_onset(input: &DetectorInput, t: &EventThresholds) -> bool {
+fn slip_onset(input: &DetectorInput, tuning: Tuning<'_>) -> bool {
+    let (t, d) = tuning;
     // A wheel running far ahead of the robot slips whatever the observer's
     // quadrant says (a wheel spinning up against an obstacle); a push gives
     // the same force with the wheel holding its speed.
     let spinning = -input.direction() * input.disturbance_n >= 2.0 * t.slip_force_drop_n
-        && input.direction() * input.dv_mps2 > SPIN_MIN_ACCEL_MPS2;
-    measured_slip(input, t).is_some_and(|s| s > 0.0)
+        && input.direction() * input.dv_mps2 > d.spin_min_accel_mps2;
+    measured_slip(input, tuning).is_some_and(|s| s > 0.0)
         || (runs_ahead(input, t)
             && (input.observer.tcs_index >= t.slip_index_on || spinning)
             && !input.observer.gate_condition.is_deceleration())
 }
 
 /// A slip is over when the index is low and the wheel no longer runs ahead.
-fn slip_over(input: &DetectorInput, t: &EventThresholds) -> bool {
+fn slip_over(input: &DetectorInput, tuning: Tuning<'_>) -> bool {
+    let (t, _) = tuning;
     input.observer.tcs_index < t.slip_index_off
         && !runs_ahead(input, t)
-        && measured_slip(input, t).is_none()
+        && measured_slip(input, tuning).is_none()
 }
 
 /// A braking slide begins: the wheel decelerates and falls behind, beyond
 /// what the ground can give, or with its grip seen fading past the peak.
-fn slide_onset(input: &DetectorInput, t: &EventThresholds) -> bool {
+fn slide_onset(input: &DetectorInput, tuning: Tuning<'_>) -> bool {
+    let (t, d) = tuning;
     let index = input.observer.tcs_index;
     let decel = -input.direction() * input.dv_mps2;
     let condition = input.observer.gate_condition;
@@ -153,9 +135,9 @@ fn slide_onset(input: &DetectorInput, t: &EventThresholds) -> bool {
     let sliding = input.direction() * input.disturbance_n >= t.slip_force_drop_n;
     // A braking wheel runs at some slip anyway: the measured ratio counts only
     // while the wheel also falls behind.
-    (measured_slip(input, t).is_some_and(|s| s < 0.0) && falls_behind(input, t))
+    (measured_slip(input, tuning).is_some_and(|s| s < 0.0) && falls_behind(input, t))
         || braking
-            && decel >= SLIDE_MIN_DECEL_MPS2
+            && decel >= d.slide_min_decel_mps2
             && falls_behind(input, t)
             && (locking
                 || (grip_fading(input, t)
@@ -166,11 +148,11 @@ fn slide_onset(input: &DetectorInput, t: &EventThresholds) -> bool {
 
 /// A slide is over once the wheel stops decelerating: a steady load (pushing
 /// something) also holds the force up.
-fn slide_over(input: &DetectorInput, t: &EventThresholds) -> bool {
+fn slide_over(input: &DetectorInput, (t, d): Tuning<'_>) -> bool {
     let decel = -input.direction() * input.dv_mps2;
     input.observer.tcs_index < t.slip_index_off
         && decel < t.braking_decel_mps2 * 0.5
-        && (!falls_behind(input, t) || decel < SLIDE_MIN_DECEL_MPS2)
+        && (!falls_behind(input, t) || decel < d.slide_min_decel_mps2)
 }
 
 /// Acceleration slip (paper 4.1), with its loss and recovery cycles bridged by
@@ -186,15 +168,19 @@ impl SlipDetector {
         &mut self,
         input: &DetectorInput,
         ground_changed: bool,
-        t: &EventThresholds,
+        tuning: Tuning<'_>,
         out: &mut EventBatch,
     ) {
+        let (t, _) = tuning;
         self.episode.update_into(
             out,
             EventKind::Slip,
             Level::Local,
             Action::ReduceReference,
-            (slip_onset(input, t) && !ground_changed, slip_over(input, t)),
+            (
+                slip_onset(input, tuning) && !ground_changed,
+                slip_over(input, tuning),
+            ),
             input.observer.tcs_index,
             (t.slip_min_ms, t.slip_end_ms),
             input.dt_ms(),
@@ -215,9 +201,10 @@ impl BrakingSlipDetector {
         &mut self,
         input: &DetectorInput,
         ground_changed: bool,
-        t: &EventThresholds,
+        tuning: Tuning<'_>,
         out: &mut EventBatch,
     ) {
+        let (t, _) = tuning;
         let decel = -input.direction() * input.dv_mps2;
         let index = input.observer.tcs_index;
         let severity = index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)));
@@ -227,8 +214,8 @@ impl BrakingSlipDetector {
             Level::Local,
             Action::ReduceReference,
             (
-                slide_onset(input, t) && !ground_changed,
-                slide_over(input, t),
+                slide_onset(input, tuning) && !ground_changed,
+                slide_over(input, tuning),
             ),
             severity,
             (t.slip_min_ms, t.slip_end_ms),
@@ -249,17 +236,18 @@ impl LineCrossingDetector {
         &mut self,
         input: &DetectorInput,
         ground_changed: bool,
-        t: &EventThresholds,
+        tuning: Tuning<'_>,
         out: &mut EventBatch,
     ) {
+        let (t, _) = tuning;
         let index = input.observer.tcs_index;
-        let onset = ground_changed && (slip_onset(input, t) || slide_onset(input, t));
+        let onset = ground_changed && (slip_onset(input, tuning) || slide_onset(input, tuning));
         let phase = self.episode.update_into(
             out,
             EventKind::LineCrossing,
             Level::Local,
             Action::ReduceReference,
-            (onset, slip_over(input, t) && slide_over(input, t)),
+            (onset, slip_over(input, tuning) && slide_over(input, tuning)),
             index,
             (t.slip_min_ms, t.slip_end_ms * 0.5),
             input.dt_ms(),

@@ -20,9 +20,9 @@
 //! heavier robot or a weaker motor than described does not read as a
 //! lasting push or a slip.
 
-use super::ROLLING_SIGN_MPS;
-use crate::config::{GRAVITY_MPS2, RobotConfig};
+use crate::config::{GRAVITY_MPS2, ROLLING_SIGN_MPS, RobotConfig};
 use crate::events::DetectorInput;
+use crate::thresholds::{DetectorDetail, RobotThresholds};
 
 /// What the chassis balance shows this sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -45,17 +45,14 @@ pub struct ChassisEstimate {
     pub mass_scale: f32,
 }
 
-/// Range the effective mass may take, as a share of the described one.
-const MASS_SCALE_RANGE: (f32, f32) = (0.7, 1.4);
-/// Starting and smallest covariance of the effective-mass estimate.
-const MASS_COVARIANCE: f32 = 1e-4;
-
 /// The balance of forces on the chassis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChassisObserver {
     config: RobotConfig,
     mass_scale: f32,
-    covariance: f32,
+    /// The estimate's variance; the configured starting value until the
+    /// first sample teaches.
+    covariance: Option<f32>,
     /// Acceleration and net force, low-passed alike for the mass estimate:
     /// the encoder's steps make the raw acceleration too noisy to regress on.
     smoothed: (f32, f32),
@@ -67,7 +64,7 @@ impl ChassisObserver {
         Self {
             config,
             mass_scale: 1.0,
-            covariance: MASS_COVARIANCE,
+            covariance: None,
             smoothed: (0.0, 0.0),
         }
     }
@@ -82,8 +79,13 @@ impl ChassisObserver {
     /// show (a scalar recursive least squares forgetting over `memory_s`).
     /// `calm` says nothing else moves the chassis now: only then does the
     /// sample teach.
-    pub fn learn(&mut self, wheels: [&DetectorInput; 2], calm: bool, t: (f32, f32, f32)) {
-        let (memory_s, min_accel_mps2, filter_ms) = t;
+    pub fn learn(
+        &mut self,
+        wheels: [&DetectorInput; 2],
+        calm: bool,
+        rt: &RobotThresholds,
+        d: &DetectorDetail,
+    ) {
         let c = &self.config;
         let [left, right] = wheels;
         let speed_mps = 0.5 * (left.speed_mps + right.speed_mps);
@@ -98,22 +100,23 @@ impl ChassisObserver {
             return;
         }
         let dt_ms = left.dt_s * 1000.0;
-        let alpha = (dt_ms / (filter_ms + dt_ms)).clamp(0.0, 1.0);
+        let alpha = (dt_ms / (rt.mass_filter_ms + dt_ms)).clamp(0.0, 1.0);
         self.smoothed.0 += alpha * (accel - self.smoothed.0);
         self.smoothed.1 += alpha * (net_n - self.smoothed.1);
-        if !calm || self.smoothed.0.abs() < min_accel_mps2 {
+        if !calm || self.smoothed.0.abs() < rt.mass_min_accel_mps2 {
             return;
         }
         let x = c.mass_kg * self.smoothed.0;
         let y = self.smoothed.1;
-        let forget = (-left.dt_s / memory_s.max(f32::EPSILON)).exp();
-        let gain = self.covariance * x / (forget + x * self.covariance * x);
+        let forget = (-left.dt_s / rt.mass_memory_s.max(f32::EPSILON)).exp();
+        let covariance = self.covariance.unwrap_or(d.mass_covariance);
+        let gain = covariance * x / (forget + x * covariance * x);
         self.mass_scale += gain * (y - self.mass_scale * x);
-        self.mass_scale = self
-            .mass_scale
-            .clamp(MASS_SCALE_RANGE.0, MASS_SCALE_RANGE.1);
-        self.covariance = ((self.covariance - gain * x * self.covariance) / forget)
-            .clamp(MASS_COVARIANCE * 0.01, MASS_COVARIANCE);
+        self.mass_scale = self.mass_scale.clamp(d.mass_scale_min, d.mass_scale_max);
+        self.covariance = Some(
+            ((covariance - gain * x * covariance) / forget)
+                .clamp(d.mass_covariance * 0.01, d.mass_covariance),
+        );
     }
 
     /// The robot observed.

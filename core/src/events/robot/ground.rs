@@ -8,8 +8,7 @@
 //! model stays right through a traction loss as long as nothing new pushes
 //! the robot: the external force and moment are held at what they were.
 
-use super::ROLLING_SIGN_MPS;
-use crate::config::{GRAVITY_MPS2, RobotConfig};
+use crate::config::{GRAVITY_MPS2, ROLLING_SIGN_MPS, RobotConfig};
 use crate::events::DetectorInput;
 
 /// The ground speed under each wheel, and the chassis acceleration at it.

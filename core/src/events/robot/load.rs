@@ -18,8 +18,7 @@
 
 use super::super::episode::Episode;
 use super::super::{Action, DetectorInput, EventKind, Level, Phase, WheelEvent};
-use super::ROLLING_SIGN_MPS;
-use crate::config::{GRAVITY_MPS2, RobotConfig};
+use crate::config::{GRAVITY_MPS2, ROLLING_SIGN_MPS, RobotConfig};
 use crate::thresholds::{EventThresholds, RobotThresholds};
 
 /// Samples of external force kept for the impact rise.

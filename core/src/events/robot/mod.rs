@@ -31,7 +31,7 @@ use super::{
     Action, Bounded, DetectorInput, EventBatch, EventKind, Level, Phase, WheelEvent, unit_severity,
 };
 use crate::config::RobotConfig;
-use crate::thresholds::{RobotThresholds, Thresholds};
+use crate::thresholds::{DetectorDetail, RobotThresholds, Thresholds};
 use chassis::{ChassisEstimate, ChassisObserver};
 use ground::GroundModel;
 use lateral::{LateralDetector, LateralSignals};
@@ -57,9 +57,9 @@ impl Site {
     }
 }
 
-/// Speed scale of the rolling resistance's sign, m/s: it turns smoothly
-/// through standstill instead of flipping on the encoder's noise.
-const ROLLING_SIGN_MPS: f32 = 0.02;
+/// What a robot-level detector is tuned by: the robot section and the
+/// detectors' finer detail.
+pub type RobotTuning<'a> = (&'a RobotThresholds, &'a DetectorDetail);
 
 /// Most events the robot level reports in one sample; more are counted.
 pub const MAX_ROBOT_EVENTS: usize = 16;
@@ -277,7 +277,7 @@ impl RobotEventBank {
                     ground_accel_mps2: ground.accel_mps2[i],
                     rough: self.rough[i],
                 },
-                rt,
+                (rt, &t.detectors),
             );
             mu[i] = step.mu;
             self.slip_ratio[i] = step.slip_ratio;
@@ -314,11 +314,7 @@ impl RobotEventBank {
             && !self.rough.iter().any(|r| *r)
             && force_n.abs()
                 < rt.release_share * rt.pushed_share * 2.0 * self.config.static_wheel_load_n();
-        self.chassis.learn(
-            wheels,
-            calm,
-            (rt.mass_memory_s, rt.mass_min_accel_mps2, rt.mass_filter_ms),
-        );
+        self.chassis.learn(wheels, calm, rt, &t.detectors);
         let balance = Balance {
             force_n,
             moment_nm,
@@ -408,7 +404,7 @@ impl RobotEventBank {
                 || self.load.in_contact()
                 || self.lateral.is_active();
             let mut batch = EventBatch::default();
-            self.uneven[i].step(w, disturbed, &t.events, &mut batch);
+            self.uneven[i].step(w, disturbed, (&t.events, &t.detectors), &mut batch);
             for e in batch.iter() {
                 self.rough[i] = e.phase == Phase::Start;
                 out.push((Site::wheel(i), *e));

@@ -7,10 +7,8 @@
 //! lags it; [`super::RobotEventBank`] turns a loss on changed ground into a
 //! `line_crossing` when both wheels meet it.
 
+use super::RobotTuning;
 use crate::thresholds::RobotThresholds;
-
-/// Friction a new high must beat the last by, so noise makes no peak.
-const PEAK_MARGIN_MU: f32 = 0.005;
 
 /// Where a wheel stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -104,13 +102,14 @@ impl TractionLossDetector {
     /// Follows the highest friction lately and the slip it came at (the
     /// high fades while the wheel rolls, so it is the last manoeuvre's);
     /// returns whether the slip has run past it by the margin.
-    fn past_peak(&mut self, slip: f32, mu: f32, dt_ms: f32, t: &RobotThresholds) -> bool {
+    fn past_peak(&mut self, slip: f32, mu: f32, dt_ms: f32, tuning: RobotTuning<'_>) -> bool {
+        let (t, d) = tuning;
         let alpha = (dt_ms / (t.slip_mu_filter_ms + dt_ms)).clamp(0.0, 1.0);
         self.mu_filtered += alpha * (mu - self.mu_filtered);
         if self.phase == TractionPhase::Rolling {
             self.peak_mu -= dt_ms / t.slip_peak_memory_ms.max(f32::EPSILON) * self.peak_mu;
         }
-        if self.mu_filtered > self.peak_mu + PEAK_MARGIN_MU || self.peak_mu <= 0.0 {
+        if self.mu_filtered > self.peak_mu + d.peak_margin_mu || self.peak_mu <= 0.0 {
             self.peak_mu = self.mu_filtered;
             self.peak_slip = slip.abs();
         }
@@ -118,7 +117,8 @@ impl TractionLossDetector {
     }
 
     /// Advances one sample.
-    pub fn step(&mut self, w: &WheelSignals, t: &RobotThresholds) -> TractionStep {
+    pub fn step(&mut self, w: &WheelSignals, tuning: RobotTuning<'_>) -> TractionStep {
+        let (t, _) = tuning;
         let dt_ms = w.dt_s * 1000.0;
         let slip = slip_ratio(w.speed_mps, w.ground_mps, t.slip_min_speed_mps);
         let mu = if w.normal_n > 1.0 {
@@ -162,7 +162,7 @@ impl TractionLossDetector {
             self.settled_ms = 0.0;
             self.settled_slip = slip;
         }
-        let past_peak = self.past_peak(slip, mu, dt_ms, t);
+        let past_peak = self.past_peak(slip, mu, dt_ms, tuning);
         match self.phase {
             TractionPhase::Rolling => {
                 self.diverging_ms = if diverging {
