@@ -17,8 +17,9 @@ use crate::motion::{BodyCommand, MotionControl};
 use crate::tick::{ApplyFailure, ApplyOutcome, EventSite, LoopCommand, Tick, WheelRow};
 
 /// Transfer frames sent per millisecond: about 40 % of a 1 Mbit/s bus, so
-/// a set reaches both nodes in some 45 ms beside the regular traffic and a
-/// `SocketCAN` transmit queue never overflows.
+/// a set reaches both nodes beside the regular traffic (two nodes' frames,
+/// `2 (FIELD_COUNT + 2) / 3` ms: some 125 ms) and a `SocketCAN` transmit
+/// queue never overflows.
 pub const TRANSFER_FRAMES_PER_MS: usize = 3;
 
 /// How long the nodes have to ack a transfer, ms.

@@ -353,7 +353,7 @@ thresholds! {
         /// Speed in m/s by which a wheel must run ahead of or lag its ground for a traction loss (at a crawl a small slip speed makes a large ratio).
         slip_speed_min_mps = 0.06 in 0.0 ..= 10.0;
         /// Estimated slip ratio magnitude from which a traction loss starts whatever the grip does.
-        slip_ratio_hard = 0.6 in 0.0 ..= 1.0;
+        slip_ratio_hard = 0.45 in 0.0 ..= 1.0;
         /// Slip ratio a wheel must have run past the highest friction it reached for it to be past the friction curve's peak.
         slip_past_peak = 0.04 in 0.0 ..= 1.0;
         /// Time constant in ms of the friction filter of that peak search.
@@ -584,6 +584,8 @@ thresholds! {
         uneven_settle_ms = 250.0 in 0.0 ..= 60_000.0;
         /// Time in ms the force spread must exceed its threshold for uneven ground.
         uneven_hold_ms = 100.0 in 0.0 ..= 60_000.0;
+        /// Time constant in ms of the settled force that the spread is measured from: slower changes (the speed loop hunting on the encoder's steps) are not the ground's bumps.
+        uneven_mean_ms = 30.0 in 1.0 ..= 10_000.0;
         /// Share of its threshold under which the force spread is calm again.
         uneven_release_share = 0.8 in 0.0 ..= 1.0;
         /// Time in ms calm ground must last to end unevenness.

@@ -53,7 +53,7 @@ impl UnevenGroundDetector {
         (t, d): Tuning<'_>,
         out: &mut EventBatch,
     ) {
-        let alpha = (input.dt_ms() / (t.uneven_window_ms + input.dt_ms())).clamp(0.0, 1.0);
+        let smoothing = |tau_ms: f32| (input.dt_ms() / (tau_ms + input.dt_ms())).clamp(0.0, 1.0);
         // Bumps push on the axle, not on the tyre's grip: they show in the
         // disturbance force of the whole driven mass.
         let force = if input.disturbance_n.is_finite() {
@@ -75,8 +75,9 @@ impl UnevenGroundDetector {
             self.variance_n2 = 0.0;
         }
         let deviation = force - self.mean_force_n;
-        self.mean_force_n += alpha * deviation;
-        self.variance_n2 += alpha * (deviation * deviation - self.variance_n2);
+        self.mean_force_n += smoothing(d.uneven_mean_ms) * deviation;
+        self.variance_n2 +=
+            smoothing(t.uneven_window_ms) * (deviation * deviation - self.variance_n2);
         let spread_n = self.variance_n2.sqrt();
         let cruising = self.cruise_ms >= d.uneven_settle_ms;
         self.episode.update_into(
@@ -97,5 +98,42 @@ impl UnevenGroundDetector {
     /// Current spread of the contact force, N.
     pub fn spread_n(&self) -> f32 {
         self.variance_n2.sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::events::{Phase, sample};
+    use crate::thresholds::{DetectorDetail, EventThresholds};
+
+    /// Cruises at 1 m/s for 2 s with a disturbance force swinging by
+    /// `amplitude_n` at `hz`; the uneven-ground events raised.
+    fn cruise(amplitude_n: f32, hz: f32) -> usize {
+        let (t, d) = (EventThresholds::default(), DetectorDetail::default());
+        let mut detector = UnevenGroundDetector::default();
+        let mut raised = 0;
+        for ms in 0..2000u16 {
+            let mut input = sample(1.0, 1.0, 20.0);
+            let phase = std::f32::consts::TAU * hz * f32::from(ms) / 1000.0;
+            input.disturbance_n = amplitude_n * phase.sin();
+            let mut out = EventBatch::default();
+            detector.step(&input, false, (&t, &d), &mut out);
+            raised += out.iter().filter(|e| e.phase == Phase::Start).count();
+        }
+        raised
+    }
+
+    #[test]
+    fn bumps_under_the_wheel_are_uneven_ground() {
+        // 7 cm bumps at 1 m/s.
+        assert_eq!(cruise(15.0, 14.0), 1);
+    }
+
+    #[test]
+    fn the_speed_loop_hunting_slowly_is_not_uneven_ground() {
+        assert_eq!(cruise(15.0, 2.0), 0);
+        // Ground as calm as the sensor noise.
+        assert_eq!(cruise(3.0, 14.0), 0);
     }
 }

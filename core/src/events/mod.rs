@@ -462,6 +462,35 @@ impl EventBank {
     }
 }
 
+/// One millisecond of a wheel at `speed_mps` commanded `ref_mps`,
+/// pushing the ground with `force_n`, for the detectors' tests.
+#[cfg(test)]
+pub(crate) fn sample(ref_mps: f32, speed_mps: f32, force_n: f32) -> DetectorInput {
+    DetectorInput {
+        dt_s: 0.001,
+        speed_mps,
+        ref_mps,
+        current_a: 0.0,
+        dv_mps2: 0.0,
+        accel_mps2: 0.0,
+        contact_force_n: force_n,
+        mu_est: 0.0,
+        contact_force_rate_n_per_s: 0.0,
+        slip_ratio: None,
+        disturbance_n: 0.0,
+        observer: ObserverOutput {
+            state: WheelState::Steady,
+            raw_state: WheelState::Steady,
+            ref_condition: RefCondition::Constant,
+            gate_condition: RefCondition::Constant,
+            direction: speed_mps.signum(),
+            evidence: 0.0,
+            gate_weight: 0.0,
+            tcs_index: 0.0,
+        },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

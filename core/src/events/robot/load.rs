@@ -141,6 +141,13 @@ impl LoadDetectors {
         self.collision.is_some()
     }
 
+    /// Whether an obstacle holds the chassis: blocking, or a collision with
+    /// a landmark. The wheels may turn; the robot does not move.
+    pub fn held(&self) -> bool {
+        self.blocking.is_active()
+            || matches!(self.collision, Some((EventKind::CollisionLandmark, _)))
+    }
+
     /// Follows each wheel's half of the balance and the command's rate, and
     /// keeps the sample; returns the holding force, the halves and the
     /// speed one impact rise ago.

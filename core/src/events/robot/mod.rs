@@ -391,7 +391,7 @@ impl RobotEventBank {
                 ));
             }
             let gripping = self.traction[i].phase() == TractionPhase::Rolling;
-            if let Some(start) = self.reversals[i].step(w, gripping, rt) {
+            if let Some(start) = self.reversals[i].step(w, (gripping, self.load.held()), rt) {
                 let phase = if start { Phase::Start } else { Phase::End };
                 let duration = self.reversals[i].duration_ms();
                 out.push((

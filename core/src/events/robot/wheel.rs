@@ -199,12 +199,14 @@ impl ReversalDetector {
         self.duration_ms
     }
 
-    /// Advances one sample; `gripping` says the wheel has no traction loss.
-    /// Returns whether a reversal starts (`Some(true)`) or ends (`Some(false)`).
+    /// Advances one sample; `gripping` says the wheel has no traction loss,
+    /// `held` that an obstacle holds the chassis (a wheel spinning against
+    /// a wall moves no robot that could reverse). Returns whether a
+    /// reversal starts (`Some(true)`) or ends (`Some(false)`).
     pub fn step(
         &mut self,
         input: &DetectorInput,
-        gripping: bool,
+        (gripping, held): (bool, bool),
         t: &RobotThresholds,
     ) -> Option<bool> {
         let reference = input.ref_mps;
@@ -213,7 +215,8 @@ impl ReversalDetector {
         if commanded {
             let flipped =
                 self.command_direction != 0.0 && reference.signum() != self.command_direction;
-            let moving_against = input.speed_mps.abs() >= t.reversal_min_speed_mps
+            let moving_against = !held
+                && input.speed_mps.abs() >= t.reversal_min_speed_mps
                 && input.speed_mps.signum() != reference.signum();
             if flipped && moving_against && !self.active {
                 self.active = true;
@@ -243,5 +246,49 @@ impl ReversalDetector {
             return Some(false);
         }
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::events::sample;
+
+    /// Drives forward, turns the command back, then grips the new way; the
+    /// reversal's start and end as the detector reports them, in ms.
+    fn reverse(held: bool) -> Vec<(u32, bool)> {
+        let t = RobotThresholds::default();
+        let mut detector = ReversalDetector::default();
+        let mut reports = Vec::new();
+        for ms in 0..400 {
+            let input = match ms {
+                0..100 => sample(1.0, 1.0, 10.0),
+                100..200 => sample(-1.0, 0.5, -20.0),
+                _ => sample(-1.0, -0.8, -20.0),
+            };
+            if let Some(start) = detector.step(&input, (true, held), &t) {
+                reports.push((ms, start));
+            }
+        }
+        reports
+    }
+
+    #[test]
+    fn a_command_turned_against_the_motion_is_a_reversal_until_the_wheel_grips_the_new_way() {
+        let reports = reverse(false);
+        assert_eq!(reports.first(), Some(&(100, true)));
+        let (end_ms, started) = reports[1];
+        assert!(!started);
+        // It grips the new way from 200 ms and must hold that for the settle time.
+        let settle = RobotThresholds::default().reversal_settle_ms as u32;
+        assert!(
+            (200 + settle - 1..=200 + settle + 1).contains(&end_ms),
+            "{end_ms}"
+        );
+    }
+
+    #[test]
+    fn a_wheel_turning_against_an_obstacle_that_holds_the_robot_reverses_nothing() {
+        assert_eq!(reverse(true), vec![]);
     }
 }
