@@ -106,3 +106,55 @@ fn traction_control_lowers_the_slip_on_the_way_to_two_metres_per_second() {
     );
     assert!(on < off, "mean slip with control {on}, without {off}");
 }
+
+#[test]
+fn a_robot_backing_off_a_wall_it_hit_is_neither_pushed_nor_reversing() {
+    // Into a wall at 1 m/s, pressing on it, then told to back off: the wall
+    // presses back until the robot leaves it (no push from the front), the
+    // wheels spinning on it turn round with a chassis that never moved the
+    // other way (no reversal), and driving away blocks nothing.
+    let scenario = Scenario::from_toml(
+        r#"
+name = "back_off_a_wall"
+duration_s = 3.5
+
+[world.wall]
+x_m = 1.2
+
+[[script]]
+at_s = 0.2
+body = { speed_mps = 1.0 }
+ramp_s = 0.3
+
+[[script]]
+at_s = 2.0
+body = { speed_mps = -0.8 }
+ramp_s = 0.3
+"#,
+    )
+    .expect("a valid scenario");
+    for seed in 1..=3 {
+        let run = run(&scenario, seed);
+        let kinds = |intervals: &[datcos_sim::truth::Interval], kind| {
+            intervals.iter().filter(|i| i.kind == kind).count()
+        };
+        assert_eq!(kinds(&run.truth, EventKind::CollisionLandmark), 1);
+        let backing_off_ms = 2000;
+        assert!(
+            !run.detected
+                .iter()
+                .any(|i| i.kind == EventKind::Blocking && i.start_ms >= backing_off_ms),
+            "seed {seed}: blocking while backing off in {:?}",
+            run.detected
+        );
+        for kind in [EventKind::Pushed, EventKind::Reversal] {
+            assert_eq!(kinds(&run.truth, kind), 0, "seed {seed}: true {kind:?}");
+            assert_eq!(
+                kinds(&run.detected, kind),
+                0,
+                "seed {seed}: {kind:?} in {:?}",
+                run.detected
+            );
+        }
+    }
+}

@@ -68,6 +68,28 @@ struct CollisionWindow {
     confirmed: bool,
 }
 
+/// The bumper touching an obstacle.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Contact {
+    touching: bool,
+    /// The way the robot drove into the obstacle: the obstacle presses back
+    /// against it, whatever the command asks since.
+    direction: f32,
+    /// Time the obstacle's force has been released, ms.
+    released_ms: f32,
+}
+
+impl Contact {
+    /// The bumper meets an obstacle, driving `direction`.
+    fn touch(&mut self, direction: f32) {
+        *self = Self {
+            touching: true,
+            direction,
+            released_ms: 0.0,
+        };
+    }
+}
+
 /// Push, blocking and collision detection.
 #[derive(Debug, Clone)]
 pub struct LoadDetectors {
@@ -87,8 +109,7 @@ pub struct LoadDetectors {
     last_ref_mps: f32,
     /// The command's rate of change, filtered as the external force, m/s^2.
     ref_rate_mps2: f32,
-    contact: bool,
-    released_ms: f32,
+    contact: Contact,
     window: Option<CollisionWindow>,
     collision: Option<(EventKind, Episode)>,
     /// Time since an impact on a landmark met fast enough to rebound, ms.
@@ -115,8 +136,7 @@ impl LoadDetectors {
             rolling_ms: 0.0,
             last_ref_mps: 0.0,
             ref_rate_mps2: 0.0,
-            contact: false,
-            released_ms: 0.0,
+            contact: Contact::default(),
             window: None,
             collision: None,
             rebound_ms: None,
@@ -128,7 +148,7 @@ impl LoadDetectors {
 
     /// Whether something holds the robot (a contact is on).
     pub fn in_contact(&self) -> bool {
-        self.contact
+        self.contact.touching
     }
 
     /// Whether blocking is active.
@@ -269,7 +289,7 @@ impl LoadDetectors {
         let fast = toward >= rt.collision_min_speed_mps || self.pushed.is_active();
         if (sharp || jolt)
             && fast
-            && !self.contact
+            && !self.contact.touching
             && self.window.is_none()
             && self.collision.is_none()
         {
@@ -282,24 +302,24 @@ impl LoadDetectors {
             });
             self.rebound_ms = None;
         }
-        if sharp && !self.contact {
-            self.contact = true;
-            self.released_ms = 0.0;
+        if sharp && !self.contact.touching {
+            self.contact.touch(direction);
         }
         if sharp && let Some(window) = &mut self.window {
             window.confirmed = true;
         }
         let blocking_n = rt.blocking_share * self.weight_n;
         // While a wheel slips the balance shows its slip: the contact holds.
-        let released = !s.slipping && holding_n < rt.release_share * blocking_n;
-        if self.contact {
-            self.released_ms = if released {
-                self.released_ms + dt_ms
+        let pressed_n = -self.contact.direction * s.external_force_n;
+        let released = !s.slipping && pressed_n < rt.release_share * blocking_n;
+        if self.contact.touching {
+            self.contact.released_ms = if released {
+                self.contact.released_ms + dt_ms
             } else {
                 0.0
             };
-            if self.released_ms >= rt.release_ms {
-                self.contact = false;
+            if self.contact.released_ms >= rt.release_ms {
+                self.contact.touching = false;
             }
         }
         self.collisions(s, direction, dt_ms, rt, &mut out);
@@ -337,9 +357,8 @@ impl LoadDetectors {
             let stopped = asked && window.lowest_share < rt.give_way_share;
             if stopped {
                 window.confirmed = true;
-                if !self.contact {
-                    self.contact = true;
-                    self.released_ms = 0.0;
+                if !self.contact.touching {
+                    self.contact.touch(direction);
                 }
             }
             // Wheels still coming down may yet find a stopped chassis.
@@ -379,7 +398,7 @@ impl LoadDetectors {
             }
         }
         if let Some((kind, episode)) = &mut self.collision {
-            let over = !self.contact || s.ref_mps * direction < rt.blocking_min_ref_mps;
+            let over = !self.contact.touching || s.ref_mps * direction < rt.blocking_min_ref_mps;
             let (level, action) = if *kind == EventKind::CollisionRobot {
                 (Level::Local, Action::LimitCurrent)
             } else {
@@ -403,12 +422,19 @@ impl LoadDetectors {
     ) {
         let (events, rt) = t;
         let blocking_n = rt.blocking_share * self.weight_n;
+        // Blocked is commanded into the obstacle touched, which presses back.
+        let (direction, holding_n) = if self.contact.touching {
+            let into = self.contact.direction;
+            (into, -into * s.external_force_n)
+        } else {
+            (direction, holding_n)
+        };
         let commanded = s.ref_mps * direction >= rt.blocking_min_ref_mps;
         // A wheel that slips against what holds the robot pushes on it too.
         let pressing = holding_n >= blocking_n || s.slipping;
-        let blocked = self.contact && commanded && pressing;
+        let blocked = self.contact.touching && commanded && pressing;
         let over = !commanded
-            || !self.contact
+            || !self.contact.touching
             || (!s.slipping && holding_n < rt.release_share * blocking_n);
         let severity = holding_n / (4.0 * blocking_n.max(f32::EPSILON));
         // A robot rebounding from a landmark meets it again: the press
@@ -529,7 +555,7 @@ impl LoadDetectors {
             && left_n.abs().min(right_n.abs())
                 >= rt.axial_symmetry * left_n.abs().max(right_n.abs());
         // Along the axis with nothing touching the bumper, or from the side.
-        let along = !self.contact && force_n.abs() >= pushed_n && answered && both_halves;
+        let along = !self.contact.touching && force_n.abs() >= pushed_n && answered && both_halves;
         let pushed = settled && (along || s.side_push);
         let over = force_n.abs() < rt.release_share * pushed_n
             && s.external_moment_nm.abs() < rt.release_share * rt.pushed_moment_nm;
