@@ -349,6 +349,15 @@ mod tests {
         ObserverThresholds::default()
     }
 
+    /// One millisecond of `observer` with the default detector detail.
+    fn step_1ms(
+        observer: &mut SlipObserver,
+        input: &ObserverInput,
+        t: &ObserverThresholds,
+    ) -> ObserverOutput {
+        observer.step(input, t, &DetectorDetail::default(), 0.001)
+    }
+
     fn input(di: f32, dv: f32, speed: f32, reference: f32, ref_rate: f32) -> ObserverInput {
         ObserverInput {
             di_a_per_s: di,
@@ -384,19 +393,9 @@ mod tests {
         let t = thresholds();
         let mut observer = SlipObserver::new();
         // Driving backwards: speed grows more negative while current magnitude falls.
-        let mut out = observer.step(
-            &input(50.0, -3.0, -1.0, -1.0, 0.0),
-            &t,
-            &DetectorDetail::default(),
-            0.001,
-        );
+        let mut out = step_1ms(&mut observer, &input(50.0, -3.0, -1.0, -1.0, 0.0), &t);
         for _ in 0..10 {
-            out = observer.step(
-                &input(50.0, -3.0, -1.0, -1.0, 0.0),
-                &t,
-                &DetectorDetail::default(),
-                0.001,
-            );
+            out = step_1ms(&mut observer, &input(50.0, -3.0, -1.0, -1.0, 0.0), &t);
         }
         assert_eq!(out.direction, -1.0);
         assert_eq!(out.state, WheelState::Slipping);
@@ -409,23 +408,13 @@ mod tests {
         // Alternating one-sample blips never last the 5 ms dwell.
         for k in 0..100 {
             let di = if k % 2 == 0 { -50.0 } else { 50.0 };
-            let out = observer.step(
-                &input(di, 3.0, 1.0, 1.0, 0.0),
-                &t,
-                &DetectorDetail::default(),
-                0.001,
-            );
+            let out = step_1ms(&mut observer, &input(di, 3.0, 1.0, 1.0, 0.0), &t);
             assert_eq!(out.state, WheelState::Steady, "sample {k}");
         }
         // A state that persists is adopted once the dwell has passed.
         let mut adopted_after = None;
         for k in 1..=20 {
-            let out = observer.step(
-                &input(-50.0, 3.0, 1.0, 1.0, 0.0),
-                &t,
-                &DetectorDetail::default(),
-                0.001,
-            );
+            let out = step_1ms(&mut observer, &input(-50.0, 3.0, 1.0, 1.0, 0.0), &t);
             if out.state == WheelState::Slipping {
                 adopted_after = Some(k);
                 break;
@@ -473,12 +462,7 @@ mod tests {
         ] {
             let mut observer = SlipObserver::new();
             for _ in 0..200 {
-                observer.step(
-                    &input(di, dv, 0.5, 1.5, 0.0),
-                    &t,
-                    &DetectorDetail::default(),
-                    0.001,
-                );
+                step_1ms(&mut observer, &input(di, dv, 0.5, 1.5, 0.0), &t);
             }
             assert_eq!(observer.tcs_index(), 0.0, "dI {di} dV {dv}");
         }
@@ -520,10 +504,10 @@ mod tests {
             0.0,
         );
         let mut observer = SlipObserver::new();
-        let mut out = observer.step(&slip, &t, &DetectorDetail::default(), 0.001);
+        let mut out = step_1ms(&mut observer, &slip, &t);
         assert_eq!(out.ref_condition, RefCondition::FastAcceleration);
         for _ in 0..300 {
-            out = observer.step(&slip, &t, &DetectorDetail::default(), 0.001);
+            out = step_1ms(&mut observer, &slip, &t);
         }
         let expected = 1.0 - (-1.0_f32).exp();
         assert!((out.tcs_index - expected).abs() < 1e-3, "{}", out.tcs_index);
@@ -531,7 +515,7 @@ mod tests {
         let quiet = input(0.0, 0.0, 1.5, 1.5, 0.0);
         let steps = t.index_tau_ms as usize;
         for _ in 0..steps {
-            out = observer.step(&quiet, &t, &DetectorDetail::default(), 0.001);
+            out = step_1ms(&mut observer, &quiet, &t);
         }
         let ratio = out.tcs_index / expected;
         assert!(
@@ -549,31 +533,11 @@ mod tests {
         );
         let mut fast = SlipObserver::new();
         let mut still = SlipObserver::new();
-        let mut fast_out = fast.step(
-            &input(di, dv, 0.3, 1.5, 0.0),
-            &t,
-            &DetectorDetail::default(),
-            0.001,
-        );
-        let mut still_out = still.step(
-            &input(di, dv, 1.0, 1.0, 0.0),
-            &t,
-            &DetectorDetail::default(),
-            0.001,
-        );
+        let mut fast_out = step_1ms(&mut fast, &input(di, dv, 0.3, 1.5, 0.0), &t);
+        let mut still_out = step_1ms(&mut still, &input(di, dv, 1.0, 1.0, 0.0), &t);
         for _ in 0..300 {
-            fast_out = fast.step(
-                &input(di, dv, 0.3, 1.5, 0.0),
-                &t,
-                &DetectorDetail::default(),
-                0.001,
-            );
-            still_out = still.step(
-                &input(di, dv, 1.0, 1.0, 0.0),
-                &t,
-                &DetectorDetail::default(),
-                0.001,
-            );
+            fast_out = step_1ms(&mut fast, &input(di, dv, 0.3, 1.5, 0.0), &t);
+            still_out = step_1ms(&mut still, &input(di, dv, 1.0, 1.0, 0.0), &t);
         }
         assert_eq!(still_out.ref_condition, RefCondition::Constant);
         assert!((still_out.tcs_index / fast_out.tcs_index - t.steady_gate_weight).abs() < 1e-3);
@@ -583,11 +547,10 @@ mod tests {
     fn non_finite_derivatives_do_not_poison_the_index() {
         let t = thresholds();
         let mut observer = SlipObserver::new();
-        let out = observer.step(
+        let out = step_1ms(
+            &mut observer,
             &input(f32::NAN, f32::INFINITY, 1.0, 1.0, 0.0),
             &t,
-            &DetectorDetail::default(),
-            0.001,
         );
         assert_eq!(out.tcs_index, 0.0);
         assert_eq!(out.raw_state, WheelState::Steady);

@@ -58,7 +58,6 @@ struct Confirm {
     built_nm: Option<f32>,
 }
 
-/// First-order low-pass step.
 /// Side hits and pushes from the side.
 #[derive(Debug, Clone)]
 pub struct LateralDetector {
