@@ -5,6 +5,7 @@ use datcos_core::events::EventKind;
 use datcos_sim::closed_loop::run_scenario;
 use datcos_sim::eval::traction::{Experiment, run_experiment};
 use datcos_sim::scenario::{Scenario, builtin};
+use datcos_sim::world::Side;
 
 fn run(scenario: &Scenario, seed: u64) -> datcos_sim::closed_loop::Run {
     let thresholds = scenario.thresholds().expect("valid thresholds");
@@ -105,6 +106,43 @@ fn traction_control_lowers_the_slip_on_the_way_to_two_metres_per_second() {
         off.accel_mean_slip.expect("reaches 2 m/s"),
     );
     assert!(on < off, "mean slip with control {on}, without {off}");
+}
+
+#[test]
+fn a_reversal_spin_through_the_ground_speed_turns_the_lag_into_an_overrun() {
+    // Stepped from 1.2 to -1.2 m/s, the wheels first lag the chassis still
+    // moving forward (braking), then spin backwards faster than it moves
+    // (slip): the detected kind follows the truth's.
+    let scenario = builtin("reversal").expect("exists");
+    let mut flipped = 0;
+    for seed in 1..=3 {
+        let run = run(&scenario, seed);
+        for wheel in [Side::Left, Side::Right] {
+            let of = |intervals: &[datcos_sim::truth::Interval], kind| {
+                intervals
+                    .iter()
+                    .filter(|i| i.kind == kind && i.wheel == Some(wheel))
+                    .map(|i| (i.start_ms, i.end_ms))
+                    .collect::<Vec<_>>()
+            };
+            let true_slips = of(&run.truth, EventKind::Slip);
+            let found = of(&run.detected, EventKind::Slip);
+            assert!(
+                found
+                    .iter()
+                    .all(|&(start, end)| { true_slips.iter().any(|&(s, e)| start < e && s < end) }),
+                "seed {seed}: a slip the wheel did not have: {found:?} vs {true_slips:?}"
+            );
+            let braking = of(&run.detected, EventKind::BrakingSlip);
+            // The overrun takes over from the lag where the lag ends.
+            flipped += usize::from(
+                found
+                    .iter()
+                    .any(|&(start, _)| braking.iter().any(|&(_, end)| end == start)),
+            );
+        }
+    }
+    assert!(flipped >= 4, "{flipped} of 6 wheels told the overrun");
 }
 
 #[test]

@@ -264,6 +264,7 @@ impl RobotEventBank {
 
         // Traction, wheel by wheel, then paired into lines.
         let mut mu = [0.0; 2];
+        let mut model_lost = false;
         for i in 0..2 {
             let w = wheels[i];
             let step = self.traction[i].step(
@@ -280,6 +281,7 @@ impl RobotEventBank {
                 (rt, &t.detectors),
             );
             mu[i] = step.mu;
+            model_lost |= step.timed_out;
             self.slip_ratio[i] = step.slip_ratio;
             let mut step = step;
             if self.model_alone_ms >= rt.slip_model_alone_ms && self.traction[i].reset() {
@@ -294,7 +296,9 @@ impl RobotEventBank {
         } else {
             0.0
         };
-        if self.model_alone_ms >= rt.slip_model_alone_ms {
+        // A loss longer than any is the model's drift (the yaw a single
+        // trusted wheel cannot correct): the wheels say where it is.
+        if model_lost || self.model_alone_ms >= rt.slip_model_alone_ms {
             self.ground.snap(wheels);
             self.model_external = ExternalFilter::default();
         }
@@ -468,6 +472,7 @@ impl RobotEventBank {
             *duration += dt_ms;
             report.peak_severity = report.peak_severity.max(step.slip_ratio.abs());
         }
+        Self::follow_slip_sign(report, &step, rt, Site::wheel(i), out);
         if step.ended {
             if let Some(pending) = report.pending.take() {
                 // Too short to wait for the other wheel: a plain loss.
@@ -493,6 +498,44 @@ impl RobotEventBank {
                 }
             }
         }
+    }
+
+    /// A wheel sliding on through its ground's speed (a reversal's spin
+    /// overtaking the chassis still moving the old way) changes kind with
+    /// its slip's sign: the lag it was becomes an overrun, or back. Only a
+    /// wheel turning against its ground does so: elsewhere a changed sign
+    /// is the ground estimate's drift after the loss.
+    fn follow_slip_sign(
+        report: &mut TractionReport,
+        step: &TractionStep,
+        rt: &RobotThresholds,
+        site: Site,
+        out: &mut RobotEvents,
+    ) {
+        let Some((reported, duration)) = report.reported else {
+            return;
+        };
+        let now = if step.slip_ratio >= rt.slip_ratio_hard {
+            EventKind::Slip
+        } else if step.slip_ratio <= -rt.slip_ratio_hard {
+            EventKind::BrakingSlip
+        } else {
+            return;
+        };
+        let sliding = step.phase == TractionPhase::Lost
+            && step.counter_rotating
+            && report.ending_ms.is_none();
+        if !sliding || reported == now || reported == EventKind::LineCrossing {
+            return;
+        }
+        out.push((
+            site,
+            event(reported, Phase::End, report.peak_severity, duration),
+        ));
+        let severity = step.slip_ratio.abs();
+        report.peak_severity = severity;
+        report.reported = Some((now, 0.0));
+        out.push((site, event(now, Phase::Start, severity, 0.0)));
     }
 
     /// Resolves losses on changed ground: both wheels within the pairing

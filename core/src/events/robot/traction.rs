@@ -36,6 +36,12 @@ pub struct TractionStep {
     pub slip_ratio: f32,
     /// Friction in use, |contact force| / normal load.
     pub mu: f32,
+    /// The wheel was lost or suspect for the longest time a loss can
+    /// last: the model has lost it, not the ground.
+    pub timed_out: bool,
+    /// The wheel turns against its ground's motion, both moving, and its
+    /// contact force points the way it slips.
+    pub counter_rotating: bool,
 }
 
 /// What the detector reads for one wheel in one sample.
@@ -142,6 +148,9 @@ impl TractionLossDetector {
             w.ground_mps.signum()
         };
         let consistent = slip * w.contact_force_n * travel > 0.0;
+        out.counter_rotating = consistent
+            && w.speed_mps * w.ground_mps < 0.0
+            && w.speed_mps.abs().min(w.ground_mps.abs()) >= t.slip_min_speed_mps;
         self.phase_ms += dt_ms;
         let raw = w.accel_mps2 - w.ground_accel_mps2;
         if raw.is_finite() {
@@ -194,7 +203,8 @@ impl TractionLossDetector {
                 }
             }
             TractionPhase::Lost => {
-                if self.released(slip, fast, dt_ms, t) || self.phase_ms >= t.slip_max_ms {
+                out.timed_out = self.phase_ms >= t.slip_max_ms;
+                if self.released(slip, fast, dt_ms, t) || out.timed_out {
                     self.enter(TractionPhase::Rolling);
                     out.ended = true;
                 }
@@ -268,5 +278,65 @@ impl GripShown {
     /// the wheels have shown.
     pub fn changed_ground(&self, mu: f32, t: &RobotThresholds) -> bool {
         self.mu >= t.line_min_grip_mu && mu < t.line_grip_share * self.mu
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::thresholds::Thresholds;
+
+    /// A wheel at `speed` m/s over ground the model puts at `ground`,
+    /// accelerating away from it at `accel`, driving with 60 N on 70 N.
+    fn wheel(speed: f32, ground: f32, accel: f32) -> WheelSignals {
+        WheelSignals {
+            dt_s: 0.001,
+            speed_mps: speed,
+            accel_mps2: accel,
+            contact_force_n: 60.0,
+            normal_n: 70.0,
+            ground_mps: ground,
+            ground_accel_mps2: 0.0,
+            rough: false,
+        }
+    }
+
+    #[test]
+    fn a_loss_the_model_never_lets_go_times_out_once() {
+        let t = Thresholds::default();
+        let tuning = (&t.robot, &t.detectors);
+        let mut detector = TractionLossDetector::default();
+        let mut started = 0;
+        let mut timed_out_at = Vec::new();
+        for ms in 0..2_000_u32 {
+            // Spinning up away from a ground that stays at 1 m/s for 50 ms,
+            // then held at twice its speed.
+            let speed = if ms < 50 { 1.0 + 0.02 * ms as f32 } else { 2.0 };
+            let accel = if ms < 50 { 20.0 } else { 0.0 };
+            let step = detector.step(&wheel(speed, 1.0, accel), tuning);
+            started += usize::from(step.started.is_some());
+            if step.timed_out {
+                timed_out_at.push(ms);
+            }
+            assert!(!step.counter_rotating, "both turn forward");
+        }
+        assert_eq!(started, 1);
+        assert_eq!(timed_out_at.len(), 1, "{timed_out_at:?}");
+        let lost_for_ms = timed_out_at[0] as f32;
+        assert!(
+            lost_for_ms >= t.robot.slip_max_ms && lost_for_ms < t.robot.slip_max_ms + 100.0,
+            "{lost_for_ms}"
+        );
+    }
+
+    #[test]
+    fn a_wheel_spun_against_its_ground_counter_rotates() {
+        let t = Thresholds::default();
+        let mut detector = TractionLossDetector::default();
+        let mut wheel = wheel(-0.8, 0.6, -10.0);
+        wheel.contact_force_n = -60.0;
+        let step = detector.step(&wheel, (&t.robot, &t.detectors));
+        assert!(step.counter_rotating);
+        assert!(step.slip_ratio > 0.0, "an overrun the new way");
     }
 }
