@@ -16,7 +16,8 @@ use crate::report::{Outgoing, Reporter};
 use crate::settings::DEFAULT_CONNECT;
 use crate::sim_robot::{SimRobot, SimRobotError};
 use crate::tick::{WHEELS, unix_now_us};
-use crate::zenoh_io::{RobotKeys, RobotPublisher, SessionOptions, ZenohError, peer_config};
+use crate::zenoh_io::{RobotPublisher, SessionOptions, ZenohError, peer_config};
+use datcos_core::telemetry::keys::RobotKeys;
 
 /// The flags of `datcos-agent load`.
 #[derive(Debug, Clone, clap::Args)]

@@ -39,7 +39,8 @@ use crate::report::{Outgoing, Reporter};
 use crate::rt_loop::{self, LoopHandle, LoopPace, LoopTiming, Step};
 use crate::thresholds_store::ThresholdsStore;
 use crate::tick::{ApplyFailure, ApplyOutcome, LoopCommand, Tick, WHEELS, unix_now_us};
-use crate::zenoh_io::{RobotKeys, RobotPublisher, SessionOptions, ZenohError, peer_config};
+use crate::zenoh_io::{RobotPublisher, SessionOptions, ZenohError, peer_config};
+use datcos_core::telemetry::keys::RobotKeys;
 
 /// Ticks the loop may get ahead of the pump: a second at 1 kHz.
 const TICK_CHANNEL: usize = 1000;

@@ -13,7 +13,8 @@ use serde::Deserialize;
 use crate::event_log;
 use crate::rt_loop::LoopPace;
 use crate::runtime::RuntimeConfig;
-use crate::zenoh_io::{RobotKeys, SessionOptions};
+use crate::zenoh_io::SessionOptions;
+use datcos_core::telemetry::keys::RobotKeys;
 
 /// Team name when none is given.
 pub const DEFAULT_TEAM: &str = "datcos";

@@ -10,6 +10,7 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use datcos_core::telemetry::keys::RobotKeys;
 use datcos_core::telemetry::{EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg};
 use serde::Serialize;
 use zenoh::bytes::Encoding;
@@ -100,86 +101,6 @@ pub fn peer_config(options: &SessionOptions) -> Result<Config, ZenohError> {
         )?;
     }
     Ok(config)
-}
-
-/// The key expressions of one robot (DESIGN.md section 2).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct RobotKeys {
-    prefix: String,
-    team: String,
-    robot: String,
-}
-
-impl RobotKeys {
-    /// Keys of `robot` in `team`.
-    pub fn new(team: &str, robot: &str) -> Self {
-        Self {
-            prefix: format!("datcos/@v1/{team}/{robot}"),
-            team: team.to_owned(),
-            robot: robot.to_owned(),
-        }
-    }
-
-    /// The team's name.
-    pub fn team(&self) -> &str {
-        &self.team
-    }
-
-    /// The robot's name.
-    pub fn robot(&self) -> &str {
-        &self.robot
-    }
-
-    /// Liveliness token while the agent runs.
-    pub fn alive(&self) -> String {
-        format!("{}/@alive", self.prefix)
-    }
-
-    /// Decimated state of one wheel.
-    pub fn wheel_state(&self, wheel: &str) -> String {
-        format!("{}/wheel/{wheel}/state", self.prefix)
-    }
-
-    /// Friction events.
-    pub fn event(&self) -> String {
-        format!("{}/event", self.prefix)
-    }
-
-    /// The queryable of the events the agent keeps: `?since_seq=N` answers
-    /// one JSON array of every kept event after `N`, oldest first.
-    pub fn event_history(&self) -> String {
-        format!("{}/event/history", self.prefix)
-    }
-
-    /// Raw windows around events.
-    pub fn snapshot(&self) -> String {
-        format!("{}/snapshot", self.prefix)
-    }
-
-    /// Robot health.
-    pub fn health(&self) -> String {
-        format!("{}/health", self.prefix)
-    }
-
-    /// The thresholds queryable.
-    pub fn config(&self) -> String {
-        format!("{}/config", self.prefix)
-    }
-
-    /// Motion commands (teleop).
-    pub fn cmd(&self) -> String {
-        format!("{}/cmd", self.prefix)
-    }
-
-    /// External pose.
-    pub fn pose(&self) -> String {
-        format!("{}/pose", self.prefix)
-    }
-
-    /// The server's queryable a booting agent fetches its thresholds from.
-    pub fn server_thresholds(&self) -> String {
-        format!("datcos/@v1/{}/server/thresholds/{}", self.team, self.robot)
-    }
 }
 
 /// The robot's publishers and its liveliness token.
@@ -362,27 +283,6 @@ pub(crate) mod tests {
             duration_ms: None,
             boot_unix_us: None,
         }
-    }
-
-    #[test]
-    fn keys_follow_the_contract() {
-        let keys = RobotKeys::new("isep", "r1");
-        assert_eq!(keys.alive(), "datcos/@v1/isep/r1/@alive");
-        assert_eq!(
-            keys.wheel_state("left"),
-            "datcos/@v1/isep/r1/wheel/left/state"
-        );
-        assert_eq!(keys.event(), "datcos/@v1/isep/r1/event");
-        assert_eq!(keys.event_history(), "datcos/@v1/isep/r1/event/history");
-        assert_eq!(keys.snapshot(), "datcos/@v1/isep/r1/snapshot");
-        assert_eq!(keys.health(), "datcos/@v1/isep/r1/health");
-        assert_eq!(keys.config(), "datcos/@v1/isep/r1/config");
-        assert_eq!(keys.cmd(), "datcos/@v1/isep/r1/cmd");
-        assert_eq!(keys.pose(), "datcos/@v1/isep/r1/pose");
-        assert_eq!(
-            keys.server_thresholds(),
-            "datcos/@v1/isep/server/thresholds/r1"
-        );
     }
 
     #[test]

@@ -113,7 +113,7 @@ async fn pipeline_rate(dir: &std::path::Path, n: u64) -> (f64, u64) {
     let messages: Vec<_> = (1..=n)
         .map(|seq| datcos_server::ingest::Incoming::Sample {
             key: key.to_owned(),
-            kind: "state",
+            kind: datcos_core::telemetry::keys::MessageKind::State,
             payload: state_payload("p1", seq),
         })
         .collect();
@@ -187,7 +187,7 @@ async fn step(
     rate: u64,
     seconds: f64,
 ) -> (u64, u64, u64, u64) {
-    let received0 = state.counters.keys["state"]
+    let received0 = state.counters.keys[&datcos_core::telemetry::keys::MessageKind::State]
         .messages
         .load(Ordering::Relaxed);
     let recorded0 = datcos_server::state::lock(&state.recorder_status).messages;
@@ -224,7 +224,7 @@ async fn step(
     }
     // Let the queues drain.
     tokio::time::sleep(Duration::from_millis(1500)).await;
-    let received = state.counters.keys["state"]
+    let received = state.counters.keys[&datcos_core::telemetry::keys::MessageKind::State]
         .messages
         .load(Ordering::Relaxed)
         - received0;

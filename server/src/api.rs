@@ -4,6 +4,7 @@
 //! need the bearer token, compared in constant time; bodies are limited in
 //! size; recording names cannot leave their directory.
 
+use datcos_core::telemetry::keys::{AUDIT_SCHEMA, MessageKind, TeamKeys};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::sync::Arc;
@@ -328,8 +329,8 @@ async fn audit(state: &AppState, scope: &str, set: &Thresholds) -> Result<(), Ap
         .await
         .map_err(|e| ApiError::internal(&e))?;
     state.record(RecordCommand::Message {
-        key: format!("datcos/@v1/{}/server/audit", state.team),
-        schema: "datcos.Audit",
+        key: TeamKeys::new(&state.team).server_audit(),
+        schema: AUDIT_SCHEMA,
         payload: entry.into_bytes(),
         log_time_ns: recorder::unix_ns(),
         publish_time_ns: recorder::unix_ns(),
@@ -558,7 +559,7 @@ async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
             .map(|(k, v)| (format!("{{key=\"{k}\"}}"), f(v)))
             .collect::<Vec<_>>()
     };
-    let by_robot: Vec<((String, &str), crate::state::Traffic)> = lock(&c.by_robot)
+    let by_robot: Vec<((String, MessageKind), crate::state::Traffic)> = lock(&c.by_robot)
         .iter()
         .flat_map(|(robot, kinds)| kinds.iter().map(|(k, v)| ((robot.clone(), *k), *v)))
         .collect();

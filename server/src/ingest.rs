@@ -7,6 +7,7 @@
 //! burst that no later event reveals missing: the robot's health gives its
 //! last `seq`. A robot coming online gets the thresholds waiting for it.
 
+use datcos_core::telemetry::keys::{MessageKind, RobotKeys, TeamKeys, robot_of};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
@@ -60,7 +61,7 @@ pub enum Incoming {
         /// Its key expression.
         key: String,
         /// Which subscription.
-        kind: &'static str,
+        kind: MessageKind,
         /// The payload.
         payload: Vec<u8>,
     },
@@ -115,11 +116,6 @@ pub async fn open_session(options: &ZenohOptions) -> Result<Session, zenoh::Erro
     zenoh::open(config).await
 }
 
-/// The robot a key is about: `datcos/@v1/<team>/<robot>/...`.
-pub fn robot_of(key: &str) -> Option<&str> {
-    key.split('/').nth(3)
-}
-
 /// Declares the subscriptions and the presence watch; they live as long as
 /// the session.
 pub async fn subscribe(
@@ -128,15 +124,9 @@ pub async fn subscribe(
     queue: &mpsc::Sender<Incoming>,
     state: &Arc<AppState>,
 ) -> Result<(), zenoh::Error> {
-    let base = format!("datcos/@v1/{team}/*");
-    let keys = [
-        ("state", format!("{base}/wheel/*/state")),
-        ("event", format!("{base}/event")),
-        ("snapshot", format!("{base}/snapshot")),
-        ("health", format!("{base}/health")),
-        ("pose", format!("{base}/pose")),
-    ];
-    for (kind, key) in keys {
+    let team_keys = TeamKeys::new(team);
+    for kind in MessageKind::ALL {
+        let key = team_keys.every_robot(kind);
         let (queue, state) = (queue.clone(), Arc::clone(state));
         session
             .declare_subscriber(key)
@@ -154,7 +144,7 @@ pub async fn subscribe(
     let (queue, state) = (queue.clone(), Arc::clone(state));
     session
         .liveliness()
-        .declare_subscriber(format!("{base}/@alive"))
+        .declare_subscriber(team_keys.every_alive())
         .history(true)
         .callback(move |sample| {
             let Some(robot) = robot_of(sample.key_expr().as_str()) else {
@@ -182,20 +172,9 @@ fn enqueue(queue: &mpsc::Sender<Incoming>, state: &AppState, message: Incoming) 
     }
 }
 
-/// The schema name of a key kind, as recorded.
-pub fn schema_of(kind: &str) -> &'static str {
-    match kind {
-        "state" => "datcos.WheelState",
-        "event" => "datcos.Event",
-        "snapshot" => "datcos.Snapshot",
-        "health" => "datcos.Health",
-        _ => "datcos.Pose",
-    }
-}
-
 fn decoded<T: DeserializeOwned>(
     state: &AppState,
-    kind: &str,
+    kind: MessageKind,
     key: &str,
     payload: &[u8],
 ) -> Option<T> {
@@ -291,8 +270,10 @@ fn take(
                         .fetch_add(1, Ordering::Relaxed);
                     records.extend(event_record(event));
                     if let Ok(text) = serde_json::to_string(event) {
-                        let key = format!("datcos/@v1/{}/{}/event", event.team, event.robot);
-                        state.live.publish("event", &event.robot, &key, &text);
+                        let key = RobotKeys::new(&event.team, &event.robot).event();
+                        state
+                            .live
+                            .publish(MessageKind::Event.name(), &event.robot, &key, &text);
                     }
                 }
             }
@@ -303,8 +284,8 @@ fn take(
 fn event_record(event: &EventMsg) -> Option<RecordCommand> {
     let payload = serde_json::to_vec(event).ok()?;
     Some(RecordCommand::Message {
-        key: format!("datcos/@v1/{}/{}/event", event.team, event.robot),
-        schema: "datcos.Event",
+        key: RobotKeys::new(&event.team, &event.robot).event(),
+        schema: MessageKind::Event.schema(),
         payload,
         log_time_ns: unix_ns(),
         publish_time_ns: (event.t_unix_us.max(0) as u64) * 1000,
@@ -315,18 +296,18 @@ fn on_sample(
     state: &Arc<AppState>,
     requeue: &mpsc::Sender<Incoming>,
     key: &str,
-    kind: &'static str,
+    kind: MessageKind,
     payload: Vec<u8>,
 ) -> Option<RecordCommand> {
     let robot = robot_of(key)?.to_owned();
     state.counters.received(&robot, kind, payload.len());
     let publish_us = match kind {
-        "state" => decoded::<WheelStateMsg>(state, kind, key, &payload).map(|m| {
+        MessageKind::State => decoded::<WheelStateMsg>(state, kind, key, &payload).map(|m| {
             let t_us = m.t_unix_us;
             with_robot(state, &robot, |r| r.on_state(m));
             t_us
         }),
-        "event" => decoded::<EventMsg>(state, kind, key, &payload).map(|m| {
+        MessageKind::Event => decoded::<EventMsg>(state, kind, key, &payload).map(|m| {
             let news = with_robot(state, &robot, |r| r.on_event(&m));
             match news {
                 EventNews::Repeat => return -1,
@@ -342,8 +323,10 @@ fn on_sample(
             }
             m.t_unix_us
         }),
-        "snapshot" => decoded::<SnapshotMsg>(state, kind, key, &payload).map(|m| m.t0_unix_us),
-        "health" => decoded::<HealthMsg>(state, kind, key, &payload).map(|m| {
+        MessageKind::Snapshot => {
+            decoded::<SnapshotMsg>(state, kind, key, &payload).map(|m| m.t0_unix_us)
+        }
+        MessageKind::Health => decoded::<HealthMsg>(state, kind, key, &payload).map(|m| {
             let (health, missing_after) = with_robot(state, &robot, |r| {
                 let missing_after = r.on_health(&m);
                 (r.health(), missing_after)
@@ -375,18 +358,18 @@ fn on_sample(
             }
             m.t_unix_us
         }),
-        _ => decoded::<PoseMsg>(state, kind, key, &payload).map(|m| m.t_unix_us),
+        MessageKind::Pose => decoded::<PoseMsg>(state, kind, key, &payload).map(|m| m.t_unix_us),
     };
     // A repeat is recorded once; what does not decode is not recorded.
     let t_us = publish_us.filter(|t| *t >= 0)?;
     if state.live.has_clients()
         && let Ok(text) = std::str::from_utf8(&payload)
     {
-        state.live.publish(kind, &robot, key, text);
+        state.live.publish(kind.name(), &robot, key, text);
     }
     Some(RecordCommand::Message {
         key: key.to_owned(),
-        schema: schema_of(kind),
+        schema: kind.schema(),
         payload,
         log_time_ns: unix_ns(),
         publish_time_ns: t_us as u64 * 1000,
@@ -407,10 +390,7 @@ async fn recover(
     robot: String,
     since_seq: u64,
 ) {
-    let key = format!(
-        "datcos/@v1/{}/{robot}/event/history?since_seq={since_seq}",
-        state.team
-    );
+    let key = RobotKeys::new(&state.team, &robot).event_history_since(since_seq);
     let Ok(replies) = state.session.get(&key).timeout(PUSH_TIMEOUT).await else {
         return;
     };
@@ -448,7 +428,7 @@ async fn push_when_ready(state: Arc<AppState>, robot: String) {
 /// Answers a booting agent's `datcos/@v1/<team>/server/thresholds/<robot>`
 /// with the set it should run.
 pub async fn serve_boot_thresholds(state: Arc<AppState>, stop: CancellationToken) {
-    let key = format!("datcos/@v1/{}/server/thresholds/*", state.team);
+    let key = TeamKeys::new(&state.team).every_server_thresholds();
     let queryable = match state.session.declare_queryable(&key).await {
         Ok(q) => q,
         Err(e) => {
@@ -502,7 +482,7 @@ async fn ask(state: &AppState, robot: &str, set: &Thresholds) -> RobotResult {
     if !state.is_online(robot) {
         return pending;
     }
-    let key = format!("datcos/@v1/{}/{robot}/config", state.team);
+    let key = RobotKeys::new(&state.team, robot).config();
     let Ok(body) = serde_json::to_vec(set) else {
         return pending;
     };

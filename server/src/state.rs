@@ -2,6 +2,7 @@
 //! thresholds book, the recorder's mailbox and status, the write token, the
 //! Zenoh session, and the counters `/metrics` shows.
 
+use datcos_core::telemetry::keys::MessageKind;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -27,8 +28,8 @@ pub struct KeyCounters {
 /// The server's counters.
 #[derive(Debug, Default)]
 pub struct Counters {
-    /// By key kind (`state`, `event`, ...).
-    pub keys: BTreeMap<&'static str, KeyCounters>,
+    /// By message kind.
+    pub keys: BTreeMap<MessageKind, KeyCounters>,
     /// Messages the ingest queue had no room for (Zenoh's threads never wait).
     pub ingest_dropped: AtomicU64,
     /// Messages the recorder's queue had no room for.
@@ -36,30 +37,27 @@ pub struct Counters {
     /// Event `seq`s recovered from an agent's buffer.
     pub events_recovered: AtomicU64,
     /// Messages and bytes received, by robot then key kind.
-    pub by_robot: Mutex<BTreeMap<String, BTreeMap<&'static str, Traffic>>>,
+    pub by_robot: Mutex<BTreeMap<String, BTreeMap<MessageKind, Traffic>>>,
 }
 
 /// Messages and bytes.
 pub type Traffic = (u64, u64);
 
-/// The key kinds the server subscribes to.
-pub const KEY_KINDS: [&str; 5] = ["state", "event", "snapshot", "health", "pose"];
-
 impl Counters {
     /// Counters for every key kind.
     pub fn new() -> Self {
         Self {
-            keys: KEY_KINDS
-                .iter()
-                .map(|k| (*k, KeyCounters::default()))
+            keys: MessageKind::ALL
+                .into_iter()
+                .map(|k| (k, KeyCounters::default()))
                 .collect(),
             ..Self::default()
         }
     }
 
     /// Counts one message of `kind` from `robot`.
-    pub fn received(&self, robot: &str, kind: &'static str, bytes: usize) {
-        if let Some(c) = self.keys.get(kind) {
+    pub fn received(&self, robot: &str, kind: MessageKind, bytes: usize) {
+        if let Some(c) = self.keys.get(&kind) {
             c.messages.fetch_add(1, Ordering::Relaxed);
             c.bytes.fetch_add(bytes as u64, Ordering::Relaxed);
         }
@@ -76,8 +74,8 @@ impl Counters {
     }
 
     /// Counts one message of `kind` that did not decode.
-    pub fn decode_error(&self, kind: &str) {
-        if let Some(c) = self.keys.get(kind) {
+    pub fn decode_error(&self, kind: MessageKind) {
+        if let Some(c) = self.keys.get(&kind) {
             c.decode_errors.fetch_add(1, Ordering::Relaxed);
         }
     }

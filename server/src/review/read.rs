@@ -4,6 +4,7 @@
 //! file from another tool or an empty one is named so, and messages of an
 //! unknown schema version are counted and left out.
 
+use datcos_core::telemetry::keys::{AUDIT_SCHEMA, MessageKind};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -157,9 +158,9 @@ fn take_message(
     trouble: &mut Trouble,
     seen_events: &mut std::collections::BTreeSet<(String, Option<i64>, u64)>,
 ) {
-    match schema {
-        "datcos.WheelState" => take(data, schema, trouble, &mut r.states),
-        "datcos.Event" => {
+    match (MessageKind::of_schema(schema), schema) {
+        (Some(MessageKind::State), _) => take(data, schema, trouble, &mut r.states),
+        (Some(MessageKind::Event), _) => {
             let before = r.events.len();
             take(data, schema, trouble, &mut r.events);
             if r.events.len() > before {
@@ -170,11 +171,11 @@ fn take_message(
                 }
             }
         }
-        "datcos.Snapshot" => take(data, schema, trouble, &mut r.snapshots),
-        "datcos.Health" => take(data, schema, trouble, &mut r.health),
-        "datcos.Pose" => take(data, schema, trouble, &mut r.poses),
-        "datcos.Audit" => take(data, schema, trouble, &mut r.audit),
-        other => {
+        (Some(MessageKind::Snapshot), _) => take(data, schema, trouble, &mut r.snapshots),
+        (Some(MessageKind::Health), _) => take(data, schema, trouble, &mut r.health),
+        (Some(MessageKind::Pose), _) => take(data, schema, trouble, &mut r.poses),
+        (None, AUDIT_SCHEMA) => take(data, schema, trouble, &mut r.audit),
+        (None, other) => {
             let entry = trouble
                 .undecodable
                 .entry(other.to_owned())

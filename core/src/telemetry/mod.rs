@@ -3,7 +3,10 @@
 //! Schemas, and one decoder that names the field at fault.
 //!
 //! Every message carries `"v": 1`. Readers accept fields they do not know,
-//! since the contract may be extended; they refuse any other `v`.
+//! since the contract may be extended; they refuse any other `v`. The keys
+//! they travel on are in [`keys`].
+
+pub mod keys;
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -15,6 +18,7 @@ use serde::{Deserialize, Serialize, Serializer};
 use crate::events::{Action, EventKind, Level, Phase};
 use crate::observer::WheelState;
 use crate::thresholds::Thresholds;
+use keys::MessageKind;
 
 /// The message format version: serialises as `1` and accepts only `1`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
@@ -402,12 +406,12 @@ pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {
         schemars::schema_for!(T).to_value()
     }
     vec![
-        ("datcos.WheelState", schema::<WheelStateMsg>()),
-        ("datcos.Event", schema::<EventMsg>()),
-        ("datcos.Snapshot", schema::<SnapshotMsg>()),
-        ("datcos.Health", schema::<HealthMsg>()),
+        (MessageKind::State.schema(), schema::<WheelStateMsg>()),
+        (MessageKind::Event.schema(), schema::<EventMsg>()),
+        (MessageKind::Snapshot.schema(), schema::<SnapshotMsg>()),
+        (MessageKind::Health.schema(), schema::<HealthMsg>()),
         ("datcos.Thresholds", schema::<Thresholds>()),
-        ("datcos.Pose", schema::<PoseMsg>()),
+        (MessageKind::Pose.schema(), schema::<PoseMsg>()),
         ("datcos.Command", schema::<CommandMsg>()),
         ("datcos.ConfigReply", schema::<ConfigReply>()),
     ]
