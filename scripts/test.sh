@@ -33,6 +33,15 @@ for crate in datcos-core datcos-sim; do
   fi
 done
 
+step "layers: the coach binary without its demo links neither the agent nor SocketCAN"
+cargo check --locked -q -p datcos-server --no-default-features --bin datcos-server
+found=$(cargo tree --locked -p datcos-server --no-default-features -e normal --prefix none |
+  grep -E '^(datcos-agent|socketcan) v' | sort -u || true)
+if [ -n "$found" ]; then
+  echo "datcos-server without demo must not depend on:"; echo "$found"; exit 1
+fi
+echo "datcos-server --no-default-features: no agent, no SocketCAN"
+
 step "deploy: the example Zenoh configurations are the scripts' output; the systemd units"
 deploy/zenoh/make-examples.sh --check
 deploy/systemd/check.sh

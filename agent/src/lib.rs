@@ -11,7 +11,6 @@
 //! - [`main_computer`]: the main computer's loop share: motion, references, thresholds transfers.
 //! - [`main_side`]: the main computer's end of the CAN link.
 //! - [`motion`]: robot-level kinematics, odometry and reactions to global events.
-//! - [`process`]: logging and signals for the binaries' `main`.
 //! - [`plot`]: paper-style SVG plots of a simulated run.
 //! - [`replay`]: candump logs replayed at their pace or as fast as possible.
 //! - [`replay_robot`]: a robot replayed from a candump log through the main computer's code.
@@ -42,7 +41,6 @@ pub mod main_computer;
 pub mod main_side;
 pub mod motion;
 pub mod plot;
-pub mod process;
 pub mod replay;
 pub mod replay_robot;
 pub mod report;

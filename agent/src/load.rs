@@ -16,8 +16,9 @@ use crate::report::{Outgoing, Reporter};
 use crate::settings::DEFAULT_CONNECT;
 use crate::sim_robot::{SimRobot, SimRobotError};
 use crate::tick::{WHEELS, unix_now_us};
-use crate::zenoh_io::{RobotPublisher, SessionOptions, ZenohError, peer_config};
+use crate::zenoh_io::{RobotPublisher, ZenohError};
 use datcos_core::telemetry::keys::RobotKeys;
+use datcos_net::session::{self, Mode, SessionOptions};
 
 /// The flags of `datcos-agent load`.
 #[derive(Debug, Clone, clap::Args)]
@@ -248,7 +249,7 @@ pub async fn run(args: &LoadArgs, stop: CancellationToken) -> Result<LoadReport,
     let mut sessions = Vec::new();
     let mut tasks = Vec::new();
     for i in 0..args.robots {
-        let session = zenoh::open(peer_config(&options)?)
+        let session = zenoh::open(session::config(Mode::Peer, &options).map_err(ZenohError::from)?)
             .await
             .map_err(|e| ZenohError::from_display(&e))?;
         let keys = RobotKeys::new(&args.team, &format!("{}{}", args.prefix, i + 1));

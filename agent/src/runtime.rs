@@ -39,8 +39,9 @@ use crate::report::{Outgoing, Reporter};
 use crate::rt_loop::{self, LoopHandle, LoopPace, LoopTiming, Step};
 use crate::thresholds_store::ThresholdsStore;
 use crate::tick::{ApplyFailure, ApplyOutcome, LoopCommand, Tick, WHEELS, unix_now_us};
-use crate::zenoh_io::{RobotPublisher, SessionOptions, ZenohError, peer_config};
+use crate::zenoh_io::{RobotPublisher, ZenohError};
 use datcos_core::telemetry::keys::RobotKeys;
+use datcos_net::session::{self, Mode, SessionOptions};
 
 /// Ticks the loop may get ahead of the pump: a second at 1 kHz.
 const TICK_CHANNEL: usize = 1000;
@@ -170,9 +171,10 @@ where
     W: Step<Output = Tick, Command = LoopCommand> + Send + 'static,
     E: std::fmt::Display,
 {
-    let session = zenoh::open(peer_config(&config.session)?)
-        .await
-        .map_err(|e| ZenohError::from_display(&e))?;
+    let session =
+        zenoh::open(session::config(Mode::Peer, &config.session).map_err(ZenohError::from)?)
+            .await
+            .map_err(|e| ZenohError::from_display(&e))?;
     let keys = config.keys.clone();
     let store = ThresholdsStore::new(&config.state_dir, keys.team(), keys.robot());
     let (thresholds, source) = boot_thresholds(&session, &keys, &store, config.boot_timeout).await;

@@ -13,8 +13,8 @@ use serde::Deserialize;
 use crate::event_log;
 use crate::rt_loop::LoopPace;
 use crate::runtime::RuntimeConfig;
-use crate::zenoh_io::SessionOptions;
 use datcos_core::telemetry::keys::RobotKeys;
+use datcos_net::session::SessionOptions;
 
 /// Team name when none is given.
 pub const DEFAULT_TEAM: &str = "datcos";
@@ -189,19 +189,7 @@ pub struct Settings {
 
 /// A name that is one Zenoh key chunk and reads well in a file name.
 fn check_name(setting: &str, name: &str) -> Result<(), SettingsError> {
-    let fine = !name.is_empty()
-        && name.len() <= 64
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-    if fine {
-        Ok(())
-    } else {
-        Err(invalid(
-            setting,
-            format!("'{name}' must be 1-64 letters, digits, '-' or '_'"),
-        ))
-    }
+    datcos_net::names::check_name(name).map_err(|e| invalid(setting, e.to_string()))
 }
 
 fn read_file(path: &Path) -> Result<FileSettings, SettingsError> {
@@ -511,7 +499,9 @@ mod tests {
         let s = resolve(&a).unwrap();
         assert_eq!(s.runtime.session.base_config.as_ref(), Some(&good));
         // The session starts from it, with the settings' endpoints on top.
-        let config = crate::zenoh_io::peer_config(&s.runtime.session).unwrap();
+        let config =
+            datcos_net::session::config(datcos_net::session::Mode::Peer, &s.runtime.session)
+                .unwrap();
         assert_eq!(
             config.get_json("transport/link/tls/enable_mtls").unwrap(),
             "true"

@@ -2,7 +2,6 @@
 //! with no coach in reach runs the set it last played with. Written to a
 //! temporary file and renamed, so a crash never leaves half a file.
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use datcos_core::thresholds::Thresholds;
@@ -73,15 +72,8 @@ impl ThresholdsStore {
             path: self.path.clone(),
             source,
         };
-        if let Some(dir) = self.path.parent() {
-            std::fs::create_dir_all(dir).map_err(io)?;
-        }
         let json = serde_json::to_vec_pretty(thresholds).map_err(|e| io(e.into()))?;
-        let temporary = self.path.with_extension("json.tmp");
-        let mut file = std::fs::File::create(&temporary).map_err(io)?;
-        file.write_all(&json).map_err(io)?;
-        file.sync_all().map_err(io)?;
-        std::fs::rename(&temporary, &self.path).map_err(io)
+        datcos_net::files::save_atomically(&self.path, &json).map_err(io)
     }
 }
 

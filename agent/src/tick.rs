@@ -12,13 +12,7 @@ use datcos_core::thresholds::Thresholds;
 use crate::main_side::LinkCounters;
 use crate::motion::{Odometry, Reaction};
 
-/// The wall clock now, µs since the Unix epoch: the unit of every
-/// `t_unix_us`.
-pub fn unix_now_us() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as i64)
-}
+pub use datcos_net::clock::unix_now_us;
 
 /// Driven wheels of a differential robot, in the order of every array here.
 pub const WHEELS: [&str; 2] = ["left", "right"];

@@ -1,28 +1,31 @@
-//! Zenoh at the edge: the session configuration (explicit endpoints,
-//! multicast scouting off unless asked for, a short lease so the coach sees
-//! a robot go within two seconds, compression negotiated with the router),
-//! the key expressions of DESIGN.md section 2, and the robot's publishers.
+//! Zenoh at the edge: the robot's publishers on the keys of DESIGN.md
+//! section 2 (the session's configuration is `datcos_net::session`).
 //! Wheel state, snapshots and health drop under congestion rather than
 //! block; events (reliable, as every publication by default) block for
 //! room, so none is lost; everything is JSON with the bytes counted for
 //! health.
 
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_core::telemetry::{EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg};
 use serde::Serialize;
+use zenoh::Session;
 use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
-use zenoh::{Config, Session};
 
 /// A Zenoh operation failed.
 #[derive(Debug, thiserror::Error)]
 #[error("zenoh: {0}")]
 pub struct ZenohError(String);
+
+impl From<datcos_net::session::ConfigError> for ZenohError {
+    fn from(e: datcos_net::session::ConfigError) -> Self {
+        Self(e.to_string())
+    }
+}
 
 impl ZenohError {
     fn from_any(e: impl std::fmt::Display) -> Self {
@@ -33,74 +36,6 @@ impl ZenohError {
     pub fn from_display(e: &dyn std::fmt::Display) -> Self {
         Self(e.to_string())
     }
-}
-
-/// How a session joins the network.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub struct SessionOptions {
-    /// Endpoints to listen on (`tcp/127.0.0.1:7447`); none for a robot.
-    pub listen: Vec<String>,
-    /// Endpoints to connect to, retried until they answer.
-    pub connect: Vec<String>,
-    /// Whether to find peers by multicast scouting (off on a match field's
-    /// shared wireless network, and in tests).
-    pub multicast_scouting: bool,
-    /// Link lease, ms: how soon the other side notices this one is gone.
-    /// `None` keeps Zenoh's 10 s.
-    pub lease_ms: Option<u64>,
-    /// Whether to offer compression of the link (used when the other side
-    /// offers it too).
-    pub compression: bool,
-    /// A Zenoh configuration file (JSON5) to start from: TLS certificates,
-    /// user and password. The settings above override what it says of them.
-    pub base_config: Option<PathBuf>,
-}
-
-/// A peer session's configuration for `options`. A peer, unlike a client,
-/// opens with its router unreachable and keeps trying to reach it.
-pub fn peer_config(options: &SessionOptions) -> Result<Config, ZenohError> {
-    let mut config = match &options.base_config {
-        Some(path) => {
-            Config::from_file(path).map_err(|e| ZenohError(format!("{}: {e}", path.display())))?
-        }
-        None => Config::default(),
-    };
-    let list = |v: &[String]| serde_json::to_string(v).map_err(ZenohError::from_any);
-    config
-        .insert_json5("mode", "\"peer\"")
-        .map_err(ZenohError::from_any)?;
-    let set = |config: &mut Config, key: &str, value: &str| {
-        config
-            .insert_json5(key, value)
-            .map_err(|e| ZenohError(format!("{key}: {e}")))
-    };
-    set(&mut config, "listen/endpoints", &list(&options.listen)?)?;
-    set(&mut config, "connect/endpoints", &list(&options.connect)?)?;
-    let flag = |on: bool| if on { "true" } else { "false" };
-    set(
-        &mut config,
-        "scouting/multicast/enabled",
-        flag(options.multicast_scouting),
-    )?;
-    set(
-        &mut config,
-        "transport/unicast/compression/enabled",
-        flag(options.compression),
-    )?;
-    // A robot back in reach rejoins within a second, not Zenoh's 4 s.
-    set(
-        &mut config,
-        "connect/retry",
-        "{period_init_ms: 250, period_max_ms: 1000, period_increase_factor: 2}",
-    )?;
-    if let Some(lease_ms) = options.lease_ms {
-        set(
-            &mut config,
-            "transport/link/tx/lease",
-            &lease_ms.to_string(),
-        )?;
-    }
-    Ok(config)
 }
 
 /// The robot's publishers and its liveliness token.
@@ -255,6 +190,7 @@ pub(crate) mod tests {
     use super::*;
     use datcos_core::events::{Action, EventKind, Level, Phase};
     use datcos_core::telemetry::{SchemaVersion, decode};
+    use datcos_net::session::{self, Mode, SessionOptions};
     use std::time::Duration;
 
     /// A loopback port nobody listens on now.
@@ -285,15 +221,6 @@ pub(crate) mod tests {
         }
     }
 
-    #[test]
-    fn bad_endpoints_are_refused() {
-        let endpoints = SessionOptions {
-            listen: vec!["not an endpoint".into()],
-            ..SessionOptions::default()
-        };
-        assert!(peer_config(&endpoints).is_err());
-    }
-
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn events_and_liveliness_reach_a_subscriber_on_loopback() {
         let port = free_port();
@@ -305,10 +232,10 @@ pub(crate) mod tests {
             connect: vec![format!("tcp/127.0.0.1:{port}")],
             ..SessionOptions::default()
         };
-        let robot = zenoh::open(peer_config(&robot_side).unwrap())
+        let robot = zenoh::open(session::config(Mode::Peer, &robot_side).unwrap())
             .await
             .unwrap();
-        let coach = zenoh::open(peer_config(&coach_side).unwrap())
+        let coach = zenoh::open(session::config(Mode::Peer, &coach_side).unwrap())
             .await
             .unwrap();
         let events = coach

@@ -7,15 +7,16 @@
 //! burst that no later event reveals missing: the robot's health gives its
 //! last `seq`. A robot coming online gets the thresholds waiting for it.
 
-use datcos_core::telemetry::keys::{MessageKind, RobotKeys, TeamKeys, robot_of};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
+use datcos_core::telemetry::keys::{MessageKind, RobotKeys, TeamKeys, robot_of};
 use datcos_core::telemetry::{
     ConfigReply, ConfigResult, EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg, decode,
 };
 use datcos_core::thresholds::Thresholds;
+use datcos_net::session::{self, Mode, SessionOptions};
 use serde::de::DeserializeOwned;
 use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
@@ -84,36 +85,24 @@ pub enum Incoming {
     },
 }
 
-/// Opens the server's session.
+/// Opens the server's session: the team's router, or a client of the
+/// router it is told to join.
 pub async fn open_session(options: &ZenohOptions) -> Result<Session, zenoh::Error> {
-    let mut config = match &options.base_config {
-        Some(path) => {
-            zenoh::Config::from_file(path).map_err(|e| format!("{}: {e}", path.display()))?
-        }
-        None => zenoh::Config::default(),
-    };
     let router = options.connect.is_empty();
-    let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
-    let settings = [
-        (
-            "mode",
-            if router { "\"router\"" } else { "\"client\"" }.to_owned(),
-        ),
-        (
-            "listen/endpoints",
-            list(if router { &options.listen } else { &[] }),
-        ),
-        ("connect/endpoints", list(&options.connect)),
-        ("scouting/multicast/enabled", "false".to_owned()),
-        ("transport/unicast/compression/enabled", "true".to_owned()),
-        ("transport/link/tx/lease", LEASE_MS.to_string()),
-    ];
-    for (key, value) in settings {
-        config
-            .insert_json5(key, &value)
-            .map_err(|e| format!("{key}: {e}"))?;
-    }
-    zenoh::open(config).await
+    let session = SessionOptions {
+        listen: if router {
+            options.listen.clone()
+        } else {
+            Vec::new()
+        },
+        connect: options.connect.clone(),
+        multicast_scouting: false,
+        lease_ms: Some(LEASE_MS),
+        compression: true,
+        base_config: options.base_config.clone(),
+    };
+    let mode = if router { Mode::Router } else { Mode::Client };
+    zenoh::open(session::config(mode, &session)?).await
 }
 
 /// Declares the subscriptions and the presence watch; they live as long as

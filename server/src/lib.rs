@@ -26,6 +26,7 @@
 pub mod alerts;
 pub mod api;
 pub mod dashboard;
+#[cfg(feature = "demo")]
 pub mod demo;
 pub mod health;
 pub mod ingest;

@@ -8,7 +8,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use datcos_agent::process;
+use datcos_net::process;
+#[cfg(feature = "demo")]
 use datcos_server::demo::{self, DEFAULT_ROBOTS};
 use datcos_server::serve;
 use datcos_server::settings::{self, ServerArgs};
@@ -49,6 +50,7 @@ enum Command {
         thresholds: Option<std::path::PathBuf>,
     },
     /// The server plus simulated robots playing the match scenario, one command.
+    #[cfg(feature = "demo")]
     Demo {
         /// Simulated robots, each with its own Zenoh session.
         #[arg(long, default_value_t = DEFAULT_ROBOTS)]
@@ -159,7 +161,8 @@ async fn run(cli: Cli) -> Result<()> {
             started.token
         );
     }
-    let robots = match cli.command {
+    let robots: Option<tokio::task::JoinSet<()>> = match cli.command {
+        #[cfg(feature = "demo")]
         Some(Command::Demo { robots }) => {
             let listen = settings.zenoh.listen.first().cloned().unwrap_or_default();
             let endpoint = demo::loopback_endpoint(&listen);

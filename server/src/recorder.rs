@@ -170,11 +170,7 @@ pub fn is_recording_name(name: &str) -> bool {
 
 /// Whether `label` can go into a file name.
 pub fn is_label(label: &str) -> bool {
-    !label.is_empty()
-        && label.len() <= 64
-        && label
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_'))
+    datcos_net::names::check_name(label).is_ok()
 }
 
 impl Recorder {
@@ -611,12 +607,7 @@ fn with_causes(e: &dyn std::error::Error) -> String {
     text
 }
 
-/// Nanoseconds since the Unix epoch now.
-pub fn unix_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(SystemTime::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
+pub use datcos_net::clock::unix_now_ns as unix_ns;
 
 /// One recording file, as the API lists it.
 #[derive(Debug, Clone, Serialize, PartialEq, Eq, schemars::JsonSchema)]

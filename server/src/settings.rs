@@ -185,17 +185,7 @@ pub fn resolve(args: &ServerArgs) -> Result<Settings, SettingsError> {
         .clone()
         .or(file.team)
         .unwrap_or_else(|| DEFAULT_TEAM.to_owned());
-    let team_ok = !team.is_empty()
-        && team.len() <= 64
-        && team
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-    if !team_ok {
-        return Err(invalid(
-            "team",
-            format!("'{team}' must be 1-64 letters, digits, '-' or '_'"),
-        ));
-    }
+    datcos_net::names::check_name(&team).map_err(|e| invalid("team", e.to_string()))?;
     let state_dir = args
         .state_dir
         .clone()

@@ -4,7 +4,6 @@
 //! `rejected`, or `pending` while it is offline).
 
 use std::collections::BTreeMap;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use datcos_core::thresholds::Thresholds;
@@ -90,15 +89,8 @@ impl ThresholdsBook {
             path: self.path.clone(),
             reason: e.to_string(),
         };
-        if let Some(dir) = self.path.parent() {
-            std::fs::create_dir_all(dir).map_err(error)?;
-        }
         let json = serde_json::to_vec_pretty(&self.data).map_err(|e| error(e.into()))?;
-        let temporary = self.path.with_extension("json.tmp");
-        let mut file = std::fs::File::create(&temporary).map_err(error)?;
-        file.write_all(&json).map_err(error)?;
-        file.sync_all().map_err(error)?;
-        std::fs::rename(&temporary, &self.path).map_err(error)
+        datcos_net::files::save_atomically(&self.path, &json).map_err(error)
     }
 
     fn next_version(&self) -> u32 {

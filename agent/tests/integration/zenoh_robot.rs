@@ -9,12 +9,12 @@ use std::time::{Duration, Instant};
 use datcos_agent::rt_loop::LoopPace;
 use datcos_agent::runtime::{self, RunSummary, RuntimeConfig, RuntimeError};
 use datcos_agent::sim_robot::SimRobot;
-use datcos_agent::zenoh_io::SessionOptions;
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_core::telemetry::{
     ConfigReply, ConfigResult, EventMsg, HealthMsg, SnapshotMsg, WheelStateMsg, decode, schemas,
 };
 use datcos_core::thresholds::Thresholds;
+use datcos_net::session::SessionOptions;
 use datcos_sim::scenario::builtin;
 use tokio::task::JoinHandle;
 use tokio_util::sync::CancellationToken;

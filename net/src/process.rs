@@ -1,4 +1,4 @@
-//! Process-level plumbing the binaries share (the agent and the server):
+//! Process-level plumbing both binaries share (the agent and the server):
 //! logs to standard error, filtered by `RUST_LOG`, and SIGINT or SIGTERM
 //! turned into one cancellation token. Only `main` calls these.
 
