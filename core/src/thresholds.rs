@@ -1,7 +1,7 @@
 //! The one versioned, validated set of thresholds that tunes observer, event
 //! detectors, traction control and reporting, live from the coach's REST API.
 //!
-//! Every tunable is an `f32` declared once in the [`thresholds!`] table below
+//! Every tunable is an `f32` declared once in the `thresholds!` table below
 //! with its default and its allowed range. The table generates the sections,
 //! their defaults, validation, and a flat field index that the CAN threshold
 //! transfer uses, so the JSON, the range checks and the wire cannot drift apart.
