@@ -12,11 +12,11 @@ use datcos_core::thresholds::Thresholds;
 use serde::Serialize;
 use tokio_util::sync::CancellationToken;
 
-use crate::report::{Outgoing, Reporter};
+use crate::net::report::{Outgoing, Reporter};
+use crate::net::zenoh_io::{RobotPublisher, ZenohError};
+use crate::realtime::tick::{WHEELS, unix_now_us};
 use crate::settings::DEFAULT_CONNECT;
-use crate::sim_robot::{SimRobot, SimRobotError};
-use crate::tick::{WHEELS, unix_now_us};
-use crate::zenoh_io::{RobotPublisher, ZenohError};
+use crate::sources::sim_robot::{SimRobot, SimRobotError};
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_net::session::{self, Mode, SessionOptions};
 

@@ -9,12 +9,12 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use datcos_agent::can_robot::CanRobot;
-use datcos_agent::replay_robot::ReplayRobot;
-use datcos_agent::runtime::{self, RunSummary};
+use datcos_agent::net::runtime::{self, RunSummary};
+use datcos_agent::realtime::tick::unix_now_us;
 use datcos_agent::settings::{self, RunArgs, Settings, Source};
-use datcos_agent::sim_robot::SimRobot;
-use datcos_agent::tick::unix_now_us;
+use datcos_agent::sources::can_robot::CanRobot;
+use datcos_agent::sources::replay_robot::ReplayRobot;
+use datcos_agent::sources::sim_robot::SimRobot;
 use datcos_agent::{eval_cmd, plot};
 use datcos_net::process;
 use datcos_sim::closed_loop::run_scenario;
@@ -88,7 +88,7 @@ async fn run_robot(settings: Settings) -> Result<RunSummary> {
         Source::Can { interface } => {
             let (nodes, track) = (settings.nodes, settings.track_width_m);
             // Open now, so a wrong interface is said before anything else.
-            drop(datcos_agent::socketcan_io::SocketCanPort::open(
+            drop(datcos_agent::sources::socketcan_io::SocketCanPort::open(
                 &interface,
                 std::time::Duration::ZERO,
             )?);

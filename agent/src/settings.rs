@@ -10,9 +10,9 @@ use datcos_core::can::NodeId;
 use datcos_sim::scenario::Scenario;
 use serde::Deserialize;
 
-use crate::event_log;
-use crate::rt_loop::LoopPace;
-use crate::runtime::RuntimeConfig;
+use crate::net::event_log;
+use crate::net::runtime::RuntimeConfig;
+use crate::realtime::rt_loop::LoopPace;
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_net::session::SessionOptions;
 

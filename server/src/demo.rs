@@ -5,9 +5,9 @@
 use std::path::Path;
 use std::time::Duration;
 
-use datcos_agent::rt_loop::LoopPace;
-use datcos_agent::runtime::{self, RuntimeConfig};
-use datcos_agent::sim_robot::SimRobot;
+use datcos_agent::net::runtime::{self, RuntimeConfig};
+use datcos_agent::realtime::rt_loop::LoopPace;
+use datcos_agent::sources::sim_robot::SimRobot;
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_net::clock::unix_now_us;
 use datcos_net::session::SessionOptions;

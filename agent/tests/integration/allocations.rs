@@ -3,9 +3,9 @@
 //! bank) and the fixed-size tick it hands over, through the match scenario's
 //! events and a thresholds transfer to both nodes.
 
-use datcos_agent::rt_loop::Step;
-use datcos_agent::sim_robot::SimRobot;
-use datcos_agent::tick::{ApplyOutcome, LoopCommand};
+use datcos_agent::realtime::rt_loop::Step;
+use datcos_agent::realtime::tick::{ApplyOutcome, LoopCommand};
+use datcos_agent::sources::sim_robot::SimRobot;
 use datcos_core::thresholds::Thresholds;
 use datcos_sim::scenario::builtin;
 

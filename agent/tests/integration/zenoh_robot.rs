@@ -6,9 +6,9 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use datcos_agent::rt_loop::LoopPace;
-use datcos_agent::runtime::{self, RunSummary, RuntimeConfig, RuntimeError};
-use datcos_agent::sim_robot::SimRobot;
+use datcos_agent::net::runtime::{self, RunSummary, RuntimeConfig, RuntimeError};
+use datcos_agent::realtime::rt_loop::LoopPace;
+use datcos_agent::sources::sim_robot::SimRobot;
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_core::telemetry::{
     ConfigReply, ConfigResult, EventMsg, HealthMsg, SnapshotMsg, WheelStateMsg, decode, schemas,

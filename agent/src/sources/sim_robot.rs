@@ -13,11 +13,11 @@ use datcos_sim::scenario::{Scenario, ScenarioError};
 use datcos_sim::simulation::Simulation;
 use datcos_sim::world::Side;
 
-use crate::can_link::{Delivered, NodeCommand, NodeLink, SimBus};
-use crate::main_computer::MainComputer;
-use crate::motion::BodyCommand;
-use crate::rt_loop::Step;
-use crate::tick::{EventSite, LoopCommand, Tick, TrackerPose, WheelRow};
+use crate::realtime::main_computer::MainComputer;
+use crate::realtime::motion::BodyCommand;
+use crate::realtime::rt_loop::Step;
+use crate::realtime::tick::{EventSite, LoopCommand, Tick, TrackerPose, WheelRow};
+use crate::sources::can_link::{Delivered, NodeCommand, NodeLink, SimBus};
 
 /// The simulated robot could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -250,7 +250,7 @@ impl Step for SimRobot {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::tick::ApplyOutcome;
+    use crate::realtime::tick::ApplyOutcome;
     use datcos_core::events::{EventKind, Phase};
     use datcos_sim::scenario::builtin;
 

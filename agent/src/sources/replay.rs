@@ -6,7 +6,7 @@
 use std::io::BufRead;
 use std::time::{Duration, Instant};
 
-use crate::candump::{CandumpError, CandumpReader, CandumpRecord};
+use crate::sources::candump::{CandumpError, CandumpReader, CandumpRecord};
 
 /// How fast to replay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -101,7 +101,7 @@ impl<R: BufRead> Iterator for Replay<R> {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::main_side::{MainSide, NodeMessage};
+    use crate::realtime::main_side::{MainSide, NodeMessage};
     use datcos_core::can::NodeId;
 
     fn fixture() -> std::io::BufReader<std::fs::File> {

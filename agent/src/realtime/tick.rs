@@ -9,8 +9,8 @@ use datcos_core::observer::WheelState;
 use datcos_core::pipeline::WheelOutput;
 use datcos_core::thresholds::Thresholds;
 
-use crate::main_side::LinkCounters;
-use crate::motion::{Odometry, Reaction};
+use crate::realtime::main_side::LinkCounters;
+use crate::realtime::motion::{Odometry, Reaction};
 
 pub use datcos_net::clock::unix_now_us;
 

@@ -97,7 +97,7 @@ mod tests {
     use std::time::Duration;
 
     fn event(seq: u64) -> EventMsg {
-        crate::zenoh_io::tests::event(seq)
+        crate::net::zenoh_io::tests::event(seq)
     }
 
     #[test]

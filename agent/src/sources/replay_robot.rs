@@ -8,11 +8,11 @@ use std::io::BufRead;
 use datcos_core::can::NodeId;
 use tracing::warn;
 
-use crate::main_computer::MainComputer;
-use crate::motion::BodyCommand;
-use crate::replay::{Pace, Replay, Replayed};
-use crate::rt_loop::Step;
-use crate::tick::{ApplyOutcome, LoopCommand, Tick};
+use crate::realtime::main_computer::MainComputer;
+use crate::realtime::motion::BodyCommand;
+use crate::realtime::rt_loop::Step;
+use crate::realtime::tick::{ApplyOutcome, LoopCommand, Tick};
+use crate::sources::replay::{Pace, Replay, Replayed};
 
 /// Track width assumed for a replayed robot's odometry, m.
 pub const REPLAY_TRACK_WIDTH_M: f64 = 0.4;

@@ -203,7 +203,7 @@ impl SimBus {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::candump::{CandumpReader, CandumpRecord};
+    use crate::sources::candump::{CandumpReader, CandumpRecord};
     use datcos_core::can::MessageType;
     use datcos_core::events::{EventKind, Phase};
     use datcos_core::thresholds::Thresholds;

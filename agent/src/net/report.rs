@@ -14,8 +14,8 @@ use datcos_core::telemetry::{
 };
 use datcos_core::thresholds::ReportingRates;
 
-use crate::rt_loop::LoopTiming;
-use crate::tick::{EventSite, Tick, WHEELS, WheelRow};
+use crate::realtime::rt_loop::LoopTiming;
+use crate::realtime::tick::{EventSite, Tick, WHEELS, WheelRow};
 
 /// Longest snapshot window either side of an event the thresholds allow, ms.
 const MAX_WINDOW_MS: u64 = 2000;

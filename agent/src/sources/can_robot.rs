@@ -8,11 +8,11 @@ use datcos_core::can::NodeId;
 use datcos_core::thresholds::Thresholds;
 use tracing::warn;
 
-use crate::main_computer::MainComputer;
-use crate::motion::BodyCommand;
-use crate::rt_loop::Step;
-use crate::socketcan_io::SocketCanPort;
-use crate::tick::{LoopCommand, Tick};
+use crate::realtime::main_computer::MainComputer;
+use crate::realtime::motion::BodyCommand;
+use crate::realtime::rt_loop::Step;
+use crate::realtime::tick::{LoopCommand, Tick};
+use crate::sources::socketcan_io::SocketCanPort;
 
 /// Frames read per millisecond at most: more than a 1 Mbit/s bus carries.
 const MAX_FRAMES_PER_MS: usize = 16;

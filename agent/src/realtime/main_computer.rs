@@ -12,9 +12,9 @@ use datcos_core::can::{
 };
 use datcos_core::thresholds::{FIELD_COUNT, Thresholds};
 
-use crate::main_side::{MainSide, NodeMessage};
-use crate::motion::{BodyCommand, MotionControl};
-use crate::tick::{ApplyFailure, ApplyOutcome, EventSite, LoopCommand, Tick, WheelRow};
+use crate::realtime::main_side::{MainSide, NodeMessage};
+use crate::realtime::motion::{BodyCommand, MotionControl};
+use crate::realtime::tick::{ApplyFailure, ApplyOutcome, EventSite, LoopCommand, Tick, WheelRow};
 
 /// Transfer frames sent per millisecond: about 40 % of a 1 Mbit/s bus, so
 /// a set reaches both nodes beside the regular traffic (two nodes' frames,
@@ -277,7 +277,7 @@ impl MainComputer {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::can_link::{NodeCommand, NodeLink};
+    use crate::sources::can_link::{NodeCommand, NodeLink};
     use datcos_core::can::{RejectReason, ThresholdRejection};
 
     fn nodes() -> [NodeId; 2] {

@@ -34,12 +34,12 @@ use tracing::{debug, info, warn};
 use zenoh::Session;
 use zenoh::bytes::Encoding;
 
-use crate::event_log::{EventLog, parse_since_seq};
-use crate::report::{Outgoing, Reporter};
-use crate::rt_loop::{self, LoopHandle, LoopPace, LoopTiming, Step};
-use crate::thresholds_store::ThresholdsStore;
-use crate::tick::{ApplyFailure, ApplyOutcome, LoopCommand, Tick, WHEELS, unix_now_us};
-use crate::zenoh_io::{RobotPublisher, ZenohError};
+use crate::net::event_log::{EventLog, parse_since_seq};
+use crate::net::report::{Outgoing, Reporter};
+use crate::net::thresholds_store::ThresholdsStore;
+use crate::net::zenoh_io::{RobotPublisher, ZenohError};
+use crate::realtime::rt_loop::{self, LoopHandle, LoopPace, LoopTiming, Step};
+use crate::realtime::tick::{ApplyFailure, ApplyOutcome, LoopCommand, Tick, WHEELS, unix_now_us};
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_net::session::{self, Mode, SessionOptions};
 

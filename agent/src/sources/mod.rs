@@ -1,0 +1,19 @@
+//! Where the robot's samples come from: the simulator, real nodes on
+//! `SocketCAN`, or a candump log, each through the same node, bus and
+//! main-side code.
+//!
+//! - [`sim_robot`]: a simulated robot through the same node, bus and main-side code.
+//! - [`can_robot`]: a real robot's nodes on a `SocketCAN` interface.
+//! - [`socketcan_io`]: real nodes on a Linux CAN interface.
+//! - [`candump`]: can-utils `candump -l` logs, read and written.
+//! - [`replay`]: candump logs replayed at their pace or as fast as possible.
+//! - [`replay_robot`]: a robot replayed from a candump log through the main computer's code.
+//! - [`can_link`]: the node side of the CAN link and a simulated 1 Mbit/s bus.
+
+pub mod can_link;
+pub mod can_robot;
+pub mod candump;
+pub mod replay;
+pub mod replay_robot;
+pub mod sim_robot;
+pub mod socketcan_io;
