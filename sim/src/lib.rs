@@ -13,6 +13,7 @@
 //! - [`truth`]: true event intervals from the physics.
 //! - [`generator`]: randomized scenarios with a train and a test split.
 //! - [`closed_loop`]: the real node pipeline driving the plant.
+//! - [`can_bus`]: a simulated 1 Mbit/s CAN bus with arbitration and worst-case frame times.
 //! - [`eval`]: detection quality against the truth, and traction control on/off.
 //!
 //! ```
@@ -35,6 +36,7 @@
     )
 )]
 
+pub mod can_bus;
 pub mod closed_loop;
 pub mod eval;
 pub mod friction;

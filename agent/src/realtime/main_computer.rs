@@ -277,7 +277,7 @@ impl MainComputer {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::sources::can_link::{NodeCommand, NodeLink};
+    use datcos_core::can::node_link::{NodeCommand, NodeLink};
     use datcos_core::can::{RejectReason, ThresholdRejection};
 
     fn nodes() -> [NodeId; 2] {

@@ -1,5 +1,6 @@
 //! Where the robot's samples come from: the simulator, real nodes on
-//! `SocketCAN`, or a candump log, each through the same node, bus and
+//! `SocketCAN`, or a candump log, each through the same node code
+//! (`datcos_core::can::node_link`), bus (`datcos_sim::can_bus`) and
 //! main-side code.
 //!
 //! - [`sim_robot`]: a simulated robot through the same node, bus and main-side code.
@@ -8,9 +9,7 @@
 //! - [`candump`]: can-utils `candump -l` logs, read and written.
 //! - [`replay`]: candump logs replayed at their pace or as fast as possible.
 //! - [`replay_robot`]: a robot replayed from a candump log through the main computer's code.
-//! - [`can_link`]: the node side of the CAN link and a simulated 1 Mbit/s bus.
 
-pub mod can_link;
 pub mod can_robot;
 pub mod candump;
 pub mod replay;

@@ -17,7 +17,8 @@ use crate::realtime::main_computer::MainComputer;
 use crate::realtime::motion::BodyCommand;
 use crate::realtime::rt_loop::Step;
 use crate::realtime::tick::{EventSite, LoopCommand, Tick, TrackerPose, WheelRow};
-use crate::sources::can_link::{Delivered, NodeCommand, NodeLink, SimBus};
+use datcos_core::can::node_link::{NodeCommand, NodeLink};
+use datcos_sim::can_bus::{Delivered, SimBus};
 
 /// The simulated robot could not be built.
 #[derive(Debug, thiserror::Error)]

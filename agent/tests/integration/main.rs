@@ -5,5 +5,6 @@
 #![allow(clippy::unwrap_used)]
 
 mod allocations;
+mod candump_fixture;
 mod cli;
 mod zenoh_robot;

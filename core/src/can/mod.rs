@@ -77,6 +77,7 @@ pub mod bus_load;
 pub mod crc32;
 pub mod frame;
 pub mod messages;
+pub mod node_link;
 pub mod threshold_transfer;
 
 pub use bus_load::{
