@@ -6,8 +6,6 @@
 //! - [`realtime`]: the 1 kHz thread and the main computer's share of each tick.
 //! - [`net`]: the network side: runtime, messages, kept events, Zenoh, thresholds on disk.
 //! - [`settings`]: defaults < TOML < environment < flags, validated once.
-//! - [`eval_cmd`]: `datcos-agent eval`, the simulator's sweep.
-//! - [`plot`]: paper-style SVG plots of a simulated run.
 //! - [`load`]: `datcos-agent load`, many virtual robots' traffic for sizing a coach.
 //!
 //! ```
@@ -17,10 +15,8 @@
 //! assert_eq!(record.frame.id(), 0x041);
 //! ```
 
-pub mod eval_cmd;
 pub mod load;
 pub mod net;
-pub mod plot;
 pub mod realtime;
 pub mod settings;
 pub mod sources;

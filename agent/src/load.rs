@@ -101,8 +101,8 @@ pub struct LoadReport {
 
 /// The script: one pass of the scenario's messages at `rate_hz`.
 fn script(scenario: &str, rate_hz: f32, span_ms: u64) -> Result<Vec<Timed>, LoadError> {
-    let scenario = crate::eval_cmd::load_scenario(scenario)
-        .map_err(|e| LoadError::Scenario(format!("{e:#}")))?;
+    let scenario = datcos_sim::scenario::load(scenario)
+        .map_err(|e| LoadError::Scenario(format!("{:#}", anyhow::Error::from(e))))?;
     let mut thresholds = Thresholds::default();
     thresholds.reporting.state_rate_hz = rate_hz;
     thresholds

@@ -15,7 +15,7 @@ use datcos_agent::settings::{self, RunArgs, Settings, Source};
 use datcos_agent::sources::can_robot::CanRobot;
 use datcos_agent::sources::replay_robot::ReplayRobot;
 use datcos_agent::sources::sim_robot::SimRobot;
-use datcos_agent::{eval_cmd, plot};
+use datcos_lab::{eval, plot};
 use datcos_net::process;
 use datcos_sim::closed_loop::run_scenario;
 use tokio_util::sync::CancellationToken;
@@ -35,7 +35,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Detection quality and traction control on the simulator's scenarios.
-    Eval(eval_cmd::EvalArgs),
+    Eval(eval::EvalArgs),
     /// Paper-style plots of one scenario: signals with the observer state, and the dI/dt-dV/dt quadrants.
     Plot(PlotArgs),
     /// Many virtual robots' realistic traffic, for sizing a coach's machine.
@@ -56,7 +56,7 @@ struct PlotArgs {
 }
 
 fn plot(args: &PlotArgs) -> Result<()> {
-    let scenario = eval_cmd::load_scenario(&args.scenario)?;
+    let scenario = datcos_sim::scenario::load(&args.scenario)?;
     let thresholds = scenario.thresholds()?;
     let run = run_scenario(&scenario, &thresholds, args.seed)?;
     std::fs::create_dir_all(&args.out)
@@ -140,11 +140,11 @@ fn run(cli: &Cli) -> Result<()> {
     };
     match command {
         Command::Eval(args) => {
-            let report = eval_cmd::evaluate(args)?;
+            let report = eval::evaluate(args)?;
             let text = if args.json {
                 serde_json::to_string_pretty(&report)?
             } else {
-                eval_cmd::render_table(&report)
+                eval::render_table(&report)
             };
             writeln!(std::io::stdout().lock(), "{text}")?;
             Ok(())

@@ -212,8 +212,10 @@ fn parse_source(text: &str) -> Result<Source, SettingsError> {
             } else {
                 rest
             };
-            let scenario = crate::eval_cmd::load_scenario(name)
-                .map_err(|e| invalid("source", format!("scenario '{name}': {e:#}")))?;
+            let scenario = datcos_sim::scenario::load(name).map_err(|e| {
+                let e = anyhow::Error::from(e);
+                invalid("source", format!("scenario '{name}': {e:#}"))
+            })?;
             Ok(Source::Sim {
                 name: name.to_owned(),
                 scenario: Box::new(scenario),

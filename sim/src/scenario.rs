@@ -71,6 +71,23 @@ pub enum ScenarioError {
     /// No built-in scenario of that name.
     #[error("no built-in scenario named '{0}' (try one of: {names})", names = builtin_names().join(", "))]
     Unknown(String),
+    /// A scenario file that does not read.
+    #[error("reading {path}: {reason}")]
+    Read {
+        /// The file.
+        path: String,
+        /// What the system said.
+        reason: String,
+    },
+    /// A scenario file that reads but is no scenario.
+    #[error("in {path}")]
+    File {
+        /// The file.
+        path: String,
+        /// What is wrong in it.
+        #[source]
+        source: Box<ScenarioError>,
+    },
 }
 
 impl ScenarioError {
@@ -257,6 +274,39 @@ pub fn all_builtin() -> Result<Vec<Scenario>, ScenarioError> {
         .collect()
 }
 
+/// One scenario as a command line names it: a file when the name ends in
+/// `.toml`, else a built-in.
+pub fn load(name: &str) -> Result<Scenario, ScenarioError> {
+    let is_file = std::path::Path::new(name)
+        .extension()
+        .is_some_and(|ext| ext.eq_ignore_ascii_case("toml"));
+    if !is_file {
+        return builtin(name);
+    }
+    let text = std::fs::read_to_string(name).map_err(|e| ScenarioError::Read {
+        path: name.to_owned(),
+        reason: e.to_string(),
+    })?;
+    Scenario::from_toml(&text).map_err(|e| ScenarioError::File {
+        path: name.to_owned(),
+        source: Box::new(e),
+    })
+}
+
+/// Scenarios as a command line names them: built-in names, files, or
+/// `all` for every built-in.
+pub fn load_all(names: &[String]) -> Result<Vec<Scenario>, ScenarioError> {
+    let mut out = Vec::new();
+    for name in names {
+        if name == "all" {
+            out.extend(all_builtin()?);
+        } else {
+            out.push(load(name)?);
+        }
+    }
+    Ok(out)
+}
+
 fn merge(base: &mut serde_json::Value, overrides: serde_json::Value) {
     match (base, overrides) {
         (serde_json::Value::Object(base), serde_json::Value::Object(overrides)) => {
@@ -408,6 +458,37 @@ impl Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_command_line_name_loads_a_builtin_a_file_or_says_what_is_wrong() {
+        assert_eq!(load("braking"), builtin("braking"));
+        assert!(matches!(load("nope"), Err(ScenarioError::Unknown(_))));
+        let missing = load("no/such/scenario.toml").expect_err("no file");
+        assert!(
+            missing
+                .to_string()
+                .starts_with("reading no/such/scenario.toml: "),
+            "{missing}"
+        );
+        let dir = std::env::temp_dir().join(format!("datcos-scenario-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("a temporary directory");
+        let bad = dir.join("bad.toml");
+        std::fs::write(&bad, "duration_s = -1\n").expect("written");
+        let path = bad.to_string_lossy().into_owned();
+        let err = load(&path).expect_err("a negative duration");
+        std::fs::remove_dir_all(&dir).expect("removed");
+        let ScenarioError::File {
+            path: named,
+            source,
+        } = &err
+        else {
+            panic!("{err:?}");
+        };
+        assert_eq!(named, &path);
+        assert!(source.to_string().contains("duration_s"), "{source}");
+        let all = load_all(&["all".to_owned(), "braking".to_owned()]).expect("loads");
+        assert_eq!(all.len(), BUILTIN.len() + 1);
+    }
 
     #[test]
     fn every_builtin_parses_and_validates() {

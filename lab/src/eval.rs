@@ -12,7 +12,7 @@ use datcos_core::thresholds::Thresholds;
 use datcos_sim::eval::{self, EvalReport, Job, JobResult, OnOff};
 use datcos_sim::friction::{Surface, SurfacePreset};
 use datcos_sim::generator::Split;
-use datcos_sim::scenario::{self, Scenario};
+use datcos_sim::scenario;
 
 /// Seeds of the default sweep.
 pub const DEFAULT_SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
@@ -66,32 +66,6 @@ pub fn parse_surface(name: &str) -> Result<SurfacePreset, String> {
 /// Parses a split name.
 pub fn parse_split(name: &str) -> Result<Split, String> {
     Split::from_name(name).ok_or_else(|| format!("unknown split '{name}' (train or test)"))
-}
-
-/// Reads scenario arguments: built-in names, files, or `all`.
-pub fn load_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
-    let mut out = Vec::new();
-    for name in names {
-        if name == "all" {
-            out.extend(scenario::all_builtin()?);
-        } else {
-            out.push(load_scenario(name)?);
-        }
-    }
-    Ok(out)
-}
-
-/// Reads one scenario: a file when the name ends in `.toml`, else a built-in.
-pub fn load_scenario(name: &str) -> Result<Scenario> {
-    let is_file = std::path::Path::new(name)
-        .extension()
-        .is_some_and(|ext| ext.eq_ignore_ascii_case("toml"));
-    if is_file {
-        let text = std::fs::read_to_string(name).with_context(|| format!("reading {name}"))?;
-        Scenario::from_toml(&text).with_context(|| format!("in {name}"))
-    } else {
-        Ok(scenario::builtin(name)?)
-    }
 }
 
 fn run_all(jobs: &[Job], thresholds: Option<&Thresholds>) -> Result<Vec<JobResult>> {
@@ -173,7 +147,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         let results = run_all(&jobs, thresholds.as_ref())?;
         return Ok(eval::report(&jobs, &results));
     }
-    let scenarios = load_scenarios(&args.scenario)?;
+    let scenarios = scenario::load_all(&args.scenario)?;
     let seeds = if args.seed.is_empty() {
         DEFAULT_SEEDS.to_vec()
     } else {
