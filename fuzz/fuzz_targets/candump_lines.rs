@@ -7,7 +7,7 @@
 use libfuzzer_sys::fuzz_target;
 
 #[allow(dead_code)]
-#[path = "../../agent/src/candump.rs"]
+#[path = "../../agent/src/sources/candump.rs"]
 mod candump;
 
 fuzz_target!(|bytes: &[u8]| {
