@@ -4,11 +4,8 @@
 //! need the bearer token, compared in constant time; bodies are limited in
 //! size; recording names cannot leave their directory.
 
-use datcos_core::telemetry::keys::{AUDIT_SCHEMA, MessageKind, TeamKeys};
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
 
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, Path, Query, State};
@@ -17,6 +14,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use datcos_core::events::EventKind;
+use datcos_core::telemetry::keys::{AUDIT_SCHEMA, TeamKeys};
 use datcos_core::thresholds::Thresholds;
 use serde::{Deserialize, Serialize};
 use subtle::ConstantTimeEq as _;
@@ -93,7 +91,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/", get(crate::dashboard::index))
         .route("/assets/{*file}", get(crate::dashboard::asset))
         .route("/healthz", get(|| async { "ok" }))
-        .route("/metrics", get(metrics))
+        .route("/metrics", get(crate::metrics::metrics))
         .route("/api/v1/team", get(team))
         .route("/api/v1/robots/{robot}", get(robot))
         .route("/api/v1/robots/{robot}/events", get(events))
@@ -542,97 +540,4 @@ async fn live(
             .map_err(|(error, field)| ApiError::bad_request(error).field(field))?;
     let hub = Arc::clone(&state.live);
     Ok(upgrade.on_upgrade(move |socket| crate::live::serve_client(socket, hub, filter)))
-}
-
-async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
-    let c = &state.counters;
-    let mut out = String::new();
-    let mut line = |name: &str, help: &str, samples: &[(String, u64)]| {
-        let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} counter");
-        for (labels, value) in samples {
-            let _ = writeln!(out, "{name}{labels} {value}");
-        }
-    };
-    let per_key = |f: fn(&crate::state::KeyCounters) -> u64| {
-        c.keys
-            .iter()
-            .map(|(k, v)| (format!("{{key=\"{k}\"}}"), f(v)))
-            .collect::<Vec<_>>()
-    };
-    let by_robot: Vec<((String, MessageKind), crate::state::Traffic)> = lock(&c.by_robot)
-        .iter()
-        .flat_map(|(robot, kinds)| kinds.iter().map(|(k, v)| ((robot.clone(), *k), *v)))
-        .collect();
-    let labelled = |pick: fn(&crate::state::Traffic) -> u64| {
-        by_robot
-            .iter()
-            .map(|((robot, key), v)| (format!("{{robot=\"{robot}\",key=\"{key}\"}}"), pick(v)))
-            .collect::<Vec<_>>()
-    };
-    line(
-        "datcos_messages_received_total",
-        "Messages received by robot and key.",
-        &labelled(|v| v.0),
-    );
-    line(
-        "datcos_bytes_received_total",
-        "Payload bytes received by robot and key.",
-        &labelled(|v| v.1),
-    );
-    line(
-        "datcos_decode_errors_total",
-        "Messages that did not decode, by key.",
-        &per_key(|k| k.decode_errors.load(Ordering::Relaxed)),
-    );
-    let status = lock(&state.recorder_status).clone();
-    line(
-        "datcos_recorded_messages_total",
-        "Messages written to MCAP.",
-        &[(String::new(), status.messages)],
-    );
-    line(
-        "datcos_record_errors_total",
-        "Failed MCAP writes.",
-        &[(String::new(), status.errors)],
-    );
-    line(
-        "datcos_dropped_total",
-        "Messages dropped by stage.",
-        &[
-            (
-                "{stage=\"ingest\"}".to_owned(),
-                c.ingest_dropped.load(Ordering::Relaxed),
-            ),
-            (
-                "{stage=\"record\"}".to_owned(),
-                c.record_dropped.load(Ordering::Relaxed),
-            ),
-        ],
-    );
-    line(
-        "datcos_events_recovered_total",
-        "Event seqs recovered from agents' buffers.",
-        &[(String::new(), c.events_recovered.load(Ordering::Relaxed))],
-    );
-    line(
-        "datcos_live_dropped_total",
-        "Live-stream messages slow clients lost.",
-        &[(String::new(), state.live.dropped())],
-    );
-    let _ = writeln!(
-        out,
-        "# HELP datcos_recording_bytes Size of the current recording.\n# TYPE datcos_recording_bytes gauge\ndatcos_recording_bytes {}",
-        status.current_bytes
-    );
-    let _ = writeln!(
-        out,
-        "# HELP datcos_live_clients Live-stream clients connected.\n# TYPE datcos_live_clients gauge\ndatcos_live_clients {}",
-        state.live.clients()
-    );
-    let online = state.online_robots().len();
-    let _ = writeln!(
-        out,
-        "# HELP datcos_robots_online Robots whose liveliness token is present.\n# TYPE datcos_robots_online gauge\ndatcos_robots_online {online}"
-    );
-    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], out)
 }

@@ -12,7 +12,8 @@
 //! - [`recorder`]: MCAP recording with schemas, flushes, rotation.
 //! - [`thresholds_book`]: team and per-robot thresholds, persisted, with each robot's answer.
 //! - [`state`]: what the tasks share, and the counters.
-//! - [`api`]: the REST API and `/metrics`.
+//! - [`api`]: the REST API.
+//! - [`metrics`]: `/metrics`, the counters in the Prometheus text format.
 //! - [`openapi`]: the `OpenAPI` 3.1 document, generated from the handlers' types.
 //! - [`demo`]: simulated robots beside the server.
 //!
@@ -31,6 +32,7 @@ pub mod demo;
 pub mod health;
 pub mod ingest;
 pub mod live;
+pub mod metrics;
 pub mod openapi;
 pub mod recorder;
 pub mod recover;
