@@ -11,20 +11,30 @@
 //! cut file, keeps what was not yet safely flushed and everything arriving
 //! after in a bounded backlog, and every second tries a new file. When one
 //! takes the backlog and flushes, the recording goes on and the cut file is
-//! recovered beside it. The live view and the API never wait on it.
+//! recovered beside it (`stall`). The live view and the API never wait
+//! on it. File names are made in `names`; the API lists the files through
+//! `listing`.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, Instant};
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
 use serde::Serialize;
 use tokio::sync::oneshot;
 use tracing::{info, warn};
+
+mod listing;
+mod names;
+mod stall;
+
+pub use listing::{RecordingInfo, SummaryCache, list};
+use names::file_name;
+pub use names::{is_label, is_recording_name};
 
 /// The longest a message waits in an open chunk.
 pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
@@ -143,36 +153,6 @@ pub struct Recorder {
     stalled: bool,
 }
 
-/// A recording file's name: `datcos-<team>-<UTC time>[-<label>].mcap`.
-fn file_name(team: &str, label: Option<&str>) -> String {
-    let stamp = humantime::format_rfc3339_seconds(SystemTime::now())
-        .to_string()
-        .replace(['-', ':'], "");
-    match label {
-        Some(label) => format!("datcos-{team}-{stamp}-{label}.mcap"),
-        None => format!("datcos-{team}-{stamp}.mcap"),
-    }
-}
-
-/// Whether `name` is a recording's plain file name (no path, no `..`).
-pub fn is_recording_name(name: &str) -> bool {
-    let plain = name
-        .chars()
-        .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
-    plain
-        && !name.starts_with('.')
-        && !name.contains("..")
-        && Path::new(name)
-            .extension()
-            .is_some_and(|ext| ext.eq_ignore_ascii_case("mcap"))
-        && name.len() <= 200
-}
-
-/// Whether `label` can go into a file name.
-pub fn is_label(label: &str) -> bool {
-    datcos_net::names::check_name(label).is_ok()
-}
-
 impl Recorder {
     /// A recorder writing into `config.dir`, sharing its status through `status`.
     pub fn new(
@@ -195,110 +175,6 @@ impl Recorder {
             backlog: VecDeque::new(),
             backlog_bytes: 0,
             stalled: false,
-        }
-    }
-
-    /// A write or flush failed: the open file is left as it is, and what
-    /// it may not hold goes to the front of the backlog.
-    fn stall(&mut self, what: &str, e: &dyn std::fmt::Display) {
-        self.note_error(what, e);
-        if let Some(file) = self.file.take() {
-            warn!(
-                "recording stalled; {} is cut short, and is recovered when recording goes on",
-                file.name
-            );
-        }
-        self.stalled = true;
-        for pending in std::mem::take(&mut self.unflushed).into_iter().rev() {
-            self.backlog_bytes += pending.payload.len();
-            self.backlog.push_front(pending);
-        }
-        if let Ok(mut s) = self.status.lock() {
-            s.current = None;
-            s.stalled = Some(format!("{what}: {e}"));
-        }
-        self.trim_backlog();
-    }
-
-    fn hold(&mut self, pending: Pending) {
-        self.backlog_bytes += pending.payload.len();
-        self.backlog.push_back(pending);
-        self.trim_backlog();
-    }
-
-    fn trim_backlog(&mut self) {
-        let mut lost = 0;
-        while self.backlog_bytes > BACKLOG_BYTES {
-            let Some(oldest) = self.backlog.pop_front() else {
-                break;
-            };
-            self.backlog_bytes -= oldest.payload.len();
-            lost += 1;
-        }
-        if let Ok(mut s) = self.status.lock() {
-            s.waiting = self.backlog.len() as u64;
-            s.lost += lost;
-        }
-    }
-
-    /// While stalled: a new file takes the backlog, or is removed again.
-    fn try_resume(&mut self) {
-        let path = match self.open() {
-            Ok(file) => file.path.clone(),
-            Err(e) => return self.still_stalled(None, &e),
-        };
-        match self.write_backlog() {
-            Ok(caught_up) => {
-                self.stalled = false;
-                info!("recording resumed; {caught_up} held messages written");
-                if let Ok(mut s) = self.status.lock() {
-                    s.stalled = None;
-                    s.waiting = 0;
-                }
-                // The file the disk cut short, finished beside it: found
-                // here, where the file being written is known, and read on
-                // a thread of its own, as it may take seconds.
-                let cut = crate::recover::unfinished(&self.config.dir, Some(&path));
-                let recovering = std::thread::Builder::new()
-                    .name("datcos-recover".into())
-                    .spawn(move || crate::recover::recover_cut(&cut));
-                if let Err(e) = recovering {
-                    warn!("recovering the cut recording: {e}");
-                }
-            }
-            Err(e) => self.still_stalled(Some(&path), &e),
-        }
-    }
-
-    /// The backlog into the open file, flushed; on failure it stays whole.
-    fn write_backlog(&mut self) -> Result<usize, String> {
-        let backlog = std::mem::take(&mut self.backlog);
-        let written = backlog
-            .iter()
-            .try_for_each(|pending| self.write_pending(pending))
-            .and_then(|()| {
-                let file = self.file.as_mut().ok_or("no file")?;
-                file.writer.flush().map_err(|e| with_causes(&e))
-            });
-        if let Err(e) = written {
-            self.backlog = backlog;
-            return Err(e);
-        }
-        self.backlog_bytes = 0;
-        self.unpublished += backlog.len() as u64;
-        Ok(backlog.len())
-    }
-
-    /// A new file could not take the backlog: it goes (it holds nothing
-    /// the backlog does not), and the next flush tries again.
-    fn still_stalled(&mut self, started: Option<&Path>, e: &str) {
-        self.file = None;
-        if let Some(path) = started {
-            let _ = std::fs::remove_file(path);
-        }
-        if let Ok(mut s) = self.status.lock() {
-            s.current = None;
-            s.stalled = Some(format!("starting a new file: {e}"));
         }
     }
 
@@ -609,120 +485,11 @@ fn with_causes(e: &dyn std::error::Error) -> String {
 
 pub use datcos_net::clock::unix_now_ns as unix_ns;
 
-/// One recording file, as the API lists it.
-#[derive(Debug, Clone, Serialize, PartialEq, Eq, schemars::JsonSchema)]
-pub struct RecordingInfo {
-    /// File name.
-    pub name: String,
-    /// Size, bytes.
-    pub bytes: u64,
-    /// Messages, where the file's summary says (not while it is written).
-    pub messages: Option<u64>,
-    /// First message time, ns since the Unix epoch.
-    pub start_ns: Option<u64>,
-    /// Last message time, ns since the Unix epoch.
-    pub end_ns: Option<u64>,
-    /// Whether it is the file being written.
-    pub recording: bool,
-}
-
-/// A finished file's (messages, first, last time) as its summary says.
-type Stats = (u64, u64, u64);
-
-/// A summary read, and the size and time of the file it was read from.
-#[derive(Debug)]
-struct Cached {
-    bytes: u64,
-    modified: SystemTime,
-    stats: Option<Stats>,
-}
-
-/// Finished files' summaries by path, kept while their size and time stay
-/// the same: listing reads a file once, not on every poll of the dashboard.
-#[derive(Debug, Default)]
-pub struct SummaryCache(std::sync::Mutex<HashMap<PathBuf, Cached>>);
-
-impl SummaryCache {
-    fn stats(&self, path: &Path, bytes: u64, modified: SystemTime) -> Option<Stats> {
-        let mut cache = crate::state::lock(&self.0);
-        if let Some(c) = cache.get(path)
-            && c.bytes == bytes
-            && c.modified == modified
-        {
-            return c.stats;
-        }
-        let stats = summary_stats(path);
-        cache.insert(
-            path.to_owned(),
-            Cached {
-                bytes,
-                modified,
-                stats,
-            },
-        );
-        stats
-    }
-}
-
-/// The recordings in `dir`, oldest first.
-pub fn list(dir: &Path, current: Option<&str>, cache: &SummaryCache) -> Vec<RecordingInfo> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let mut out: Vec<RecordingInfo> = entries
-        .filter_map(Result::ok)
-        .filter_map(|entry| {
-            let name = entry.file_name().into_string().ok()?;
-            if !is_recording_name(&name) {
-                return None;
-            }
-            let metadata = entry.metadata().ok()?;
-            let bytes = metadata.len();
-            let recording = current == Some(name.as_str());
-            let stats = if recording {
-                None
-            } else {
-                cache.stats(&entry.path(), bytes, metadata.modified().ok()?)
-            };
-            Some(RecordingInfo {
-                name,
-                bytes,
-                messages: stats.map(|s| s.0),
-                start_ns: stats.map(|s| s.1),
-                end_ns: stats.map(|s| s.2),
-                recording,
-            })
-        })
-        .collect();
-    out.sort_by(|a, b| a.name.cmp(&b.name));
-    out
-}
-
-/// (messages, start, end) from a finished file's summary.
-fn summary_stats(path: &Path) -> Option<Stats> {
-    let file = File::open(path).ok()?;
-    let map = read_all(&file)?;
-    let summary = mcap::Summary::read(&map).ok()??;
-    let stats = summary.stats?;
-    Some((
-        stats.message_count,
-        stats.message_start_time,
-        stats.message_end_time,
-    ))
-}
-
-fn read_all(file: &File) -> Option<Vec<u8>> {
-    use std::io::Read as _;
-    let mut bytes = Vec::new();
-    let mut reader = std::io::BufReader::new(file);
-    reader.read_to_end(&mut bytes).ok()?;
-    Some(bytes)
-}
-
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     /// A recorder into a fresh `dir`, rotating past `max_bytes`.
     fn recorder_in(
@@ -741,18 +508,6 @@ mod tests {
             Recorder::new(config, std::sync::Arc::clone(&status)),
             status,
         )
-    }
-
-    #[test]
-    fn names_that_could_leave_the_directory_are_refused() {
-        assert!(is_recording_name("datcos-t-20261213T120000Z.mcap"));
-        assert!(!is_recording_name("../etc/passwd.mcap"));
-        assert!(!is_recording_name("a/b.mcap"));
-        assert!(!is_recording_name(".hidden.mcap"));
-        assert!(!is_recording_name("x.txt"));
-        assert!(is_label("vs-team-x"));
-        assert!(!is_label("../x"));
-        assert!(!is_label(""));
     }
 
     #[test]
