@@ -36,8 +36,8 @@ pub struct TractionStep {
     pub slip_ratio: f32,
     /// Friction in use, |contact force| / normal load.
     pub mu: f32,
-    /// The wheel was lost or suspect for the longest time a loss can
-    /// last: the model has lost it, not the ground.
+    /// The wheel was lost for the longest time a loss can last: the model
+    /// has lost it, not the ground.
     pub timed_out: bool,
     /// The wheel turns against its ground's motion, both moving, and its
     /// contact force points the way it slips.
