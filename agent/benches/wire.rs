@@ -9,6 +9,7 @@
 
 #![allow(clippy::unwrap_used, clippy::print_stdout)]
 
+use datcos_testkit::free_port;
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -16,14 +17,6 @@ use std::time::{Duration, Instant};
 
 use datcos_core::telemetry::{HealthMsg, decode};
 use tokio::net::{TcpListener, TcpStream};
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 /// Forwards every connection on `listen` to `upstream`, counting the bytes
 /// the agent sends (`up`) and receives (`down`).

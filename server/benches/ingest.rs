@@ -16,6 +16,7 @@
 
 #![allow(clippy::unwrap_used, clippy::print_stdout)]
 
+use datcos_testkit::free_port;
 use std::collections::BTreeMap;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -27,14 +28,6 @@ use datcos_server::settings::Settings;
 use datcos_server::{demo, serve};
 use futures_util::StreamExt as _;
 use tokio_util::sync::CancellationToken;
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 fn now_us() -> i64 {
     std::time::SystemTime::now()

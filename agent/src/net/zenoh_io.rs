@@ -190,17 +190,9 @@ pub(crate) mod tests {
     use super::*;
     use datcos_core::events::{Action, EventKind, Level, Phase};
     use datcos_core::telemetry::{SchemaVersion, decode};
-    use datcos_net::session::{self, Mode, SessionOptions};
+    use datcos_net::session::{self, Mode};
+    use datcos_testkit::{connecting_to, free_port, listening_on};
     use std::time::Duration;
-
-    /// A loopback port nobody listens on now.
-    fn free_port() -> u16 {
-        std::net::TcpListener::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-            .port()
-    }
 
     /// A slip start of robot `r1` of team `t`, numbered `seq`.
     pub(crate) fn event(seq: u64) -> EventMsg {
@@ -224,14 +216,8 @@ pub(crate) mod tests {
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn events_and_liveliness_reach_a_subscriber_on_loopback() {
         let port = free_port();
-        let robot_side = SessionOptions {
-            listen: vec![format!("tcp/127.0.0.1:{port}")],
-            ..SessionOptions::default()
-        };
-        let coach_side = SessionOptions {
-            connect: vec![format!("tcp/127.0.0.1:{port}")],
-            ..SessionOptions::default()
-        };
+        let robot_side = listening_on(port);
+        let coach_side = connecting_to(port);
         let robot = zenoh::open(session::config(Mode::Peer, &robot_side).unwrap())
             .await
             .unwrap();

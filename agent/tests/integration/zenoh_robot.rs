@@ -2,6 +2,7 @@
 //! standing in for the coach, explicit endpoints, multicast scouting off,
 //! a multi-thread runtime.
 
+use datcos_testkit::{endpoint, free_port};
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -19,18 +20,6 @@ use datcos_sim::scenario::builtin;
 use tokio::task::JoinHandle;
 use tokio_util::sync::CancellationToken;
 use zenoh::Session;
-
-/// A loopback port nobody listens on now.
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
-}
-
-fn endpoint(port: u16) -> String {
-    format!("tcp/127.0.0.1:{port}")
-}
 
 /// The coach's router on `port`.
 async fn coach(port: u16) -> Session {

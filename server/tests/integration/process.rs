@@ -1,19 +1,12 @@
 //! The server as a process: killed with SIGKILL mid-recording, then
 //! `recover`, which keeps all but at most the last second.
 
+use datcos_testkit::free_port;
 use std::collections::BTreeMap;
 use std::process::{Command, Stdio};
 use std::time::{Duration, SystemTime};
 
 use datcos_core::telemetry::EventMsg;
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 /// The server with `args`, recording into `dir/recordings`; and the base
 /// address of its API, which its first line names.

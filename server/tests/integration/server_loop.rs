@@ -1,5 +1,6 @@
 //! Agents to server to REST, and the recording read back.
 
+use datcos_testkit::free_port;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -10,14 +11,6 @@ use datcos_server::settings::Settings;
 use datcos_server::{demo, ingest::ZenohOptions, serve};
 use serde_json::{Value, json};
 use tokio_util::sync::CancellationToken;
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("datcos-server-it-{name}-{}", std::process::id()));
