@@ -14,10 +14,11 @@ use tokio_util::sync::CancellationToken;
 
 use crate::net::report::{Outgoing, Reporter};
 use crate::net::zenoh_io::{RobotPublisher, ZenohError};
-use crate::realtime::tick::{WHEELS, unix_now_us};
+use crate::realtime::tick::WHEELS;
 use crate::settings::DEFAULT_CONNECT;
 use crate::sources::sim_robot::{SimRobot, SimRobotError};
 use datcos_core::telemetry::keys::RobotKeys;
+use datcos_net::clock::unix_now_us;
 use datcos_net::session::{self, Mode, SessionOptions};
 
 /// The flags of `datcos-agent load`.

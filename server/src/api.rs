@@ -16,6 +16,7 @@ use axum::{Json, Router};
 use datcos_core::events::EventKind;
 use datcos_core::telemetry::keys::{AUDIT_SCHEMA, TeamKeys};
 use datcos_core::thresholds::Thresholds;
+use datcos_net::clock::unix_now_ns;
 use serde::{Deserialize, Serialize};
 use subtle::ConstantTimeEq as _;
 use tokio::sync::oneshot;
@@ -311,7 +312,7 @@ async fn audit(state: &AppState, scope: &str, set: &Thresholds) -> Result<(), Ap
     tracing::info!(scope, version = set.version, "thresholds changed");
     let entry = serde_json::to_string(&AuditEntry {
         v: 1,
-        t_unix_us: recorder::unix_ns() / 1000,
+        t_unix_us: unix_now_ns() / 1000,
         scope,
         thresholds: set,
     })
@@ -330,8 +331,8 @@ async fn audit(state: &AppState, scope: &str, set: &Thresholds) -> Result<(), Ap
         key: TeamKeys::new(&state.team).server_audit(),
         schema: AUDIT_SCHEMA,
         payload: entry.into_bytes(),
-        log_time_ns: recorder::unix_ns(),
-        publish_time_ns: recorder::unix_ns(),
+        log_time_ns: unix_now_ns(),
+        publish_time_ns: unix_now_ns(),
     });
     Ok(())
 }

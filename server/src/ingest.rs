@@ -25,9 +25,10 @@ use zenoh::Session;
 use zenoh::sample::SampleKind;
 
 use crate::health::{EventNews, RobotAccumulator};
-use crate::recorder::{RecordCommand, unix_ns};
+use crate::recorder::RecordCommand;
 use crate::state::{AppState, lock};
 use crate::thresholds_book::RobotResult;
+use datcos_net::clock::unix_now_ns;
 
 /// Messages waiting for the ingest task; more are dropped and counted.
 pub const INGEST_QUEUE: usize = 1 << 16;
@@ -276,7 +277,7 @@ fn event_record(event: &EventMsg) -> Option<RecordCommand> {
         key: RobotKeys::new(&event.team, &event.robot).event(),
         schema: MessageKind::Event.schema(),
         payload,
-        log_time_ns: unix_ns(),
+        log_time_ns: unix_now_ns(),
         publish_time_ns: (event.t_unix_us.max(0) as u64) * 1000,
     })
 }
@@ -360,7 +361,7 @@ fn on_sample(
         key: key.to_owned(),
         schema: kind.schema(),
         payload,
-        log_time_ns: unix_ns(),
+        log_time_ns: unix_now_ns(),
         publish_time_ns: t_us as u64 * 1000,
     })
 }

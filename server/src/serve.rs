@@ -193,7 +193,7 @@ async fn watch_server(state: Arc<AppState>, joins_router: bool, stop: Cancellati
     let mut router_gone_at: Option<std::time::Instant> = None;
     while stop.run_until_cancelled(every.tick()).await.is_some() {
         let status = crate::state::lock(&state.recorder_status).clone();
-        let now_us = (crate::recorder::unix_ns() / 1000) as i64;
+        let now_us = (datcos_net::clock::unix_now_ns() / 1000) as i64;
         let change = crate::state::lock(&state.alerts).recording(&status, now_us);
         announce(&state, change);
         if joins_router {

@@ -81,17 +81,13 @@ impl ThresholdsStore {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-
-    fn temp_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("datcos-store-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        dir
-    }
+    use datcos_testkit::temp_dir;
 
     #[test]
     fn a_saved_set_comes_back_and_none_saved_is_none() {
-        let dir = temp_dir("roundtrip");
-        let store = ThresholdsStore::new(&dir, "t", "r1");
+        let dir = temp_dir("store");
+        // A directory not made yet: the save makes it.
+        let store = ThresholdsStore::new(&dir.path().join("state"), "t", "r1");
         assert!(store.load().unwrap().is_none());
         let mut set = Thresholds {
             version: 9,
@@ -101,17 +97,14 @@ mod tests {
         store.save(&set).unwrap();
         assert_eq!(store.load().unwrap(), Some(set));
         assert!(!store.path().with_extension("json.tmp").exists());
-        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn a_damaged_file_is_refused_with_its_path() {
-        let dir = temp_dir("damaged");
-        let store = ThresholdsStore::new(&dir, "t", "r1");
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = temp_dir("store");
+        let store = ThresholdsStore::new(dir.path(), "t", "r1");
         std::fs::write(store.path(), "{\"version\": 3,").unwrap();
         let err = store.load().unwrap_err().to_string();
         assert!(err.contains("thresholds-t-r1.json"), "{err}");
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }

@@ -197,7 +197,7 @@ pub fn spawn<W: Step + Send + 'static>(
             let (mut window_cycles, mut window_dropped) = (0_u64, 0_u64);
             let start = Instant::now();
             if let LoopPace::Every(period) = pace {
-                work.started(crate::realtime::tick::unix_now_us() + period.as_micros() as i64);
+                work.started(datcos_net::clock::unix_now_us() + period.as_micros() as i64);
             }
             let mut window_start = start;
             let mut deadline = start;
@@ -316,7 +316,7 @@ mod tests {
         fn step(&mut self) -> (i64, i64) {
             let stamp = self.anchor_us + self.steps * 1000;
             self.steps += 1;
-            (stamp, crate::realtime::tick::unix_now_us())
+            (stamp, datcos_net::clock::unix_now_us())
         }
         fn started(&mut self, first_step_unix_us: i64) {
             self.anchor_us = first_step_unix_us;
@@ -329,7 +329,7 @@ mod tests {
         let (_commands, commands_rx) = std::sync::mpsc::channel();
         // Built long before the loop starts, as a robot waiting on its boot.
         let work = Stamped {
-            anchor_us: crate::realtime::tick::unix_now_us() - 60_000_000,
+            anchor_us: datcos_net::clock::unix_now_us() - 60_000_000,
             steps: 0,
         };
         let handle = spawn(work, every_ms(), tx, commands_rx).unwrap();

@@ -12,8 +12,6 @@ use datcos_core::thresholds::Thresholds;
 use crate::realtime::main_side::LinkCounters;
 use crate::realtime::motion::{Odometry, Reaction};
 
-pub use datcos_net::clock::unix_now_us;
-
 /// Driven wheels of a differential robot, in the order of every array here.
 pub const WHEELS: [&str; 2] = ["left", "right"];
 

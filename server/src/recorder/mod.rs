@@ -269,7 +269,7 @@ impl Recorder {
     }
 
     fn attach_thresholds(&mut self, json: &[u8]) {
-        let now = unix_ns();
+        let now = datcos_net::clock::unix_now_ns();
         if let Some(file) = self.file.as_mut() {
             let attachment = Attachment {
                 log_time: now,
@@ -482,8 +482,6 @@ fn with_causes(e: &dyn std::error::Error) -> String {
     }
     text
 }
-
-pub use datcos_net::clock::unix_now_ns as unix_ns;
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]

@@ -35,8 +35,9 @@ use crate::net::report::Reporter;
 use crate::net::thresholds_store::ThresholdsStore;
 use crate::net::zenoh_io::{RobotPublisher, ZenohError};
 use crate::realtime::rt_loop::{self, LoopHandle, LoopPace, LoopTiming, Step};
-use crate::realtime::tick::{ApplyOutcome, LoopCommand, Tick, WHEELS, unix_now_us};
+use crate::realtime::tick::{ApplyOutcome, LoopCommand, Tick, WHEELS};
 use datcos_core::telemetry::keys::RobotKeys;
+use datcos_net::clock::unix_now_us;
 use datcos_net::session::{self, Mode, SessionOptions};
 
 mod boot;
