@@ -1,20 +1,21 @@
 //! The agent's settings: built-in defaults, then a TOML file, then the
-//! environment (`DATCOS_*`), then flags, each overriding the one before,
-//! validated once into [`Settings`]. Errors name the flag, variable or
-//! file key at fault.
+//! environment (`DATCOS_*`), then flags, each overriding the one before
+//! (layered by [`datcos_net::settings`]), validated once into
+//! [`Settings`]. Errors name the setting by its file key.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 
 use datcos_core::can::NodeId;
+use datcos_core::telemetry::keys::RobotKeys;
+use datcos_net::session::SessionOptions;
+use datcos_net::settings::{self as layers, SettingsError};
 use datcos_sim::scenario::Scenario;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::net::event_log;
 use crate::net::runtime::RuntimeConfig;
 use crate::realtime::rt_loop::LoopPace;
-use datcos_core::telemetry::keys::RobotKeys;
-use datcos_net::session::SessionOptions;
 
 /// Team name when none is given.
 pub const DEFAULT_TEAM: &str = "datcos";
@@ -30,18 +31,20 @@ pub const DEFAULT_LEASE_MS: u64 = 1000;
 pub const DEFAULT_STATE_BATCH_MS: u64 = 200;
 /// How long a booting agent waits for the server's thresholds, ms.
 pub const DEFAULT_BOOT_TIMEOUT_MS: u64 = 2000;
-/// The link protocols this build of Zenoh speaks.
-const LINK_PROTOCOLS: [&str; 6] = ["tcp", "udp", "tls", "quic", "ws", "unixsock-stream"];
-
 /// Node ids of the left and right wheels.
 pub const DEFAULT_NODES: [u8; 2] = [1, 2];
 /// Track width of a real robot when none is configured, m.
 pub const DEFAULT_TRACK_WIDTH_M: f64 = 0.4;
 
-/// The flags of a run (`datcos-agent --robot r1 ...`); each may also come
-/// from the environment.
-#[derive(Debug, Clone, Default, clap::Args)]
+/// The settings of a run (`datcos-agent --robot r1 ...`): each one a flag,
+/// a `DATCOS_*` variable and a key of the `--config` file.
+#[derive(Debug, Clone, Default, clap::Args, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RunArgs {
+    /// TOML settings file; its keys are these flags' long names with `_` for `-`.
+    #[arg(long, env = "DATCOS_CONFIG")]
+    #[serde(skip)]
+    pub config: Option<PathBuf>,
     /// This robot's name: its key prefix is `datcos/@v1/<team>/<robot>/`.
     #[arg(long, env = "DATCOS_ROBOT")]
     pub robot: Option<String>,
@@ -49,14 +52,11 @@ pub struct RunArgs {
     #[arg(long, env = "DATCOS_TEAM")]
     pub team: Option<String>,
     /// Zenoh endpoint of the coach's router; repeat for several [default: tcp/127.0.0.1:7447].
-    #[arg(long = "connect", env = "DATCOS_CONNECT", value_delimiter = ',')]
-    pub connect: Vec<String>,
+    #[arg(long, env = "DATCOS_CONNECT", value_delimiter = ',')]
+    pub connect: Option<Vec<String>>,
     /// Zenoh endpoint to listen on as well (none by default: a robot only connects out).
-    #[arg(long = "listen", env = "DATCOS_LISTEN", value_delimiter = ',')]
-    pub listen: Vec<String>,
-    /// TOML settings file; its keys are these flags' long names with `_` for `-`.
-    #[arg(long, env = "DATCOS_CONFIG")]
-    pub config: Option<PathBuf>,
+    #[arg(long, env = "DATCOS_LISTEN", value_delimiter = ',')]
+    pub listen: Option<Vec<String>>,
     /// Where the wheels' data comes from: `sim[:SCENARIO]` (a built-in name
     /// or a .toml file; `match` by default), `can:IFACE`, or `candump:FILE`
     /// [default: sim].
@@ -90,64 +90,18 @@ pub struct RunArgs {
     /// (`sim` source only) [default: false].
     #[arg(long, env = "DATCOS_TRACKER_POSE")]
     pub tracker_pose: Option<bool>,
+    /// CAN node ids of the left and right wheels' axis nodes, 1 to 15 [default: 1,2].
+    #[arg(long, env = "DATCOS_NODES", value_delimiter = ',')]
+    pub nodes: Option<Vec<u8>>,
+    /// Distance between the driven wheels of a real robot, m; the simulator
+    /// takes its own from the scenario [default: 0.4].
+    #[arg(long, env = "DATCOS_TRACK_WIDTH_M")]
+    pub track_width_m: Option<f64>,
     /// A Zenoh configuration file (JSON5) to start the session from: TLS
     /// certificates, user and password (see deploy/zenoh/). The endpoints,
     /// lease and compression above override what it says of them.
     #[arg(long, env = "DATCOS_ZENOH_CONFIG")]
     pub zenoh_config: Option<PathBuf>,
-}
-
-/// The TOML file: the same names as the flags.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileSettings {
-    robot: Option<String>,
-    team: Option<String>,
-    connect: Option<Vec<String>>,
-    listen: Option<Vec<String>>,
-    source: Option<String>,
-    pace: Option<String>,
-    state_dir: Option<PathBuf>,
-    seed: Option<u64>,
-    lease_ms: Option<u64>,
-    state_batch_ms: Option<u64>,
-    event_buffer: Option<usize>,
-    boot_timeout_ms: Option<u64>,
-    compression: Option<bool>,
-    tracker_pose: Option<bool>,
-    zenoh_config: Option<PathBuf>,
-    /// CAN node ids of the left and right wheels (real robots).
-    nodes: Option<[u8; 2]>,
-    /// Track width of a real robot, m.
-    track_width_m: Option<f64>,
-}
-
-/// A setting is wrong.
-#[derive(Debug, thiserror::Error)]
-pub enum SettingsError {
-    /// A value is missing or invalid; `setting` names it.
-    #[error("{setting}: {reason}")]
-    Invalid {
-        /// The flag or file key.
-        setting: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The settings file could not be read.
-    #[error("{path}: {reason}")]
-    File {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        reason: String,
-    },
-}
-
-fn invalid(setting: &str, reason: impl Into<String>) -> SettingsError {
-    SettingsError::Invalid {
-        setting: setting.to_owned(),
-        reason: reason.into(),
-    }
 }
 
 /// Where the wheels' data comes from.
@@ -187,22 +141,6 @@ pub struct Settings {
     pub track_width_m: f64,
 }
 
-/// A name that is one Zenoh key chunk and reads well in a file name.
-fn check_name(setting: &str, name: &str) -> Result<(), SettingsError> {
-    datcos_net::names::check_name(name).map_err(|e| invalid(setting, e.to_string()))
-}
-
-fn read_file(path: &Path) -> Result<FileSettings, SettingsError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SettingsError::File {
-        path: path.to_owned(),
-        reason: e.to_string(),
-    })?;
-    toml::from_str(&text).map_err(|e| SettingsError::File {
-        path: path.to_owned(),
-        reason: e.to_string(),
-    })
-}
-
 fn parse_source(text: &str) -> Result<Source, SettingsError> {
     let (kind, rest) = text.split_once(':').unwrap_or((text, ""));
     match kind {
@@ -212,10 +150,12 @@ fn parse_source(text: &str) -> Result<Source, SettingsError> {
             } else {
                 rest
             };
-            let scenario = datcos_sim::scenario::load(name).map_err(|e| {
-                let e = anyhow::Error::from(e);
-                invalid("source", format!("scenario '{name}': {e:#}"))
-            })?;
+            let scenario =
+                datcos_sim::scenario::load(name).map_err(|e| SettingsError::Unusable {
+                    setting: "source",
+                    what: format!("scenario '{name}'"),
+                    source: Box::new(e),
+                })?;
             Ok(Source::Sim {
                 name: name.to_owned(),
                 scenario: Box::new(scenario),
@@ -227,18 +167,18 @@ fn parse_source(text: &str) -> Result<Source, SettingsError> {
         "candump" if !rest.is_empty() => {
             let path = PathBuf::from(rest);
             if !path.is_file() {
-                return Err(invalid(
+                return Err(SettingsError::invalid(
                     "source",
                     format!("candump log '{rest}' is not a readable file"),
                 ));
             }
             Ok(Source::Candump { path })
         }
-        "can" | "candump" => Err(invalid(
+        "can" | "candump" => Err(SettingsError::invalid(
             "source",
             format!("'{text}' needs a name after the colon"),
         )),
-        _ => Err(invalid(
+        _ => Err(SettingsError::invalid(
             "source",
             format!("'{text}' is none of sim[:SCENARIO], can:IFACE, candump:FILE"),
         )),
@@ -249,162 +189,124 @@ fn parse_pace(text: &str) -> Result<LoopPace, SettingsError> {
     match text {
         "realtime" => Ok(LoopPace::Every(Duration::from_millis(1))),
         "fastest" => Ok(LoopPace::Fastest),
-        other => Err(invalid(
+        other => Err(SettingsError::invalid(
             "pace",
             format!("'{other}' is neither realtime nor fastest"),
         )),
     }
 }
 
-/// The numeric settings, checked against their ranges.
-struct Numbers {
-    lease_ms: u64,
-    state_batch_ms: u64,
-    event_buffer: usize,
-    boot_timeout_ms: u64,
-}
-
-fn numbers(args: &RunArgs, file: &FileSettings) -> Result<Numbers, SettingsError> {
-    let lease_ms = args.lease_ms.or(file.lease_ms).unwrap_or(DEFAULT_LEASE_MS);
-    if !(100..=60_000).contains(&lease_ms) {
-        return Err(invalid("lease_ms", "must be within 100..=60000"));
-    }
-    let state_batch_ms = args
-        .state_batch_ms
-        .or(file.state_batch_ms)
-        .unwrap_or(DEFAULT_STATE_BATCH_MS);
-    if state_batch_ms > 5000 {
-        return Err(invalid("state_batch_ms", "must be at most 5000"));
-    }
-    let event_buffer = args
-        .event_buffer
-        .or(file.event_buffer)
-        .unwrap_or(event_log::DEFAULT_CAPACITY);
-    if !(1..=10_000_000).contains(&event_buffer) {
-        return Err(invalid("event_buffer", "must be within 1..=10000000"));
-    }
-    let boot_timeout_ms = args
-        .boot_timeout_ms
-        .or(file.boot_timeout_ms)
-        .unwrap_or(DEFAULT_BOOT_TIMEOUT_MS);
-    if boot_timeout_ms > 60_000 {
-        return Err(invalid("boot_timeout_ms", "must be at most 60000"));
-    }
-    Ok(Numbers {
-        lease_ms,
-        state_batch_ms,
-        event_buffer,
-        boot_timeout_ms,
-    })
-}
-
 /// Flags (and environment) over the file over the defaults, validated.
+///
+/// # Errors
+/// The first setting that is missing or wrong, by its file key.
 pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
-    let file = match &args.config {
-        Some(path) => read_file(path)?,
-        None => FileSettings::default(),
-    };
-    let numbers = numbers(args, &file)?;
-    let robot = args.robot.clone().or(file.robot).ok_or_else(|| {
-        invalid(
+    let s = layers::over_file(args, args.config.as_deref())?;
+    let robot = s.robot.clone().ok_or_else(|| {
+        SettingsError::invalid(
             "robot",
             "required: --robot NAME, DATCOS_ROBOT or `robot` in the file",
         )
     })?;
-    check_name("robot", &robot)?;
-    let team = args
-        .team
-        .clone()
-        .or(file.team)
-        .unwrap_or_else(|| DEFAULT_TEAM.to_owned());
-    check_name("team", &team)?;
-    let pick = |flag: &[String], file: Option<Vec<String>>, default: &[&str]| {
-        if !flag.is_empty() {
-            flag.to_vec()
-        } else if let Some(file) = file {
-            file
-        } else {
-            default.iter().map(|s| (*s).to_owned()).collect()
-        }
-    };
-    let connect = pick(&args.connect, file.connect, &[DEFAULT_CONNECT]);
-    let listen = pick(&args.listen, file.listen, &[]);
-    if connect.is_empty() && listen.is_empty() {
-        return Err(invalid("connect", "no endpoint to connect to or listen on"));
-    }
-    for endpoint in connect.iter().chain(&listen) {
-        let protocol = endpoint.split('/').next().unwrap_or_default();
-        if endpoint.parse::<zenoh::config::EndPoint>().is_err()
-            || !LINK_PROTOCOLS.contains(&protocol)
-        {
-            return Err(invalid(
-                "connect",
-                format!("'{endpoint}' is not a Zenoh endpoint (like tcp/192.168.1.10:7447)"),
-            ));
-        }
-    }
-    let source = parse_source(
-        args.source
-            .as_deref()
-            .or(file.source.as_deref())
-            .unwrap_or("sim"),
-    )?;
-    let pace = parse_pace(
-        args.pace
-            .as_deref()
-            .or(file.pace.as_deref())
-            .unwrap_or("realtime"),
-    )?;
-    let nodes = file.nodes.unwrap_or(DEFAULT_NODES);
-    let nodes = [0, 1].map(|i| NodeId::new(nodes[i]));
-    let [Ok(left), Ok(right)] = nodes else {
-        return Err(invalid("nodes", "node ids are 1 to 15"));
-    };
-    if left == right {
-        return Err(invalid("nodes", "the two wheels need two nodes"));
-    }
-    let base_config = args.zenoh_config.clone().or(file.zenoh_config);
-    if let Some(path) = &base_config {
-        zenoh::Config::from_file(path)
-            .map_err(|e| invalid("zenoh_config", format!("{}: {e}", path.display())))?;
-    }
-    let track_width_m = file.track_width_m.unwrap_or(DEFAULT_TRACK_WIDTH_M);
-    if !(track_width_m.is_finite() && track_width_m > 0.05 && track_width_m < 5.0) {
-        return Err(invalid("track_width_m", "must be between 0.05 and 5 m"));
-    }
+    let keys = RobotKeys::new(
+        &layers::name(
+            "team",
+            s.team.clone().unwrap_or_else(|| DEFAULT_TEAM.to_owned()),
+        )?,
+        &layers::name("robot", robot)?,
+    );
+    let session = session(&s)?;
+    let source = parse_source(s.source.as_deref().unwrap_or("sim"))?;
+    let pace = parse_pace(s.pace.as_deref().unwrap_or("realtime"))?;
+    let lease_ms = s.lease_ms.unwrap_or(DEFAULT_LEASE_MS);
+    let state_batch_ms = s.state_batch_ms.unwrap_or(DEFAULT_STATE_BATCH_MS);
+    let event_buffer = s.event_buffer.unwrap_or(event_log::DEFAULT_CAPACITY);
+    let boot_timeout_ms = s.boot_timeout_ms.unwrap_or(DEFAULT_BOOT_TIMEOUT_MS);
+    let track_width_m = s.track_width_m.unwrap_or(DEFAULT_TRACK_WIDTH_M);
     Ok(Settings {
         runtime: RuntimeConfig {
-            keys: RobotKeys::new(&team, &robot),
+            keys,
             session: SessionOptions {
-                listen,
-                connect,
-                multicast_scouting: false,
-                lease_ms: Some(numbers.lease_ms),
-                compression: args.compression.or(file.compression).unwrap_or(true),
-                base_config,
+                lease_ms: Some(layers::within("lease_ms", lease_ms, 100..=60_000)?),
+                ..session
             },
-            state_batch: Duration::from_millis(numbers.state_batch_ms),
-            event_buffer: numbers.event_buffer,
-            boot_timeout: Duration::from_millis(numbers.boot_timeout_ms),
-            state_dir: args
+            state_batch: Duration::from_millis(layers::within(
+                "state_batch_ms",
+                state_batch_ms,
+                0..=5000,
+            )?),
+            event_buffer: layers::within("event_buffer", event_buffer, 1..=10_000_000)?,
+            boot_timeout: Duration::from_millis(layers::within(
+                "boot_timeout_ms",
+                boot_timeout_ms,
+                0..=60_000,
+            )?),
+            state_dir: s
                 .state_dir
-                .clone()
-                .or(file.state_dir)
                 .unwrap_or_else(|| PathBuf::from(DEFAULT_STATE_DIR)),
             pace,
-            tracker_pose: args.tracker_pose.or(file.tracker_pose).unwrap_or(false),
+            tracker_pose: s.tracker_pose.unwrap_or(false),
         },
         source,
-        seed: args.seed.or(file.seed).unwrap_or(1),
-        nodes: [left, right],
-        track_width_m,
+        seed: s.seed.unwrap_or(1),
+        nodes: nodes(s.nodes.as_deref().unwrap_or(&DEFAULT_NODES))?,
+        track_width_m: layers::within("track_width_m", track_width_m, 0.05..=5.0)?,
     })
+}
+
+/// The Zenoh session of the layered settings (the lease is checked apart).
+fn session(s: &RunArgs) -> Result<SessionOptions, SettingsError> {
+    let connect = layers::endpoints(
+        "connect",
+        s.connect
+            .clone()
+            .unwrap_or_else(|| vec![DEFAULT_CONNECT.to_owned()]),
+    )?;
+    let listen = layers::endpoints("listen", s.listen.clone().unwrap_or_default())?;
+    if connect.is_empty() && listen.is_empty() {
+        return Err(SettingsError::invalid(
+            "connect",
+            "no endpoint to connect to or listen on",
+        ));
+    }
+    Ok(SessionOptions {
+        listen,
+        connect,
+        multicast_scouting: false,
+        lease_ms: None,
+        compression: s.compression.unwrap_or(true),
+        base_config: layers::zenoh_config("zenoh_config", s.zenoh_config.clone())?,
+    })
+}
+
+/// Two distinct node ids, left then right.
+fn nodes(ids: &[u8]) -> Result<[NodeId; 2], SettingsError> {
+    let &[left, right] = ids else {
+        return Err(SettingsError::invalid(
+            "nodes",
+            format!(
+                "two ids, the left wheel's and the right's, not {}",
+                ids.len()
+            ),
+        ));
+    };
+    let [Ok(left), Ok(right)] = [left, right].map(NodeId::new) else {
+        return Err(SettingsError::invalid("nodes", "node ids are 1 to 15"));
+    };
+    if left == right {
+        return Err(SettingsError::invalid(
+            "nodes",
+            "the two wheels need two nodes",
+        ));
+    }
+    Ok([left, right])
 }
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     fn args(robot: &str) -> RunArgs {
         RunArgs {
@@ -413,11 +315,8 @@ mod tests {
         }
     }
 
-    fn file(name: &str, text: &str) -> PathBuf {
-        let path = std::env::temp_dir().join(format!(
-            "datcos-settings-{name}-{}.toml",
-            std::process::id()
-        ));
+    fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+        let path = dir.join(name);
         std::fs::write(&path, text).unwrap();
         path
     }
@@ -434,13 +333,50 @@ mod tests {
     }
 
     #[test]
+    fn every_setting_is_a_flag_a_variable_and_a_file_key() {
+        assert_eq!(
+            layers::layer_mismatches::<RunArgs>(&["config"]),
+            Vec::<String>::new()
+        );
+    }
+
+    #[test]
+    fn the_example_file_holds_every_key_at_its_default() {
+        let example =
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../deploy/agent.example.toml");
+        let from_file = resolve(&RunArgs {
+            config: Some(example.clone()),
+            ..RunArgs::default()
+        })
+        .unwrap();
+        let defaults = resolve(&args("r1")).unwrap();
+        assert_eq!(format!("{from_file:?}"), format!("{defaults:?}"));
+        let text = std::fs::read_to_string(example).unwrap();
+        let serde_json::Value::Object(keys) = serde_json::to_value(RunArgs::default()).unwrap()
+        else {
+            panic!("the settings are a table")
+        };
+        for key in keys.keys() {
+            // A key with no default is shown commented out.
+            assert!(
+                text.lines()
+                    .any(|l| l.starts_with(&format!("{key} ="))
+                        || l.starts_with(&format!("# {key} ="))),
+                "{key}"
+            );
+        }
+    }
+
+    #[test]
     fn flags_override_the_file_which_overrides_the_defaults() {
-        let path = file(
-            "layers",
-            "robot = \"from-file\"\nteam = \"iseporto\"\nconnect = [\"tcp/10.0.0.1:7447\"]\nlease_ms = 1500\n",
+        let dir = datcos_testkit::temp_dir("settings");
+        let path = write(
+            dir.path(),
+            "agent.toml",
+            "robot = \"from-file\"\nteam = \"iseporto\"\nconnect = [\"tcp/10.0.0.1:7447\"]\nlease_ms = 1500\nnodes = [3, 4]\n",
         );
         let mut a = RunArgs {
-            config: Some(path.clone()),
+            config: Some(path),
             ..RunArgs::default()
         };
         let s = resolve(&a).unwrap();
@@ -448,13 +384,17 @@ mod tests {
         assert_eq!(s.runtime.keys.team(), "iseporto");
         assert_eq!(s.runtime.session.connect, ["tcp/10.0.0.1:7447"]);
         assert_eq!(s.runtime.session.lease_ms, Some(1500));
+        assert_eq!(s.nodes.map(NodeId::get), [3, 4]);
         a.robot = Some("r7".into());
-        a.connect = vec!["tcp/127.0.0.1:7000".into()];
+        a.connect = Some(vec!["tcp/127.0.0.1:7000".into()]);
+        a.nodes = Some(vec![5, 6]);
+        a.track_width_m = Some(0.52);
         let s = resolve(&a).unwrap();
         assert_eq!(s.runtime.keys.robot(), "r7");
         assert_eq!(s.runtime.session.connect, ["tcp/127.0.0.1:7000"]);
+        assert_eq!(s.nodes.map(NodeId::get), [5, 6]);
+        assert!((s.track_width_m - 0.52).abs() < 1e-12);
         assert_eq!(s.runtime.keys.team(), "iseporto", "the file still counts");
-        std::fs::remove_file(path).unwrap();
     }
 
     #[test]
@@ -470,30 +410,34 @@ mod tests {
         a.source = Some("candump:/no/such/log".into());
         assert!(err(&a).contains("not a readable file"), "{}", err(&a));
         a.source = None;
-        a.connect = vec!["carrier-pigeon".into()];
+        a.connect = Some(vec!["carrier-pigeon".into()]);
         assert!(err(&a).starts_with("connect:"), "{}", err(&a));
-        a.connect.clear();
+        a.connect = None;
         a.pace = Some("ludicrous".into());
         assert!(err(&a).starts_with("pace:"), "{}", err(&a));
-        let path = file("unknown", "robot = \"r1\"\nturbo = true\n");
+        a.pace = None;
+        a.nodes = Some(vec![1]);
+        assert!(err(&a).starts_with("nodes: two ids"), "{}", err(&a));
+        a.nodes = Some(vec![2, 2]);
+        assert!(err(&a).starts_with("nodes: the two wheels"), "{}", err(&a));
+        a.nodes = None;
+        a.lease_ms = Some(10);
+        assert_eq!(err(&a), "lease_ms: 10 is outside 100 to 60000");
+        let dir = datcos_testkit::temp_dir("settings");
+        let path = write(dir.path(), "unknown.toml", "robot = \"r1\"\nturbo = true\n");
         let e = err(&RunArgs {
-            config: Some(path.clone()),
+            config: Some(path),
             ..RunArgs::default()
         });
         assert!(e.contains("turbo"), "{e}");
-        std::fs::remove_file(path).unwrap();
     }
 
     #[test]
     fn a_zenoh_configuration_file_is_read_and_a_bad_one_named() {
-        let json5 = |name: &str, text: &str| {
-            let path =
-                std::env::temp_dir().join(format!("datcos-{name}-{}.json5", std::process::id()));
-            std::fs::write(&path, text).unwrap();
-            path
-        };
-        let good = json5(
-            "zenoh-good",
+        let dir = datcos_testkit::temp_dir("settings");
+        let good = write(
+            dir.path(),
+            "good.json5",
             "{ transport: { link: { tls: { enable_mtls: true } } } }",
         );
         let mut a = args("r1");
@@ -514,11 +458,8 @@ mod tests {
                 .unwrap()
                 .contains("7447")
         );
-        let bad = json5("zenoh-bad", "{ mode: ");
-        a.zenoh_config = Some(bad.clone());
+        a.zenoh_config = Some(write(dir.path(), "bad.json5", "{ mode: "));
         let e = resolve(&a).unwrap_err().to_string();
         assert!(e.starts_with("zenoh_config:"), "{e}");
-        std::fs::remove_file(good).unwrap();
-        std::fs::remove_file(bad).unwrap();
     }
 }

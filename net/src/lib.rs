@@ -1,7 +1,8 @@
 //! What both DATCOS binaries need at their edge, written once: the Zenoh
 //! session configuration for every mode, the check of a team or robot
 //! name, the wall clock of every `t_unix_us`, the save that replaces a
-//! file in one rename, and the process set-up of both `main`s.
+//! file in one rename, and the process set-up of both `main`s: logging,
+//! signals and the layered settings.
 //!
 //! | module | job |
 //! |---|---|
@@ -10,9 +11,11 @@
 //! | [`clock`] | the wall clock in µs and ns since the Unix epoch |
 //! | [`files`] | write to a side file, sync, rename over the old one |
 //! | [`process`] | logs to standard error, SIGINT and SIGTERM to one cancellation token |
+//! | [`settings`] | flags over environment over a TOML file, the checks both binaries share, errors by file key |
 
 pub mod clock;
 pub mod files;
 pub mod names;
 pub mod process;
 pub mod session;
+pub mod settings;

@@ -1,10 +1,13 @@
 //! The server's settings: built-in defaults, then a TOML file, then the
-//! environment (`DATCOS_*`), then flags, validated once.
+//! environment (`DATCOS_*`), then flags (layered by
+//! [`datcos_net::settings`]), validated once. Errors name the setting by
+//! its file key.
 
 use std::net::SocketAddr;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use serde::Deserialize;
+use datcos_net::settings::{self as layers, SettingsError};
+use serde::{Deserialize, Serialize};
 
 use crate::ingest::ZenohOptions;
 
@@ -19,31 +22,34 @@ pub const DEFAULT_RECORD_DIR: &str = "recordings";
 /// The server's own state (thresholds, token) when no directory is given.
 pub const DEFAULT_STATE_DIR: &str = "datcos-server-state";
 
-/// The server's flags.
-#[derive(Debug, Clone, Default, clap::Args)]
+/// The server's settings: each one a flag (of every subcommand), a
+/// `DATCOS_*` variable and a key of the `--config` file.
+#[derive(Debug, Clone, Default, clap::Args, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ServerArgs {
     /// TOML settings file; its keys are these flags' long names with `_` for `-`.
     #[arg(long, env = "DATCOS_SERVER_CONFIG", global = true)]
+    #[serde(skip)]
     pub config: Option<PathBuf>,
     /// HTTP address of the API and dashboard [default: 127.0.0.1:8080].
     #[arg(long, env = "DATCOS_HTTP", global = true)]
     pub http: Option<String>,
     /// Endpoint the embedded Zenoh router listens on; repeat for several [default: tcp/0.0.0.0:7447].
     #[arg(
-        long = "zenoh-listen",
+        long,
         env = "DATCOS_ZENOH_LISTEN",
         value_delimiter = ',',
         global = true
     )]
-    pub zenoh_listen: Vec<String>,
+    pub zenoh_listen: Option<Vec<String>>,
     /// Join an existing zenohd at this endpoint instead of embedding a router.
     #[arg(
-        long = "zenoh-connect",
+        long,
         env = "DATCOS_ZENOH_CONNECT",
         value_delimiter = ',',
         global = true
     )]
-    pub zenoh_connect: Vec<String>,
+    pub zenoh_connect: Option<Vec<String>>,
     /// The team whose robots this server follows [default: datcos].
     #[arg(long, env = "DATCOS_TEAM", global = true)]
     pub team: Option<String>,
@@ -70,21 +76,6 @@ pub struct ServerArgs {
     pub zenoh_config: Option<PathBuf>,
 }
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileSettings {
-    http: Option<String>,
-    zenoh_listen: Option<Vec<String>>,
-    zenoh_connect: Option<Vec<String>>,
-    team: Option<String>,
-    record_dir: Option<PathBuf>,
-    token_file: Option<PathBuf>,
-    state_dir: Option<PathBuf>,
-    alert_slip_share: Option<f64>,
-    alert_health_score: Option<f64>,
-    zenoh_config: Option<PathBuf>,
-}
-
 /// The validated settings.
 #[derive(Debug, Clone)]
 pub struct Settings {
@@ -104,129 +95,52 @@ pub struct Settings {
     pub limits: crate::alerts::Limits,
 }
 
-/// A setting is wrong: `setting` names it.
-#[derive(Debug, thiserror::Error)]
-#[error("{setting}: {reason}")]
-pub struct SettingsError {
-    /// The flag or file key.
-    pub setting: String,
-    /// What is wrong.
-    pub reason: String,
-}
-
-fn invalid(setting: &str, reason: impl Into<String>) -> SettingsError {
-    SettingsError {
-        setting: setting.to_owned(),
-        reason: reason.into(),
-    }
-}
-
-fn read_file(path: &Path) -> Result<FileSettings, SettingsError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| invalid("config", format!("{}: {e}", path.display())))?;
-    toml::from_str(&text).map_err(|e| invalid("config", format!("{}: {e}", path.display())))
-}
-
-fn endpoints(setting: &str, list: Vec<String>) -> Result<Vec<String>, SettingsError> {
-    for endpoint in &list {
-        if endpoint.parse::<zenoh::config::EndPoint>().is_err() || !endpoint.contains('/') {
-            return Err(invalid(
-                setting,
-                format!("'{endpoint}' is not a Zenoh endpoint (like tcp/0.0.0.0:7447)"),
-            ));
-        }
-    }
-    Ok(list)
-}
-
 /// Flags (and environment) over the file over the defaults.
+///
+/// # Errors
+/// The first setting that is wrong, by its file key.
 pub fn resolve(args: &ServerArgs) -> Result<Settings, SettingsError> {
-    let file = match &args.config {
-        Some(path) => read_file(path)?,
-        None => FileSettings::default(),
-    };
-    let http = args
-        .http
-        .clone()
-        .or(file.http)
-        .unwrap_or_else(|| DEFAULT_HTTP.to_owned());
+    let s = layers::over_file(args, args.config.as_deref())?;
+    let http = s.http.unwrap_or_else(|| DEFAULT_HTTP.to_owned());
     let http: SocketAddr = http.parse().map_err(|_| {
-        invalid(
+        SettingsError::invalid(
             "http",
             format!("'{http}' is not an address like 127.0.0.1:8080"),
         )
     })?;
-    let pick = |flag: &[String], file: Option<Vec<String>>, default: &[&str]| {
-        if flag.is_empty() {
-            file.unwrap_or_else(|| default.iter().map(|s| (*s).to_owned()).collect())
-        } else {
-            flag.to_vec()
-        }
-    };
-    let listen = endpoints(
-        "zenoh-listen",
-        pick(
-            &args.zenoh_listen,
-            file.zenoh_listen,
-            &[DEFAULT_ZENOH_LISTEN],
-        ),
-    )?;
-    let connect = endpoints(
-        "zenoh-connect",
-        pick(&args.zenoh_connect, file.zenoh_connect, &[]),
-    )?;
-    let base_config = args.zenoh_config.clone().or(file.zenoh_config);
-    if let Some(path) = &base_config {
-        zenoh::Config::from_file(path)
-            .map_err(|e| invalid("zenoh-config", format!("{}: {e}", path.display())))?;
-    }
-    let team = args
-        .team
-        .clone()
-        .or(file.team)
-        .unwrap_or_else(|| DEFAULT_TEAM.to_owned());
-    datcos_net::names::check_name(&team).map_err(|e| invalid("team", e.to_string()))?;
-    let state_dir = args
+    let state_dir = s
         .state_dir
-        .clone()
-        .or(file.state_dir)
         .unwrap_or_else(|| PathBuf::from(DEFAULT_STATE_DIR));
-    let slip_share = args
-        .alert_slip_share
-        .or(file.alert_slip_share)
-        .unwrap_or(crate::alerts::DEFAULT_SLIP_SHARE);
-    if !(0.0..=1.0).contains(&slip_share) {
-        return Err(invalid("alert-slip-share", "must be within 0 to 1"));
-    }
-    let health_score = args
-        .alert_health_score
-        .or(file.alert_health_score)
-        .unwrap_or(crate::alerts::DEFAULT_HEALTH_SCORE);
-    if !(0.0..=100.0).contains(&health_score) {
-        return Err(invalid("alert-health-score", "must be within 0 to 100"));
-    }
     Ok(Settings {
         limits: crate::alerts::Limits {
-            slip_share,
-            health_score,
+            slip_share: layers::within(
+                "alert_slip_share",
+                s.alert_slip_share
+                    .unwrap_or(crate::alerts::DEFAULT_SLIP_SHARE),
+                0.0..=1.0,
+            )?,
+            health_score: layers::within(
+                "alert_health_score",
+                s.alert_health_score
+                    .unwrap_or(crate::alerts::DEFAULT_HEALTH_SCORE),
+                0.0..=100.0,
+            )?,
         },
         http,
         zenoh: ZenohOptions {
-            listen,
-            connect,
-            base_config,
+            listen: layers::endpoints(
+                "zenoh_listen",
+                s.zenoh_listen
+                    .unwrap_or_else(|| vec![DEFAULT_ZENOH_LISTEN.to_owned()]),
+            )?,
+            connect: layers::endpoints("zenoh_connect", s.zenoh_connect.unwrap_or_default())?,
+            base_config: layers::zenoh_config("zenoh_config", s.zenoh_config)?,
         },
-        team,
-        record_dir: args
+        team: layers::name("team", s.team.unwrap_or_else(|| DEFAULT_TEAM.to_owned()))?,
+        record_dir: s
             .record_dir
-            .clone()
-            .or(file.record_dir)
             .unwrap_or_else(|| PathBuf::from(DEFAULT_RECORD_DIR)),
-        token_file: args
-            .token_file
-            .clone()
-            .or(file.token_file)
-            .unwrap_or_else(|| state_dir.join("token")),
+        token_file: s.token_file.unwrap_or_else(|| state_dir.join("token")),
         state_dir,
     })
 }
@@ -246,6 +160,16 @@ mod tests {
     }
 
     #[test]
+    fn every_setting_is_a_flag_a_variable_and_a_file_key() {
+        // The settings file's own variable is DATCOS_SERVER_CONFIG, apart
+        // from the agent's DATCOS_CONFIG on a machine that runs both.
+        assert_eq!(
+            layers::layer_mismatches::<ServerArgs>(&["config"]),
+            Vec::<String>::new()
+        );
+    }
+
+    #[test]
     fn the_example_file_holds_every_key_at_its_default() {
         let example =
             PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../deploy/server.example.toml");
@@ -256,27 +180,38 @@ mod tests {
         .unwrap();
         let defaults = resolve(&ServerArgs::default()).unwrap();
         assert_eq!(format!("{from_file:?}"), format!("{defaults:?}"));
-        // Every key of the file's struct is written out in the example.
         let text = std::fs::read_to_string(example).unwrap();
-        for key in [
-            "http",
-            "zenoh_listen",
-            "zenoh_connect",
-            "team",
-            "record_dir",
-            "state_dir",
-            "token_file",
-            "alert_slip_share",
-            "alert_health_score",
-            "zenoh_config",
-        ] {
+        let serde_json::Value::Object(keys) = serde_json::to_value(ServerArgs::default()).unwrap()
+        else {
+            panic!("the settings are a table")
+        };
+        for key in keys.keys() {
             // A key with no default is shown commented out.
             assert!(
-                text.lines().any(|l| l.starts_with(&format!("{key} =")))
-                    || text.lines().any(|l| l.starts_with(&format!("# {key} ="))),
+                text.lines()
+                    .any(|l| l.starts_with(&format!("{key} ="))
+                        || l.starts_with(&format!("# {key} ="))),
                 "{key}"
             );
         }
+    }
+
+    #[test]
+    fn flags_override_the_file() {
+        let dir = datcos_testkit::temp_dir("server-settings");
+        let path = dir.path().join("server.toml");
+        std::fs::write(&path, "team = \"iseporto\"\nalert_health_score = 30.0\n").unwrap();
+        let mut args = ServerArgs {
+            config: Some(path),
+            ..ServerArgs::default()
+        };
+        let s = resolve(&args).unwrap();
+        assert_eq!(s.team, "iseporto");
+        assert!((s.limits.health_score - 30.0).abs() < 1e-12);
+        args.alert_health_score = Some(70.0);
+        let s = resolve(&args).unwrap();
+        assert!((s.limits.health_score - 70.0).abs() < 1e-12);
+        assert_eq!(s.team, "iseporto", "the file still counts");
     }
 
     #[test]
@@ -291,10 +226,10 @@ mod tests {
         );
         assert!(
             err(ServerArgs {
-                zenoh_listen: vec!["7447".into()],
+                zenoh_listen: Some(vec!["7447".into()]),
                 ..ServerArgs::default()
             })
-            .starts_with("zenoh-listen:")
+            .starts_with("zenoh_listen:")
         );
         assert!(
             err(ServerArgs {
@@ -303,16 +238,22 @@ mod tests {
             })
             .starts_with("team:")
         );
-        let not_json5 =
-            std::env::temp_dir().join(format!("datcos-zenoh-{}.json5", std::process::id()));
+        assert_eq!(
+            err(ServerArgs {
+                alert_slip_share: Some(1.5),
+                ..ServerArgs::default()
+            }),
+            "alert_slip_share: 1.5 is outside 0 to 1"
+        );
+        let dir = datcos_testkit::temp_dir("server-settings");
+        let not_json5 = dir.path().join("zenoh.json5");
         std::fs::write(&not_json5, "{ mode: ").unwrap();
         assert!(
             err(ServerArgs {
-                zenoh_config: Some(not_json5.clone()),
+                zenoh_config: Some(not_json5),
                 ..ServerArgs::default()
             })
-            .starts_with("zenoh-config:")
+            .starts_with("zenoh_config:")
         );
-        std::fs::remove_file(not_json5).unwrap();
     }
 }
