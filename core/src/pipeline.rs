@@ -94,6 +94,25 @@ pub enum PipelineError {
     Thresholds(#[from] ThresholdError),
 }
 
+/// One sample's conditioned signals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Conditioned {
+    raw_speed_mps: f32,
+    current_a: f32,
+    speed_mps: f32,
+    di_a_per_s: f32,
+    dv_mps2: f32,
+}
+
+/// The contact as the disturbance observer saw it in one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ContactReading {
+    force_n: f32,
+    accel_mps2: f32,
+    mu_est: f32,
+    force_rate_n_per_s: f32,
+}
+
 /// The whole per-wheel chain of one axis node.
 #[derive(Debug, Clone)]
 pub struct WheelPipeline {
@@ -220,6 +239,68 @@ impl WheelPipeline {
         } else {
             self.wheel.sample_period_s()
         };
+        let c = self.condition(sample, dt_s);
+        let ref_mps = self.follow_reference(sample.ref_mps, dt_s);
+        let observer = self.observer.step(
+            &ObserverInput {
+                di_a_per_s: c.di_a_per_s,
+                dv_mps2: c.dv_mps2,
+                speed_mps: c.speed_mps,
+                ref_mps,
+                ref_rate_mps2: self.ref_rate_mps2,
+            },
+            &self.thresholds.observer,
+            &self.thresholds.detectors,
+            dt_s,
+        );
+        let contact = self.read_contact(c.current_a, c.speed_mps, dt_s);
+        let (slip, mu_gradient, optimal_slip, gradient_updated) =
+            self.road_condition(sample.ground_speed_mps, c.speed_mps, contact.mu_est, dt_s);
+        let disturbance_n = self.disturbance_n(c.current_a, c.dv_mps2);
+        let detector_input = DetectorInput {
+            dt_s,
+            speed_mps: c.speed_mps,
+            ref_mps,
+            current_a: c.current_a,
+            dv_mps2: c.dv_mps2,
+            accel_mps2: contact.accel_mps2,
+            contact_force_n: contact.force_n,
+            mu_est: contact.mu_est,
+            contact_force_rate_n_per_s: contact.force_rate_n_per_s,
+            slip_ratio: slip,
+            disturbance_n,
+            observer,
+        };
+        let t = &self.thresholds;
+        let events = self.events.step(&detector_input, &t.events, &t.detectors);
+        let active = self.events.active();
+        let command = self.control(&detector_input, &events, active, dt_s);
+        self.last_voltage_v = command.voltage_cmd_v;
+        WheelOutput {
+            current_a: c.current_a,
+            speed_mps: c.speed_mps,
+            raw_speed_mps: c.raw_speed_mps,
+            ref_mps,
+            di_a_per_s: c.di_a_per_s,
+            dv_mps2: c.dv_mps2,
+            observer,
+            contact_force_n: contact.force_n,
+            mu_est: contact.mu_est,
+            disturbance_n,
+            detector_input,
+            slip_ratio: slip,
+            mu_gradient,
+            gradient_updated,
+            optimal_slip,
+            events,
+            active,
+            command,
+        }
+    }
+
+    /// Speed from the encoder, current with its sign, both filtered, and
+    /// their rates.
+    fn condition(&mut self, sample: &WheelSample, dt_s: f32) -> Conditioned {
         let ticks = self
             .last_ticks
             .map_or(0, |last| sample.encoder_ticks.wrapping_sub(last));
@@ -235,83 +316,62 @@ impl WheelPipeline {
         self.last_speed_mps = speed_mps;
         let di_a_per_s = self.current_slope.step(current_a, dt_s);
         let dv_mps2 = self.speed_slope.step(speed_mps, dt_s);
+        Conditioned {
+            raw_speed_mps,
+            current_a,
+            speed_mps,
+            di_a_per_s,
+            dv_mps2,
+        }
+    }
 
-        let ref_mps = self.follow_reference(sample.ref_mps, dt_s);
-        let observer = self.observer.step(
-            &ObserverInput {
-                di_a_per_s,
-                dv_mps2,
-                speed_mps,
-                ref_mps,
-                ref_rate_mps2: self.ref_rate_mps2,
-            },
-            &self.thresholds.observer,
-            &self.thresholds.detectors,
-            dt_s,
-        );
+    /// The contact force from the disturbance observer, with the wheel's
+    /// acceleration filtered alike, the friction it means and its rate.
+    fn read_contact(&mut self, current_a: f32, speed_mps: f32, dt_s: f32) -> ContactReading {
         let contact = self.contact.step(current_a, speed_mps, dt_s);
-        let contact_force_n = contact.force_n;
+        let force_n = contact.force_n;
         let rotating_mass_kg = self.contact.params().nominal_mass_kg;
         let accel_mps2 = contact.inertial_force_n / rotating_mass_kg.max(f32::EPSILON);
-        let mu_est = mu_estimate(contact_force_n, self.wheel.normal_force_n);
-        let contact_force_rate_n_per_s = self.contact_slope.step(contact_force_n, dt_s);
-
-        let (slip, mu_gradient, optimal_slip, gradient_updated) =
-            self.road_condition(sample.ground_speed_mps, speed_mps, mu_est, dt_s);
-        let t = &self.thresholds;
-
-        let driven_mass_kg = self.wheel.driven_mass_kg + self.wheel.rotating_mass_kg();
-        let disturbance_n = self.wheel.force_per_amp_n() * current_a - driven_mass_kg * dv_mps2;
-        let detector_input = DetectorInput {
-            dt_s,
-            speed_mps,
-            ref_mps,
-            current_a,
-            dv_mps2,
+        let mu_est = mu_estimate(force_n, self.wheel.normal_force_n);
+        let force_rate_n_per_s = self.contact_slope.step(force_n, dt_s);
+        ContactReading {
+            force_n,
             accel_mps2,
-            contact_force_n,
             mu_est,
-            contact_force_rate_n_per_s,
-            slip_ratio: slip,
-            disturbance_n,
-            observer,
-        };
-        let events = self.events.step(&detector_input, &t.events, &t.detectors);
-        let active = self.events.active();
-        let command = self.traction.step(
+            force_rate_n_per_s,
+        }
+    }
+
+    /// Disturbance force of paper eq. 4: the motor's force less what the
+    /// whole driven mass takes to accelerate, N.
+    fn disturbance_n(&self, current_a: f32, dv_mps2: f32) -> f32 {
+        let driven_mass_kg = self.wheel.driven_mass_kg + self.wheel.rotating_mass_kg();
+        self.wheel.force_per_amp_n() * current_a - driven_mass_kg * dv_mps2
+    }
+
+    /// Local traction control on what the detectors saw.
+    fn control(
+        &mut self,
+        seen: &DetectorInput,
+        events: &EventBatch,
+        active: ActiveKinds,
+        dt_s: f32,
+    ) -> TractionOutput {
+        let t = &self.thresholds;
+        self.traction.step(
             &TractionInput {
-                command_mps: ref_mps,
-                speed_mps,
-                current_a,
-                contact_force_n,
-                adherent: observer.tcs_index < t.events.slip_index_off && !active.traction_lost(),
+                command_mps: seen.ref_mps,
+                speed_mps: seen.speed_mps,
+                current_a: seen.current_a,
+                contact_force_n: seen.contact_force_n,
+                adherent: seen.observer.tcs_index < t.events.slip_index_off
+                    && !active.traction_lost(),
                 active,
-                events: &events,
+                events,
             },
             &t.traction,
             &self.wheel,
             dt_s,
-        );
-        self.last_voltage_v = command.voltage_cmd_v;
-        WheelOutput {
-            current_a,
-            speed_mps,
-            raw_speed_mps,
-            ref_mps,
-            di_a_per_s,
-            dv_mps2,
-            observer,
-            contact_force_n,
-            mu_est,
-            disturbance_n,
-            detector_input,
-            slip_ratio: slip,
-            mu_gradient,
-            gradient_updated,
-            optimal_slip,
-            events,
-            active,
-            command,
-        }
+        )
     }
 }

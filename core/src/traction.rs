@@ -140,6 +140,52 @@ impl TractionController {
         wheel: &WheelConfig,
         dt_s: f32,
     ) -> TractionOutput {
+        let slips = self.follow_events(input, gains, wheel);
+        let accel_limit = self.accel_limit.step(slips, gains, dt_s);
+        let enabled = gains.enabled >= 0.5;
+        self.relax_grip_ramp(input.active, accel_limit, dt_s);
+        self.ramp_reference(input.command_mps, accel_limit, enabled, dt_s);
+        let current_limit_a = self.current_limit_a(input.active, gains, enabled);
+        let motor_stopped = enabled && self.lifted_motor_stopped(input.active, gains, dt_s);
+        if motor_stopped {
+            // Coast: keep the loop ready to take over where the wheel is.
+            self.integral_a = 0.0;
+            self.ref_eff_mps = input.speed_mps;
+            return TractionOutput {
+                ref_eff_mps: self.ref_eff_mps,
+                current_limit_a: 0.0,
+                accel_limit_mps2: accel_limit,
+                slip_rate_per_min: self.accel_limit.rate_per_min(),
+                motor_stopped,
+                ..TractionOutput::default()
+            };
+        }
+        let (current_cmd_a, p_term_a) =
+            self.speed_loop(input.speed_mps, gains, current_limit_a, dt_s);
+        let voltage_cmd_v = (wheel.winding_resistance_ohm * current_cmd_a
+            + wheel.back_emf_v_per_mps() * input.speed_mps)
+            .clamp(-wheel.supply_voltage_v, wheel.supply_voltage_v);
+        TractionOutput {
+            ref_eff_mps: self.ref_eff_mps,
+            current_cmd_a,
+            voltage_cmd_v,
+            p_term_a,
+            i_term_a: self.integral_a,
+            current_limit_a,
+            accel_limit_mps2: accel_limit,
+            slip_rate_per_min: self.accel_limit.rate_per_min(),
+            motor_stopped,
+        }
+    }
+
+    /// Answers this sample's traction losses and remembers the speed of a
+    /// gripping wheel; returns how many losses started.
+    fn follow_events(
+        &mut self,
+        input: &TractionInput<'_>,
+        gains: &TractionGains,
+        wheel: &WheelConfig,
+    ) -> u32 {
         let mut slips = 0;
         for event in input
             .events
@@ -155,17 +201,24 @@ impl TractionController {
         if input.adherent {
             self.adherent_speed_mps = input.speed_mps;
         }
-        let accel_limit = self.accel_limit.step(slips, gains, dt_s);
-        let enabled = gains.enabled >= 0.5;
+        slips
+    }
+
+    /// Once the grip is back, lets the grip-limited ramp relax towards the
+    /// acceleration limit, and drops it on reaching it.
+    fn relax_grip_ramp(&mut self, active: ActiveKinds, accel_limit: f32, dt_s: f32) {
         if let Some(grip) = self.grip_ramp_mps2.as_mut()
-            && !input.active.traction_lost()
+            && !active.traction_lost()
         {
             *grip *= (dt_s / GRIP_RELAX_S).exp();
             if *grip >= accel_limit {
                 self.grip_ramp_mps2 = None;
             }
         }
+    }
 
+    /// Moves the reference towards the command, rate-limited while enabled.
+    fn ramp_reference(&mut self, command_mps: f32, accel_limit: f32, enabled: bool, dt_s: f32) {
         // After a traction loss the reference ramps no faster than the
         // ground just proved it carries.
         let ramp = self
@@ -173,36 +226,36 @@ impl TractionController {
             .map_or(accel_limit, |grip| grip.min(accel_limit));
         self.ref_eff_mps = if enabled {
             let max_step = ramp * dt_s;
-            self.ref_eff_mps + (input.command_mps - self.ref_eff_mps).clamp(-max_step, max_step)
+            self.ref_eff_mps + (command_mps - self.ref_eff_mps).clamp(-max_step, max_step)
         } else {
-            input.command_mps
+            command_mps
         };
+    }
 
+    /// The current limit in force: capped while blocked and after a loss.
+    fn current_limit_a(&self, active: ActiveKinds, gains: &TractionGains, enabled: bool) -> f32 {
         let mut current_limit_a = gains.current_limit_a;
         if enabled {
-            if input.active.contains(EventKind::Blocking) {
+            if active.contains(EventKind::Blocking) {
                 current_limit_a = current_limit_a.min(gains.blocking_current_limit_a);
             }
             if let Some(cap) = self.slip_current_cap_a {
                 current_limit_a = current_limit_a.min(cap);
             }
         }
-        let motor_stopped = enabled && self.lifted_motor_stopped(input.active, gains, dt_s);
-        if motor_stopped {
-            // Coast: keep the loop ready to take over where the wheel is.
-            self.integral_a = 0.0;
-            self.ref_eff_mps = input.speed_mps;
-            return TractionOutput {
-                ref_eff_mps: self.ref_eff_mps,
-                current_limit_a: 0.0,
-                accel_limit_mps2: accel_limit,
-                slip_rate_per_min: self.accel_limit.rate_per_min(),
-                motor_stopped,
-                ..TractionOutput::default()
-            };
-        }
+        current_limit_a
+    }
 
-        let error_mps = self.ref_eff_mps - input.speed_mps;
+    /// The PI speed loop on the reference; returns the current command and
+    /// its proportional part.
+    fn speed_loop(
+        &mut self,
+        speed_mps: f32,
+        gains: &TractionGains,
+        current_limit_a: f32,
+        dt_s: f32,
+    ) -> (f32, f32) {
+        let error_mps = self.ref_eff_mps - speed_mps;
         let p_term_a = gains.speed_kp_a_per_mps * error_mps;
         let unclamped = p_term_a + self.integral_a;
         let saturated =
@@ -213,20 +266,7 @@ impl TractionController {
             self.integral_a = self.integral_a.clamp(-current_limit_a, current_limit_a);
         }
         let current_cmd_a = (p_term_a + self.integral_a).clamp(-current_limit_a, current_limit_a);
-        let voltage_cmd_v = (wheel.winding_resistance_ohm * current_cmd_a
-            + wheel.back_emf_v_per_mps() * input.speed_mps)
-            .clamp(-wheel.supply_voltage_v, wheel.supply_voltage_v);
-        TractionOutput {
-            ref_eff_mps: self.ref_eff_mps,
-            current_cmd_a,
-            voltage_cmd_v,
-            p_term_a,
-            i_term_a: self.integral_a,
-            current_limit_a,
-            accel_limit_mps2: accel_limit,
-            slip_rate_per_min: self.accel_limit.rate_per_min(),
-            motor_stopped,
-        }
+        (current_cmd_a, p_term_a)
     }
 
     /// Reference reduction at the start of a traction loss: back to the speed

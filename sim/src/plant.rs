@@ -221,9 +221,7 @@ impl Plant {
 
     /// Advances the plant by `dt_s` with the H-bridges applying `voltages_v`.
     pub fn step(&mut self, world: &World, voltages_v: [f64; 2], dt_s: f64) {
-        let p = self.params;
-        let c = p.chassis;
-        let r = p.drive.wheel_radius_m;
+        let c = self.params.chassis;
         let t_s = self.t_s;
         let side_hit = world.side_hits(t_s);
         let side_push = world.side_push(t_s);
@@ -231,53 +229,14 @@ impl Plant {
         let side_moment_nm = side_hit.moment_nm + side_push.moment_nm;
         let loads = self.axle_loads(side_n);
         let half_track = c.track_width_m / 2.0;
-        let (sin, cos) = self.chassis.heading_rad.sin_cos();
+        let heading = self.chassis.heading_rad.sin_cos();
 
-        let mut wheel_forces = [0.0; 2];
-        let mut bump_forces = [0.0; 2];
+        let mut ground_n = [0.0; 2];
         for side in Side::BOTH {
             let i = side.index();
-            let lateral = if side == Side::Left {
-                half_track
-            } else {
-                -half_track
-            };
-            let contact_x = self.chassis.x_m - sin * lateral;
-            let ground_mps = self.chassis.speed_mps - self.chassis.yaw_rate_rad_s * lateral;
-            let (bump, slope, on_uneven) = world.unevenness(side, contact_x);
-            let normal_n = loads[i] * world.load_share(side, t_s) * bump;
-            // The tilted normal force of a slope acts on the axle along the path.
-            bump_forces[i] = -normal_n * slope * cos;
-            let (surface, on_line) = world.surface_at(&self.base_surface, side, contact_x, t_s);
-            let curve = surface.curve();
-
-            let wheel = &mut self.wheels[i];
-            wheel.voltage_v =
-                voltages_v[i].clamp(-p.motor.supply_voltage_v, p.motor.supply_voltage_v);
-            let wheel_mps = wheel.omega_rad_s * r;
-            let force_n = advance_axle(wheel, &p, (&curve, normal_n, ground_mps), dt_s);
-
-            let lambda = slip_ratio(wheel_mps, ground_mps);
-            wheel_forces[i] = force_n;
-            self.contacts[i] = ContactTruth {
-                normal_n,
-                force_n,
-                wheel_mps,
-                ground_mps,
-                slip_ratio: lambda,
-                peak_slip: curve.peak_slip(),
-                peak_mu: curve.peak_mu(),
-                surface,
-                mu: if normal_n > 0.0 {
-                    force_n.abs() / normal_n
-                } else {
-                    0.0
-                },
-                mu_gradient: curve.gradient(lambda.abs()),
-                on_line,
-                on_uneven,
-                x_m: contact_x,
-            };
+            let (wheel_n, bump_n) =
+                self.advance_wheel(world, side, (loads[i], voltages_v[i]), heading, dt_s);
+            ground_n[i] = wheel_n + bump_n;
         }
 
         let push_n = world.push_force_n(t_s, self.chassis.speed_mps);
@@ -289,22 +248,10 @@ impl Plant {
             * c.mass_kg
             * GRAVITY
             * (self.chassis.speed_mps / ROLLING_REGULARISATION_MPS).tanh();
-        let ground_n = [
-            wheel_forces[0] + bump_forces[0],
-            wheel_forces[1] + bump_forces[1],
-        ];
         let forward_n = ground_n[0] + ground_n[1] + push_n + wall_fx + robot_fx - rolling;
         let yaw_nm =
             (ground_n[1] - ground_n[0]) * half_track + side_moment_nm + wall_moment + robot_moment;
-
-        let accel = forward_n / c.mass_kg;
-        let ch = &mut self.chassis;
-        ch.speed_mps += accel * dt_s;
-        ch.yaw_rate_rad_s += yaw_nm / c.yaw_inertia_kg_m2 * dt_s;
-        ch.x_m += ch.speed_mps * cos * dt_s;
-        ch.y_m += ch.speed_mps * sin * dt_s;
-        ch.heading_rad += ch.yaw_rate_rad_s * dt_s;
-        ch.accel_mps2 += (accel - ch.accel_mps2) * dt_s / (WEIGHT_TRANSFER_TAU_S + dt_s);
+        self.advance_chassis(forward_n, yaw_nm, heading, dt_s);
         self.forces = ExternalForces {
             push_n,
             wall_n,
@@ -320,6 +267,79 @@ impl Plant {
             },
         };
         self.t_s += dt_s;
+    }
+
+    /// Advances one wheel on its contact with `load_n` on its axle and the
+    /// H-bridge applying `voltage_v`, the chassis heading at `(sin, cos)`;
+    /// records the contact's truth and returns the ground's force on the
+    /// wheel and the slope's push on the axle, N.
+    fn advance_wheel(
+        &mut self,
+        world: &World,
+        side: Side,
+        (load_n, voltage_v): (f64, f64),
+        (sin, cos): (f64, f64),
+        dt_s: f64,
+    ) -> (f64, f64) {
+        let p = self.params;
+        let r = p.drive.wheel_radius_m;
+        let t_s = self.t_s;
+        let i = side.index();
+        let half_track = p.chassis.track_width_m / 2.0;
+        let lateral = if side == Side::Left {
+            half_track
+        } else {
+            -half_track
+        };
+        let contact_x = self.chassis.x_m - sin * lateral;
+        let ground_mps = self.chassis.speed_mps - self.chassis.yaw_rate_rad_s * lateral;
+        let (bump, slope, on_uneven) = world.unevenness(side, contact_x);
+        let normal_n = load_n * world.load_share(side, t_s) * bump;
+        // The tilted normal force of a slope acts on the axle along the path.
+        let bump_n = -normal_n * slope * cos;
+        let (surface, on_line) = world.surface_at(&self.base_surface, side, contact_x, t_s);
+        let curve = surface.curve();
+
+        let wheel = &mut self.wheels[i];
+        wheel.voltage_v = voltage_v.clamp(-p.motor.supply_voltage_v, p.motor.supply_voltage_v);
+        let wheel_mps = wheel.omega_rad_s * r;
+        let force_n = advance_axle(wheel, &p, (&curve, normal_n, ground_mps), dt_s);
+
+        let lambda = slip_ratio(wheel_mps, ground_mps);
+        self.contacts[i] = ContactTruth {
+            normal_n,
+            force_n,
+            wheel_mps,
+            ground_mps,
+            slip_ratio: lambda,
+            peak_slip: curve.peak_slip(),
+            peak_mu: curve.peak_mu(),
+            surface,
+            mu: if normal_n > 0.0 {
+                force_n.abs() / normal_n
+            } else {
+                0.0
+            },
+            mu_gradient: curve.gradient(lambda.abs()),
+            on_line,
+            on_uneven,
+            x_m: contact_x,
+        };
+        (force_n, bump_n)
+    }
+
+    /// Moves the chassis on under `forward_n` and `yaw_nm`, heading at
+    /// `(sin, cos)` over the step.
+    fn advance_chassis(&mut self, forward_n: f64, yaw_nm: f64, (sin, cos): (f64, f64), dt_s: f64) {
+        let c = self.params.chassis;
+        let accel = forward_n / c.mass_kg;
+        let ch = &mut self.chassis;
+        ch.speed_mps += accel * dt_s;
+        ch.yaw_rate_rad_s += yaw_nm / c.yaw_inertia_kg_m2 * dt_s;
+        ch.x_m += ch.speed_mps * cos * dt_s;
+        ch.y_m += ch.speed_mps * sin * dt_s;
+        ch.heading_rad += ch.yaw_rate_rad_s * dt_s;
+        ch.accel_mps2 += (accel - ch.accel_mps2) * dt_s / (WEIGHT_TRANSFER_TAU_S + dt_s);
     }
 
     /// Contact point of the bumper `left_m` left of the centre line: its

@@ -249,95 +249,126 @@ fn distinct<T: PartialEq + Clone>(items: impl Iterator<Item = T>) -> Vec<T> {
     out
 }
 
-/// Sums the runs of a sweep into the report.
-pub fn report(jobs: &[Job], results: &[JobResult]) -> EvalReport {
-    let mut pipeline: BTreeMap<EventKind, KindCounts> = BTreeMap::new();
-    let mut baseline: BTreeMap<EventKind, KindCounts> = BTreeMap::new();
-    let mut latencies: BTreeMap<EventKind, Vec<f64>> = BTreeMap::new();
-    let mut groups: BTreeMap<String, BTreeMap<EventKind, KindCounts>> = BTreeMap::new();
-    let mut optimal_slip = OptimalSlipSamples::default();
-    let (mut alarms, mut baseline_alarms, mut minutes) = (0_u32, 0_u32, 0.0);
-    for (job, result) in jobs.iter().zip(results) {
-        optimal_slip.merge(&result.optimal_slip);
-        let group = groups.entry(job.group.clone()).or_default();
-        for (kind, counts) in &result.score.pipeline.kinds {
-            pipeline.entry(*kind).or_default().add(counts);
-            group.entry(*kind).or_default().add(counts);
+/// The counts of a sweep's runs, summed.
+#[derive(Debug, Default)]
+struct SweepTotals {
+    pipeline: BTreeMap<EventKind, KindCounts>,
+    baseline: BTreeMap<EventKind, KindCounts>,
+    latencies: BTreeMap<EventKind, Vec<f64>>,
+    /// Per group of runs, the pipeline's counts.
+    groups: BTreeMap<String, BTreeMap<EventKind, KindCounts>>,
+    optimal_slip: OptimalSlipSamples,
+    alarms: u32,
+    baseline_alarms: u32,
+    minutes: f64,
+}
+
+impl SweepTotals {
+    fn sum(jobs: &[Job], results: &[JobResult]) -> Self {
+        let mut totals = Self::default();
+        for (job, result) in jobs.iter().zip(results) {
+            totals.optimal_slip.merge(&result.optimal_slip);
+            let group = totals.groups.entry(job.group.clone()).or_default();
+            for (kind, counts) in &result.score.pipeline.kinds {
+                totals.pipeline.entry(*kind).or_default().add(counts);
+                group.entry(*kind).or_default().add(counts);
+            }
+            for (kind, counts) in &result.score.baseline.kinds {
+                totals.baseline.entry(*kind).or_default().add(counts);
+            }
+            for (kind, values) in &result.score.pipeline.latencies_ms {
+                totals.latencies.entry(*kind).or_default().extend(values);
+            }
+            totals.alarms += result.score.pipeline.normal_false_alarms;
+            totals.baseline_alarms += result.score.baseline.normal_false_alarms;
+            totals.minutes += result.score.normal_minutes;
         }
-        for (kind, counts) in &result.score.baseline.kinds {
-            baseline.entry(*kind).or_default().add(counts);
-        }
-        for (kind, values) in &result.score.pipeline.latencies_ms {
-            latencies.entry(*kind).or_default().extend(values);
-        }
-        alarms += result.score.pipeline.normal_false_alarms;
-        baseline_alarms += result.score.baseline.normal_false_alarms;
-        minutes += result.score.normal_minutes;
+        totals
     }
-    let kinds = EventKind::ALL
-        .into_iter()
-        .map(|kind| {
-            let counts = pipeline.get(&kind).copied().unwrap_or_default();
-            let group_f1: Vec<f64> = groups
-                .values()
-                .filter_map(|g| g.get(&kind))
-                .filter_map(KindCounts::f1)
-                .collect();
-            let lat = latencies.get(&kind).map_or(&[][..], Vec::as_slice);
-            let b = baseline.get(&kind);
-            let figures = KindFigures {
-                exercised: counts.exercised(),
-                precision: counts.precision(),
-                recall: counts.recall(),
-                f1: counts.f1(),
-                latency_ms_p50: percentile(lat, 0.5),
-                latency_ms_p95: percentile(lat, 0.95),
-                true_events: counts.required,
-                true_detections: counts.true_detections,
-                false_detections: counts.false_detections,
-                f1_min: group_f1.iter().copied().reduce(f64::min),
-                f1_max: group_f1.iter().copied().reduce(f64::max),
-                baseline: b.map_or(
-                    BaselineFigures {
-                        precision: None,
-                        recall: None,
-                        f1: None,
-                        applicable: false,
-                    },
-                    |c| BaselineFigures {
-                        precision: c.precision(),
-                        recall: c.recall(),
-                        f1: c.f1(),
-                        applicable: true,
-                    },
-                ),
-            };
-            (kind.name().to_owned(), figures)
-        })
-        .collect();
-    let per_min = |n: u32| {
-        if minutes > 0.0 {
-            f64::from(n) / minutes
+
+    /// The figures of `kind` over the sweep.
+    fn kind_figures(&self, kind: EventKind) -> KindFigures {
+        let counts = self.pipeline.get(&kind).copied().unwrap_or_default();
+        let group_f1: Vec<f64> = self
+            .groups
+            .values()
+            .filter_map(|g| g.get(&kind))
+            .filter_map(KindCounts::f1)
+            .collect();
+        let lat = self.latencies.get(&kind).map_or(&[][..], Vec::as_slice);
+        KindFigures {
+            exercised: counts.exercised(),
+            precision: counts.precision(),
+            recall: counts.recall(),
+            f1: counts.f1(),
+            latency_ms_p50: percentile(lat, 0.5),
+            latency_ms_p95: percentile(lat, 0.95),
+            true_events: counts.required,
+            true_detections: counts.true_detections,
+            false_detections: counts.false_detections,
+            f1_min: group_f1.iter().copied().reduce(f64::min),
+            f1_max: group_f1.iter().copied().reduce(f64::max),
+            baseline: baseline_figures(self.baseline.get(&kind)),
+        }
+    }
+
+    /// `n` false alarms per minute of normal driving.
+    fn per_min(&self, n: u32) -> f64 {
+        if self.minutes > 0.0 {
+            f64::from(n) / self.minutes
         } else {
             0.0
         }
-    };
+    }
+}
+
+/// The baseline's figures from its counts of a kind; not applicable where
+/// it has none.
+fn baseline_figures(counts: Option<&KindCounts>) -> BaselineFigures {
+    counts.map_or(
+        BaselineFigures {
+            precision: None,
+            recall: None,
+            f1: None,
+            applicable: false,
+        },
+        |c| BaselineFigures {
+            precision: c.precision(),
+            recall: c.recall(),
+            f1: c.f1(),
+            applicable: true,
+        },
+    )
+}
+
+/// Traction control on versus off over the runs.
+fn traction_report(results: &[JobResult]) -> TractionReport {
+    TractionReport {
+        stop_time_s: on_off(results, |f| f.stop_time_s),
+        reversal_recovery_s: on_off(results, |f| f.reversal_recovery_s),
+        accel_time_s: on_off(results, |f| f.accel_time_s),
+        accel_mean_slip: on_off(results, |f| f.accel_mean_slip),
+    }
+}
+
+/// Sums the runs of a sweep into the report.
+pub fn report(jobs: &[Job], results: &[JobResult]) -> EvalReport {
+    let totals = SweepTotals::sum(jobs, results);
+    let kinds = EventKind::ALL
+        .into_iter()
+        .map(|kind| (kind.name().to_owned(), totals.kind_figures(kind)))
+        .collect();
     EvalReport {
         scenarios: distinct(jobs.iter().map(|j| j.scenario.name.clone())),
         seeds: distinct(jobs.iter().map(|j| j.seed)),
         surfaces: distinct(jobs.iter().map(|j| j.surface.clone())),
         runs: results.len(),
         kinds,
-        false_alarms_per_min: per_min(alarms),
-        baseline_false_alarms_per_min: per_min(baseline_alarms),
-        normal_minutes: minutes,
-        traction_control: TractionReport {
-            stop_time_s: on_off(results, |f| f.stop_time_s),
-            reversal_recovery_s: on_off(results, |f| f.reversal_recovery_s),
-            accel_time_s: on_off(results, |f| f.accel_time_s),
-            accel_mean_slip: on_off(results, |f| f.accel_mean_slip),
-        },
-        optimal_slip: optimal_slip.figures(),
+        false_alarms_per_min: totals.per_min(totals.alarms),
+        baseline_false_alarms_per_min: totals.per_min(totals.baseline_alarms),
+        normal_minutes: totals.minutes,
+        traction_control: traction_report(results),
+        optimal_slip: totals.optimal_slip.figures(),
     }
 }
 

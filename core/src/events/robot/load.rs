@@ -68,6 +68,21 @@ struct CollisionWindow {
     confirmed: bool,
 }
 
+impl CollisionWindow {
+    /// Follows the wheels through the impact: the lowest share of the speed
+    /// before it that the slowest has come down to, and since when.
+    fn follow(&mut self, slowest_mps: f32, dt_ms: f32) {
+        self.elapsed_ms += dt_ms;
+        let share = slowest_mps / self.speed_before_mps.max(f32::EPSILON);
+        if share < self.lowest_share {
+            self.lowest_share = share;
+            self.since_lowest_ms = 0.0;
+        } else {
+            self.since_lowest_ms += dt_ms;
+        }
+    }
+}
+
 /// The bumper touching an obstacle.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct Contact {
@@ -87,6 +102,58 @@ impl Contact {
             direction,
             released_ms: 0.0,
         };
+    }
+}
+
+/// The balance one impact rise ago, held against the direction now.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RiseStart {
+    holding_n: f32,
+    halves_n: [f32; 2],
+    speed_mps: f32,
+}
+
+/// What one sample shows of an impact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Impact {
+    /// The holding force rose steeply while the wheels slowed down: the
+    /// bumper met something.
+    sharp: bool,
+    /// The balance jumped either way: only the wheels finding a stopped
+    /// chassis can tell an impact.
+    jolt: bool,
+    /// Met fast enough for a collision.
+    fast: bool,
+    /// Speed towards the obstacle one rise ago, m/s.
+    toward_mps: f32,
+}
+
+/// How the robot presses on what holds it in one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Press {
+    blocked: bool,
+    over: bool,
+    severity: f32,
+}
+
+/// The way the bumper faces: obstacles stand ahead of a robot driving
+/// forward; backwards the bumper is the other way.
+fn bumper_direction(s: &LoadSignals) -> f32 {
+    if s.ref_mps.abs() >= 0.05 {
+        s.ref_mps.signum()
+    } else if s.speed_mps.abs() >= 0.05 {
+        s.speed_mps.signum()
+    } else {
+        1.0
+    }
+}
+
+/// The level and the action of a collision with `kind`'s obstacle.
+fn collision_response(kind: EventKind) -> (Level, Action) {
+    if kind == EventKind::CollisionRobot {
+        (Level::Local, Action::LimitCurrent)
+    } else {
+        (Level::Global, Action::BackOff)
     }
 }
 
@@ -169,8 +236,7 @@ impl LoadDetectors {
     }
 
     /// Follows each wheel's half of the balance and the command's rate, and
-    /// keeps the sample; returns the holding force, the halves and the
-    /// speed one impact rise ago.
+    /// keeps the sample; returns the balance one impact rise ago.
     fn record(
         &mut self,
         s: &LoadSignals,
@@ -178,7 +244,7 @@ impl LoadDetectors {
         holding_n: f32,
         dt_ms: f32,
         rt: &RobotThresholds,
-    ) -> (f32, [f32; 2], f32) {
+    ) -> RiseStart {
         // Each wheel's half of the chassis balance: an obstacle met by the
         // bumper holds both halves back; a hit from the side or a wheel
         // off the ground moves one half against the other.
@@ -201,17 +267,17 @@ impl LoadDetectors {
             let i = (self.next + HISTORY - rise_samples) % HISTORY;
             // Held against the direction now: a reversal turns no force
             // into a rise.
-            (
-                -direction * self.forces[i],
-                self.half_forces[i].map(|f| -direction * f),
-                self.speeds[i],
-            )
+            RiseStart {
+                holding_n: -direction * self.forces[i],
+                halves_n: self.half_forces[i].map(|f| -direction * f),
+                speed_mps: self.speeds[i],
+            }
         } else {
-            (
+            RiseStart {
                 holding_n,
-                self.halves_n.map(|f| -direction * f),
-                s.speed_mps,
-            )
+                halves_n: self.halves_n.map(|f| -direction * f),
+                speed_mps: s.speed_mps,
+            }
         };
         self.forces[self.next] = s.external_force_n;
         self.half_forces[self.next] = self.halves_n;
@@ -226,33 +292,46 @@ impl LoadDetectors {
         let (events, rt) = t;
         let mut out: LoadEvents = [None; 4];
         let dt_ms = s.dt_s * 1000.0;
-        // Obstacles stand ahead of a robot driving forward; backwards the
-        // bumper is the other way.
-        let direction = if s.ref_mps.abs() >= 0.05 {
-            s.ref_mps.signum()
-        } else if s.speed_mps.abs() >= 0.05 {
-            s.speed_mps.signum()
-        } else {
-            1.0
-        };
+        let direction = bumper_direction(s);
         let holding_n = -direction * s.external_force_n;
-        self.slipping_ms = if s.slipping {
+        self.count_slipping(s.slipping, dt_ms);
+        let then = self.record(s, direction, holding_n, dt_ms, rt);
+        let impact = self.impact(s, direction, holding_n, then, rt);
+        self.meet_impact(impact, direction, rt);
+        self.follow_release(s, dt_ms, rt);
+        self.collisions(s, direction, dt_ms, rt, &mut out);
+        self.blocking_step(s, holding_n, direction, dt_ms, (events, rt), &mut out);
+        self.pushed_step(s, holding_n, dt_ms, rt, &mut out);
+        out
+    }
+
+    /// Times how long the wheels have slipped, and rolled, without a break.
+    fn count_slipping(&mut self, slipping: bool, dt_ms: f32) {
+        self.slipping_ms = if slipping {
             self.slipping_ms + dt_ms
         } else {
             0.0
         };
-        self.rolling_ms = if s.slipping {
+        self.rolling_ms = if slipping {
             0.0
         } else {
             self.rolling_ms + dt_ms
         };
-        let (then_holding, then_halves, then_speed) =
-            self.record(s, direction, holding_n, dt_ms, rt);
+    }
 
+    /// Whether the balance since `then` shows an impact.
+    fn impact(
+        &self,
+        s: &LoadSignals,
+        direction: f32,
+        holding_n: f32,
+        then: RiseStart,
+        rt: &RobotThresholds,
+    ) -> Impact {
         // A slipping wheel's acceleration is not the chassis': the rise
         // must have come while both rolled.
         let rolled = self.rolling_ms >= rt.impact_rise_ms;
-        let rises = [0, 1].map(|i| -direction * self.halves_n[i] - then_halves[i]);
+        let rises = [0, 1].map(|i| -direction * self.halves_n[i] - then.halves_n[i]);
         // The bumper holds both halves back alike; a side hit or a lifted
         // wheel moves one half and not the other.
         let both_halves = rises[0] * rises[1] > 0.0
@@ -263,12 +342,12 @@ impl LoadDetectors {
         // An obstacle is met at the speed the robot drives, moving towards
         // it: while the wheels still change speed for a new command (a
         // brake, a reversal) their own slips move the balance.
-        let toward = then_speed * direction;
+        let toward = then.speed_mps * direction;
         // Within an impact's window the speed it was met at is the measure.
         let driven = self.window.map_or(toward, |w| w.speed_before_mps);
         let following = toward >= rt.contact_min_speed_mps
             && (s.ref_mps * direction - driven).abs() <= rt.impact_follow_mps;
-        let rise_n = holding_n - then_holding;
+        let rise_n = holding_n - then.holding_n;
         let steady = rolled && following && both_halves && !pushed_ahead;
         // Held back now, by an obstacle that slows the wheels down (the end
         // of a speed change leaves the chassis catching up with its wheels,
@@ -287,27 +366,44 @@ impl LoadDetectors {
         let jolt = steady && rise_n.abs() >= rt.jolt_share * self.weight_n;
         // A pushed robot's chassis outruns wheels that slide.
         let fast = toward >= rt.collision_min_speed_mps || self.pushed.is_active();
-        if (sharp || jolt)
-            && fast
+        Impact {
+            sharp,
+            jolt,
+            fast,
+            toward_mps: toward,
+        }
+    }
+
+    /// Opens the window that judges a new impact, and touches on a sharp one.
+    fn meet_impact(&mut self, impact: Impact, direction: f32, rt: &RobotThresholds) {
+        if (impact.sharp || impact.jolt)
+            && impact.fast
             && !self.contact.touching
             && self.window.is_none()
             && self.collision.is_none()
         {
             self.window = Some(CollisionWindow {
                 elapsed_ms: 0.0,
-                speed_before_mps: toward.max(rt.collision_min_speed_mps),
+                speed_before_mps: impact.toward_mps.max(rt.collision_min_speed_mps),
                 lowest_share: 1.0,
                 since_lowest_ms: 0.0,
                 confirmed: false,
             });
             self.rebound_ms = None;
         }
-        if sharp && !self.contact.touching {
+        if impact.sharp && !self.contact.touching {
             self.contact.touch(direction);
         }
-        if sharp && let Some(window) = &mut self.window {
+        if impact.sharp
+            && let Some(window) = &mut self.window
+        {
             window.confirmed = true;
         }
+    }
+
+    /// Ends the contact once the obstacle's force has been released long
+    /// enough.
+    fn follow_release(&mut self, s: &LoadSignals, dt_ms: f32, rt: &RobotThresholds) {
         let blocking_n = rt.blocking_share * self.weight_n;
         // While a wheel slips the balance shows its slip: the contact holds.
         let pressed_n = -self.contact.direction * s.external_force_n;
@@ -322,10 +418,6 @@ impl LoadDetectors {
                 self.contact.touching = false;
             }
         }
-        self.collisions(s, direction, dt_ms, rt, &mut out);
-        self.blocking_step(s, holding_n, direction, dt_ms, (events, rt), &mut out);
-        self.pushed_step(s, holding_n, dt_ms, rt, &mut out);
-        out
     }
 
     fn collisions(
@@ -336,74 +428,98 @@ impl LoadDetectors {
         rt: &RobotThresholds,
         out: &mut LoadEvents,
     ) {
-        if let Some(window) = &mut self.window {
-            window.elapsed_ms += dt_ms;
-            // A wheel driven forward runs at its ground or faster: the
-            // slower one bounds the chassis.
-            let slowest =
-                (s.wheels[0].speed_mps * direction).min(s.wheels[1].speed_mps * direction);
-            let share = slowest / window.speed_before_mps.max(f32::EPSILON);
-            if share < window.lowest_share {
-                window.lowest_share = share;
-                window.since_lowest_ms = 0.0;
-            } else {
-                window.since_lowest_ms += dt_ms;
-            }
-            // Wheels brought down to a stopped chassis while still asked to
-            // drive tell a landmark at once; a robot that gives way is known
-            // only once the window has shown the wheels did not come down
-            // further.
-            let asked = s.ref_mps * direction >= rt.impact_asked_share * window.speed_before_mps;
-            let stopped = asked && window.lowest_share < rt.give_way_share;
-            if stopped {
-                window.confirmed = true;
-                if !self.contact.touching {
-                    self.contact.touch(direction);
-                }
-            }
-            // Wheels still coming down may yet find a stopped chassis.
-            let falling = window.since_lowest_ms < rt.falling_ms;
-            let over = window.elapsed_ms >= rt.collision_stop_ms
-                || (window.confirmed && window.elapsed_ms >= rt.collision_window_ms && !falling);
-            if !window.confirmed && (over || !asked) {
-                // A jolt the wheels came through: no impact.
-                self.window = None;
-            } else if stopped || over {
-                // A robot that gives way shares the momentum and goes on; a
-                // landmark stops the robot, or leaves its wheels spinning
-                // at the speed they had.
-                let loose = window.lowest_share >= rt.loose_share;
-                let gave_way = !stopped && !loose;
-                let (kind, level, action) = if gave_way {
-                    (
-                        EventKind::CollisionRobot,
-                        Level::Local,
-                        Action::LimitCurrent,
-                    )
-                } else {
-                    (EventKind::CollisionLandmark, Level::Global, Action::BackOff)
-                };
-                if !gave_way && window.speed_before_mps >= rt.bounce_min_speed_mps {
-                    self.rebound_ms = Some(window.elapsed_ms);
-                }
-                let severity = (1.0 - window.lowest_share).clamp(0.0, 1.0);
-                let mut episode = Episode::default();
-                episode.update(true, false, severity, 0.0, 0.0, dt_ms);
-                push(
-                    out,
-                    episode.event(kind, Phase::Start, level, action, severity),
-                );
-                self.collision = Some((kind, episode));
-                self.window = None;
+        self.judge_window(s, direction, dt_ms, rt, out);
+        self.follow_collision(s, direction, dt_ms, rt, out);
+    }
+
+    /// Follows an impact's window until it shows no impact, or which
+    /// obstacle the robot met.
+    fn judge_window(
+        &mut self,
+        s: &LoadSignals,
+        direction: f32,
+        dt_ms: f32,
+        rt: &RobotThresholds,
+        out: &mut LoadEvents,
+    ) {
+        let Some(window) = &mut self.window else {
+            return;
+        };
+        // A wheel driven forward runs at its ground or faster: the
+        // slower one bounds the chassis.
+        let slowest = (s.wheels[0].speed_mps * direction).min(s.wheels[1].speed_mps * direction);
+        window.follow(slowest, dt_ms);
+        // Wheels brought down to a stopped chassis while still asked to
+        // drive tell a landmark at once; a robot that gives way is known
+        // only once the window has shown the wheels did not come down
+        // further.
+        let asked = s.ref_mps * direction >= rt.impact_asked_share * window.speed_before_mps;
+        let stopped = asked && window.lowest_share < rt.give_way_share;
+        if stopped {
+            window.confirmed = true;
+            if !self.contact.touching {
+                self.contact.touch(direction);
             }
         }
+        // Wheels still coming down may yet find a stopped chassis.
+        let falling = window.since_lowest_ms < rt.falling_ms;
+        let over = window.elapsed_ms >= rt.collision_stop_ms
+            || (window.confirmed && window.elapsed_ms >= rt.collision_window_ms && !falling);
+        if !window.confirmed && (over || !asked) {
+            // A jolt the wheels came through: no impact.
+            self.window = None;
+        } else if stopped || over {
+            let window = *window;
+            self.start_collision(window, stopped, dt_ms, rt, out);
+        }
+    }
+
+    /// Reports the collision `window` judged: a robot that gives way shares
+    /// the momentum and goes on; a landmark stops the robot, or leaves its
+    /// wheels spinning at the speed they had.
+    fn start_collision(
+        &mut self,
+        window: CollisionWindow,
+        stopped: bool,
+        dt_ms: f32,
+        rt: &RobotThresholds,
+        out: &mut LoadEvents,
+    ) {
+        let loose = window.lowest_share >= rt.loose_share;
+        let gave_way = !stopped && !loose;
+        let kind = if gave_way {
+            EventKind::CollisionRobot
+        } else {
+            EventKind::CollisionLandmark
+        };
+        let (level, action) = collision_response(kind);
+        if !gave_way && window.speed_before_mps >= rt.bounce_min_speed_mps {
+            self.rebound_ms = Some(window.elapsed_ms);
+        }
+        let severity = (1.0 - window.lowest_share).clamp(0.0, 1.0);
+        let mut episode = Episode::default();
+        episode.update(true, false, severity, 0.0, 0.0, dt_ms);
+        push(
+            out,
+            episode.event(kind, Phase::Start, level, action, severity),
+        );
+        self.collision = Some((kind, episode));
+        self.window = None;
+    }
+
+    /// Ends a collision once the contact is over or the robot is no longer
+    /// driven into it.
+    fn follow_collision(
+        &mut self,
+        s: &LoadSignals,
+        direction: f32,
+        dt_ms: f32,
+        rt: &RobotThresholds,
+        out: &mut LoadEvents,
+    ) {
         if let Some((kind, episode)) = &mut self.collision {
             let over = !self.contact.touching || s.ref_mps * direction < rt.blocking_min_ref_mps;
-            let (level, action) = if *kind == EventKind::CollisionRobot {
-                (Level::Local, Action::LimitCurrent)
-            } else {
-                (Level::Global, Action::BackOff)
-            };
+            let (level, action) = collision_response(*kind);
             if episode.update(false, over, 0.0, 0.0, 0.0, dt_ms) == Some(Phase::End) {
                 push(out, episode.event(*kind, Phase::End, level, action, 0.0));
                 self.collision = None;
@@ -421,6 +537,56 @@ impl LoadDetectors {
         out: &mut LoadEvents,
     ) {
         let (events, rt) = t;
+        let press = self.press(s, holding_n, direction, rt);
+        // A robot rebounding from a landmark meets it again: the press
+        // after the rebound is a new blocking.
+        if self.rebound_due(dt_ms, rt) {
+            self.end_blocking_on_rebound(press.severity, out);
+            return;
+        }
+        let (level, action) = if self.blocking_persistent {
+            (Level::Global, Action::BackOff)
+        } else {
+            (Level::Local, Action::LimitCurrent)
+        };
+        let phase = self.blocking.update(
+            press.blocked,
+            press.over,
+            press.severity,
+            rt.blocking_min_ms,
+            rt.release_ms,
+            dt_ms,
+        );
+        match phase {
+            Some(phase) => {
+                push(
+                    out,
+                    self.blocking
+                        .event(EventKind::Blocking, phase, level, action, press.severity),
+                );
+                if phase == Phase::End {
+                    self.blocking_persistent = false;
+                }
+            }
+            None if self.blocking.is_active()
+                && !self.blocking_persistent
+                && self.blocking.duration_ms() >= events.blocking_global_ms =>
+            {
+                self.hand_blocking_to_robot(press.severity, out);
+            }
+            None => {}
+        }
+    }
+
+    /// Whether the robot, touching, is commanded into the obstacle and
+    /// presses on it.
+    fn press(
+        &self,
+        s: &LoadSignals,
+        holding_n: f32,
+        direction: f32,
+        rt: &RobotThresholds,
+    ) -> Press {
         let blocking_n = rt.blocking_share * self.weight_n;
         // Blocked is commanded into the obstacle touched, which presses back.
         let (direction, holding_n) = if self.contact.touching {
@@ -437,8 +603,16 @@ impl LoadDetectors {
             || !self.contact.touching
             || (!s.slipping && holding_n < rt.release_share * blocking_n);
         let severity = holding_n / (4.0 * blocking_n.max(f32::EPSILON));
-        // A robot rebounding from a landmark meets it again: the press
-        // after the rebound is a new blocking.
+        Press {
+            blocked,
+            over,
+            severity,
+        }
+    }
+
+    /// Counts the time since a rebound from a landmark; whether it is over
+    /// now with blocking on.
+    fn rebound_due(&mut self, dt_ms: f32, rt: &RobotThresholds) -> bool {
         let mut rebound = false;
         if let Some(since) = &mut self.rebound_ms {
             *since += dt_ms;
@@ -447,79 +621,52 @@ impl LoadDetectors {
                 rebound = self.blocking.is_active();
             }
         }
-        if rebound {
-            let level = if self.blocking_persistent {
-                Level::Global
-            } else {
-                Level::Local
-            };
-            self.blocking.finish();
-            push(
-                out,
-                self.blocking.event(
-                    EventKind::Blocking,
-                    Phase::End,
-                    level,
-                    Action::LimitCurrent,
-                    severity,
-                ),
-            );
-            self.blocking_persistent = false;
-            return;
-        }
-        let (level, action) = if self.blocking_persistent {
-            (Level::Global, Action::BackOff)
+        rebound
+    }
+
+    fn end_blocking_on_rebound(&mut self, severity: f32, out: &mut LoadEvents) {
+        let level = if self.blocking_persistent {
+            Level::Global
         } else {
-            (Level::Local, Action::LimitCurrent)
+            Level::Local
         };
-        let phase = self.blocking.update(
-            blocked,
-            over,
-            severity,
-            rt.blocking_min_ms,
-            rt.release_ms,
-            dt_ms,
+        self.blocking.finish();
+        push(
+            out,
+            self.blocking.event(
+                EventKind::Blocking,
+                Phase::End,
+                level,
+                Action::LimitCurrent,
+                severity,
+            ),
         );
-        match phase {
-            Some(phase) => {
-                push(
-                    out,
-                    self.blocking
-                        .event(EventKind::Blocking, phase, level, action, severity),
-                );
-                if phase == Phase::End {
-                    self.blocking_persistent = false;
-                }
-            }
-            None if self.blocking.is_active()
-                && !self.blocking_persistent
-                && self.blocking.duration_ms() >= events.blocking_global_ms =>
-            {
-                // Persistent: hand the event from the wheel level to the robot's.
-                push(
-                    out,
-                    self.blocking.event(
-                        EventKind::Blocking,
-                        Phase::End,
-                        Level::Local,
-                        Action::LimitCurrent,
-                        severity,
-                    ),
-                );
-                self.blocking_persistent = true;
-                push(
-                    out,
-                    self.blocking.event(
-                        EventKind::Blocking,
-                        Phase::Start,
-                        Level::Global,
-                        Action::BackOff,
-                        severity,
-                    ),
-                );
-            }
-            None => {}
-        }
+        self.blocking_persistent = false;
+    }
+
+    /// Persistent: hands the event from the wheel level to the robot's.
+    fn hand_blocking_to_robot(&mut self, severity: f32, out: &mut LoadEvents) {
+        push(
+            out,
+            self.blocking.event(
+                EventKind::Blocking,
+                Phase::End,
+                Level::Local,
+                Action::LimitCurrent,
+                severity,
+            ),
+        );
+        self.blocking_persistent = true;
+        push(
+            out,
+            self.blocking.event(
+                EventKind::Blocking,
+                Phase::Start,
+                Level::Global,
+                Action::BackOff,
+                severity,
+            ),
+        );
     }
 
     /// Acceleration along `force_n` the command did not ask for, m/s^2:

@@ -33,7 +33,7 @@ use super::{
 use crate::config::RobotConfig;
 use crate::thresholds::{DetectorDetail, RobotThresholds, Thresholds};
 use chassis::{ChassisEstimate, ChassisObserver};
-use ground::GroundModel;
+use ground::{GroundEstimate, GroundModel};
 use lateral::{LateralDetector, LateralSignals};
 use load::{LoadDetectors, LoadSignals};
 use traction::{GripShown, TractionLossDetector, TractionPhase, TractionStep, WheelSignals};
@@ -235,8 +235,32 @@ impl RobotEventBank {
     pub fn step(&mut self, wheels: [&DetectorInput; 2], t: &Thresholds) -> RobotEvents {
         let rt = &t.robot;
         let mut out = RobotEvents::default();
-        let dt_s = wheels[0].dt_s;
-        let dt_ms = dt_s * 1000.0;
+        let dt_ms = wheels[0].dt_s * 1000.0;
+        let balance = self.balance(wheels, rt, dt_ms);
+        let ground = self.ground.step(
+            wheels,
+            balance.trusted,
+            self.model_external.value(),
+            rt.ground_track_ms,
+            self.estimate.mass_scale,
+        );
+        let rolling = self.traction_kinds(wheels, &ground, t, &mut out);
+        let slipping = !(rolling[0] && rolling[1]);
+        let calm = self.calm(slipping, balance.force_n, rt);
+        self.chassis.learn(wheels, calm, rt, &t.detectors);
+        self.robot_kinds(wheels, &balance, slipping, t, &mut out);
+        self.wheel_kinds(wheels, t, &mut out);
+        out
+    }
+
+    /// Steps the chassis balance and filters what it leaves to the outside;
+    /// the model's share only while both wheels roll with the chassis.
+    fn balance(
+        &mut self,
+        wheels: [&DetectorInput; 2],
+        rt: &RobotThresholds,
+        dt_ms: f32,
+    ) -> Balance {
         self.estimate = self.chassis.step(wheels);
         let e = self.estimate;
         let (force_n, moment_nm) = self.external.step(
@@ -254,32 +278,30 @@ impl RobotEventBank {
                 dt_ms,
             );
         }
-        let ground = self.ground.step(
-            wheels,
+        Balance {
+            force_n,
+            moment_nm,
             trusted,
-            self.model_external.value(),
-            rt.ground_track_ms,
-            e.mass_scale,
-        );
+        }
+    }
 
-        // Traction, wheel by wheel, then paired into lines.
+    /// Traction, wheel by wheel, then paired into lines; returns which
+    /// wheels roll with the chassis after it.
+    fn traction_kinds(
+        &mut self,
+        wheels: [&DetectorInput; 2],
+        ground: &GroundEstimate,
+        t: &Thresholds,
+        out: &mut RobotEvents,
+    ) -> [bool; 2] {
+        let rt = &t.robot;
+        let dt_s = wheels[0].dt_s;
+        let dt_ms = dt_s * 1000.0;
         let mut mu = [0.0; 2];
         let mut model_lost = false;
         for i in 0..2 {
-            let w = wheels[i];
-            let step = self.traction[i].step(
-                &WheelSignals {
-                    dt_s,
-                    speed_mps: w.speed_mps,
-                    accel_mps2: w.accel_mps2,
-                    contact_force_n: w.contact_force_n,
-                    normal_n: e.normal_n[i],
-                    ground_mps: ground.ground_mps[i],
-                    ground_accel_mps2: ground.accel_mps2[i],
-                    rough: self.rough[i],
-                },
-                (rt, &t.detectors),
-            );
+            let signals = self.wheel_signals(i, wheels[i], ground, dt_s);
+            let step = self.traction[i].step(&signals, (rt, &t.detectors));
             mu[i] = step.mu;
             model_lost |= step.timed_out;
             self.slip_ratio[i] = step.slip_ratio;
@@ -287,9 +309,9 @@ impl RobotEventBank {
             if self.model_alone_ms >= rt.slip_model_alone_ms && self.traction[i].reset() {
                 step.ended = true;
             }
-            self.report_traction(i, step, dt_ms, rt, &mut out);
+            self.report_traction(i, step, dt_ms, rt, out);
         }
-        self.pair_lines(dt_ms, rt.line_pair_ms, &mut out);
+        self.pair_lines(dt_ms, rt.line_pair_ms, out);
         // With neither wheel rolling the model runs on the forces alone.
         self.model_alone_ms = if self.traction.iter().all(|d| !d.trusted()) {
             self.model_alone_ms + dt_ms
@@ -307,26 +329,40 @@ impl RobotEventBank {
             self.traction[1].phase() == TractionPhase::Rolling,
         ];
         self.grip.step(mu, rolling, dt_s, rt.line_grip_memory_s);
+        rolling
+    }
 
-        let slipping = !(rolling[0] && rolling[1]);
-        // Calm: both wheels roll and nothing pushes, holds or lifts the
-        // robot; then the balance may learn its mass.
-        let calm = !slipping
+    /// What wheel `i`'s traction detector reads against its ground, on the
+    /// left wheel's clock `dt_s`.
+    fn wheel_signals(
+        &self,
+        i: usize,
+        w: &DetectorInput,
+        ground: &GroundEstimate,
+        dt_s: f32,
+    ) -> WheelSignals {
+        WheelSignals {
+            dt_s,
+            speed_mps: w.speed_mps,
+            accel_mps2: w.accel_mps2,
+            contact_force_n: w.contact_force_n,
+            normal_n: self.estimate.normal_n[i],
+            ground_mps: ground.ground_mps[i],
+            ground_accel_mps2: ground.accel_mps2[i],
+            rough: self.rough[i],
+        }
+    }
+
+    /// Calm: both wheels roll and nothing pushes, holds or lifts the robot;
+    /// then the balance may learn its mass.
+    fn calm(&self, slipping: bool, force_n: f32, rt: &RobotThresholds) -> bool {
+        !slipping
             && !self.load.in_contact()
             && !self.lateral.is_active()
             && !self.lifts.iter().any(LiftDetector::is_active)
             && !self.rough.iter().any(|r| *r)
             && force_n.abs()
-                < rt.release_share * rt.pushed_share * 2.0 * self.config.static_wheel_load_n();
-        self.chassis.learn(wheels, calm, rt, &t.detectors);
-        let balance = Balance {
-            force_n,
-            moment_nm,
-            trusted,
-        };
-        self.robot_kinds(wheels, &balance, slipping, t, &mut out);
-        self.wheel_kinds(wheels, t, &mut out);
-        out
+                < rt.release_share * rt.pushed_share * 2.0 * self.config.static_wheel_load_n()
     }
 
     /// The robot's own kinds: side hits, pushes, blocking and collisions.

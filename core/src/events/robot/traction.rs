@@ -66,6 +66,21 @@ pub struct WheelSignals {
     pub rough: bool,
 }
 
+/// What one sample shows of a wheel against its ground.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Reading {
+    slip: f32,
+    mu: f32,
+    /// The wheel or its ground moves fast enough to judge a slip.
+    fast: bool,
+    /// The slip is the way the contact force drives the wheel.
+    consistent: bool,
+    /// The wheel runs away from its ground.
+    diverging: bool,
+    /// The slip has run past the one the friction peaked at.
+    past_peak: bool,
+}
+
 /// One wheel's traction-loss detector.
 #[derive(Debug, Clone, Default)]
 pub struct TractionLossDetector {
@@ -152,6 +167,31 @@ impl TractionLossDetector {
             && w.speed_mps * w.ground_mps < 0.0
             && w.speed_mps.abs().min(w.ground_mps.abs()) >= t.slip_min_speed_mps;
         self.phase_ms += dt_ms;
+        let diverging = self.follow_divergence(w, slip, fast, dt_ms, t);
+        let past_peak = self.past_peak(slip, mu, dt_ms, tuning);
+        let reading = Reading {
+            slip,
+            mu,
+            fast,
+            consistent,
+            diverging,
+            past_peak,
+        };
+        self.advance_phase(w, &reading, dt_ms, t, &mut out);
+        out.phase = self.phase;
+        out
+    }
+
+    /// Follows how fast the wheel accelerates away from its ground, and how
+    /// long its slip has held still; returns whether it runs away now.
+    fn follow_divergence(
+        &mut self,
+        w: &WheelSignals,
+        slip: f32,
+        fast: bool,
+        dt_ms: f32,
+        t: &RobotThresholds,
+    ) -> bool {
         let raw = w.accel_mps2 - w.ground_accel_mps2;
         if raw.is_finite() {
             let alpha = (dt_ms / (t.slip_divergence_filter_ms + dt_ms)).clamp(0.0, 1.0);
@@ -171,10 +211,21 @@ impl TractionLossDetector {
             self.settled_ms = 0.0;
             self.settled_slip = slip;
         }
-        let past_peak = self.past_peak(slip, mu, dt_ms, tuning);
+        diverging
+    }
+
+    /// Moves the wheel on between rolling, suspect and lost.
+    fn advance_phase(
+        &mut self,
+        w: &WheelSignals,
+        r: &Reading,
+        dt_ms: f32,
+        t: &RobotThresholds,
+        out: &mut TractionStep,
+    ) {
         match self.phase {
             TractionPhase::Rolling => {
-                self.diverging_ms = if diverging {
+                self.diverging_ms = if r.diverging {
                     self.diverging_ms + dt_ms
                 } else {
                     0.0
@@ -184,34 +235,37 @@ impl TractionLossDetector {
                 }
             }
             TractionPhase::Suspect => {
-                // Still running away now, and by a speed that means something.
-                let running = diverging || slip.abs() >= t.slip_ratio_hard;
-                let slip_speed = (w.speed_mps - w.ground_mps).abs();
-                let lost = fast
-                    && consistent
-                    && running
-                    && self.peak_mu.max(mu) >= t.slip_mu_min
-                    && slip_speed >= t.slip_speed_min_mps
-                    && (slip.abs() >= t.slip_ratio_hard
-                        || (slip.abs() >= t.slip_ratio_min && past_peak && !w.rough));
-                if lost {
+                if Self::lost(w, r, self.peak_mu, t) {
                     self.enter(TractionPhase::Lost);
-                    self.onset_slip = slip.abs();
-                    out.started = Some(slip.signum());
-                } else if self.released(slip, fast, dt_ms, t) {
+                    self.onset_slip = r.slip.abs();
+                    out.started = Some(r.slip.signum());
+                } else if self.released(r.slip, r.fast, dt_ms, t) {
                     self.enter(TractionPhase::Rolling);
                 }
             }
             TractionPhase::Lost => {
                 out.timed_out = self.phase_ms >= t.slip_max_ms;
-                if self.released(slip, fast, dt_ms, t) || out.timed_out {
+                if self.released(r.slip, r.fast, dt_ms, t) || out.timed_out {
                     self.enter(TractionPhase::Rolling);
                     out.ended = true;
                 }
             }
         }
-        out.phase = self.phase;
-        out
+    }
+
+    /// Whether a suspect wheel has lost traction: still running away now,
+    /// by a speed that means something, with friction shown up to
+    /// `peak_mu`.
+    fn lost(w: &WheelSignals, r: &Reading, peak_mu: f32, t: &RobotThresholds) -> bool {
+        let running = r.diverging || r.slip.abs() >= t.slip_ratio_hard;
+        let slip_speed = (w.speed_mps - w.ground_mps).abs();
+        r.fast
+            && r.consistent
+            && running
+            && peak_mu.max(r.mu) >= t.slip_mu_min
+            && slip_speed >= t.slip_speed_min_mps
+            && (r.slip.abs() >= t.slip_ratio_hard
+                || (r.slip.abs() >= t.slip_ratio_min && r.past_peak && !w.rough))
     }
 
     /// Ends whatever the wheel is suspect of or losing, trusting it again;

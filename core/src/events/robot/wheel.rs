@@ -86,6 +86,39 @@ impl LiftDetector {
         t: &RobotThresholds,
     ) -> Option<bool> {
         let dt_ms = s.own.dt_ms();
+        let filtered = self.filter(s, t, dt_ms);
+        let static_n = robot.static_wheel_load_n();
+        let (own_needed_n, other_needed_n) = needed_forces_n(s, &filtered, robot, t);
+        let carried = filtered.force_n.abs();
+        let nothing = carried < t.lifted_force_share * static_n;
+        let driven_freely = own_needed_n.abs() >= t.lifted_needed_share * static_n
+            && carried < t.lifted_carried_share * own_needed_n.abs();
+        // The other wheel's load is from outside if its motion does not
+        // explain it, and new if the wheels shared it until just now; one
+        // that has just landed carries its own sliding friction instead.
+        let outside_n = filtered.other_force_n - other_needed_n;
+        let alone_n = t.lifted_alone_share * static_n;
+        let other_alone = s.other_gripping
+            && s.other_landed_ms >= t.lifted_landing_ms
+            && filtered.other_force_n.abs() >= alone_n
+            && outside_n.abs() >= alone_n
+            && carried < t.lifted_carried_share * filtered.other_force_n.abs()
+            && (filtered.imbalance_n - filtered.settled_imbalance_n).abs()
+                >= t.lifted_onset_share * filtered.imbalance_n.abs();
+        let lifted = nothing && (driven_freely || other_alone);
+
+        if self.active {
+            // The force must also be more than the rotor's own inertia
+            // leaves unexplained when its motor stops it or it spins up.
+            let contact = carried >= t.lifted_contact_share * static_n
+                && carried >= t.lifted_carried_share * own_needed_n.abs();
+            return self.follow_landing(contact, dt_ms, t);
+        }
+        self.follow_lift(lifted, dt_ms, t)
+    }
+
+    /// Takes one sample of every filtered signal.
+    fn filter(&mut self, s: &LiftSignals, t: &RobotThresholds, dt_ms: f32) -> LiftFiltered {
         let force_n = self
             .force_n
             .step(s.own.contact_force_n, t.lifted_force_filter_ms, dt_ms);
@@ -106,59 +139,37 @@ impl LiftDetector {
         let settled_imbalance_n =
             self.settled_imbalance_n
                 .step(imbalance_n, t.lifted_onset_ms, dt_ms);
-        let static_n = robot.static_wheel_load_n();
-
-        // Each wheel's share of the rigid chassis' motion: half of the
-        // forward push, and the turn's moment over the track.
-        let speed_mps = 0.5 * (s.own.speed_mps + s.other.speed_mps);
-        let rolling_n = 0.5
-            * robot.rolling_resistance
-            * robot.mass_kg
-            * GRAVITY_MPS2
-            * (speed_mps / t.lifted_min_speed_mps.max(f32::EPSILON)).clamp(-1.0, 1.0);
-        let forward = 0.25 * robot.mass_kg;
-        let turn = robot.yaw_inertia_kg_m2 / (robot.track_width_m * robot.track_width_m);
-        let share = |a: f32, b: f32| forward * (a + b) + turn * (a - b) + rolling_n;
-        let own_needed_n = share(own_accel, other_accel);
-        let other_needed_n = share(other_accel, own_accel);
-
-        let carried = force_n.abs();
-        let nothing = carried < t.lifted_force_share * static_n;
-        let driven_freely = own_needed_n.abs() >= t.lifted_needed_share * static_n
-            && carried < t.lifted_carried_share * own_needed_n.abs();
-        // The other wheel's load is from outside if its motion does not
-        // explain it, and new if the wheels shared it until just now; one
-        // that has just landed carries its own sliding friction instead.
-        let outside_n = other_force_n - other_needed_n;
-        let alone_n = t.lifted_alone_share * static_n;
-        let other_alone = s.other_gripping
-            && s.other_landed_ms >= t.lifted_landing_ms
-            && other_force_n.abs() >= alone_n
-            && outside_n.abs() >= alone_n
-            && carried < t.lifted_carried_share * other_force_n.abs()
-            && (imbalance_n - settled_imbalance_n).abs()
-                >= t.lifted_onset_share * imbalance_n.abs();
-        let lifted = nothing && (driven_freely || other_alone);
-
-        if self.active {
-            // The force must also be more than the rotor's own inertia
-            // leaves unexplained when its motor stops it or it spins up.
-            let contact = carried >= t.lifted_contact_share * static_n
-                && carried >= t.lifted_carried_share * own_needed_n.abs();
-            self.contact_ms = if contact {
-                self.contact_ms + dt_ms
-            } else {
-                0.0
-            };
-            if self.contact_ms >= t.lifted_contact_ms {
-                self.active = false;
-                self.contact_ms = 0.0;
-                self.held_ms = 0.0;
-                self.landed_ms = 0.0;
-                return Some(false);
-            }
-            return None;
+        LiftFiltered {
+            force_n,
+            own_accel,
+            other_force_n,
+            other_accel,
+            imbalance_n,
+            settled_imbalance_n,
         }
+    }
+
+    /// While lifted: the lift ends once the wheel has carried a contact's
+    /// force long enough.
+    fn follow_landing(&mut self, contact: bool, dt_ms: f32, t: &RobotThresholds) -> Option<bool> {
+        self.contact_ms = if contact {
+            self.contact_ms + dt_ms
+        } else {
+            0.0
+        };
+        if self.contact_ms >= t.lifted_contact_ms {
+            self.active = false;
+            self.contact_ms = 0.0;
+            self.held_ms = 0.0;
+            self.landed_ms = 0.0;
+            return Some(false);
+        }
+        None
+    }
+
+    /// While grounded: the lift starts once its evidence has held long
+    /// enough.
+    fn follow_lift(&mut self, lifted: bool, dt_ms: f32, t: &RobotThresholds) -> Option<bool> {
         self.landed_ms += dt_ms;
         // A sample that breaks the evidence costs more than one that
         // holds it gains, so noise cannot add up to a lift but a spike
@@ -176,6 +187,43 @@ impl LiftDetector {
         }
         None
     }
+}
+
+/// The lift test's filtered signals of one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LiftFiltered {
+    /// The judged wheel's contact force, N.
+    force_n: f32,
+    own_accel: f32,
+    other_force_n: f32,
+    other_accel: f32,
+    /// The load difference between the wheels, and its slow mean, N.
+    imbalance_n: f32,
+    settled_imbalance_n: f32,
+}
+
+/// The force the judged wheel and the other would need for the motion both
+/// show, N: each wheel's share of the rigid chassis' motion is half of the
+/// forward push, and the turn's moment over the track.
+fn needed_forces_n(
+    s: &LiftSignals,
+    filtered: &LiftFiltered,
+    robot: &RobotConfig,
+    t: &RobotThresholds,
+) -> (f32, f32) {
+    let speed_mps = 0.5 * (s.own.speed_mps + s.other.speed_mps);
+    let rolling_n = 0.5
+        * robot.rolling_resistance
+        * robot.mass_kg
+        * GRAVITY_MPS2
+        * (speed_mps / t.lifted_min_speed_mps.max(f32::EPSILON)).clamp(-1.0, 1.0);
+    let forward = 0.25 * robot.mass_kg;
+    let turn = robot.yaw_inertia_kg_m2 / (robot.track_width_m * robot.track_width_m);
+    let share = |a: f32, b: f32| forward * (a + b) + turn * (a - b) + rolling_n;
+    (
+        share(filtered.own_accel, filtered.other_accel),
+        share(filtered.other_accel, filtered.own_accel),
+    )
 }
 
 /// A wheel's reversal: from its command turning against the way it moves
