@@ -96,19 +96,7 @@ async fn main() {
         .find_map(|a| a.parse().ok())
         .unwrap_or(120);
     let router_port = free_port();
-    let mut config = zenoh::Config::default();
-    for (key, value) in [
-        ("mode", "\"router\"".to_owned()),
-        (
-            "listen/endpoints",
-            format!("[\"tcp/127.0.0.1:{router_port}\"]"),
-        ),
-        ("scouting/multicast/enabled", "false".to_owned()),
-        ("transport/unicast/compression/enabled", "true".to_owned()),
-    ] {
-        config.insert_json5(key, &value).unwrap();
-    }
-    let router = zenoh::open(config).await.unwrap();
+    let router = datcos_testkit::router(router_port).await;
     // A coach listening to everything, so that everything is sent.
     let all = router
         .declare_subscriber("datcos/@v1/bench/**")
@@ -119,7 +107,8 @@ async fn main() {
         .await
         .unwrap();
     let drain = tokio::spawn(async move { while all.recv_async().await.is_ok() {} });
-    let dir = std::env::temp_dir().join(format!("datcos-wire-bench-{}", std::process::id()));
+    let tmp = datcos_testkit::temp_dir("wire-bench");
+    let dir = tmp.path().join("wire-bench");
     let mut agents = Vec::new();
     for (name, compression) in [("compressed", true), ("plain", false)] {
         let (up, down) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
@@ -189,5 +178,4 @@ async fn main() {
     }
     drain.abort();
     router.close().await.unwrap();
-    let _ = std::fs::remove_dir_all(dir);
 }

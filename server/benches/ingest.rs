@@ -59,7 +59,8 @@ fn state_payload(robot: &str, seq: u64) -> Vec<u8> {
 }
 
 fn raw_writer_rate(n: u64) -> f64 {
-    let path = std::env::temp_dir().join(format!("datcos-raw-{}.mcap", std::process::id()));
+    let tmp = datcos_testkit::temp_dir("raw");
+    let path = tmp.path().join("raw");
     let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
     let payload = state_payload("r1", 1);
     let start = Instant::now();
@@ -157,21 +158,6 @@ async fn start_server(
     (started, shutdown, finished)
 }
 
-async fn publisher(zenoh_port: u16) -> zenoh::Session {
-    let mut config = zenoh::Config::default();
-    for (key, value) in [
-        ("mode", "\"peer\"".to_owned()),
-        (
-            "connect/endpoints",
-            format!("[\"tcp/127.0.0.1:{zenoh_port}\"]"),
-        ),
-        ("scouting/multicast/enabled", "false".to_owned()),
-    ] {
-        config.insert_json5(key, &value).unwrap();
-    }
-    zenoh::open(config).await.unwrap()
-}
-
 /// Offers `rate` states per second for `seconds` from `sessions`; returns
 /// (sent, received, recorded, dropped) over the step.
 async fn step(
@@ -242,7 +228,7 @@ async fn event_latency(dir: &std::path::Path) -> Vec<f64> {
     // Beside the browser's path, a Zenoh subscriber of the same events: the
     // agent's and Zenoh's share of the delay.
     let zenoh_delays = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-    let watcher = publisher(zenoh_port).await;
+    let watcher = datcos_testkit::peer(zenoh_port).await;
     let sink = std::sync::Arc::clone(&zenoh_delays);
     let _events = watcher
         .declare_subscriber("datcos/@v1/bench/*/event")
@@ -295,8 +281,8 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]
 async fn main() {
-    let dir = std::env::temp_dir().join(format!("datcos-ingest-bench-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let tmp = datcos_testkit::temp_dir("ingest-bench");
+    let dir = tmp.path().join("ingest-bench");
     let raw = raw_writer_rate(400_000);
     println!("raw mcap writer: {raw:.0} messages/s (zstd, one channel)");
     let (pipeline, lost) = pipeline_rate(&dir.join("pipeline"), 400_000).await;
@@ -309,7 +295,6 @@ async fn main() {
         return;
     }
     if std::env::args().any(|a| a == "pipeline") {
-        let _ = std::fs::remove_dir_all(dir);
         return;
     }
 
@@ -317,7 +302,7 @@ async fn main() {
     let (started, shutdown, finished) = start_server(&dir.join("ingest"), zenoh_port).await;
     let mut sessions = Vec::new();
     for _ in 0..4 {
-        sessions.push(publisher(zenoh_port).await);
+        sessions.push(datcos_testkit::peer(zenoh_port).await);
     }
     tokio::time::sleep(Duration::from_secs(1)).await;
     println!("| offered msg/s | sent | received | recorded | dropped |");
@@ -353,5 +338,4 @@ async fn report_latency(dir: &std::path::Path) {
         percentile(&delays, 0.5),
         percentile(&delays, 0.99)
     );
-    let _ = std::fs::remove_dir_all(dir);
 }

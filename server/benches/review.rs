@@ -144,7 +144,8 @@ fn main() {
         .skip(1)
         .find_map(|a| a.parse().ok())
         .unwrap_or(60);
-    let dir = std::env::temp_dir().join(format!("datcos-review-bench-{}", std::process::id()));
+    let tmp = datcos_testkit::temp_dir("review-bench");
+    let dir = tmp.path().join("review-bench");
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("hour.mcap");
     let made = Instant::now();
@@ -180,5 +181,4 @@ fn main() {
         "| {minutes} min, {ROBOTS} robots, {size_mib:.0} MiB | {} | {} | {} s | {} MiB |",
         fields[2], fields[3], fields[0], fields[1]
     );
-    let _ = std::fs::remove_dir_all(dir);
 }

@@ -168,8 +168,8 @@ mod tests {
 
     #[test]
     fn sets_are_versioned_saved_and_read_back() {
-        let dir = std::env::temp_dir().join(format!("datcos-book-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = datcos_testkit::temp_dir("book");
+        let dir = tmp.path().join("book");
         let mut book = ThresholdsBook::open(&dir).unwrap();
         assert_eq!(book.effective("r1"), Thresholds::default());
         let team = book.set_team(Thresholds::default()).unwrap();
@@ -187,6 +187,5 @@ mod tests {
         assert!(!dir.join("thresholds.json.tmp").exists());
         std::fs::write(dir.join("thresholds.json"), "{\"team\": 5").unwrap();
         assert!(ThresholdsBook::open(&dir).is_err());
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }

@@ -1,9 +1,12 @@
 //! What the tests and benchmarks of every DATCOS crate share, dev-only:
-//! loopback ports nobody listens on, Zenoh options on loopback with the
-//! project's settings (explicit endpoints, multicast scouting off), and
-//! temporary directories removed when dropped, even by a failing test.
+//! loopback ports nobody listens on, Zenoh sessions on loopback with the
+//! project's settings (explicit endpoints, multicast scouting off),
+//! temporary directories removed when dropped, even by a failing test, and
+//! the binaries run as processes ([`process`]).
 
-use datcos_net::session::SessionOptions;
+pub mod process;
+
+use datcos_net::session::{Mode, SessionOptions};
 
 /// A loopback TCP port nobody listens on now.
 ///
@@ -37,6 +40,35 @@ pub fn connecting_to(port: u16) -> SessionOptions {
     }
 }
 
+/// A Zenoh router on loopback `port`, offering compression: the coach's,
+/// or a team's `zenohd`.
+///
+/// # Panics
+/// When the port is taken.
+pub async fn router(port: u16) -> zenoh::Session {
+    open(
+        Mode::Router,
+        &SessionOptions {
+            compression: true,
+            ..listening_on(port)
+        },
+    )
+    .await
+}
+
+/// A Zenoh peer connected to loopback `port`.
+///
+/// # Panics
+/// When Zenoh refuses the configuration.
+pub async fn peer(port: u16) -> zenoh::Session {
+    open(Mode::Peer, &connecting_to(port)).await
+}
+
+async fn open(mode: Mode, options: &SessionOptions) -> zenoh::Session {
+    let config = datcos_net::session::config(mode, options).expect("a loopback configuration");
+    zenoh::open(config).await.expect("a loopback session")
+}
+
 /// A fresh temporary directory whose name starts with `datcos-<name>-`,
 /// removed with everything in it when the value is dropped.
 ///
@@ -63,6 +95,31 @@ mod tests {
             [format!("tcp/127.0.0.1:{port}")]
         );
         assert!(!listening_on(port).multicast_scouting);
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_peer_reaches_the_router_on_loopback() {
+        let port = free_port();
+        let router = router(port).await;
+        let subscriber = router
+            .declare_subscriber("datcos/test")
+            .await
+            .expect("subscribes");
+        let peer = peer(port).await;
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        let received = loop {
+            peer.put("datcos/test", "hello").await.expect("puts");
+            match tokio::time::timeout(
+                std::time::Duration::from_millis(200),
+                subscriber.recv_async(),
+            )
+            .await
+            {
+                Ok(sample) => break sample.expect("a sample"),
+                Err(_) => assert!(std::time::Instant::now() < deadline, "nothing arrived"),
+            }
+        };
+        assert_eq!(received.payload().to_bytes().as_ref(), b"hello");
     }
 
     #[test]

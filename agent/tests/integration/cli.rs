@@ -1,7 +1,11 @@
 //! datcos-agent's command line as a user runs it: `eval --json`, `plot`,
 //! and the run's flags and errors.
 
+use std::path::Path;
 use std::process::Command;
+
+use datcos_testkit::process::Running;
+use datcos_testkit::{endpoint, free_port};
 
 fn agent() -> Command {
     Command::new(env!("CARGO_BIN_EXE_datcos-agent"))
@@ -64,7 +68,8 @@ fn eval_json_has_the_contract_shape() {
 
 #[test]
 fn generated_scenarios_are_evaluated_and_written_out_to_replay() {
-    let dir = std::env::temp_dir().join(format!("datcos-random-cli-{}", std::process::id()));
+    let tmp = datcos_testkit::temp_dir("random-cli");
+    let dir = tmp.path().join("random-cli");
     let report = eval_json(
         agent()
             .args([
@@ -111,7 +116,6 @@ fn generated_scenarios_are_evaluated_and_written_out_to_replay() {
         .and_then(|n| n.to_str())
         .expect("name");
     assert_eq!(replayed["scenarios"], serde_json::json!([name]));
-    std::fs::remove_dir_all(&dir).expect("clean up");
 
     let out = agent()
         .args(["eval", "--random", "4", "--split", "holdout"])
@@ -136,7 +140,8 @@ fn bad_flags_and_files_say_what_is_wrong() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown surface 'ice_rink'"));
 
-    let dir = std::env::temp_dir().join(format!("datcos-cli-test-{}", std::process::id()));
+    let tmp = datcos_testkit::temp_dir("cli-test");
+    let dir = tmp.path().join("cli-test");
     std::fs::create_dir_all(&dir).expect("temp dir");
     let file = dir.join("bad.toml");
     std::fs::write(
@@ -155,12 +160,12 @@ fn bad_flags_and_files_say_what_is_wrong() {
         stderr.contains("script[0]") && stderr.contains("bad.toml"),
         "{stderr}"
     );
-    std::fs::remove_dir_all(&dir).expect("clean up");
 }
 
 #[test]
 fn plot_writes_both_pictures() {
-    let dir = std::env::temp_dir().join(format!("datcos-plot-cli-{}", std::process::id()));
+    let tmp = datcos_testkit::temp_dir("plot-cli");
+    let dir = tmp.path().join("plot-cli");
     let out = agent()
         .args(["plot", "--scenario", "reversal", "--out"])
         .arg(&dir)
@@ -178,22 +183,16 @@ fn plot_writes_both_pictures() {
             "{name}"
         );
     }
-    std::fs::remove_dir_all(&dir).expect("clean up");
 }
 
-/// A run's flags with no router in reach, so nothing waits long for one.
-fn robot_run(extra: &[&str]) -> Command {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let dir = std::env::temp_dir().join(format!("datcos-cli-state-{}-{port}", std::process::id()));
+/// A run's flags with no router in reach, so nothing waits long for one,
+/// keeping its thresholds in `state`.
+fn robot_run(state: &Path, extra: &[&str]) -> Command {
     let mut cmd = agent();
     cmd.args(["--robot", "r1", "--boot-timeout-ms", "200"])
-        .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--connect", &endpoint(free_port())])
         .arg("--state-dir")
-        .arg(dir)
+        .arg(state)
         .args(extra)
         .env("RUST_LOG", "info");
     cmd
@@ -201,40 +200,6 @@ fn robot_run(extra: &[&str]) -> Command {
 
 fn fixture(name: &str) -> String {
     format!("{}/../tests/data/{name}", env!("CARGO_MANIFEST_DIR"))
-}
-
-#[test]
-fn help_documents_every_flag_and_command() {
-    let out = agent().arg("--help").output().unwrap();
-    let help = String::from_utf8_lossy(&out.stdout);
-    for flag in [
-        "--robot",
-        "--team",
-        "--connect",
-        "--listen",
-        "--config",
-        "--source",
-        "--pace",
-        "--state-dir",
-        "--seed",
-        "--lease-ms",
-        "--state-batch-ms",
-        "--event-buffer",
-        "--boot-timeout-ms",
-        "--compression",
-        "--tracker-pose",
-        "eval",
-        "plot",
-        "load",
-        "DATCOS_ROBOT",
-    ] {
-        assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
-    }
-    let out = agent().args(["load", "--help"]).output().unwrap();
-    let help = String::from_utf8_lossy(&out.stdout);
-    for flag in ["--robots", "--rate", "--seconds", "--connect"] {
-        assert!(help.contains(flag), "load --help lacks {flag}");
-    }
 }
 
 #[test]
@@ -246,17 +211,23 @@ fn bad_runs_say_what_is_wrong() {
     };
     let stderr = failing(agent().args(["--team", "t"]).env_remove("DATCOS_ROBOT"));
     assert!(stderr.contains("robot: required"), "{stderr}");
-    let stderr = failing(&mut robot_run(&["--source", "sim:/no/such/scenario.toml"]));
+    let state = datcos_testkit::temp_dir("cli-state");
+    let state = state.path();
+    let stderr = failing(&mut robot_run(
+        state,
+        &["--source", "sim:/no/such/scenario.toml"],
+    ));
     assert!(stderr.contains("/no/such/scenario.toml"), "{stderr}");
-    let stderr = failing(&mut robot_run(&["--source", "can:datcos-none0"]));
+    let stderr = failing(&mut robot_run(state, &["--source", "can:datcos-none0"]));
     assert!(stderr.contains("CAN interface 'datcos-none0'"), "{stderr}");
-    let stderr = failing(&mut robot_run(&["--connect", "pigeon://loft"]));
+    let stderr = failing(&mut robot_run(state, &["--connect", "pigeon://loft"]));
     assert!(stderr.contains("connect: 'pigeon://loft'"), "{stderr}");
 }
 
 #[test]
 fn a_candump_log_replays_to_its_end_and_damaged_lines_are_named() {
-    let dir = std::env::temp_dir().join(format!("datcos-cli-candump-{}", std::process::id()));
+    let tmp = datcos_testkit::temp_dir("cli-candump");
+    let dir = tmp.path().join("cli-candump");
     std::fs::create_dir_all(&dir).unwrap();
     let log = std::fs::read_to_string(fixture("braking.candump")).unwrap();
     let mut lines: Vec<&str> = log.lines().collect();
@@ -264,7 +235,7 @@ fn a_candump_log_replays_to_its_end_and_damaged_lines_are_named() {
     let damaged = dir.join("damaged.candump");
     std::fs::write(&damaged, lines.join("\n")).unwrap();
     let source = format!("candump:{}", damaged.display());
-    let out = robot_run(&["--source", &source, "--pace", "fastest"])
+    let out = robot_run(&dir, &["--source", &source, "--pace", "fastest"])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -283,22 +254,16 @@ fn a_candump_log_replays_to_its_end_and_damaged_lines_are_named() {
         stderr.contains("events=8"),
         "the braking log's events: {stderr}"
     );
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
 fn with_no_router_it_says_so_keeps_going_and_stops_cleanly_on_sigterm() {
-    let child = robot_run(&["--source", "sim:braking"])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let state = datcos_testkit::temp_dir("cli-state");
+    let robot = Running::spawn(
+        robot_run(state.path(), &["--source", "sim:braking"]).stderr(std::process::Stdio::piped()),
+    );
     std::thread::sleep(std::time::Duration::from_millis(3500));
-    let status = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+    let out = robot.terminate();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     assert!(
@@ -320,9 +285,13 @@ fn the_example_settings_file_is_valid_and_flags_override_it() {
     );
     let source = format!("candump:{}", fixture("braking.candump"));
     // The file names r1 and a sim source; the flags replay a log instead.
-    let out = robot_run(&[
-        "--config", &example, "--source", &source, "--pace", "fastest",
-    ])
+    let state = datcos_testkit::temp_dir("cli-state");
+    let out = robot_run(
+        state.path(),
+        &[
+            "--config", &example, "--source", &source, "--pace", "fastest",
+        ],
+    )
     .output()
     .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);

@@ -4,7 +4,6 @@
 
 use datcos_testkit::{endpoint, free_port};
 use std::collections::BTreeSet;
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use datcos_agent::net::runtime::{self, RunSummary, RuntimeConfig, RuntimeError};
@@ -21,31 +20,11 @@ use tokio::task::JoinHandle;
 use tokio_util::sync::CancellationToken;
 use zenoh::Session;
 
-/// The coach's router on `port`.
-async fn coach(port: u16) -> Session {
-    let mut config = zenoh::Config::default();
-    for (key, value) in [
-        ("mode", "\"router\"".to_owned()),
-        ("listen/endpoints", format!("[\"{}\"]", endpoint(port))),
-        ("scouting/multicast/enabled", "false".to_owned()),
-        ("transport/unicast/compression/enabled", "true".to_owned()),
-    ] {
-        config.insert_json5(key, &value).expect("router config");
-    }
-    zenoh::open(config).await.expect("router opens")
-}
-
 type Subscriber =
     zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
 
 async fn subscribe(session: &Session, key: &str) -> Subscriber {
     session.declare_subscriber(key.to_owned()).await.unwrap()
-}
-
-fn state_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("datcos-agent-it-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
 }
 
 fn config(robot: &str, port: u16, dir: &std::path::Path) -> RuntimeConfig {
@@ -152,13 +131,14 @@ async fn ask_config(session: &Session, robot: &str, body: Option<String>) -> Vec
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn every_key_carries_json_matching_its_schema() {
     let port = free_port();
-    let router = coach(port).await;
+    let router = datcos_testkit::router(port).await;
     let states = subscribe(&router, "datcos/@v1/t/*/wheel/*/state").await;
     let events = subscribe(&router, "datcos/@v1/t/*/event").await;
     let snapshots = subscribe(&router, "datcos/@v1/t/*/snapshot").await;
     let health = subscribe(&router, "datcos/@v1/t/*/health").await;
     let poses = subscribe(&router, "datcos/@v1/t/*/pose").await;
-    let dir = state_dir("schema");
+    let tmp = datcos_testkit::temp_dir("agent-it-schema");
+    let dir = tmp.path().to_owned();
     let (token, task) = start_robot(config("r1", port, &dir), "braking");
 
     // Braking slides both wheels within the scenario's 2.5 s; it repeats.
@@ -258,15 +238,15 @@ async fn every_key_carries_json_matching_its_schema() {
     );
     assert!(summary.timing.loop_hz > 900.0, "{:?}", summary.timing);
     router.close().await.unwrap();
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn thresholds_are_applied_or_rejected_through_the_queryable() {
     let port = free_port();
-    let router = coach(port).await;
+    let router = datcos_testkit::router(port).await;
     let health = subscribe(&router, "datcos/@v1/t/r2/health").await;
-    let dir = state_dir("config");
+    let tmp = datcos_testkit::temp_dir("agent-it-config");
+    let dir = tmp.path().to_owned();
     let (token, task) = start_robot(config("r2", port, &dir), "acceleration");
     tokio::time::sleep(Duration::from_millis(1500)).await;
 
@@ -327,14 +307,14 @@ async fn thresholds_are_applied_or_rejected_through_the_queryable() {
 
     stop(token, task).await;
     router.close().await.unwrap();
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_booting_agent_takes_the_servers_thresholds_even_late_and_else_its_saved_ones() {
     let port = free_port();
-    let router = coach(port).await;
-    let dir = state_dir("boot");
+    let router = datcos_testkit::router(port).await;
+    let tmp = datcos_testkit::temp_dir("agent-it-boot");
+    let dir = tmp.path().to_owned();
     let served = Thresholds {
         version: 42,
         ..Thresholds::default()
@@ -364,7 +344,7 @@ async fn a_booting_agent_takes_the_servers_thresholds_even_late_and_else_its_sav
 
     // No server now: the robot boots with what it last had.
     let port = free_port();
-    let router = coach(port).await;
+    let router = datcos_testkit::router(port).await;
     cfg.session.connect = vec![endpoint(port)];
     cfg.boot_timeout = Duration::from_millis(300);
     let (token, task) = start_robot(cfg.clone(), "acceleration");
@@ -377,7 +357,7 @@ async fn a_booting_agent_takes_the_servers_thresholds_even_late_and_else_its_sav
     // The server's queryable comes a moment after the robot connects: the
     // robot asks again within its boot timeout.
     let port = free_port();
-    let router = coach(port).await;
+    let router = datcos_testkit::router(port).await;
     cfg.session.connect = vec![endpoint(port)];
     cfg.boot_timeout = Duration::from_secs(3);
     let (token, task) = start_robot(cfg, "acceleration");
@@ -403,7 +383,6 @@ async fn a_booting_agent_takes_the_servers_thresholds_even_late_and_else_its_sav
     assert_eq!(active.version, 43, "from the server, late");
     stop(token, task).await;
     router.close().await.unwrap();
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// Collects event seqs from `subscriber` for `span`.
@@ -429,9 +408,10 @@ fn first_seen(seqs: &[u64]) -> Vec<u64> {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn the_coach_out_of_reach_for_ten_seconds_misses_no_event() {
     let port = free_port();
-    let router = coach(port).await;
+    let router = datcos_testkit::router(port).await;
     let events = subscribe(&router, "datcos/@v1/t/*/event").await;
-    let dir = state_dir("outage");
+    let tmp = datcos_testkit::temp_dir("agent-it-outage");
+    let dir = tmp.path().to_owned();
     let (token, task) = start_robot(config("r4", port, &dir), "match");
     let mut before = Vec::new();
     collect_seqs(&events, Duration::from_secs(5), &mut before).await;
@@ -440,7 +420,7 @@ async fn the_coach_out_of_reach_for_ten_seconds_misses_no_event() {
 
     // Ten seconds with nobody in reach; the robot plays on.
     tokio::time::sleep(Duration::from_secs(10)).await;
-    let router = coach(port).await;
+    let router = datcos_testkit::router(port).await;
     let events = subscribe(&router, "datcos/@v1/t/*/event").await;
     let mut after = Vec::new();
     collect_seqs(&events, Duration::from_secs(6), &mut after).await;
@@ -466,16 +446,16 @@ async fn the_coach_out_of_reach_for_ten_seconds_misses_no_event() {
         "every event, no seq gap (last seen live {last_after})"
     );
     router.close().await.unwrap();
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn an_agent_started_before_the_router_delivers_everything_once_it_is_up() {
     let port = free_port();
-    let dir = state_dir("early");
+    let tmp = datcos_testkit::temp_dir("agent-it-early");
+    let dir = tmp.path().to_owned();
     let (token, task) = start_robot(config("r5", port, &dir), "match");
     tokio::time::sleep(Duration::from_secs(4)).await;
-    let router = coach(port).await;
+    let router = datcos_testkit::router(port).await;
     let events = subscribe(&router, "datcos/@v1/t/*/event").await;
     let mut seqs = Vec::new();
     collect_seqs(&events, Duration::from_secs(4), &mut seqs).await;
@@ -496,15 +476,15 @@ async fn an_agent_started_before_the_router_delivers_everything_once_it_is_up() 
     assert!(!history.is_empty());
     assert_eq!(history, (1..=history.len() as u64).collect::<Vec<_>>());
     router.close().await.unwrap();
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn teleop_drives_the_robot_and_bad_commands_are_ignored() {
     let port = free_port();
-    let router = coach(port).await;
+    let router = datcos_testkit::router(port).await;
     let states = subscribe(&router, "datcos/@v1/t/r6/wheel/left/state").await;
-    let dir = state_dir("teleop");
+    let tmp = datcos_testkit::temp_dir("agent-it-teleop");
+    let dir = tmp.path().to_owned();
     // `braking` holds still after its stop: teleop is all that moves it then.
     let (token, task) = start_robot(config("r6", port, &dir), "braking");
     tokio::time::sleep(Duration::from_millis(2500)).await;
@@ -531,13 +511,12 @@ async fn teleop_drives_the_robot_and_bad_commands_are_ignored() {
     assert!(seen, "the wheel's reference followed the teleop command");
     stop(token, task).await;
     router.close().await.unwrap();
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn the_load_generator_sends_every_robots_traffic() {
     let port = free_port();
-    let router = coach(port).await;
+    let router = datcos_testkit::router(port).await;
     let states = subscribe(&router, "datcos/@v1/t/*/wheel/*/state").await;
     let health = subscribe(&router, "datcos/@v1/t/*/health").await;
     let args = datcos_agent::load::LoadArgs {

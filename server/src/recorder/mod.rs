@@ -494,7 +494,6 @@ mod tests {
         dir: &Path,
         max_bytes: u64,
     ) -> (Recorder, std::sync::Arc<std::sync::Mutex<RecorderStatus>>) {
-        let _ = std::fs::remove_dir_all(dir);
         let status = std::sync::Arc::default();
         let config = RecorderConfig {
             dir: dir.to_owned(),
@@ -510,7 +509,8 @@ mod tests {
 
     #[test]
     fn a_recording_reads_back_with_its_schemas_metadata_and_attachment() {
-        let dir = std::env::temp_dir().join(format!("datcos-rec-{}", std::process::id()));
+        let tmp = datcos_testkit::temp_dir("rec");
+        let dir = tmp.path().join("rec");
         let (mut recorder, status) = recorder_in(&dir, DEFAULT_MAX_BYTES);
         recorder.take(RecordCommand::Thresholds(b"{\"version\":3}".to_vec()));
         for i in 0..10_u64 {
@@ -548,7 +548,6 @@ mod tests {
         assert_eq!(summary.attachment_indexes.len(), 1);
         assert_eq!(summary.metadata_indexes.len(), 1);
         assert_eq!(status.lock().unwrap().messages, 10);
-        std::fs::remove_dir_all(dir).unwrap();
     }
 
     fn event(seq: u64) -> RecordCommand {
@@ -576,7 +575,8 @@ mod tests {
 
     #[test]
     fn a_stalled_recording_holds_its_messages_and_resumes_when_it_can_write() {
-        let dir = std::env::temp_dir().join(format!("datcos-stall-{}", std::process::id()));
+        let tmp = datcos_testkit::temp_dir("stall");
+        let dir = tmp.path().join("stall");
         let aside = dir.with_extension("aside");
         let (mut recorder, status) = recorder_in(&dir, DEFAULT_MAX_BYTES);
         for seq in 0..5 {
@@ -615,24 +615,24 @@ mod tests {
         assert_eq!((s.stalled, s.waiting, s.lost), (None, 0, 0));
         assert_eq!(s.messages, 13);
         assert_eq!(recorded_times(&dir), (0..13).collect::<Vec<_>>());
-        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn a_second_file_in_the_same_second_never_overwrites_the_first() {
-        let dir = std::env::temp_dir().join(format!("datcos-names-{}", std::process::id()));
+        let tmp = datcos_testkit::temp_dir("names");
+        let dir = tmp.path().join("names");
         let (mut recorder, _) = recorder_in(&dir, 1);
         for seq in 0..3 {
             recorder.take(event(seq));
             recorder.flush();
         }
         assert_eq!(recorded_times(&dir), [0, 1, 2]);
-        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn files_rotate_by_size() {
-        let dir = std::env::temp_dir().join(format!("datcos-rotate-{}", std::process::id()));
+        let tmp = datcos_testkit::temp_dir("rotate");
+        let dir = tmp.path().join("rotate");
         let (mut recorder, _) = recorder_in(&dir, 1);
         for round in 0..3_u64 {
             recorder.take(RecordCommand::Message {
@@ -663,12 +663,12 @@ mod tests {
         file.set_modified(modified + Duration::from_secs(1))
             .unwrap();
         assert_eq!(list(&dir, None, &cache)[0].messages, None);
-        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
     fn a_file_cut_short_keeps_everything_flushed_after_recovery() {
-        let dir = std::env::temp_dir().join(format!("datcos-cut-{}", std::process::id()));
+        let tmp = datcos_testkit::temp_dir("cut");
+        let dir = tmp.path().join("cut");
         let (mut recorder, _) = recorder_in(&dir, DEFAULT_MAX_BYTES);
         let message = |i: u64| RecordCommand::Message {
             key: "datcos/@v1/t/r1/event".into(),
@@ -708,6 +708,5 @@ mod tests {
             .collect();
         assert_eq!(seqs, (0..100).collect::<Vec<_>>());
         recorder.close();
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }

@@ -1,7 +1,8 @@
 //! The server as a process: killed with SIGKILL mid-recording, then
 //! `recover`, which keeps all but at most the last second.
 
-use datcos_testkit::free_port;
+use datcos_testkit::process::Running;
+use datcos_testkit::{endpoint, free_port};
 use std::collections::BTreeMap;
 use std::process::{Command, Stdio};
 use std::time::{Duration, SystemTime};
@@ -10,35 +11,27 @@ use datcos_core::telemetry::EventMsg;
 
 /// The server with `args`, recording into `dir/recordings`; and the base
 /// address of its API, which its first line names.
-fn spawn_server(args: &[&str], dir: &std::path::Path) -> (std::process::Child, String) {
-    let mut server = Command::new(env!("CARGO_BIN_EXE_datcos-server"))
-        .args(args)
-        .args(["--http", "127.0.0.1:0"])
-        .args(["--zenoh-listen", &format!("tcp/127.0.0.1:{}", free_port())])
-        .arg("--record-dir")
-        .arg(dir.join("recordings"))
-        .arg("--state-dir")
-        .arg(dir.join("state"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut first = String::new();
-    let mut stdout = std::io::BufReader::new(server.stdout.take().unwrap());
-    std::io::BufRead::read_line(&mut stdout, &mut first).unwrap();
-    let base = first
-        .trim()
-        .rsplit(' ')
-        .next()
-        .unwrap()
-        .trim_end_matches('/');
+fn spawn_server(args: &[&str], dir: &std::path::Path) -> (Running, String) {
+    let mut server = Running::spawn(
+        Command::new(env!("CARGO_BIN_EXE_datcos-server"))
+            .args(args)
+            .args(["--http", "127.0.0.1:0"])
+            .args(["--zenoh-listen", &endpoint(free_port())])
+            .arg("--record-dir")
+            .arg(dir.join("recordings"))
+            .arg("--state-dir")
+            .arg(dir.join("state"))
+            .stderr(Stdio::null()),
+    );
+    let first = server.line();
+    let base = first.rsplit(' ').next().unwrap().trim_end_matches('/');
     (server, base.to_owned())
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
-    let dir = std::env::temp_dir().join(format!("datcos-kill-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let tmp = datcos_testkit::temp_dir("kill");
+    let dir = tmp.path().join("kill");
     let records = dir.join("recordings");
     let (mut server, base) = spawn_server(&["demo", "--robots", "2"], &dir);
     // Record until both robots have had events, and a little more.
@@ -64,8 +57,7 @@ async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
         .duration_since(SystemTime::UNIX_EPOCH)
         .unwrap()
         .as_nanos() as u64;
-    server.kill().unwrap();
-    server.wait().unwrap();
+    server.kill();
 
     let file = std::fs::read_dir(&records)
         .unwrap()
@@ -121,7 +113,7 @@ async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
 
     // Started again on the same directory, the server recovers the cut
     // file by itself, keeps the original aside and lists the recovered one.
-    let (mut again, base) = spawn_server(&[], &dir);
+    let (_again, base) = spawn_server(&[], &dir);
     let listed: serde_json::Value = reqwest::get(format!("{base}/api/v1/recordings"))
         .await
         .unwrap()
@@ -139,7 +131,4 @@ async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
     assert_eq!(recovered["messages"].as_u64(), Some(kept));
     assert!(!file.exists());
     assert!(file.with_extension("mcap.cut").exists());
-    again.kill().unwrap();
-    again.wait().unwrap();
-    let _ = std::fs::remove_dir_all(dir);
 }

@@ -14,13 +14,6 @@ fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/review-match.mcap")
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("datcos-review-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn run(inputs: Vec<PathBuf>, out: &Path, thresholds: Option<PathBuf>) -> Value {
     let outcome = review(&ReviewOptions {
         inputs,
@@ -53,7 +46,8 @@ fn messages_by_schema() -> BTreeMap<String, Vec<Value>> {
 
 #[test]
 fn the_report_figures_equal_an_independent_count_of_the_same_messages() {
-    let dir = scratch("figures");
+    let tmp = datcos_testkit::temp_dir("review-figures");
+    let dir = tmp.path().to_owned();
     let summary = run(vec![fixture()], &dir, None);
     let m = &summary["matches"][0];
     let all = messages_by_schema();
@@ -139,7 +133,6 @@ fn the_report_figures_equal_an_independent_count_of_the_same_messages() {
     );
     // The tracker was recorded: its agreement is there.
     assert!(m["pose"]["r1"]["fixes"].as_u64().unwrap() > 100);
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 fn proposed(dir: &Path, name: &str, change: impl Fn(&mut Thresholds)) -> PathBuf {
@@ -168,7 +161,8 @@ fn proposed_total(summary: &Value, field: &str) -> u64 {
 
 #[test]
 fn a_stricter_set_adds_events_and_a_looser_one_removes_them() {
-    let dir = scratch("whatif");
+    let tmp = datcos_testkit::temp_dir("review-whatif");
+    let dir = tmp.path().to_owned();
     let strict = proposed(&dir, "strict.json", |t| {
         t.events.braking_decel_mps2 /= 2.0;
         t.events.reversal_min_delta_mps /= 2.0;
@@ -208,12 +202,12 @@ fn a_stricter_set_adds_events_and_a_looser_one_removes_them() {
     })
     .unwrap_err();
     assert!(err.to_string().contains("bad.json"), "{err}");
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
 fn bad_recordings_are_named_and_a_cut_one_is_reviewed_up_to_its_damage() {
-    let dir = scratch("bad");
+    let tmp = datcos_testkit::temp_dir("review-bad");
+    let dir = tmp.path().to_owned();
     let options = |input: PathBuf| ReviewOptions {
         inputs: vec![input],
         out_dir: dir.join("out"),
@@ -289,7 +283,6 @@ fn bad_recordings_are_named_and_a_cut_one_is_reviewed_up_to_its_damage() {
         "{}",
         m["problems"]
     );
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 /// A copy of the fixture's messages under another match label.
@@ -329,7 +322,8 @@ fn relabelled(dst: &Path, label: &str) {
 
 #[test]
 fn several_matches_are_compared() {
-    let dir = scratch("compare");
+    let tmp = datcos_testkit::temp_dir("review-compare");
+    let dir = tmp.path().to_owned();
     let (a, b) = (dir.join("a.mcap"), dir.join("b.mcap"));
     relabelled(&a, "vs-a");
     relabelled(&b, "vs-b");
@@ -351,14 +345,14 @@ fn several_matches_are_compared() {
     assert!(scores[0] > 0.0);
     let report = std::fs::read_to_string(dir.join("out/report.html")).unwrap();
     assert!(report.contains("Matches compared"));
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
 fn a_match_over_several_files_counts_each_event_once() {
     // The same match in two files, as after a server restart when the
     // agents' kept events are recorded again in the new file.
-    let dir = scratch("repeats");
+    let tmp = datcos_testkit::temp_dir("review-repeats");
+    let dir = tmp.path().to_owned();
     let (a, b) = (dir.join("a.mcap"), dir.join("b.mcap"));
     relabelled(&a, "one");
     relabelled(&b, "one");
@@ -371,7 +365,6 @@ fn a_match_over_several_files_counts_each_event_once() {
         "{once}"
     );
     assert_eq!(per_bin(&twice), per_bin(&once));
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -430,7 +423,8 @@ fn every_topic_of_the_foxglove_layout_is_in_a_recording_of_the_demo() {
 
 #[test]
 fn the_review_command_reports_and_names_bad_input() {
-    let dir = scratch("cli");
+    let tmp = datcos_testkit::temp_dir("review-cli");
+    let dir = tmp.path().to_owned();
     let bin = env!("CARGO_BIN_EXE_datcos-server");
     let out = std::process::Command::new(bin)
         .args([
@@ -476,5 +470,4 @@ fn the_review_command_reports_and_names_bad_input() {
         assert!(!out.status.success(), "{args:?}");
         assert!(stderr.contains(wanted), "{args:?}: {stderr}");
     }
-    std::fs::remove_dir_all(dir).unwrap();
 }

@@ -12,12 +12,6 @@ use datcos_server::{demo, ingest::ZenohOptions, serve};
 use serde_json::{Value, json};
 use tokio_util::sync::CancellationToken;
 
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("datcos-server-it-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
 fn settings(dir: &std::path::Path, zenoh_port: u16) -> Settings {
     Settings {
         http: "127.0.0.1:0".parse().unwrap(),
@@ -100,7 +94,8 @@ async fn until_at(url: &str, within: Duration, check: impl Fn(&Value) -> bool) -
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_is_recorded() {
-    let dir = temp("loop");
+    let tmp = datcos_testkit::temp_dir("server-it-loop");
+    let dir = tmp.path().to_owned();
     let zenoh_port = free_port();
     let server = run_server(&settings(&dir, zenoh_port)).await;
     let started = &server.started;
@@ -189,7 +184,6 @@ async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_i
         .await
         .unwrap();
     recording_holds_every_event(&dir, &highest);
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// A PUT of team thresholds reaches both live agents, which apply it.
@@ -310,7 +304,8 @@ fn recording_holds_every_event(dir: &std::path::Path, highest: &BTreeMap<String,
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn the_live_stream_filters_downsamples_and_keeps_up() {
     use futures_util::{SinkExt as _, StreamExt as _};
-    let dir = temp("live");
+    let tmp = datcos_testkit::temp_dir("server-it-live");
+    let dir = tmp.path().to_owned();
     let zenoh_port = free_port();
     let server = run_server(&settings(&dir, zenoh_port)).await;
     let started = &server.started;
@@ -387,40 +382,17 @@ async fn the_live_stream_filters_downsamples_and_keeps_up() {
     robots_stop.cancel();
     while robots.join_next().await.is_some() {}
     server.stop().await;
-    let _ = std::fs::remove_dir_all(dir);
-}
-
-/// A plain Zenoh peer on the server's router, for sending what a broken
-/// client would.
-async fn peer(zenoh_port: u16) -> zenoh::Session {
-    zenoh_session("peer", "connect/endpoints", zenoh_port).await
-}
-
-/// A Zenoh router on `port`, as a team's `zenohd` would be.
-async fn zenoh_router(port: u16) -> zenoh::Session {
-    zenoh_session("router", "listen/endpoints", port).await
-}
-
-async fn zenoh_session(mode: &str, endpoints: &str, port: u16) -> zenoh::Session {
-    let mut config = zenoh::Config::default();
-    for (key, value) in [
-        ("mode", format!("\"{mode}\"")),
-        (endpoints, format!("[\"tcp/127.0.0.1:{port}\"]")),
-        ("scouting/multicast/enabled", "false".to_owned()),
-    ] {
-        config.insert_json5(key, &value).unwrap();
-    }
-    zenoh::open(config).await.unwrap()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn malformed_payloads_on_every_key_are_counted_and_ignored() {
-    let dir = temp("malformed");
+    let tmp = datcos_testkit::temp_dir("server-it-malformed");
+    let dir = tmp.path().to_owned();
     let zenoh_port = free_port();
     let server = run_server(&settings(&dir, zenoh_port)).await;
     let started = &server.started;
     let base = format!("http://{}", started.http);
-    let rogue = peer(zenoh_port).await;
+    let rogue = datcos_testkit::peer(zenoh_port).await;
     tokio::time::sleep(Duration::from_millis(500)).await;
     for (key, payload) in [
         ("datcos/@v1/t/rx/wheel/left/state", "not json"),
@@ -490,12 +462,12 @@ async fn malformed_payloads_on_every_key_are_counted_and_ignored() {
     }
     rogue.close().await.unwrap();
     server.stop().await;
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_robot_offline_gets_its_thresholds_when_it_comes_back() {
-    let dir = temp("offline");
+    let tmp = datcos_testkit::temp_dir("server-it-offline");
+    let dir = tmp.path().to_owned();
     let zenoh_port = free_port();
     let server = run_server(&settings(&dir, zenoh_port)).await;
     let started = &server.started;
@@ -549,12 +521,12 @@ async fn a_robot_offline_gets_its_thresholds_when_it_comes_back() {
     stop.cancel();
     while robots.join_next().await.is_some() {}
     server.stop().await;
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_robot_over_the_coachs_limits_raises_an_alert() {
-    let dir = temp("alerts");
+    let tmp = datcos_testkit::temp_dir("server-it-alerts");
+    let dir = tmp.path().to_owned();
     let zenoh_port = free_port();
     let mut settings = settings(&dir, zenoh_port);
     // A limit no robot in a match stays within.
@@ -587,19 +559,19 @@ async fn a_robot_over_the_coachs_limits_raises_an_alert() {
     stop.cancel();
     while robots.join_next().await.is_some() {}
     server.stop().await;
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
-    let dir = temp("gap");
+    let tmp = datcos_testkit::temp_dir("server-it-gap");
+    let dir = tmp.path().to_owned();
     let zenoh_port = free_port();
     let server = run_server(&settings(&dir, zenoh_port)).await;
     let started = &server.started;
     let base = format!("http://{}", started.http);
     // A robot whose event 2 got lost on the way, then its last one, 4: no
     // later event tells of that one, its health does.
-    let robot = peer(zenoh_port).await;
+    let robot = datcos_testkit::peer(zenoh_port).await;
     let event = |seq: u64| {
         json!({"v": 1, "team": "t", "robot": "rz", "wheel": "left", "seq": seq, "t_unix_us": 1_000 * seq,
                "kind": "slip", "phase": "start", "level": "local", "action": "reduce_reference",
@@ -667,14 +639,14 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
     );
     robot.close().await.unwrap();
     server.stop().await;
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_server_that_loses_its_zenoh_router_says_so_until_it_is_back() {
-    let dir = temp("no-router");
+    let tmp = datcos_testkit::temp_dir("server-it-no-router");
+    let dir = tmp.path().to_owned();
     let router_port = free_port();
-    let router = zenoh_router(router_port).await;
+    let router = datcos_testkit::router(router_port).await;
     let mut settings = settings(&dir, free_port());
     settings.zenoh.listen.clear();
     settings.zenoh.connect = vec![format!("tcp/127.0.0.1:{router_port}")];
@@ -704,19 +676,19 @@ async fn a_server_that_loses_its_zenoh_router_says_so_until_it_is_back() {
         "{alert}"
     );
     // The router back on its port: the server joins it again and says so.
-    let router = zenoh_router(router_port).await;
+    let router = datcos_testkit::router(router_port).await;
     until(&base, Duration::from_secs(15), |t| {
         router_alert(t).is_none()
     })
     .await;
     server.stop().await;
     router.close().await.unwrap();
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn reviews_run_one_at_a_time_and_need_no_token() {
-    let dir = temp("review-slot");
+    let tmp = datcos_testkit::temp_dir("server-it-review-slot");
+    let dir = tmp.path().to_owned();
     let settings = settings(&dir, free_port());
     std::fs::create_dir_all(&settings.record_dir).unwrap();
     std::fs::copy(
@@ -747,5 +719,4 @@ async fn reviews_run_one_at_a_time_and_need_no_token() {
     drop(held);
     assert_eq!(post().await.0, 200);
     server.stop().await;
-    let _ = std::fs::remove_dir_all(dir);
 }
