@@ -7,7 +7,8 @@
 #   fmt      formatting of the workspace and the fuzz targets
 #   clippy   lints, warnings denied (clippy's incompatible_msrv holds the
 #            standard library to the declared rust-version)
-#   purity   datcos-core and datcos-sim link no I/O crate; the coach binary
+#   purity   datcos-core and datcos-sim link no I/O crate; crates depend on
+#            each other along the flow only; the coach binary
 #            without its demo links neither the agent nor SocketCAN; the
 #            deploy examples are the scripts' output
 #   rust     the dashboard build the server embeds, then every Rust test
@@ -55,6 +56,9 @@ stage_purity() {
     fi
     echo "$crate: no I/O crate in its tree"
   done
+
+  step "layers: every crate depends on ours only along the data flow"
+  python3 scripts/checks/layers.py
 
   step "layers: the coach binary without its demo links neither the agent nor SocketCAN"
   cargo check --locked -q -p datcos-server --no-default-features --bin datcos-server
