@@ -5,10 +5,13 @@
 //! own name, a gapless `seq`, the current clock, its own Zenoh session,
 //! liveliness token and 1 Hz health.
 
+use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
+use datcos_core::pipeline::PipelineError;
 use datcos_core::telemetry::{HealthMsg, SchemaVersion};
-use datcos_core::thresholds::Thresholds;
+use datcos_core::thresholds::{ThresholdError, Thresholds};
+use datcos_sim::scenario::ScenarioError;
 use serde::Serialize;
 use tokio_util::sync::CancellationToken;
 
@@ -53,12 +56,21 @@ pub struct LoadArgs {
 /// The load could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
-    /// A flag is out of range.
-    #[error("{0}")]
-    Flag(String),
-    /// The scenario would not play.
-    #[error("scenario: {0}")]
-    Scenario(String),
+    /// `--robots` out of range.
+    #[error("--robots: 1 to 1000")]
+    Robots,
+    /// `--seconds` not a positive number.
+    #[error("--seconds: a positive number")]
+    Seconds,
+    /// `--rate` makes invalid thresholds.
+    #[error("--rate")]
+    Rate(#[source] ThresholdError),
+    /// The scenario would not load or play.
+    #[error("scenario")]
+    Scenario(#[source] ScenarioError),
+    /// The scenario's node pipeline could not be built.
+    #[error("scenario: node pipeline")]
+    Pipeline(#[source] PipelineError),
     /// Zenoh refused.
     #[error(transparent)]
     Zenoh(#[from] ZenohError),
@@ -66,7 +78,10 @@ pub enum LoadError {
 
 impl From<SimRobotError> for LoadError {
     fn from(e: SimRobotError) -> Self {
-        Self::Scenario(e.to_string())
+        match e {
+            SimRobotError::Scenario(source) => Self::Scenario(source),
+            SimRobotError::Pipeline(source) => Self::Pipeline(source),
+        }
     }
 }
 
@@ -102,13 +117,10 @@ pub struct LoadReport {
 
 /// The script: one pass of the scenario's messages at `rate_hz`.
 fn script(scenario: &str, rate_hz: f32, span_ms: u64) -> Result<Vec<Timed>, LoadError> {
-    let scenario = datcos_sim::scenario::load(scenario)
-        .map_err(|e| LoadError::Scenario(format!("{:#}", anyhow::Error::from(e))))?;
+    let scenario = datcos_sim::scenario::load(scenario).map_err(LoadError::Scenario)?;
     let mut thresholds = Thresholds::default();
     thresholds.reporting.state_rate_hz = rate_hz;
-    thresholds
-        .validate()
-        .map_err(|e| LoadError::Flag(format!("--rate: {e}")))?;
+    thresholds.validate().map_err(LoadError::Rate)?;
     let mut robot = SimRobot::new(&scenario, &thresholds, 1, 0)?;
     let mut reporter = Reporter::new("template", "template", 0, &thresholds.reporting);
     let mut out = Vec::new();
@@ -134,6 +146,98 @@ struct Sent {
     health: u64,
 }
 
+/// One virtual robot: the script's messages under its own name, with a
+/// gapless `seq` and the current clock.
+struct Player {
+    publisher: RobotPublisher,
+    keys: RobotKeys,
+    boot_unix_us: i64,
+    sent: Sent,
+    seq: u64,
+    state_seq: [u64; 2],
+    /// The script's event seq to this robot's, for the snapshots.
+    seq_of: HashMap<u64, u64>,
+}
+
+impl Player {
+    fn new(publisher: RobotPublisher) -> Self {
+        Self {
+            keys: publisher.keys().clone(),
+            publisher,
+            boot_unix_us: unix_now_us(),
+            sent: Sent::default(),
+            seq: 0,
+            state_seq: [0; 2],
+            seq_of: HashMap::new(),
+        }
+    }
+
+    /// Sends one of the script's messages as this robot's, now.
+    async fn send(&mut self, message: Outgoing) {
+        let t_unix_us = unix_now_us();
+        let (robot, team) = (self.keys.robot(), self.keys.team());
+        let result = match message {
+            Outgoing::State(mut m) => {
+                let w = usize::from(m.wheel != WHEELS[0]);
+                self.state_seq[w] += 1;
+                (m.robot, m.team, m.seq, m.t_unix_us) =
+                    (robot.into(), team.into(), self.state_seq[w], t_unix_us);
+                self.sent.states += 1;
+                self.publisher.state(&m).await
+            }
+            Outgoing::Event(mut m) => {
+                self.seq += 1;
+                self.seq_of.insert(m.seq, self.seq);
+                (m.robot, m.team, m.seq, m.t_unix_us) =
+                    (robot.into(), team.into(), self.seq, t_unix_us);
+                m.boot_unix_us = Some(self.boot_unix_us);
+                self.sent.events += 1;
+                self.publisher.event(&m).await
+            }
+            Outgoing::Pose(mut m) => {
+                (m.robot, m.team, m.t_unix_us) = (robot.into(), team.into(), t_unix_us);
+                self.publisher.pose(&m).await
+            }
+            Outgoing::Snapshot(mut m) => {
+                let event_seq = self.seq_of.get(&m.event_seq).copied().unwrap_or(self.seq);
+                let span_us = i64::from(m.dt_us) * m.current_a.len() as i64;
+                (m.robot, m.team, m.event_seq, m.t0_unix_us) =
+                    (robot.into(), team.into(), event_seq, t_unix_us - span_us);
+                self.sent.snapshots += 1;
+                self.publisher.snapshot(&m).await
+            }
+        };
+        if let Err(e) = result {
+            tracing::debug!("load message not sent: {e}");
+        }
+    }
+
+    async fn send_health(&mut self) {
+        self.sent.health += 1;
+        let health = HealthMsg {
+            v: SchemaVersion,
+            team: self.keys.team().into(),
+            robot: self.keys.robot().into(),
+            t_unix_us: unix_now_us(),
+            loop_hz: 1000.0,
+            bytes_sent: self.publisher.bytes_sent(),
+            boot_unix_us: self.boot_unix_us,
+            last_event_seq: self.seq,
+            ..HealthMsg::default()
+        };
+        let _ = self.publisher.health(&health).await;
+    }
+
+    /// What it sent, and its payload bytes; its publishers are undeclared.
+    async fn finish(self) -> (Sent, u64) {
+        let bytes = self.publisher.bytes_sent();
+        let _ = self.publisher.undeclare().await;
+        (self.sent, bytes)
+    }
+}
+
+/// Plays `script` as one virtual robot from `offset_ms` into it, in a loop
+/// of `span_ms`, for `seconds` or until `stop`.
 async fn play(
     publisher: RobotPublisher,
     script: std::sync::Arc<Vec<Timed>>,
@@ -142,13 +246,8 @@ async fn play(
     seconds: f64,
     stop: CancellationToken,
 ) -> (Sent, u64) {
-    let keys = publisher.keys().clone();
     let start = Instant::now();
-    let boot = unix_now_us();
-    let mut sent = Sent::default();
-    let (mut seq, mut state_seq) = (0_u64, [0_u64; 2]);
-    // The script's event seq to this robot's, for the snapshots.
-    let mut seq_of = std::collections::HashMap::new();
+    let mut player = Player::new(publisher);
     // Position in the script, in virtual ms since its start.
     let mut index = script.partition_point(|m| m.t_ms < offset_ms);
     let mut lap_ms = 0_u64;
@@ -158,50 +257,7 @@ async fn play(
         every.tick().await;
         let now_ms = offset_ms + start.elapsed().as_millis() as u64;
         while index < script.len() && script[index].t_ms + lap_ms <= now_ms {
-            let t_unix_us = unix_now_us();
-            let result = match script[index].message.clone() {
-                Outgoing::State(mut m) => {
-                    let w = usize::from(m.wheel != WHEELS[0]);
-                    state_seq[w] += 1;
-                    (m.robot, m.team, m.seq, m.t_unix_us) = (
-                        keys.robot().into(),
-                        keys.team().into(),
-                        state_seq[w],
-                        t_unix_us,
-                    );
-                    sent.states += 1;
-                    publisher.state(&m).await
-                }
-                Outgoing::Event(mut m) => {
-                    seq += 1;
-                    seq_of.insert(m.seq, seq);
-                    (m.robot, m.team, m.seq, m.t_unix_us) =
-                        (keys.robot().into(), keys.team().into(), seq, t_unix_us);
-                    m.boot_unix_us = Some(boot);
-                    sent.events += 1;
-                    publisher.event(&m).await
-                }
-                Outgoing::Pose(mut m) => {
-                    (m.robot, m.team, m.t_unix_us) =
-                        (keys.robot().into(), keys.team().into(), t_unix_us);
-                    publisher.pose(&m).await
-                }
-                Outgoing::Snapshot(mut m) => {
-                    let event_seq = seq_of.get(&m.event_seq).copied().unwrap_or(seq);
-                    let span_us = i64::from(m.dt_us) * m.current_a.len() as i64;
-                    (m.robot, m.team, m.event_seq, m.t0_unix_us) = (
-                        keys.robot().into(),
-                        keys.team().into(),
-                        event_seq,
-                        t_unix_us - span_us,
-                    );
-                    sent.snapshots += 1;
-                    publisher.snapshot(&m).await
-                }
-            };
-            if let Err(e) = result {
-                tracing::debug!("load message not sent: {e}");
-            }
+            player.send(script[index].message.clone()).await;
             index += 1;
             if index == script.len() {
                 index = 0;
@@ -210,33 +266,19 @@ async fn play(
         }
         if start.elapsed() >= next_health {
             next_health += Duration::from_secs(1);
-            sent.health += 1;
-            let health = HealthMsg {
-                v: SchemaVersion,
-                team: keys.team().into(),
-                robot: keys.robot().into(),
-                t_unix_us: unix_now_us(),
-                loop_hz: 1000.0,
-                bytes_sent: publisher.bytes_sent(),
-                boot_unix_us: boot,
-                last_event_seq: seq,
-                ..HealthMsg::default()
-            };
-            let _ = publisher.health(&health).await;
+            player.send_health().await;
         }
     }
-    let bytes = publisher.bytes_sent();
-    let _ = publisher.undeclare().await;
-    (sent, bytes)
+    player.finish().await
 }
 
 /// Runs the load until `seconds` pass or `stop`.
 pub async fn run(args: &LoadArgs, stop: CancellationToken) -> Result<LoadReport, LoadError> {
     if args.robots == 0 || args.robots > 1000 {
-        return Err(LoadError::Flag("--robots: 1 to 1000".into()));
+        return Err(LoadError::Robots);
     }
     if !(args.seconds.is_finite() && args.seconds > 0.0) {
-        return Err(LoadError::Flag("--seconds: a positive number".into()));
+        return Err(LoadError::Seconds);
     }
     // Up to one match of script, played in a loop when the run is longer.
     let span_ms = ((args.seconds * 1000.0) as u64).clamp(10_000, 120_000);
@@ -328,7 +370,7 @@ mod tests {
         assert!(timed.windows(2).all(|w| w[0].t_ms <= w[1].t_ms));
         assert!(matches!(
             script("braking", 0.0, 10),
-            Err(LoadError::Flag(_))
+            Err(LoadError::Rate(_))
         ));
     }
 }

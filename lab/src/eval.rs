@@ -3,22 +3,88 @@
 //! scenarios over seeds and surfaces, or generated ones of a split.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use anyhow::{Context, Result, bail};
-use datcos_core::thresholds::Thresholds;
-use datcos_sim::eval::{self, EvalReport, Job, JobResult, OnOff};
+use datcos_core::thresholds::{ThresholdError, Thresholds};
+use datcos_sim::closed_loop::RunError;
+use datcos_sim::eval::{self, EvalReport, Job, JobResult, OnOff, TractionReport};
 use datcos_sim::friction::{Surface, SurfacePreset};
 use datcos_sim::generator::Split;
-use datcos_sim::scenario;
+use datcos_sim::scenario::{self, ScenarioError};
 
 /// Seeds of the default sweep.
 pub const DEFAULT_SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
 /// Field surfaces of the default sweep.
 pub const DEFAULT_SURFACES: [SurfacePreset; 2] =
     [SurfacePreset::Carpet, SurfacePreset::ArtificialGrass];
+
+/// The sweep could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// A scenario would not load, or a generated one would not write out.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// One run of the sweep failed.
+    #[error("scenario {scenario} seed {seed}")]
+    Run {
+        /// The scenario's name.
+        scenario: String,
+        /// The run's noise seed.
+        seed: u64,
+        /// Why it failed.
+        #[source]
+        source: RunError,
+    },
+    /// Runs that left no result (their worker panicked).
+    #[error("{missing} of {total} runs did not finish")]
+    Unfinished {
+        /// Runs without a result.
+        missing: usize,
+        /// Runs in the sweep.
+        total: usize,
+    },
+    /// `--random` with more than one `--seed`.
+    #[error("--random takes one --seed, the base seed of the generated scenarios")]
+    RandomSeeds,
+    /// The thresholds file could not be read.
+    #[error("reading {path}")]
+    ReadThresholds {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The thresholds file holds no valid set.
+    #[error("in {path}")]
+    Thresholds {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong in it.
+        #[source]
+        source: ThresholdError,
+    },
+    /// The directory for the generated scenarios could not be made.
+    #[error("creating {path}")]
+    CreateDir {
+        /// The directory.
+        path: PathBuf,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A generated scenario could not be written.
+    #[error("writing {path}")]
+    WriteScenario {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
+    },
+}
 
 /// Options of `eval`.
 #[derive(Debug, clap::Args)]
@@ -68,10 +134,10 @@ pub fn parse_split(name: &str) -> Result<Split, String> {
     Split::from_name(name).ok_or_else(|| format!("unknown split '{name}' (train or test)"))
 }
 
-fn run_all(jobs: &[Job], thresholds: Option<&Thresholds>) -> Result<Vec<JobResult>> {
+fn run_all(jobs: &[Job], thresholds: Option<&Thresholds>) -> Result<Vec<JobResult>, EvalError> {
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<JobResult>>> = Mutex::new(vec![None; jobs.len()]);
-    let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let failure: Mutex<Option<EvalError>> = Mutex::new(None);
     let workers = std::thread::available_parallelism().map_or(1, usize::from);
     std::thread::scope(|scope| {
         for _ in 0..workers {
@@ -85,12 +151,13 @@ fn run_all(jobs: &[Job], thresholds: Option<&Thresholds>) -> Result<Vec<JobResul
                                 slots[i] = Some(result);
                             }
                         }
-                        Err(e) => {
+                        Err(source) => {
                             if let Ok(mut slot) = failure.lock() {
-                                *slot = Some(anyhow::Error::new(e).context(format!(
-                                    "scenario {} seed {}",
-                                    job.scenario.name, job.seed
-                                )));
+                                *slot = Some(EvalError::Run {
+                                    scenario: job.scenario.name.clone(),
+                                    seed: job.seed,
+                                    source,
+                                });
                             }
                         }
                     }
@@ -104,44 +171,57 @@ fn run_all(jobs: &[Job], thresholds: Option<&Thresholds>) -> Result<Vec<JobResul
     let slots = results.into_inner().ok().unwrap_or_default();
     let done: Vec<JobResult> = slots.into_iter().flatten().collect();
     if done.len() != jobs.len() {
-        bail!(
-            "{} of {} runs did not finish",
-            jobs.len() - done.len(),
-            jobs.len()
-        );
+        return Err(EvalError::Unfinished {
+            missing: jobs.len() - done.len(),
+            total: jobs.len(),
+        });
     }
     Ok(done)
 }
 
 /// The generated scenarios the arguments ask for, written out if asked.
-fn random_jobs(args: &EvalArgs, n: usize, split: Split) -> Result<Vec<Job>> {
+fn random_jobs(args: &EvalArgs, n: usize, split: Split) -> Result<Vec<Job>, EvalError> {
     let base_seed = match args.seed.as_slice() {
         [] => 1,
         [one] => *one,
-        _ => bail!("--random takes one --seed, the base seed of the generated scenarios"),
+        _ => return Err(EvalError::RandomSeeds),
     };
     let jobs = eval::random_jobs(split, base_seed, n);
     if let Some(dir) = &args.write {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|source| EvalError::CreateDir {
+            path: dir.clone(),
+            source,
+        })?;
         for job in &jobs {
             let path = dir.join(format!("{}.toml", job.scenario.name));
             let text = job.scenario.to_toml()?;
-            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+            if let Err(source) = std::fs::write(&path, text) {
+                return Err(EvalError::WriteScenario { path, source });
+            }
         }
     }
     Ok(jobs)
 }
 
+/// The thresholds file at `path`, parsed.
+fn read_thresholds(path: &Path) -> Result<Thresholds, EvalError> {
+    let text = std::fs::read_to_string(path).map_err(|source| EvalError::ReadThresholds {
+        path: path.to_owned(),
+        source,
+    })?;
+    Thresholds::from_json(&text).map_err(|source| EvalError::Thresholds {
+        path: path.to_owned(),
+        source,
+    })
+}
+
 /// Runs the sweep the arguments describe.
-pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
-    let thresholds = match &args.thresholds {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            Some(Thresholds::from_json(&text).with_context(|| format!("in {}", path.display()))?)
-        }
-        None => None,
-    };
+pub fn evaluate(args: &EvalArgs) -> Result<EvalReport, EvalError> {
+    let thresholds = args
+        .thresholds
+        .as_deref()
+        .map(read_thresholds)
+        .transpose()?;
     if let (Some(n), Some(split)) = (args.random, args.split) {
         let jobs = random_jobs(args, n, split)?;
         let results = run_all(&jobs, thresholds.as_ref())?;
@@ -184,6 +264,15 @@ fn on_off_row(out: &mut String, name: &str, figure: &OnOff, digits: usize) {
 /// The report as the tables the README shows.
 pub fn render_table(report: &EvalReport) -> String {
     let mut out = String::new();
+    write_sweep(&mut out, report);
+    write_detection(&mut out, report);
+    write_traction(&mut out, &report.traction_control);
+    write_optimal_slip(&mut out, report);
+    out
+}
+
+/// What was run: scenarios, seeds and surfaces.
+fn write_sweep(out: &mut String, report: &EvalReport) {
     let surfaces = if report.surfaces.len() > 6 {
         format!("{} surfaces", report.surfaces.len())
     } else {
@@ -200,6 +289,10 @@ pub fn render_table(report: &EvalReport) -> String {
         report.runs,
         report.scenarios.len(),
     );
+}
+
+/// Detection quality by event kind against the baseline, and false alarms.
+fn write_detection(out: &mut String, report: &EvalReport) {
     let _ = writeln!(
         out,
         "{:<19} {:>6} {:>5} {:>5} {:>5} {:>11} {:>7} {:>7} | {:>5} {:>5} {:>5}",
@@ -231,7 +324,10 @@ pub fn render_table(report: &EvalReport) -> String {
         "\nfalse alarms per minute of normal driving: {:.2} (baseline {:.2}) over {:.1} min",
         report.false_alarms_per_min, report.baseline_false_alarms_per_min, report.normal_minutes
     );
-    let tc = &report.traction_control;
+}
+
+/// Traction control on and off, when the sweep ran its experiments.
+fn write_traction(out: &mut String, tc: &TractionReport) {
     let rows = [
         ("stop from 1.2 m/s, s", &tc.stop_time_s),
         ("reversal recovery, s", &tc.reversal_recovery_s),
@@ -242,26 +338,30 @@ pub fn render_table(report: &EvalReport) -> String {
     if rows.iter().any(|(_, f)| f.on.is_some() || f.off.is_some()) {
         let _ = writeln!(out, "\ntraction control (median)     on      off");
         for (name, figure) in rows {
-            on_off_row(&mut out, name, figure, 3);
+            on_off_row(out, name, figure, 3);
         }
     }
-    if !report.optimal_slip.is_empty() {
+}
+
+/// The optimal-slip estimate by surface, when there is one.
+fn write_optimal_slip(out: &mut String, report: &EvalReport) {
+    if report.optimal_slip.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "\noptimal slip, by surface   samples  gated  sign agrees  slip error p50  mu error p50"
+    );
+    for s in &report.optimal_slip {
         let _ = writeln!(
             out,
-            "\noptimal slip, by surface   samples  gated  sign agrees  slip error p50  mu error p50"
+            "{:<26} {:>8} {:>6} {:>12} {:>15} {:>13}",
+            s.surface,
+            s.samples,
+            s.gated_samples,
+            cell(s.sign_agreement, 2),
+            cell(s.optimal_slip_error_p50, 3),
+            cell(s.mu_error_p50, 3),
         );
-        for s in &report.optimal_slip {
-            let _ = writeln!(
-                out,
-                "{:<26} {:>8} {:>6} {:>12} {:>15} {:>13}",
-                s.surface,
-                s.samples,
-                s.gated_samples,
-                cell(s.sign_agreement, 2),
-                cell(s.optimal_slip_error_p50, 3),
-                cell(s.mu_error_p50, 3),
-            );
-        }
     }
-    out
 }

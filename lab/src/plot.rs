@@ -2,11 +2,9 @@
 //! over time with the observer state, the true intervals and the detected
 //! events, and the dI/dt against dV/dt quadrant of the paper's Algorithm 1.
 
-use std::fmt;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context as _;
 use datcos_core::observer::WheelState;
 use datcos_sim::closed_loop::{Run, WheelTrace};
 use datcos_sim::scenario::Scenario;
@@ -16,26 +14,49 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-/// A plot could not be drawn; the message says what failed.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct PlotError(String);
-
-impl fmt::Display for PlotError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "plot: {}", self.0)
-    }
+/// A plot could not be drawn or written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// Nothing to draw.
+    #[error("plot: the run has no samples")]
+    NoSamples,
+    /// A drawing step failed.
+    #[error("plot: {step}")]
+    Draw {
+        /// What was being drawn.
+        step: &'static str,
+        /// What plotters said.
+        #[source]
+        source: DrawingAreaErrorKind<std::io::Error>,
+    },
+    /// The output directory could not be made.
+    #[error("creating {path}")]
+    CreateDir {
+        /// The directory.
+        path: PathBuf,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A picture could not be written.
+    #[error("writing {path}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
+    },
 }
-
-impl std::error::Error for PlotError {}
 
 /// Names the step a plotters call belonged to when it fails.
 trait OrFail<T> {
-    fn or_fail(self, what: &str) -> Result<T, PlotError>;
+    fn or_fail(self, step: &'static str) -> Result<T, PlotError>;
 }
 
-impl<T, E: fmt::Display> OrFail<T> for Result<T, E> {
-    fn or_fail(self, what: &str) -> Result<T, PlotError> {
-        self.map_err(|e| PlotError(format!("{what}: {e}")))
+impl<T> OrFail<T> for Result<T, DrawingAreaErrorKind<std::io::Error>> {
+    fn or_fail(self, step: &'static str) -> Result<T, PlotError> {
+        self.map_err(|source| PlotError::Draw { step, source })
     }
 }
 
@@ -133,7 +154,7 @@ pub fn time_series_svg(run: &Run) -> Result<String, PlotError> {
 /// dI/dt versus dV/dt scatter per wheel, coloured by observer state (paper Fig. 22-25).
 pub fn quadrant_svg(run: &Run) -> Result<String, PlotError> {
     if run.trace.is_empty() {
-        return Err(PlotError("the run has no samples".to_owned()));
+        return Err(PlotError::NoSamples);
     }
     let limits = QuadrantLimits::of(&run.trace.wheels);
     let mut svg = String::new();
@@ -159,8 +180,11 @@ pub fn quadrant_svg(run: &Run) -> Result<String, PlotError> {
 }
 
 /// Writes `<dir>/<scenario>-signals.svg` and `<dir>/<scenario>-quadrant.svg`, returns the paths.
-pub fn write_plots(run: &Run, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+pub fn write_plots(run: &Run, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    std::fs::create_dir_all(dir).map_err(|source| PlotError::CreateDir {
+        path: dir.to_owned(),
+        source,
+    })?;
     let stem = file_stem(&run.scenario.name);
     let plots = [
         ("signals", time_series_svg(run)?),
@@ -170,8 +194,10 @@ pub fn write_plots(run: &Run, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
         .into_iter()
         .map(|(what, svg)| {
             let path = dir.join(format!("{stem}-{what}.svg"));
-            std::fs::write(&path, svg).with_context(|| format!("writing {}", path.display()))?;
-            Ok(path)
+            match std::fs::write(&path, svg) {
+                Ok(()) => Ok(path),
+                Err(source) => Err(PlotError::Write { path, source }),
+            }
         })
         .collect()
 }
@@ -237,7 +263,7 @@ impl SignalFrame {
     fn of(run: &Run) -> Result<Self, PlotError> {
         let trace = &run.trace;
         let (Some(first), Some(last)) = (trace.t_ms.first(), trace.t_ms.last()) else {
-            return Err(PlotError("the run has no samples".to_owned()));
+            return Err(PlotError::NoSamples);
         };
         let dt_s = f64::from(trace.dt_s.max(1e-4));
         let t_s = trace.t_ms.iter().map(|&t| t as f64 / 1000.0).collect();
@@ -1010,13 +1036,14 @@ mod tests {
     #[test]
     fn write_plots_writes_two_files() {
         let run = braking_run();
-        let dir = std::env::temp_dir().join(format!("datcos-plot-test-{}", std::process::id()));
+        let tmp = datcos_testkit::temp_dir("plot-test");
+        // Not there yet: the plots make their directory.
+        let dir = tmp.path().join("plots");
         let paths = write_plots(&run, &dir).unwrap();
         assert_eq!(paths.len(), 2);
         for path in &paths {
             assert!(std::fs::metadata(path).unwrap().len() > 0);
         }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -282,6 +282,8 @@ fn event_record(event: &EventMsg) -> Option<RecordCommand> {
     })
 }
 
+/// Decodes, aggregates and passes on one sample; returns its record unless
+/// it is a repeat or does not decode.
 fn on_sample(
     state: &Arc<AppState>,
     requeue: &mpsc::Sender<Incoming>,
@@ -297,60 +299,19 @@ fn on_sample(
             with_robot(state, &robot, |r| r.on_state(m));
             t_us
         }),
-        MessageKind::Event => decoded::<EventMsg>(state, kind, key, &payload).map(|m| {
-            let news = with_robot(state, &robot, |r| r.on_event(&m));
-            match news {
-                EventNews::Repeat => return -1,
-                EventNews::AfterGap(gap) => {
-                    tokio::spawn(recover(
-                        Arc::clone(state),
-                        requeue.clone(),
-                        robot.clone(),
-                        gap.from - 1,
-                    ));
-                }
-                EventNews::New => {}
-            }
-            m.t_unix_us
-        }),
+        MessageKind::Event => decoded::<EventMsg>(state, kind, key, &payload)
+            .and_then(|m| on_event(state, requeue, &robot, &m)),
         MessageKind::Snapshot => {
             decoded::<SnapshotMsg>(state, kind, key, &payload).map(|m| m.t0_unix_us)
         }
         MessageKind::Health => decoded::<HealthMsg>(state, kind, key, &payload).map(|m| {
-            let (health, missing_after) = with_robot(state, &robot, |r| {
-                let missing_after = r.on_health(&m);
-                (r.health(), missing_after)
-            });
-            if let Some(since_seq) = missing_after {
-                info!(
-                    robot,
-                    since_seq, "events missing: asking the robot for those it kept"
-                );
-                tokio::spawn(recover(
-                    Arc::clone(state),
-                    requeue.clone(),
-                    robot.clone(),
-                    since_seq,
-                ));
-            }
-            // Once a second per robot: the limits are judged on its health.
-            for alert in lock(&state.alerts).check(&health, m.t_unix_us) {
-                tracing::warn!(
-                    robot,
-                    kind = alert.kind,
-                    active = alert.active,
-                    value = alert.value,
-                    "alert"
-                );
-                if let Ok(data) = serde_json::to_string(&alert) {
-                    state.live.publish("alert", &robot, "", &data);
-                }
-            }
+            on_health(state, requeue, &robot, &m);
             m.t_unix_us
         }),
         MessageKind::Pose => decoded::<PoseMsg>(state, kind, key, &payload).map(|m| m.t_unix_us),
     };
-    // A repeat is recorded once; what does not decode is not recorded.
+    // A repeat is recorded once; what does not decode is not recorded, nor
+    // what is stamped before the epoch.
     let t_us = publish_us.filter(|t| *t >= 0)?;
     if state.live.has_clients()
         && let Ok(text) = std::str::from_utf8(&payload)
@@ -364,6 +325,68 @@ fn on_sample(
         log_time_ns: unix_now_ns(),
         publish_time_ns: t_us as u64 * 1000,
     })
+}
+
+/// Books an event and asks for what a `seq` gap before it lost; its time,
+/// or none for a repeat.
+fn on_event(
+    state: &Arc<AppState>,
+    requeue: &mpsc::Sender<Incoming>,
+    robot: &str,
+    event: &EventMsg,
+) -> Option<i64> {
+    match with_robot(state, robot, |r| r.on_event(event)) {
+        EventNews::Repeat => return None,
+        EventNews::AfterGap(gap) => {
+            tokio::spawn(recover(
+                Arc::clone(state),
+                requeue.clone(),
+                robot.to_owned(),
+                gap.from - 1,
+            ));
+        }
+        EventNews::New => {}
+    }
+    Some(event.t_unix_us)
+}
+
+/// Books a robot's health: asks for the events it says are missing, and
+/// judges the limits on it.
+fn on_health(
+    state: &Arc<AppState>,
+    requeue: &mpsc::Sender<Incoming>,
+    robot: &str,
+    message: &HealthMsg,
+) {
+    let (health, missing_after) = with_robot(state, robot, |r| {
+        let missing_after = r.on_health(message);
+        (r.health(), missing_after)
+    });
+    if let Some(since_seq) = missing_after {
+        info!(
+            robot,
+            since_seq, "events missing: asking the robot for those it kept"
+        );
+        tokio::spawn(recover(
+            Arc::clone(state),
+            requeue.clone(),
+            robot.to_owned(),
+            since_seq,
+        ));
+    }
+    // Once a second per robot: the limits are judged on its health.
+    for alert in lock(&state.alerts).check(&health, message.t_unix_us) {
+        tracing::warn!(
+            robot,
+            kind = alert.kind,
+            active = alert.active,
+            value = alert.value,
+            "alert"
+        );
+        if let Ok(data) = serde_json::to_string(&alert) {
+            state.live.publish("alert", robot, "", &data);
+        }
+    }
 }
 
 fn with_robot<T>(state: &AppState, robot: &str, f: impl FnOnce(&mut RobotAccumulator) -> T) -> T {

@@ -11,7 +11,8 @@ use axum::http::header;
 use axum::response::IntoResponse;
 use datcos_core::telemetry::keys::MessageKind;
 
-use crate::state::{AppState, lock};
+use crate::recorder::RecorderStatus;
+use crate::state::{AppState, KeyCounters, Traffic, lock};
 
 /// The handler.
 pub async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
@@ -23,57 +24,55 @@ pub async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
 
 /// Renders every counter and gauge in the Prometheus text format.
 pub fn render(state: &AppState) -> String {
-    let c = &state.counters;
     let mut out = String::new();
-    let mut line = |name: &str, help: &str, samples: &[(String, u64)]| {
-        let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} counter");
-        for (labels, value) in samples {
-            let _ = writeln!(out, "{name}{labels} {value}");
-        }
-    };
-    let per_key = |f: fn(&crate::state::KeyCounters) -> u64| {
-        c.keys
-            .iter()
-            .map(|(k, v)| (format!("{{key=\"{k}\"}}"), f(v)))
-            .collect::<Vec<_>>()
-    };
-    let by_robot: Vec<((String, MessageKind), crate::state::Traffic)> = lock(&c.by_robot)
-        .iter()
-        .flat_map(|(robot, kinds)| kinds.iter().map(|(k, v)| ((robot.clone(), *k), *v)))
-        .collect();
-    let labelled = |pick: fn(&crate::state::Traffic) -> u64| {
-        by_robot
-            .iter()
-            .map(|((robot, key), v)| (format!("{{robot=\"{robot}\",key=\"{key}\"}}"), pick(v)))
-            .collect::<Vec<_>>()
-    };
-    line(
+    write_traffic(&mut out, state);
+    // One reading for the counters and the gauge of the recording.
+    let status = lock(&state.recorder_status).clone();
+    write_pipeline(&mut out, state, &status);
+    write_gauges(&mut out, state, &status);
+    out
+}
+
+/// What arrived: messages and bytes by robot and key, decode errors by key.
+fn write_traffic(out: &mut String, state: &AppState) {
+    let traffic = traffic_by_robot(state);
+    counter(
+        out,
         "datcos_messages_received_total",
         "Messages received by robot and key.",
-        &labelled(|v| v.0),
+        &by_robot_and_key(&traffic, |v| v.0),
     );
-    line(
+    counter(
+        out,
         "datcos_bytes_received_total",
         "Payload bytes received by robot and key.",
-        &labelled(|v| v.1),
+        &by_robot_and_key(&traffic, |v| v.1),
     );
-    line(
+    counter(
+        out,
         "datcos_decode_errors_total",
         "Messages that did not decode, by key.",
-        &per_key(|k| k.decode_errors.load(Ordering::Relaxed)),
+        &by_key(state, |k| k.decode_errors.load(Ordering::Relaxed)),
     );
-    let status = lock(&state.recorder_status).clone();
-    line(
+}
+
+/// What became of it: recorded, dropped by stage, recovered, lost live.
+fn write_pipeline(out: &mut String, state: &AppState, status: &RecorderStatus) {
+    let c = &state.counters;
+    counter(
+        out,
         "datcos_recorded_messages_total",
         "Messages written to MCAP.",
         &[(String::new(), status.messages)],
     );
-    line(
+    counter(
+        out,
         "datcos_record_errors_total",
         "Failed MCAP writes.",
         &[(String::new(), status.errors)],
     );
-    line(
+    counter(
+        out,
         "datcos_dropped_total",
         "Messages dropped by stage.",
         &[
@@ -87,30 +86,78 @@ pub fn render(state: &AppState) -> String {
             ),
         ],
     );
-    line(
+    counter(
+        out,
         "datcos_events_recovered_total",
         "Event seqs recovered from agents' buffers.",
         &[(String::new(), c.events_recovered.load(Ordering::Relaxed))],
     );
-    line(
+    counter(
+        out,
         "datcos_live_dropped_total",
         "Live-stream messages slow clients lost.",
         &[(String::new(), state.live.dropped())],
     );
-    let _ = writeln!(
-        out,
-        "# HELP datcos_recording_bytes Size of the current recording.\n# TYPE datcos_recording_bytes gauge\ndatcos_recording_bytes {}",
-        status.current_bytes
-    );
-    let _ = writeln!(
-        out,
-        "# HELP datcos_live_clients Live-stream clients connected.\n# TYPE datcos_live_clients gauge\ndatcos_live_clients {}",
-        state.live.clients()
-    );
-    let online = state.online_robots().len();
-    let _ = writeln!(
-        out,
-        "# HELP datcos_robots_online Robots whose liveliness token is present.\n# TYPE datcos_robots_online gauge\ndatcos_robots_online {online}"
-    );
-    out
+}
+
+/// The recording's size, live clients and robots online.
+fn write_gauges(out: &mut String, state: &AppState, status: &RecorderStatus) {
+    let gauges = [
+        (
+            "datcos_recording_bytes",
+            "Size of the current recording.",
+            status.current_bytes,
+        ),
+        (
+            "datcos_live_clients",
+            "Live-stream clients connected.",
+            state.live.clients(),
+        ),
+        (
+            "datcos_robots_online",
+            "Robots whose liveliness token is present.",
+            state.online_robots().len() as u64,
+        ),
+    ];
+    for (name, help, value) in gauges {
+        let _ = writeln!(
+            out,
+            "# HELP {name} {help}\n# TYPE {name} gauge\n{name} {value}"
+        );
+    }
+}
+
+/// One counter: its help, its type and a line per labelled sample.
+fn counter(out: &mut String, name: &str, help: &str, samples: &[(String, u64)]) {
+    let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} counter");
+    for (labels, value) in samples {
+        let _ = writeln!(out, "{name}{labels} {value}");
+    }
+}
+
+/// Traffic by robot and message kind, taken in one hold of the lock.
+fn traffic_by_robot(state: &AppState) -> Vec<((String, MessageKind), Traffic)> {
+    lock(&state.counters.by_robot)
+        .iter()
+        .flat_map(|(robot, kinds)| kinds.iter().map(|(k, v)| ((robot.clone(), *k), *v)))
+        .collect()
+}
+
+fn by_robot_and_key(
+    traffic: &[((String, MessageKind), Traffic)],
+    pick: fn(&Traffic) -> u64,
+) -> Vec<(String, u64)> {
+    traffic
+        .iter()
+        .map(|((robot, key), v)| (format!("{{robot=\"{robot}\",key=\"{key}\"}}"), pick(v)))
+        .collect()
+}
+
+fn by_key(state: &AppState, pick: fn(&KeyCounters) -> u64) -> Vec<(String, u64)> {
+    state
+        .counters
+        .keys
+        .iter()
+        .map(|(k, v)| (format!("{{key=\"{k}\"}}"), pick(v)))
+        .collect()
 }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use mcap::read::{ChunkFlattener, Options};
 use mcap::records::{MessageHeader, Record};
-use mcap::{Attachment, WriteOptions};
+use mcap::{Attachment, McapError, WriteOptions, Writer};
 use serde::Serialize;
 
 /// The recording could not be recovered.
@@ -59,7 +59,7 @@ pub fn default_output(input: &Path) -> PathBuf {
 
 /// The records of a recording a crash may have cut short: chunks
 /// decompressed, no end required; the first damage comes as an error item.
-pub fn records_up_to_damage(bytes: &[u8]) -> Result<ChunkFlattener<'_>, mcap::McapError> {
+pub fn records_up_to_damage(bytes: &[u8]) -> Result<ChunkFlattener<'_>, McapError> {
     ChunkFlattener::new_with_options(bytes, enumset::EnumSet::only(Options::IgnoreEndMagic))
 }
 
@@ -93,58 +93,68 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecoverErro
                 break;
             }
         };
-        let kept = match record {
-            Record::Schema { header, data } => writer
-                .add_schema_with_id(header.id, &header.name, &header.encoding, &data)
-                .map(drop),
-            Record::Channel(c) => {
-                topics.insert(c.id, c.topic.clone());
-                writer
-                    .add_channel_with_id(
-                        c.id,
-                        c.schema_id,
-                        &c.topic,
-                        &c.message_encoding,
-                        &c.metadata,
-                    )
-                    .map(drop)
-            }
-            Record::Message { header, data } => {
-                report.messages += 1;
-                report.last_log_time_ns =
-                    Some(report.last_log_time_ns.unwrap_or(0).max(header.log_time));
-                let topic = topics.get(&header.channel_id).cloned().unwrap_or_default();
-                *report.messages_by_topic.entry(topic).or_default() += 1;
-                writer.write_to_known_channel(
-                    &MessageHeader {
-                        channel_id: header.channel_id,
-                        sequence: header.sequence,
-                        log_time: header.log_time,
-                        publish_time: header.publish_time,
-                    },
-                    &data,
-                )
-            }
-            Record::Metadata(m) => {
-                report.metadata += 1;
-                writer.write_metadata(&m)
-            }
-            Record::Attachment { header, data, .. } => {
-                report.attachments += 1;
-                writer.attach(&Attachment {
-                    log_time: header.log_time,
-                    create_time: header.create_time,
-                    name: header.name,
-                    media_type: header.media_type,
-                    data,
-                })
-            }
-            _ => Ok(()),
-        };
-        kept.map_err(|e| io(output, &e))?;
+        copy_record(&mut writer, record, &mut topics, &mut report).map_err(|e| io(output, &e))?;
     }
     writer.finish().map_err(|e| io(output, &e))?;
     Ok(report)
+}
+
+/// Writes `record` with its ids kept and counts it in `report`; `topics`
+/// learns the channels' topics.
+fn copy_record(
+    writer: &mut Writer<BufWriter<File>>,
+    record: Record<'_>,
+    topics: &mut BTreeMap<u16, String>,
+    report: &mut RecoverReport,
+) -> Result<(), McapError> {
+    match record {
+        Record::Schema { header, data } => writer
+            .add_schema_with_id(header.id, &header.name, &header.encoding, &data)
+            .map(drop),
+        Record::Channel(c) => {
+            topics.insert(c.id, c.topic.clone());
+            writer
+                .add_channel_with_id(
+                    c.id,
+                    c.schema_id,
+                    &c.topic,
+                    &c.message_encoding,
+                    &c.metadata,
+                )
+                .map(drop)
+        }
+        Record::Message { header, data } => {
+            report.messages += 1;
+            report.last_log_time_ns =
+                Some(report.last_log_time_ns.unwrap_or(0).max(header.log_time));
+            let topic = topics.get(&header.channel_id).cloned().unwrap_or_default();
+            *report.messages_by_topic.entry(topic).or_default() += 1;
+            writer.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: header.channel_id,
+                    sequence: header.sequence,
+                    log_time: header.log_time,
+                    publish_time: header.publish_time,
+                },
+                &data,
+            )
+        }
+        Record::Metadata(m) => {
+            report.metadata += 1;
+            writer.write_metadata(&m)
+        }
+        Record::Attachment { header, data, .. } => {
+            report.attachments += 1;
+            writer.attach(&Attachment {
+                log_time: header.log_time,
+                create_time: header.create_time,
+                name: header.name,
+                media_type: header.media_type,
+                data,
+            })
+        }
+        _ => Ok(()),
+    }
 }
 
 /// Whether `path` ends as a finished MCAP file does (with the magic).
@@ -216,13 +226,12 @@ mod tests {
 
     #[test]
     fn a_file_from_another_tool_is_named_so() {
-        let dir = std::env::temp_dir().join(format!("datcos-recover-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let tmp = datcos_testkit::temp_dir("recover");
+        let dir = tmp.path();
         let input = dir.join("notes.mcap");
         std::fs::write(&input, "just text").unwrap();
         let err = recover(&input, &default_output(&input)).unwrap_err();
         assert!(err.to_string().contains("not an MCAP file"), "{err}");
         assert_eq!(default_output(&input), dir.join("notes-recovered.mcap"));
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }

@@ -91,37 +91,14 @@ pub async fn start(
         .await
         .map_err(|e| ServeError::Zenoh(e.to_string()))?;
     crate::recover::recover_cut(&crate::recover::unfinished(&settings.record_dir, None));
-    let (record_tx, record_rx) = std::sync::mpsc::sync_channel(RECORD_QUEUE);
-    let recorder_status = Arc::new(Mutex::new(RecorderStatus::default()));
-    let recorder = Recorder::new(
-        RecorderConfig {
-            dir: settings.record_dir.clone(),
-            team: settings.team.clone(),
-            max_bytes: DEFAULT_MAX_BYTES,
-            max_age: DEFAULT_MAX_AGE,
-        },
-        Arc::clone(&recorder_status),
-    );
-    let recorder_thread = std::thread::Builder::new()
-        .name("datcos-recorder".into())
-        .spawn(move || recorder.run(&record_rx))
-        .map_err(|e| ServeError::Io(e.to_string()))?;
-    let state = Arc::new(AppState {
-        team: settings.team.clone(),
-        robots: Mutex::default(),
-        book: Mutex::new(book),
-        recorder: record_tx,
-        recorder_status,
-        record_dir: settings.record_dir.clone(),
-        recording_summaries: crate::recorder::SummaryCache::default(),
-        audit_log: settings.state_dir.join("audit.jsonl"),
-        token: token.clone(),
-        session: session.clone(),
-        counters: Counters::new(),
-        live: Arc::default(),
-        alerts: Mutex::new(crate::alerts::Alerts::new(settings.limits)),
-        review_slot: Arc::new(tokio::sync::Semaphore::new(1)),
-    });
+    let (recorder, recorder_thread) = start_recorder(settings)?;
+    let state = Arc::new(app_state(
+        settings,
+        book,
+        recorder,
+        token.clone(),
+        session.clone(),
+    ));
     if let Ok(json) = serde_json::to_vec(&crate::state::lock(&state.book).team()) {
         state.record(crate::recorder::RecordCommand::Thresholds(json));
     }
@@ -130,21 +107,7 @@ pub async fn start(
         .await
         .map_err(|e| ServeError::Zenoh(e.to_string()))?;
     let ingest_stop = CancellationToken::new();
-    tokio::spawn(ingest::serve_boot_thresholds(
-        Arc::clone(&state),
-        ingest_stop.clone(),
-    ));
-    tokio::spawn(watch_server(
-        Arc::clone(&state),
-        !settings.zenoh.connect.is_empty(),
-        ingest_stop.clone(),
-    ));
-    let ingest_task = tokio::spawn(ingest::run(
-        Arc::clone(&state),
-        queue_rx,
-        queue_tx.clone(),
-        ingest_stop.clone(),
-    ));
+    let ingest_task = spawn_ingest(&state, settings, queue_rx, &queue_tx, &ingest_stop);
     let listener = tokio::net::TcpListener::bind(settings.http)
         .await
         .map_err(|e| ServeError::Io(format!("http {}: {e}", settings.http)))?;
@@ -152,29 +115,14 @@ pub async fn start(
         .local_addr()
         .map_err(|e| ServeError::Io(e.to_string()))?;
     let app = crate::api::app(Arc::clone(&state));
-    let http_stop = shutdown.clone();
-    let closing = Arc::clone(&state);
-    tokio::spawn(async move {
-        let served = axum::serve(listener, app)
-            .with_graceful_shutdown(async move { http_stop.cancelled().await })
-            .await;
-        if let Err(e) = served {
-            tracing::error!("http: {e}");
-        }
-        ingest_stop.cancel();
-        let _ = ingest_task.await;
-        let session = closing.session.clone();
-        // Behind whatever is queued: the recorder finishes its file.
-        let recorder = closing.recorder.clone();
-        let _ = tokio::task::spawn_blocking(move || {
-            let _ = recorder.send(crate::recorder::RecordCommand::Finish);
-            recorder_thread.join()
-        })
-        .await;
-        let _ = session.close().await;
-        info!("server stopped");
-        finished.cancel();
-    });
+    let running = Running {
+        state: Arc::clone(&state),
+        ingest_stop,
+        ingest_task,
+        recorder_thread,
+        finished,
+    };
+    tokio::spawn(serve_until(listener, app, shutdown, running));
     info!(%http, "serving");
     Ok(Started {
         http,
@@ -183,6 +131,130 @@ pub async fn start(
         state,
         ingest: queue_tx,
     })
+}
+
+/// The recorder's side of the state: its queue and its status.
+struct RecorderLink {
+    queue: std::sync::mpsc::SyncSender<crate::recorder::RecordCommand>,
+    status: Arc<Mutex<RecorderStatus>>,
+}
+
+/// The recorder on its own thread.
+fn start_recorder(
+    settings: &Settings,
+) -> Result<(RecorderLink, std::thread::JoinHandle<()>), ServeError> {
+    let (queue, commands) = std::sync::mpsc::sync_channel(RECORD_QUEUE);
+    let status = Arc::new(Mutex::new(RecorderStatus::default()));
+    let recorder = Recorder::new(
+        RecorderConfig {
+            dir: settings.record_dir.clone(),
+            team: settings.team.clone(),
+            max_bytes: DEFAULT_MAX_BYTES,
+            max_age: DEFAULT_MAX_AGE,
+        },
+        Arc::clone(&status),
+    );
+    let thread = std::thread::Builder::new()
+        .name("datcos-recorder".into())
+        .spawn(move || recorder.run(&commands))
+        .map_err(|e| ServeError::Io(e.to_string()))?;
+    Ok((RecorderLink { queue, status }, thread))
+}
+
+fn app_state(
+    settings: &Settings,
+    book: ThresholdsBook,
+    recorder: RecorderLink,
+    token: String,
+    session: zenoh::Session,
+) -> AppState {
+    AppState {
+        team: settings.team.clone(),
+        robots: Mutex::default(),
+        book: Mutex::new(book),
+        recorder: recorder.queue,
+        recorder_status: recorder.status,
+        record_dir: settings.record_dir.clone(),
+        recording_summaries: crate::recorder::SummaryCache::default(),
+        audit_log: settings.state_dir.join("audit.jsonl"),
+        token,
+        session,
+        counters: Counters::new(),
+        live: Arc::default(),
+        alerts: Mutex::new(crate::alerts::Alerts::new(settings.limits)),
+        review_slot: Arc::new(tokio::sync::Semaphore::new(1)),
+    }
+}
+
+/// The boot thresholds queryable, the server's watch and the ingest task,
+/// all until `stop`.
+fn spawn_ingest(
+    state: &Arc<AppState>,
+    settings: &Settings,
+    queue: mpsc::Receiver<ingest::Incoming>,
+    requeue: &mpsc::Sender<ingest::Incoming>,
+    stop: &CancellationToken,
+) -> tokio::task::JoinHandle<()> {
+    tokio::spawn(ingest::serve_boot_thresholds(
+        Arc::clone(state),
+        stop.clone(),
+    ));
+    tokio::spawn(watch_server(
+        Arc::clone(state),
+        !settings.zenoh.connect.is_empty(),
+        stop.clone(),
+    ));
+    tokio::spawn(ingest::run(
+        Arc::clone(state),
+        queue,
+        requeue.clone(),
+        stop.clone(),
+    ))
+}
+
+/// What the server winds down once its API has stopped.
+struct Running {
+    state: Arc<AppState>,
+    ingest_stop: CancellationToken,
+    ingest_task: tokio::task::JoinHandle<()>,
+    recorder_thread: std::thread::JoinHandle<()>,
+    finished: CancellationToken,
+}
+
+/// Serves the API until `shutdown`, then winds the rest down in order:
+/// ingest, the recorder's file, the session.
+async fn serve_until(
+    listener: tokio::net::TcpListener,
+    app: axum::Router,
+    shutdown: CancellationToken,
+    running: Running,
+) {
+    let served = axum::serve(listener, app)
+        .with_graceful_shutdown(async move { shutdown.cancelled().await })
+        .await;
+    if let Err(e) = served {
+        tracing::error!("http: {e}");
+    }
+    let Running {
+        state,
+        ingest_stop,
+        ingest_task,
+        recorder_thread,
+        finished,
+    } = running;
+    ingest_stop.cancel();
+    let _ = ingest_task.await;
+    let session = state.session.clone();
+    // Behind whatever is queued: the recorder finishes its file.
+    let recorder = state.recorder.clone();
+    let _ = tokio::task::spawn_blocking(move || {
+        let _ = recorder.send(crate::recorder::RecordCommand::Finish);
+        recorder_thread.join()
+    })
+    .await;
+    let _ = session.close().await;
+    info!("server stopped");
+    finished.cancel();
 }
 
 /// Once a second: the recording's state, and whether the server (joined to
@@ -234,8 +306,8 @@ mod tests {
 
     #[test]
     fn a_new_token_is_256_random_bits_that_only_the_owner_may_read() {
-        let dir = std::env::temp_dir().join(format!("datcos-token-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = datcos_testkit::temp_dir("token");
+        let dir = tmp.path();
         let (token, new) = load_or_make_token(&dir.join("a/token")).unwrap();
         assert!(new);
         assert_eq!(token.len(), 64);
@@ -257,6 +329,5 @@ mod tests {
             load_or_make_token(&dir.join("a/token")).unwrap().0,
             "rotated-token"
         );
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }

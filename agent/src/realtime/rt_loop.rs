@@ -174,87 +174,149 @@ impl LoopHandle {
 /// Starts `work` on its own thread at `pace`, commands from `commands`,
 /// outputs into `tx`.
 pub fn spawn<W: Step + Send + 'static>(
-    mut work: W,
+    work: W,
     pace: LoopPace,
     tx: SyncSender<W::Output>,
     commands: Receiver<W::Command>,
 ) -> std::io::Result<LoopHandle> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let timing = TimingReader {
+        latest: Arc::new(Mutex::new(LoopTiming::default())),
+        dropped: Arc::new(AtomicU64::new(0)),
+    };
+    let (stop_flag, published) = (Arc::clone(&stop), timing.clone());
+    let join = std::thread::Builder::new()
+        .name("datcos-1khz".into())
+        .spawn(move || run(work, pace, &tx, &commands, &stop_flag, &published))?;
+    Ok(LoopHandle { join, stop, timing })
+}
+
+/// The loop on its thread, until `stop`, the work's end or, at the fastest
+/// pace, the receiver's; returns its timing over the whole run.
+fn run<W: Step>(
+    mut work: W,
+    pace: LoopPace,
+    tx: &SyncSender<W::Output>,
+    commands: &Receiver<W::Command>,
+    stop: &AtomicBool,
+    published: &TimingReader,
+) -> LoopTiming {
     let period = match pace {
         LoopPace::Every(period) => period,
         LoopPace::Fastest => Duration::ZERO,
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    let latest = Arc::new(Mutex::new(LoopTiming::default()));
-    let dropped_total = Arc::new(AtomicU64::new(0));
-    let (stop_flag, shared) = (Arc::clone(&stop), Arc::clone(&latest));
-    let dropped_shared = Arc::clone(&dropped_total);
-    let join = std::thread::Builder::new()
-        .name("datcos-1khz".into())
-        .spawn(move || {
-            let mut whole = LatenessHistogram::default();
-            let mut window = LatenessHistogram::default();
-            let (mut cycles, mut dropped) = (0_u64, 0_u64);
-            let (mut window_cycles, mut window_dropped) = (0_u64, 0_u64);
-            let start = Instant::now();
-            if let LoopPace::Every(period) = pace {
-                work.started(datcos_net::clock::unix_now_us() + period.as_micros() as i64);
+    let mut meter = Meter::new();
+    if let LoopPace::Every(period) = pace {
+        work.started(datcos_net::clock::unix_now_us() + period.as_micros() as i64);
+    }
+    let mut deadline = meter.start;
+    while !stop.load(Ordering::Relaxed) && !work.finished() {
+        deadline += period;
+        let now = Instant::now();
+        if let Some(wait) = deadline.checked_duration_since(now) {
+            std::thread::sleep(wait);
+        }
+        meter.woke(late_us(deadline));
+        while let Ok(command) = commands.try_recv() {
+            work.command(command);
+        }
+        let output = work.step();
+        meter.stepped();
+        if pace == LoopPace::Fastest {
+            if tx.send(output).is_err() {
+                break;
             }
-            let mut window_start = start;
-            let mut deadline = start;
-            while !stop_flag.load(Ordering::Relaxed) && !work.finished() {
-                deadline += period;
-                let now = Instant::now();
-                if let Some(wait) = deadline.checked_duration_since(now) {
-                    std::thread::sleep(wait);
-                }
-                let late_us = Instant::now()
-                    .saturating_duration_since(deadline)
-                    .as_micros()
-                    .min(u128::from(u32::MAX)) as u32;
-                whole.record(late_us);
-                window.record(late_us);
-                while let Ok(command) = commands.try_recv() {
-                    work.command(command);
-                }
-                let output = work.step();
-                cycles += 1;
-                window_cycles += 1;
-                if pace == LoopPace::Fastest {
-                    if tx.send(output).is_err() {
-                        break;
-                    }
-                } else if tx.try_send(output).is_err() {
-                    // Full or gone: either way the loop must not wait.
-                    dropped += 1;
-                    window_dropped += 1;
-                    dropped_shared.store(dropped, Ordering::Relaxed);
-                }
-                let elapsed = window_start.elapsed();
-                if elapsed >= Duration::from_secs(1) {
-                    let timing = timing_of(&window, window_cycles, window_dropped, elapsed);
-                    // Never wait for the reader: skip this update if it holds the lock.
-                    if let Ok(mut slot) = shared.try_lock() {
-                        *slot = timing;
-                    }
-                    window.clear();
-                    (window_cycles, window_dropped) = (0, 0);
-                    window_start = Instant::now();
-                }
-                // Fell far behind (a suspended process): start afresh rather than burst.
-                if Instant::now().saturating_duration_since(deadline) > period * 100 {
-                    deadline = Instant::now();
-                }
-            }
-            timing_of(&whole, cycles, dropped, start.elapsed())
-        })?;
-    Ok(LoopHandle {
-        join,
-        stop,
-        timing: TimingReader {
-            latest,
-            dropped: dropped_total,
-        },
-    })
+        } else if tx.try_send(output).is_err() {
+            // Full or gone: either way the loop must not wait.
+            let dropped = meter.dropped_one();
+            published.dropped.store(dropped, Ordering::Relaxed);
+        }
+        meter.end_window_when_due(&published.latest);
+        // Fell far behind (a suspended process): start afresh rather than burst.
+        if Instant::now().saturating_duration_since(deadline) > period * 100 {
+            deadline = Instant::now();
+        }
+    }
+    meter.whole()
+}
+
+/// How long after `deadline` the loop woke, µs.
+fn late_us(deadline: Instant) -> u32 {
+    Instant::now()
+        .saturating_duration_since(deadline)
+        .as_micros()
+        .min(u128::from(u32::MAX)) as u32
+}
+
+/// The loop's counts over the whole run and over the current window.
+struct Meter {
+    whole: LatenessHistogram,
+    window: LatenessHistogram,
+    cycles: u64,
+    dropped: u64,
+    window_cycles: u64,
+    window_dropped: u64,
+    start: Instant,
+    window_start: Instant,
+}
+
+impl Meter {
+    fn new() -> Self {
+        let (whole, window) = (LatenessHistogram::default(), LatenessHistogram::default());
+        let start = Instant::now();
+        Self {
+            whole,
+            window,
+            cycles: 0,
+            dropped: 0,
+            window_cycles: 0,
+            window_dropped: 0,
+            start,
+            window_start: start,
+        }
+    }
+
+    fn woke(&mut self, late_us: u32) {
+        self.whole.record(late_us);
+        self.window.record(late_us);
+    }
+
+    fn stepped(&mut self) {
+        self.cycles += 1;
+        self.window_cycles += 1;
+    }
+
+    /// Counts one output dropped; returns the run's total.
+    fn dropped_one(&mut self) -> u64 {
+        self.dropped += 1;
+        self.window_dropped += 1;
+        self.dropped
+    }
+
+    /// About once a second: the window's timing into `latest`, and a new window.
+    fn end_window_when_due(&mut self, latest: &Mutex<LoopTiming>) {
+        let elapsed = self.window_start.elapsed();
+        if elapsed < Duration::from_secs(1) {
+            return;
+        }
+        let timing = timing_of(
+            &self.window,
+            self.window_cycles,
+            self.window_dropped,
+            elapsed,
+        );
+        // Never wait for the reader: skip this update if it holds the lock.
+        if let Ok(mut slot) = latest.try_lock() {
+            *slot = timing;
+        }
+        self.window.clear();
+        (self.window_cycles, self.window_dropped) = (0, 0);
+        self.window_start = Instant::now();
+    }
+
+    fn whole(&self) -> LoopTiming {
+        timing_of(&self.whole, self.cycles, self.dropped, self.start.elapsed())
+    }
 }
 
 fn timing_of(h: &LatenessHistogram, cycles: u64, dropped: u64, elapsed: Duration) -> LoopTiming {

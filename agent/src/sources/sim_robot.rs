@@ -5,11 +5,15 @@
 //! references back over the bus. The scenario repeats with a new seed when it
 //! ends, for as long as the agent runs.
 
-use datcos_core::can::{CanFrame, CanMessage, NodeId, RejectReason, ThresholdAck};
+use datcos_core::can::{
+    CanFrame, CanMessage, NO_FIELD, NodeId, RejectReason, ThresholdAck, ThresholdRejection,
+    ThresholdResult,
+};
 use datcos_core::events::robot::{RobotEventBank, Site};
-use datcos_core::pipeline::{PipelineError, WheelPipeline};
+use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 use datcos_sim::scenario::{Scenario, ScenarioError};
+use datcos_sim::sensors::NodeReading;
 use datcos_sim::simulation::Simulation;
 use datcos_sim::world::Side;
 
@@ -120,8 +124,29 @@ impl SimRobot {
         }
         let now_us = self.t_ms * 1000;
         let mut tick = Tick::new(self.t_ms, self.epoch_unix_us + now_us as i64);
+        self.drive(now_us);
+        let step = self.sim.step();
+        let outputs = self.step_nodes(&step.nodes, now_us);
+        self.robot_events(&outputs, &mut tick);
+        self.deliver(now_us, &mut tick);
+        self.main.finish(&mut tick);
+        // The simulated nodes' own 1 kHz signals stand in for what a real
+        // node would keep for a snapshot.
+        tick.rows = outputs.map(|o| Some(WheelRow::from_output(&o)));
+        tick.row_period_us = 1000;
+        tick.bus_bits = self.bus.bits_sent();
+        tick.seed = Some(self.seed);
+        tick.pose = step.pose.map(|p| TrackerPose {
+            x_m: p.x_m,
+            y_m: p.y_m,
+            heading_rad: p.heading_rad,
+        });
+        self.t_ms += 1;
+        tick
+    }
 
-        // Main computer: the script's command through motion control, out on the bus.
+    /// Main computer: the script's command through motion control, out on the bus.
+    fn drive(&mut self, now_us: u64) {
         let t_s = self.sim.t_ms() as f64 / 1000.0;
         let [left, right] = self.scenario.references(t_s);
         let track = self.sim.params().chassis.track_width_m;
@@ -132,12 +157,14 @@ impl SimRobot {
         let bus = &mut self.bus;
         self.main
             .drive(script, &mut |frame| bus.send(now_us, frame));
+    }
 
-        // The plant and the nodes.
-        let step = self.sim.step();
-        let outputs = Side::BOTH.map(|side| {
+    /// Each node's pipeline on its sensors: its voltage to the plant, its
+    /// frames onto the bus.
+    fn step_nodes(&mut self, nodes: &[NodeReading; 2], now_us: u64) -> [WheelOutput; 2] {
+        Side::BOTH.map(|side| {
             let i = side.index();
-            let sample = step.nodes[i].sample(self.node_refs_mps[i]);
+            let sample = nodes[i].sample(self.node_refs_mps[i]);
             let output = self.pipelines[i].step(&sample, 0.001);
             self.sim.set_voltage(side, output.command.voltage_cmd_v);
             self.frames.clear();
@@ -153,7 +180,11 @@ impl SimRobot {
                 self.bus.send(now_us, *frame);
             }
             output
-        });
+        })
+    }
+
+    /// The robot-level events of both wheels' detector inputs.
+    fn robot_events(&mut self, outputs: &[WheelOutput; 2], tick: &mut Tick) {
         let running = *self.main.running();
         for (site, event) in self
             .robot
@@ -170,52 +201,49 @@ impl SimRobot {
             };
             tick.push_event(site, *event);
         }
+    }
 
-        // The bus delivers what completed this millisecond to its receivers.
+    /// The bus delivers what completed this millisecond to its receivers.
+    fn deliver(&mut self, now_us: u64, tick: &mut Tick) {
         self.delivered.clear();
         self.bus.deliver_until(now_us + 1000, &mut self.delivered);
         for d in &self.delivered {
-            if is_for_nodes(&d.frame) {
-                for (i, link) in self.links.iter_mut().enumerate() {
-                    match link.receive(&d.frame) {
-                        Some(NodeCommand::Reference(ref_mps)) => self.node_refs_mps[i] = ref_mps,
-                        Some(NodeCommand::Thresholds(result)) => {
-                            let ack = match result {
-                                Ok(set) => match self.pipelines[i].set_thresholds(&set) {
-                                    Ok(()) => ThresholdAck::applied(set.version),
-                                    Err(_) => ThresholdAck {
-                                        version: set.version,
-                                        result: datcos_core::can::ThresholdResult::Rejected {
-                                            reason: RejectReason::InvalidValue,
-                                            field_index: datcos_core::can::NO_FIELD,
-                                        },
-                                    },
-                                },
-                                Err(rejection) => rejection.ack(),
-                            };
-                            self.bus.send(d.t_us, link.ack(ack));
-                        }
-                        None => {}
+            if !is_for_nodes(&d.frame) {
+                self.main.receive(&d.frame, tick);
+                continue;
+            }
+            for (i, link) in self.links.iter_mut().enumerate() {
+                match link.receive(&d.frame) {
+                    Some(NodeCommand::Reference(ref_mps)) => self.node_refs_mps[i] = ref_mps,
+                    Some(NodeCommand::Thresholds(result)) => {
+                        let ack = apply_thresholds(&mut self.pipelines[i], &result);
+                        self.bus.send(d.t_us, link.ack(ack));
                     }
+                    None => {}
                 }
-            } else {
-                self.main.receive(&d.frame, &mut tick);
             }
         }
-        self.main.finish(&mut tick);
-        // The simulated nodes' own 1 kHz signals stand in for what a real
-        // node would keep for a snapshot.
-        tick.rows = outputs.map(|o| Some(WheelRow::from_output(&o)));
-        tick.row_period_us = 1000;
-        tick.bus_bits = self.bus.bits_sent();
-        tick.seed = Some(self.seed);
-        tick.pose = step.pose.map(|p| TrackerPose {
-            x_m: p.x_m,
-            y_m: p.y_m,
-            heading_rad: p.heading_rad,
-        });
-        self.t_ms += 1;
-        tick
+    }
+}
+
+/// A node's answer to a finished thresholds transfer, the set applied if
+/// its pipeline takes it.
+fn apply_thresholds(
+    pipeline: &mut WheelPipeline,
+    result: &Result<Thresholds, ThresholdRejection>,
+) -> ThresholdAck {
+    match result {
+        Ok(set) => match pipeline.set_thresholds(set) {
+            Ok(()) => ThresholdAck::applied(set.version),
+            Err(_) => ThresholdAck {
+                version: set.version,
+                result: ThresholdResult::Rejected {
+                    reason: RejectReason::InvalidValue,
+                    field_index: NO_FIELD,
+                },
+            },
+        },
+        Err(rejection) => rejection.ack(),
     }
 }
 

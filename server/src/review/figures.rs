@@ -184,22 +184,53 @@ pub fn match_figures(parts: &[Recording]) -> MatchFigures {
         .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
         .unwrap_or((0, 0));
     let event_bin_s: u32 = if last - first >= 300_000_000 { 60 } else { 10 };
-    let bin_us = i64::from(event_bin_s) * 1_000_000;
+    MatchFigures {
+        name: parts.first().map(Recording::name).unwrap_or_default(),
+        files: parts.iter().map(|r| r.path.display().to_string()).collect(),
+        team: parts
+            .first()
+            .and_then(|r| r.metadata.get("team").cloned())
+            .unwrap_or_default(),
+        span_unix_us: (first, last),
+        messages: message_counts(parts),
+        robots,
+        event_bin_s,
+        events_per_bin: events_per_bin(&events, (first, last), event_bin_s),
+        worst: worst_moments(parts, &events),
+        thresholds: thresholds_changes(parts),
+        problems: parts
+            .iter()
+            .flat_map(|r| r.problems.iter().cloned())
+            .collect(),
+    }
+}
+
+/// Event starts by kind in bins of `bin_s` from the start of `span_unix_us`.
+fn events_per_bin(
+    events: &[EventMsg],
+    (first, last): (i64, i64),
+    bin_s: u32,
+) -> BTreeMap<EventKind, Vec<u64>> {
+    let bin_us = i64::from(bin_s) * 1_000_000;
     let bins = ((last - first).max(0) / bin_us) as usize + 1;
     let mut events_per_bin: BTreeMap<EventKind, Vec<u64>> = BTreeMap::new();
-    for e in starts(&events) {
+    for e in starts(events) {
         let counts = events_per_bin
             .entry(e.kind)
             .or_insert_with(|| vec![0; bins]);
         let bin = (((e.t_unix_us - first).max(0) / bin_us) as usize).min(bins - 1);
         counts[bin] += 1;
     }
+    events_per_bin
+}
 
+/// The most severe event starts, those with a snapshot first.
+fn worst_moments(parts: &[Recording], events: &[EventMsg]) -> Vec<WorstMoment> {
     let snapshots: std::collections::BTreeSet<(String, u64)> = parts
         .iter()
         .flat_map(|r| r.snapshots.iter().map(|s| (s.robot.clone(), s.event_seq)))
         .collect();
-    let mut worst: Vec<WorstMoment> = starts(&events)
+    let mut worst: Vec<WorstMoment> = starts(events)
         .map(|e| WorstMoment {
             robot: e.robot.clone(),
             wheel: e.wheel.clone(),
@@ -218,34 +249,18 @@ pub fn match_figures(parts: &[Recording]) -> MatchFigures {
             .then(a.t_unix_us.cmp(&b.t_unix_us))
     });
     worst.truncate(WORST_MOMENTS);
+    worst
+}
 
-    let thresholds = thresholds_changes(parts);
+/// Messages read by kind, all files.
+fn message_counts(parts: &[Recording]) -> BTreeMap<&'static str, usize> {
     let count = |f: fn(&Recording) -> usize| parts.iter().map(f).sum::<usize>();
-    let messages = BTreeMap::from([
+    BTreeMap::from([
         ("state", count(|r| r.states.len())),
         ("event", count(|r| r.events.len())),
         ("snapshot", count(|r| r.snapshots.len())),
         ("health", count(|r| r.health.len())),
         ("pose", count(|r| r.poses.len())),
         ("audit", count(|r| r.audit.len())),
-    ]);
-    MatchFigures {
-        name: parts.first().map(Recording::name).unwrap_or_default(),
-        files: parts.iter().map(|r| r.path.display().to_string()).collect(),
-        team: parts
-            .first()
-            .and_then(|r| r.metadata.get("team").cloned())
-            .unwrap_or_default(),
-        span_unix_us: (first, last),
-        messages,
-        robots,
-        event_bin_s,
-        events_per_bin,
-        worst,
-        thresholds,
-        problems: parts
-            .iter()
-            .flat_map(|r| r.problems.iter().cloned())
-            .collect(),
-    }
+    ])
 }

@@ -202,6 +202,24 @@ pub fn read(path: &Path, progress: &mut dyn FnMut()) -> Result<Recording, ReadEr
         path: path.to_owned(),
         reason: e.to_string(),
     })?;
+    let trouble = take_records(&mut recording, records, progress);
+    recording.problems = problems(&trouble, recording.truncated.as_deref(), path);
+    if recording.message_count() == 0 {
+        return Err(match recording.truncated {
+            Some(why) => ReadError::Truncated(path.to_owned(), why),
+            None => ReadError::Empty(path.to_owned()),
+        });
+    }
+    Ok(recording)
+}
+
+/// Takes every record into `r` up to the first damage (said in
+/// `r.truncated`); returns what was left out.
+fn take_records(
+    r: &mut Recording,
+    records: mcap::read::ChunkFlattener<'_>,
+    progress: &mut dyn FnMut(),
+) -> Trouble {
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut channels: BTreeMap<u16, String> = BTreeMap::new();
     let mut trouble = Trouble::default();
@@ -210,7 +228,7 @@ pub fn read(path: &Path, progress: &mut dyn FnMut()) -> Result<Recording, ReadEr
         let record = match record {
             Ok(record) => record,
             Err(e) => {
-                recording.truncated = Some(e.to_string());
+                r.truncated = Some(e.to_string());
                 break;
             }
         };
@@ -225,50 +243,42 @@ pub fn read(path: &Path, progress: &mut dyn FnMut()) -> Result<Recording, ReadEr
             Record::Message { header, data } => {
                 progress();
                 let schema = channels.get(&header.channel_id).map_or("", String::as_str);
-                take_message(
-                    &mut recording,
-                    schema,
-                    &data,
-                    &mut trouble,
-                    &mut seen_events,
-                );
+                take_message(r, schema, &data, &mut trouble, &mut seen_events);
             }
-            Record::Metadata(m) if m.name == "datcos" => recording.metadata = m.metadata,
+            Record::Metadata(m) if m.name == "datcos" => r.metadata = m.metadata,
             Record::Attachment { header, data, .. } if header.name == "thresholds.json" => {
                 if let Ok(set) = decode::<Thresholds>(&data) {
-                    recording.thresholds.push((header.log_time, set));
+                    r.thresholds.push((header.log_time, set));
                 }
             }
             _ => {}
         }
     }
-    for (schema, n) in trouble.unknown_version {
-        recording.problems.push(format!(
+    trouble
+}
+
+/// One line each kind of trouble, and where the file ends early.
+fn problems(trouble: &Trouble, truncated: Option<&str>, path: &Path) -> Vec<String> {
+    let mut problems = Vec::new();
+    for (schema, n) in &trouble.unknown_version {
+        problems.push(format!(
             "{n} {schema} messages of an unknown schema version left out"
         ));
     }
-    for (schema, (n, first)) in trouble.undecodable {
-        recording
-            .problems
-            .push(format!("{n} {schema} messages left out (first: {first})"));
+    for (schema, (n, first)) in &trouble.undecodable {
+        problems.push(format!("{n} {schema} messages left out (first: {first})"));
     }
     if trouble.repeated_events > 0 {
-        recording.problems.push(format!(
+        problems.push(format!(
             "{} repeated events (sent again after a reconnection) counted once",
             trouble.repeated_events
         ));
     }
-    if let Some(why) = &recording.truncated {
-        recording.problems.push(format!(
+    if let Some(why) = truncated {
+        problems.push(format!(
             "the file ends early ({why}): reviewed up to there; `datcos-server recover {}` makes a finished copy",
             path.display()
         ));
     }
-    if recording.message_count() == 0 {
-        return Err(match recording.truncated {
-            Some(why) => ReadError::Truncated(path.to_owned(), why),
-            None => ReadError::Empty(path.to_owned()),
-        });
-    }
-    Ok(recording)
+    problems
 }

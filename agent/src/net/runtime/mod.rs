@@ -19,12 +19,13 @@
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::Sender;
+use std::sync::mpsc::{Receiver, Sender};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use datcos_core::thresholds::Thresholds;
 use tokio::sync::{mpsc, oneshot};
+use tokio::task::JoinHandle;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 use tracing::{info, warn};
@@ -207,25 +208,6 @@ where
         events_sent: AtomicU64::new(0),
     });
     let loop_handle = rt_loop::spawn(work, config.pace, tick_tx, command_rx)?;
-
-    let services = CancellationToken::new();
-    let tracker = TaskTracker::new();
-    let (event_tx, event_rx) = mpsc::unbounded_channel();
-    let (snapshot_tx, snapshot_rx) = mpsc::channel(SNAPSHOT_QUEUE);
-    let matching = shared
-        .publisher
-        .event_publisher()
-        .matching_listener()
-        .await
-        .map_err(|e| ZenohError::from_display(&e))?;
-    let events = tracker.spawn(event_task(
-        Arc::clone(&shared),
-        event_rx,
-        matching,
-        config.session.lease_ms.unwrap_or(10_000),
-    ));
-    tracker.spawn(snapshot_task(Arc::clone(&shared), snapshot_rx));
-    spawn_services(&tracker, &session, &shared, &config, &services);
     let reporter = Reporter::new(
         keys.team(),
         keys.robot(),
@@ -233,43 +215,106 @@ where
         &thresholds.reporting,
     )
     .with_poses(config.tracker_pose);
-    let pump = tokio::spawn(pump(
-        Arc::clone(&shared),
-        tick_rx,
-        reporter,
-        Pump {
-            events: event_tx,
-            snapshots: snapshot_tx,
-            state_batch_ms: config.state_batch.as_millis() as u64,
-            timing: loop_handle.timing_reader(),
-        },
-    ));
+    let tasks = Tasks::start(&session, &shared, &config, tick_rx, reporter, &loop_handle).await?;
 
     let finished = wait_for_end(&loop_handle, &shutdown).await;
     info!(
         "{}: stopping",
         if finished { "source ended" } else { "shutdown" }
     );
-    let timing = tokio::task::spawn_blocking(move || loop_handle.stop())
-        .await
-        .unwrap_or_default();
-    // The loop's sender is gone: the pump reports what is left and ends,
-    // which closes the event channel, which lets the event task drain.
-    let ticks = pump.await.unwrap_or(0);
-    if tokio::time::timeout(FLUSH_TIMEOUT, events).await.is_err() {
-        warn!(
-            "pending events not flushed within {FLUSH_TIMEOUT:?}; the coach can recover them from the log while it sees the robot"
-        );
-    }
-    services.cancel();
-    tracker.close();
-    tracker.wait().await;
+    let (timing, ticks) = tasks.stop(loop_handle).await;
     let summary = RunSummary {
         timing,
         ticks,
         events_sent: shared.events_sent.load(Ordering::Relaxed),
         bytes_sent: shared.publisher.bytes_sent(),
     };
+    close(session, shared).await?;
+    Ok(summary)
+}
+
+/// The network side's tasks while the loop runs.
+struct Tasks {
+    tracker: TaskTracker,
+    services: CancellationToken,
+    events: JoinHandle<()>,
+    pump: JoinHandle<u64>,
+}
+
+impl Tasks {
+    /// The event and snapshot tasks, the services, and the pump draining
+    /// `ticks` into `reporter`.
+    async fn start(
+        session: &Session,
+        shared: &Arc<Shared>,
+        config: &RuntimeConfig,
+        ticks: Receiver<Tick>,
+        reporter: Reporter,
+        loop_handle: &LoopHandle,
+    ) -> Result<Self, RuntimeError> {
+        let services = CancellationToken::new();
+        let tracker = TaskTracker::new();
+        let (event_tx, event_rx) = mpsc::unbounded_channel();
+        let (snapshot_tx, snapshot_rx) = mpsc::channel(SNAPSHOT_QUEUE);
+        let matching = shared
+            .publisher
+            .event_publisher()
+            .matching_listener()
+            .await
+            .map_err(|e| ZenohError::from_display(&e))?;
+        let events = tracker.spawn(event_task(
+            Arc::clone(shared),
+            event_rx,
+            matching,
+            config.session.lease_ms.unwrap_or(10_000),
+        ));
+        tracker.spawn(snapshot_task(Arc::clone(shared), snapshot_rx));
+        spawn_services(&tracker, session, shared, config, &services);
+        let pump = tokio::spawn(pump(
+            Arc::clone(shared),
+            ticks,
+            reporter,
+            Pump {
+                events: event_tx,
+                snapshots: snapshot_tx,
+                state_batch_ms: config.state_batch.as_millis() as u64,
+                timing: loop_handle.timing_reader(),
+            },
+        ));
+        Ok(Self {
+            tracker,
+            services,
+            events,
+            pump,
+        })
+    }
+
+    /// Stops the loop, then the tasks in the order that lets each report
+    /// what it still holds; returns the loop's timing and the ticks seen.
+    async fn stop(self, loop_handle: LoopHandle) -> (LoopTiming, u64) {
+        let timing = tokio::task::spawn_blocking(move || loop_handle.stop())
+            .await
+            .unwrap_or_default();
+        // The loop's sender is gone: the pump reports what is left and ends,
+        // which closes the event channel, which lets the event task drain.
+        let ticks = self.pump.await.unwrap_or(0);
+        if tokio::time::timeout(FLUSH_TIMEOUT, self.events)
+            .await
+            .is_err()
+        {
+            warn!(
+                "pending events not flushed within {FLUSH_TIMEOUT:?}; the coach can recover them from the log while it sees the robot"
+            );
+        }
+        self.services.cancel();
+        self.tracker.close();
+        self.tracker.wait().await;
+        (timing, ticks)
+    }
+}
+
+/// Undeclares the publishers (and the liveliness token) and closes the session.
+async fn close(session: Session, shared: Arc<Shared>) -> Result<(), RuntimeError> {
     if let Ok(shared) = Arc::try_unwrap(shared) {
         shared.publisher.undeclare().await?;
     } else {
@@ -279,7 +324,7 @@ where
         .close()
         .await
         .map_err(|e| ZenohError::from_display(&e))?;
-    Ok(summary)
+    Ok(())
 }
 
 /// The queryables, the teleop subscription and the connectivity watch.
