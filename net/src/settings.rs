@@ -289,7 +289,6 @@ mod tests {
 
     #[test]
     fn every_setting_of_a_conforming_struct_is_in_every_layer() {
-        assert!(layer_mismatches::<Example>(&["config"]).is_empty());
         #[derive(Debug, Clone, Default, clap::Args, Serialize, Deserialize)]
         struct Drifted {
             #[arg(long, env = "DATCOS_TEAM_NAME")]
@@ -297,6 +296,7 @@ mod tests {
             #[arg(skip)]
             nodes: Option<Vec<u8>>,
         }
+        assert!(layer_mismatches::<Example>(&["config"]).is_empty());
         let problems = layer_mismatches::<Drifted>(&[]);
         assert_eq!(
             problems,
