@@ -158,6 +158,28 @@ where
     problems
 }
 
+/// The keys of `T` that `example`, a settings file meant to show every
+/// one, neither sets (`key = ...`) nor shows commented out (`# key = ...`).
+#[must_use]
+pub fn keys_missing_from<T>(example: &str) -> Vec<String>
+where
+    T: Serialize + Default,
+{
+    let Ok(Value::Object(keys)) = serde_json::to_value(T::default()) else {
+        return vec!["the settings do not serialize as a table".into()];
+    };
+    keys.keys()
+        .filter(|key| {
+            !example.lines().any(|line| {
+                let line = line.strip_prefix("# ").unwrap_or(line);
+                line.strip_prefix(key.as_str())
+                    .is_some_and(|rest| rest.starts_with(" ="))
+            })
+        })
+        .cloned()
+        .collect()
+}
+
 /// A team or robot name, checked: one key chunk that reads well in a file
 /// name.
 ///
@@ -304,6 +326,16 @@ mod tests {
                 "--team is not read from DATCOS_TEAM",
                 "file key nodes has no flag --nodes"
             ]
+        );
+    }
+
+    #[test]
+    fn an_example_file_missing_a_key_is_caught() {
+        let whole = "team = \"t\"\n# lease_ms = 1000\nconnect = []\n";
+        assert!(keys_missing_from::<Example>(whole).is_empty());
+        assert_eq!(
+            keys_missing_from::<Example>("team = \"t\"\nteam_name = 1\n"),
+            ["connect", "lease_ms"]
         );
     }
 

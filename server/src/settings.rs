@@ -181,19 +181,10 @@ mod tests {
         let defaults = resolve(&ServerArgs::default()).unwrap();
         assert_eq!(format!("{from_file:?}"), format!("{defaults:?}"));
         let text = std::fs::read_to_string(example).unwrap();
-        let serde_json::Value::Object(keys) = serde_json::to_value(ServerArgs::default()).unwrap()
-        else {
-            panic!("the settings are a table")
-        };
-        for key in keys.keys() {
-            // A key with no default is shown commented out.
-            assert!(
-                text.lines()
-                    .any(|l| l.starts_with(&format!("{key} ="))
-                        || l.starts_with(&format!("# {key} ="))),
-                "{key}"
-            );
-        }
+        assert_eq!(
+            layers::keys_missing_from::<ServerArgs>(&text),
+            Vec::<String>::new()
+        );
     }
 
     #[test]
