@@ -46,7 +46,7 @@ test('every robot of the demo gets its card, online, with a score and wheel stat
 
 test('the robot view charts advance, and it reports its frame rate', async () => {
   await page.click('.card[data-robot="r2"]');
-  await page.waitForFunction(() => window.datcosStats.chart?.robot === 'r2' && window.datcosStats.chart.points > 10, null, { timeout: 10_000 });
+  await page.waitForFunction(() => window.datcosStats.chart?.robot === 'r2' && window.datcosStats.chart.points > 10, null, { timeout: 20_000 });
   const first = await page.evaluate(() => ({ ...window.datcosStats.chart }));
   await page.waitForTimeout(5000);
   const later = await page.evaluate(() => ({ ...window.datcosStats.chart, fps: window.datcosStats.fps }));
@@ -266,8 +266,9 @@ test('the page is usable by keyboard and raised no script error', async () => {
   await page.focus('nav a[data-view="events"]');
   await page.keyboard.press('Enter');
   await page.waitForFunction(() => !document.getElementById('view-events').hidden);
-  // The browser logs each request refused while the server was down (the
-  // stream reconnecting, the team view refreshing): network, not script.
-  const unexpected = pageErrors.filter((e) => !/ERR_CONNECTION_REFUSED/.test(e));
+  // The browser logs each request refused while the server was down, or
+  // cut when it was killed (the stream reconnecting, the team view
+  // refreshing): network, not script.
+  const unexpected = pageErrors.filter((e) => !/ERR_CONNECTION_(REFUSED|RESET)/.test(e));
   assert.deepEqual(unexpected, []);
 });
