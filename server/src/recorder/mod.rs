@@ -350,12 +350,14 @@ impl Recorder {
             self.stall("flushing", &with_causes(&e));
             return;
         }
-        // Counted once on disk.
+        // Counted once on disk, and shown then: the last messages before a
+        // quiet spell must not wait for the next one to be counted.
         self.unpublished += self.unflushed.len() as u64;
         self.unflushed.clear();
         if let Ok(mut s) = self.status.lock() {
             s.current_bytes = bytes;
         }
+        self.publish_count();
         if due {
             self.close();
         }
@@ -615,6 +617,18 @@ mod tests {
         assert_eq!((s.stalled, s.waiting, s.lost), (None, 0, 0));
         assert_eq!(s.messages, 13);
         assert_eq!(recorded_times(&dir), (0..13).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_flush_counts_what_it_wrote_with_no_message_after_it() {
+        let tmp = datcos_testkit::temp_dir("count");
+        let (mut recorder, status) = recorder_in(&tmp.path().join("count"), DEFAULT_MAX_BYTES);
+        for seq in 0..3 {
+            recorder.take(event(seq));
+        }
+        assert_eq!(status.lock().unwrap().messages, 0);
+        recorder.flush();
+        assert_eq!(status.lock().unwrap().messages, 3);
     }
 
     #[test]
