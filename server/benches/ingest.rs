@@ -22,6 +22,7 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use datcos_core::observer::WheelState;
+use datcos_core::telemetry::keys::MessageKind;
 use datcos_core::telemetry::{SchemaVersion, WheelStateMsg};
 use datcos_server::ingest::ZenohOptions;
 use datcos_server::settings::Settings;
@@ -100,37 +101,48 @@ fn raw_writer_rate(n: u64) -> f64 {
 }
 
 /// Feeds `n` wheel states to a started server's ingest queue as fast as it
-/// takes them; the rate is until the last is recorded.
+/// takes them; the rate is until the last is in a finished file (the
+/// recorder counts what it flushed, once a second, so the server is stopped
+/// once ingest has taken everything and timed until its file is closed).
 async fn pipeline_rate(dir: &std::path::Path, n: u64) -> (f64, u64) {
     let (started, shutdown, finished) = start_server(dir, free_port()).await;
     let key = "datcos/@v1/bench/p1/wheel/left/state";
     let messages: Vec<_> = (1..=n)
         .map(|seq| datcos_server::ingest::Incoming::Sample {
             key: key.to_owned(),
-            kind: datcos_core::telemetry::keys::MessageKind::State,
+            kind: MessageKind::State,
             payload: state_payload("p1", seq),
         })
         .collect();
-    let recorded = || datcos_server::state::lock(&started.state.recorder_status).messages;
-    let recorded0 = recorded();
+    let state = std::sync::Arc::clone(&started.state);
+    let taken = || {
+        state.counters.keys[&MessageKind::State]
+            .messages
+            .load(Ordering::Relaxed)
+    };
     let start = Instant::now();
     for message in messages {
         started.ingest.send(message).await.unwrap();
     }
-    let dropped = || {
-        started
-            .state
-            .counters
-            .record_dropped
-            .load(Ordering::Relaxed)
-    };
-    while recorded() - recorded0 + dropped() < n {
+    while taken() < n {
+        tokio::time::sleep(Duration::from_millis(1)).await;
+    }
+    shutdown.cancel();
+    while datcos_server::state::lock(&state.recorder_status)
+        .current
+        .is_some()
+    {
         tokio::time::sleep(Duration::from_millis(1)).await;
     }
     let rate = n as f64 / start.elapsed().as_secs_f64();
-    let lost = dropped();
-    shutdown.cancel();
     finished.cancelled().await;
+    let recorded = datcos_server::state::lock(&state.recorder_status).messages;
+    let lost = state.counters.record_dropped.load(Ordering::Relaxed);
+    assert_eq!(
+        recorded + lost,
+        n,
+        "every message recorded or counted dropped"
+    );
     (rate, lost)
 }
 
@@ -166,7 +178,7 @@ async fn step(
     rate: u64,
     seconds: f64,
 ) -> (u64, u64, u64, u64) {
-    let received0 = state.counters.keys[&datcos_core::telemetry::keys::MessageKind::State]
+    let received0 = state.counters.keys[&MessageKind::State]
         .messages
         .load(Ordering::Relaxed);
     let recorded0 = datcos_server::state::lock(&state.recorder_status).messages;
@@ -203,7 +215,7 @@ async fn step(
     }
     // Let the queues drain.
     tokio::time::sleep(Duration::from_millis(1500)).await;
-    let received = state.counters.keys[&datcos_core::telemetry::keys::MessageKind::State]
+    let received = state.counters.keys[&MessageKind::State]
         .messages
         .load(Ordering::Relaxed)
         - received0;
@@ -228,7 +240,7 @@ async fn event_latency(dir: &std::path::Path) -> Vec<f64> {
     // Beside the browser's path, a Zenoh subscriber of the same events: the
     // agent's and Zenoh's share of the delay.
     let zenoh_delays = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-    let watcher = datcos_testkit::peer(zenoh_port).await;
+    let watcher = datcos_testkit::client(zenoh_port).await;
     let sink = std::sync::Arc::clone(&zenoh_delays);
     let _events = watcher
         .declare_subscriber("datcos/@v1/bench/*/event")

@@ -64,6 +64,17 @@ pub async fn peer(port: u16) -> zenoh::Session {
     open(Mode::Peer, &connecting_to(port)).await
 }
 
+/// A Zenoh client connected to loopback `port`: a coach-side watcher of
+/// the robots' traffic, as the server is when it joins a team's router.
+/// (A second peer without a listen endpoint would hear nothing of a robot's
+/// peer: the router does not relay between peers.)
+///
+/// # Panics
+/// When Zenoh refuses the configuration.
+pub async fn client(port: u16) -> zenoh::Session {
+    open(Mode::Client, &connecting_to(port)).await
+}
+
 async fn open(mode: Mode, options: &SessionOptions) -> zenoh::Session {
     let config = datcos_net::session::config(mode, options).expect("a loopback configuration");
     zenoh::open(config).await.expect("a loopback session")
@@ -97,18 +108,17 @@ mod tests {
         assert!(!listening_on(port).multicast_scouting);
     }
 
-    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-    async fn a_peer_reaches_the_router_on_loopback() {
-        let port = free_port();
-        let router = router(port).await;
-        let subscriber = router
-            .declare_subscriber("datcos/test")
-            .await
-            .expect("subscribes");
-        let peer = peer(port).await;
+    /// `subscriber` of `datcos/test` receives what `sender` puts there,
+    /// within 10 s.
+    async fn assert_hears(
+        sender: &zenoh::Session,
+        subscriber: &zenoh::pubsub::Subscriber<
+            zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
+        >,
+    ) {
         let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
         let received = loop {
-            peer.put("datcos/test", "hello").await.expect("puts");
+            sender.put("datcos/test", "hello").await.expect("puts");
             match tokio::time::timeout(
                 std::time::Duration::from_millis(200),
                 subscriber.recv_async(),
@@ -120,6 +130,31 @@ mod tests {
             }
         };
         assert_eq!(received.payload().to_bytes().as_ref(), b"hello");
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_peer_reaches_the_router_on_loopback() {
+        let port = free_port();
+        let router = router(port).await;
+        let subscriber = router
+            .declare_subscriber("datcos/test")
+            .await
+            .expect("subscribes");
+        let peer = peer(port).await;
+        assert_hears(&peer, &subscriber).await;
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_client_hears_a_peer_through_the_router() {
+        let port = free_port();
+        let _router = router(port).await;
+        let robot = peer(port).await;
+        let watcher = client(port).await;
+        let subscriber = watcher
+            .declare_subscriber("datcos/test")
+            .await
+            .expect("subscribes");
+        assert_hears(&robot, &subscriber).await;
     }
 
     #[test]
