@@ -218,7 +218,6 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
     let session = session(&s)?;
     let source = parse_source(s.source.as_deref().unwrap_or("sim"))?;
     let pace = parse_pace(s.pace.as_deref().unwrap_or("realtime"))?;
-    let lease_ms = s.lease_ms.unwrap_or(DEFAULT_LEASE_MS);
     let state_batch_ms = s.state_batch_ms.unwrap_or(DEFAULT_STATE_BATCH_MS);
     let event_buffer = s.event_buffer.unwrap_or(event_log::DEFAULT_CAPACITY);
     let boot_timeout_ms = s.boot_timeout_ms.unwrap_or(DEFAULT_BOOT_TIMEOUT_MS);
@@ -226,10 +225,7 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
     Ok(Settings {
         runtime: RuntimeConfig {
             keys,
-            session: SessionOptions {
-                lease_ms: Some(layers::within("lease_ms", lease_ms, 100..=60_000)?),
-                ..session
-            },
+            session,
             state_batch: Duration::from_millis(layers::within(
                 "state_batch_ms",
                 state_batch_ms,
@@ -254,7 +250,7 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
     })
 }
 
-/// The Zenoh session of the layered settings (the lease is checked apart).
+/// The Zenoh session of the layered settings.
 fn session(s: &RunArgs) -> Result<SessionOptions, SettingsError> {
     let connect = layers::endpoints(
         "connect",
@@ -273,7 +269,11 @@ fn session(s: &RunArgs) -> Result<SessionOptions, SettingsError> {
         listen,
         connect,
         multicast_scouting: false,
-        lease_ms: None,
+        lease_ms: Some(layers::within(
+            "lease_ms",
+            s.lease_ms.unwrap_or(DEFAULT_LEASE_MS),
+            100..=60_000,
+        )?),
         compression: s.compression.unwrap_or(true),
         base_config: layers::zenoh_config("zenoh_config", s.zenoh_config.clone())?,
     })
