@@ -376,6 +376,8 @@ thresholds! {
         line_grip_share = 0.85 in 0.0 ..= 1.0;
         /// Grip in friction coefficient the wheels must have shown before a loss below it can be blamed on the ground.
         line_min_grip_mu = 0.35 in 0.0 ..= 10.0;
+        /// Peak friction coefficient the wheels reach on the field, as the team knows it from a run on it (0: unknown, only the grip the wheels have shown counts): a loss well under it is on changed ground even when the wheels have carried little yet, as when braking onto a line after cruising. Set it only from a run on the field itself: on a field that grips less, slips are taken for lines.
+        field_grip_mu = 0.0 in 0.0 ..= 10.0;
         /// Time in s over which the grip shown is forgotten.
         line_grip_memory_s = 10.0 in 0.1 ..= 3600.0;
         /// Time in ms within which both wheels lose traction on changed ground for a field line (tape or a patch lies under one wheel).
@@ -602,6 +604,23 @@ thresholds! {
     }
 }
 
+/// Lays `overrides` over `base`, object by object.
+fn merge(base: &mut serde_json::Value, overrides: serde_json::Value) {
+    match (base, overrides) {
+        (serde_json::Value::Object(base), serde_json::Value::Object(overrides)) => {
+            for (key, value) in overrides {
+                match base.get_mut(&key) {
+                    Some(slot) => merge(slot, value),
+                    None => {
+                        base.insert(key, value);
+                    }
+                }
+            }
+        }
+        (slot, value) => *slot = value,
+    }
+}
+
 impl Thresholds {
     /// Checks every field's range and the cross-field rules.
     pub fn validate(&self) -> Result<(), ThresholdError> {
@@ -631,6 +650,20 @@ impl Thresholds {
         Ok(thresholds)
     }
 
+    /// These thresholds with the fields a JSON object names replaced (a
+    /// partial set: `{"robot": {"field_grip_mu": 0.7}}`), validated.
+    pub fn with_overrides(&self, json: &str) -> Result<Self, ThresholdError> {
+        let overrides: serde_json::Value =
+            decode(json.as_bytes()).map_err(|err| ThresholdError {
+                field: err.field,
+                reason: err.reason,
+            })?;
+        let mut value =
+            serde_json::to_value(self).map_err(|e| ThresholdError::new("", e.to_string()))?;
+        merge(&mut value, overrides);
+        Self::from_json(&value.to_string())
+    }
+
     /// The spec of a field by its dotted path.
     pub fn field(path: &str) -> Option<(usize, &'static FieldSpec)> {
         FIELDS
@@ -656,6 +689,27 @@ mod tests {
         assert_eq!(Thresholds::from_json(&json), Ok(defaults));
         assert_eq!(default_json()["v"], 1);
         assert_eq!(default_json()["events"]["blocking_current_a"], 12.0);
+    }
+
+    #[test]
+    fn overrides_replace_only_the_fields_they_name_and_are_checked() {
+        let defaults = Thresholds::default();
+        let set = defaults
+            .with_overrides(r#"{"robot": {"field_grip_mu": 0.7}}"#)
+            .expect("a partial set");
+        assert_eq!(set.robot.field_grip_mu, 0.7);
+        let mut expected = defaults;
+        expected.robot.field_grip_mu = 0.7;
+        assert_eq!(set, expected, "nothing else moved");
+        let err = defaults
+            .with_overrides(r#"{"robot": {"field_grip_mu": -1}}"#)
+            .expect_err("out of range");
+        assert_eq!(err.field, "robot.field_grip_mu");
+        let err = defaults
+            .with_overrides(r#"{"robot": {"field_grip": 0.7}}"#)
+            .expect_err("no such field");
+        assert!(err.reason.contains("field_grip"), "{err:?}");
+        assert!(defaults.with_overrides("{robot").is_err(), "not JSON");
     }
 
     #[test]

@@ -110,7 +110,7 @@ pub struct EvalArgs {
     /// replay or plot one with `--scenario FILE`).
     #[arg(long, value_name = "DIR", requires = "random")]
     pub write: Option<PathBuf>,
-    /// Thresholds JSON to evaluate instead of each scenario's own.
+    /// Thresholds JSON to evaluate instead of each scenario's own; fields it leaves out keep their defaults.
     #[arg(long)]
     pub thresholds: Option<PathBuf>,
     /// Print one JSON object instead of tables.
@@ -209,10 +209,12 @@ fn read_thresholds(path: &Path) -> Result<Thresholds, EvalError> {
         path: path.to_owned(),
         source,
     })?;
-    Thresholds::from_json(&text).map_err(|source| EvalError::Thresholds {
-        path: path.to_owned(),
-        source,
-    })
+    Thresholds::default()
+        .with_overrides(&text)
+        .map_err(|source| EvalError::Thresholds {
+            path: path.to_owned(),
+            source,
+        })
 }
 
 /// Runs the sweep the arguments describe.

@@ -307,22 +307,6 @@ pub fn load_all(names: &[String]) -> Result<Vec<Scenario>, ScenarioError> {
     Ok(out)
 }
 
-fn merge(base: &mut serde_json::Value, overrides: serde_json::Value) {
-    match (base, overrides) {
-        (serde_json::Value::Object(base), serde_json::Value::Object(overrides)) => {
-            for (key, value) in overrides {
-                match base.get_mut(&key) {
-                    Some(slot) => merge(slot, value),
-                    None => {
-                        base.insert(key, value);
-                    }
-                }
-            }
-        }
-        (slot, value) => *slot = value,
-    }
-}
-
 impl Scenario {
     /// Reads and validates a scenario.
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
@@ -379,12 +363,10 @@ impl Scenario {
         let Some(overrides) = &self.thresholds else {
             return Ok(Thresholds::default());
         };
-        let mut value = serde_json::to_value(Thresholds::default())
+        let overrides = serde_json::to_string(overrides)
             .map_err(|e| ScenarioError::invalid("thresholds", e.to_string()))?;
-        let overrides = serde_json::to_value(overrides)
-            .map_err(|e| ScenarioError::invalid("thresholds", e.to_string()))?;
-        merge(&mut value, overrides);
-        Thresholds::from_json(&value.to_string())
+        Thresholds::default()
+            .with_overrides(&overrides)
             .map_err(|e| ScenarioError::invalid(format!("thresholds.{}", e.field), e.reason))
     }
 

@@ -306,7 +306,8 @@ impl TractionLossDetector {
 }
 
 /// The largest friction the wheels carried lately while rolling with the
-/// chassis: a loss far below it happened on changed ground.
+/// chassis, or the field's known grip if more: a loss far below it happened
+/// on changed ground.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct GripShown {
     mu: f32,
@@ -329,9 +330,10 @@ impl GripShown {
     }
 
     /// Whether a loss at friction `mu` is on ground that grips less than
-    /// the wheels have shown.
+    /// the wheels have shown, or than the field is known to.
     pub fn changed_ground(&self, mu: f32, t: &RobotThresholds) -> bool {
-        self.mu >= t.line_min_grip_mu && mu < t.line_grip_share * self.mu
+        let shown = self.mu.max(t.field_grip_mu);
+        shown >= t.line_min_grip_mu && mu < t.line_grip_share * shown
     }
 }
 
@@ -381,6 +383,24 @@ mod tests {
             lost_for_ms >= t.robot.slip_max_ms && lost_for_ms < t.robot.slip_max_ms + 100.0,
             "{lost_for_ms}"
         );
+    }
+
+    #[test]
+    fn a_loss_far_under_the_fields_grip_is_on_changed_ground_before_any_grip_was_shown() {
+        let mut t = Thresholds::default().robot;
+        // Cruising: the wheels carried mu 0.05, too little to compare with.
+        let mut grip = GripShown::default();
+        grip.step([0.05; 2], [true; 2], 0.001, t.line_grip_memory_s);
+        // A loss at mu 0.4 (a line's peak): under 0.85 of a field known to
+        // grip 0.7 (0.595), so the ground changed...
+        t.field_grip_mu = 0.7;
+        assert!(grip.changed_ground(0.4, &t));
+        // ... but not under a field that grips 0.45 (0.38), nor with the
+        // field unknown and only mu 0.05 shown.
+        t.field_grip_mu = 0.45;
+        assert!(!grip.changed_ground(0.4, &t));
+        t.field_grip_mu = 0.0;
+        assert!(!grip.changed_ground(0.4, &t));
     }
 
     #[test]
