@@ -73,7 +73,7 @@ pub struct OrderRule {
 }
 
 /// The rules between fields that `validate` checks after the ranges.
-pub const ORDER_RULES: [OrderRule; 5] = [
+pub const ORDER_RULES: [OrderRule; 6] = [
     OrderRule {
         low: "events.slip_index_off",
         high: "events.slip_index_on",
@@ -93,6 +93,11 @@ pub const ORDER_RULES: [OrderRule; 5] = [
         low: "traction.blocking_current_limit_a",
         high: "traction.current_limit_a",
         reason: "must not exceed traction.current_limit_a",
+    },
+    OrderRule {
+        low: "robot.mass_min_accel_mps2",
+        high: "robot.mass_max_accel_mps2",
+        reason: "must not exceed robot.mass_max_accel_mps2",
     },
     OrderRule {
         low: "detectors.mass_scale_min",
@@ -332,6 +337,8 @@ thresholds! {
         mass_memory_s = 5.0 in 0.01 ..= 3600.0;
         /// Acceleration in m/s^2 from which a calm sample teaches the effective mass.
         mass_min_accel_mps2 = 1.0 in 0.0 ..= 100.0;
+        /// Acceleration in m/s^2 up to which a calm sample teaches the effective mass: a harder one may have the wheels creeping on a field that grips little, which would teach a lighter robot.
+        mass_max_accel_mps2 = 2.5 in 0.0 ..= 100.0;
         /// Time constant in ms of the filter on acceleration and force that the mass is learnt from.
         mass_filter_ms = 20.0 in 0.0 ..= 10_000.0;
         /// Time constant in ms over which the chassis model takes up a lasting external force (a push it drives against); faster changes are the wheels' own.

@@ -110,7 +110,7 @@ pub struct EvalArgs {
     /// replay or plot one with `--scenario FILE`).
     #[arg(long, value_name = "DIR", requires = "random")]
     pub write: Option<PathBuf>,
-    /// Thresholds JSON to evaluate instead of each scenario's own; fields it leaves out keep their defaults.
+    /// Thresholds JSON laid over each scenario's own: a whole set, or only the fields to change (`{"robot": {"field_grip_mu": 0.7}}`).
     #[arg(long)]
     pub thresholds: Option<PathBuf>,
     /// Print one JSON object instead of tables.
@@ -134,7 +134,7 @@ pub fn parse_split(name: &str) -> Result<Split, String> {
     Split::from_name(name).ok_or_else(|| format!("unknown split '{name}' (train or test)"))
 }
 
-fn run_all(jobs: &[Job], thresholds: Option<&Thresholds>) -> Result<Vec<JobResult>, EvalError> {
+fn run_all(jobs: &[Job], thresholds: Option<&str>) -> Result<Vec<JobResult>, EvalError> {
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<JobResult>>> = Mutex::new(vec![None; jobs.len()]);
     let failure: Mutex<Option<EvalError>> = Mutex::new(None);
@@ -203,8 +203,8 @@ fn random_jobs(args: &EvalArgs, n: usize, split: Split) -> Result<Vec<Job>, Eval
     Ok(jobs)
 }
 
-/// The thresholds file at `path`, parsed.
-fn read_thresholds(path: &Path) -> Result<Thresholds, EvalError> {
+/// The thresholds file at `path`, checked over the defaults.
+fn read_thresholds(path: &Path) -> Result<String, EvalError> {
     let text = std::fs::read_to_string(path).map_err(|source| EvalError::ReadThresholds {
         path: path.to_owned(),
         source,
@@ -214,7 +214,8 @@ fn read_thresholds(path: &Path) -> Result<Thresholds, EvalError> {
         .map_err(|source| EvalError::Thresholds {
             path: path.to_owned(),
             source,
-        })
+        })?;
+    Ok(text)
 }
 
 /// Runs the sweep the arguments describe.
@@ -226,7 +227,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport, EvalError> {
         .transpose()?;
     if let (Some(n), Some(split)) = (args.random, args.split) {
         let jobs = random_jobs(args, n, split)?;
-        let results = run_all(&jobs, thresholds.as_ref())?;
+        let results = run_all(&jobs, thresholds.as_deref())?;
         return Ok(eval::report(&jobs, &results));
     }
     let scenarios = scenario::load_all(&args.scenario)?;
@@ -242,7 +243,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport, EvalError> {
     };
     let surfaces: Vec<Surface> = presets.into_iter().map(Surface::Preset).collect();
     let jobs = eval::jobs(&scenarios, &seeds, &surfaces);
-    let results = run_all(&jobs, thresholds.as_ref())?;
+    let results = run_all(&jobs, thresholds.as_deref())?;
     Ok(eval::report(&jobs, &results))
 }
 

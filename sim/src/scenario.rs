@@ -3,7 +3,7 @@
 //! scenarios under `sim/scenarios/` are compiled in; any other file is read
 //! the same way.
 
-use datcos_core::thresholds::Thresholds;
+use datcos_core::thresholds::{ThresholdError, Thresholds};
 use serde::{Deserialize, Serialize};
 
 use crate::friction::Surface;
@@ -88,6 +88,12 @@ pub enum ScenarioError {
         #[source]
         source: Box<ScenarioError>,
     },
+}
+
+impl From<ThresholdError> for ScenarioError {
+    fn from(e: ThresholdError) -> Self {
+        Self::invalid(format!("thresholds.{}", e.field), e.reason)
+    }
 }
 
 impl ScenarioError {
@@ -365,9 +371,7 @@ impl Scenario {
         };
         let overrides = serde_json::to_string(overrides)
             .map_err(|e| ScenarioError::invalid("thresholds", e.to_string()))?;
-        Thresholds::default()
-            .with_overrides(&overrides)
-            .map_err(|e| ScenarioError::invalid(format!("thresholds.{}", e.field), e.reason))
+        Ok(Thresholds::default().with_overrides(&overrides)?)
     }
 
     /// The simulated robot: the description with the mismatch applied.

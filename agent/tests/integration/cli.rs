@@ -132,6 +132,49 @@ fn generated_scenarios_are_evaluated_and_written_out_to_replay() {
 }
 
 #[test]
+fn a_partial_thresholds_file_is_laid_over_each_scenario_and_a_bad_one_is_named() {
+    let tmp = datcos_testkit::temp_dir("cli-thresholds");
+    let dir = tmp.path().join("cli-thresholds");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let braking_f1 = |extra: &[&std::ffi::OsStr]| {
+        let report = eval_json(
+            agent()
+                .args(["eval", "--scenario", "braking", "--seed", "1"])
+                .args(["--surface", "carpet", "--json"])
+                .args(extra),
+        );
+        report["kinds"]["braking_slip"]["f1"]
+            .as_f64()
+            .expect("exercised")
+    };
+    assert!(braking_f1(&[]) > 0.0);
+    // Only two fields named: no slip is ever large enough, so no loss is
+    // called, while every other field keeps its value.
+    let deaf = dir.join("deaf.json");
+    std::fs::write(
+        &deaf,
+        r#"{"robot": {"slip_ratio_min": 1.0, "slip_ratio_hard": 1.0}}"#,
+    )
+    .expect("write");
+    let flag = std::ffi::OsStr::new("--thresholds");
+    assert_eq!(braking_f1(&[flag, deaf.as_os_str()]), 0.0);
+
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, r#"{"robot": {"field_grip_mu": -1}}"#).expect("write");
+    let out = agent()
+        .args(["eval", "--scenario", "braking", "--thresholds"])
+        .arg(&bad)
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("robot.field_grip_mu") && stderr.contains("bad.json"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn bad_flags_and_files_say_what_is_wrong() {
     let out = agent()
         .args(["eval", "--surface", "ice_rink"])

@@ -14,13 +14,12 @@ pub mod traction;
 use std::collections::BTreeMap;
 
 use datcos_core::events::EventKind;
-use datcos_core::thresholds::Thresholds;
 use serde::Serialize;
 
 use crate::closed_loop::{RunError, run_scenario};
 use crate::friction::{Surface, SurfacePreset};
 use crate::generator::{self, Split};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioError};
 use matching::{KindCounts, RunScore, score_run};
 use optimal_slip::{OptimalSlipSamples, SurfaceFigures};
 use traction::{Experiment, TractionFigures, run_experiment};
@@ -91,11 +90,15 @@ pub struct JobResult {
     pub optimal_slip: OptimalSlipSamples,
 }
 
-/// Runs and scores one job; `thresholds` replace the scenario's own.
-pub fn run_job(job: &Job, thresholds: Option<&Thresholds>) -> Result<JobResult, RunError> {
+/// Runs and scores one job; `overrides` (a thresholds JSON object, whole
+/// or in part) are laid over the scenario's own.
+pub fn run_job(job: &Job, overrides: Option<&str>) -> Result<JobResult, RunError> {
     let own = job.scenario.thresholds()?;
-    let thresholds = thresholds.unwrap_or(&own);
-    let run = run_scenario(&job.scenario, thresholds, job.seed)?;
+    let thresholds = match overrides {
+        Some(json) => own.with_overrides(json).map_err(ScenarioError::from)?,
+        None => own,
+    };
+    let run = run_scenario(&job.scenario, &thresholds, job.seed)?;
     let duration_ms = run.trace.len() as u64;
     let score = score_run(&run.truth, &run.detected, &run.baseline, duration_ms);
     let experiment = Experiment::ALL

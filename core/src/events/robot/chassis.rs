@@ -103,7 +103,8 @@ impl ChassisObserver {
         let alpha = (dt_ms / (rt.mass_filter_ms + dt_ms)).clamp(0.0, 1.0);
         self.smoothed.0 += alpha * (accel - self.smoothed.0);
         self.smoothed.1 += alpha * (net_n - self.smoothed.1);
-        if !calm || self.smoothed.0.abs() < rt.mass_min_accel_mps2 {
+        let teaching = rt.mass_min_accel_mps2..=rt.mass_max_accel_mps2;
+        if !calm || !teaching.contains(&self.smoothed.0.abs()) {
             return;
         }
         let x = c.mass_kg * self.smoothed.0;
@@ -156,5 +157,47 @@ impl ChassisObserver {
             yaw_rate_rad_s: finite((right.speed_mps - left.speed_mps) / c.track_width_m),
             mass_scale: scale,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::events::sample;
+    use crate::thresholds::Thresholds;
+
+    /// The mass share learnt over 1.8 s of calm samples with both wheels
+    /// accelerating at `accel_mps2` and the contact forces of a robot
+    /// `mass_share` times as heavy as described.
+    fn learnt(accel_mps2: f32, mass_share: f32) -> f32 {
+        let t = Thresholds::default();
+        let config = RobotConfig::default();
+        let mut observer = ChassisObserver::new(config);
+        for ms in 0..2_000_u16 {
+            let speed = 0.5 + accel_mps2 * f32::from(ms) / 1000.0;
+            let rolling_n = config.rolling_resistance
+                * config.mass_kg
+                * GRAVITY_MPS2
+                * (speed / ROLLING_SIGN_MPS).tanh();
+            let force_n = 0.5 * mass_share * (config.mass_kg * accel_mps2 + rolling_n);
+            let mut wheel = sample(speed, speed, force_n);
+            wheel.accel_mps2 = accel_mps2;
+            // The first 200 ms only settle the filters.
+            let calm = ms >= 200;
+            observer.learn([&wheel, &wheel], calm, &t.robot, &t.detectors);
+        }
+        observer.mass_scale()
+    }
+
+    #[test]
+    fn the_mass_is_learnt_from_moderate_accelerations_only() {
+        // 1.8 m/s^2 is between the 1.0 and 2.5 m/s^2 that teach: a robot
+        // 15 % heavier than described is learnt as such.
+        assert!((learnt(1.8, 1.15) - 1.15).abs() < 0.03);
+        // 4 m/s^2 is past 2.5: wheels asked for that much may creep, and
+        // forces that read 25 % light teach nothing.
+        assert_eq!(learnt(4.0, 0.75), 1.0);
+        // Under 1 m/s^2 neither.
+        assert_eq!(learnt(0.5, 1.15), 1.0);
     }
 }
