@@ -22,6 +22,13 @@ fn eval_json(command: &mut Command) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("one JSON object")
 }
 
+/// Runs a command line that must fail; what it said.
+fn failure(command: &mut Command) -> String {
+    let out = command.output().expect("runs");
+    assert!(!out.status.success());
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 #[test]
 fn eval_json_has_the_contract_shape() {
     let report = eval_json(agent().args([
@@ -117,18 +124,10 @@ fn generated_scenarios_are_evaluated_and_written_out_to_replay() {
         .expect("name");
     assert_eq!(replayed["scenarios"], serde_json::json!([name]));
 
-    let out = agent()
-        .args(["eval", "--random", "4", "--split", "holdout"])
-        .output()
-        .expect("runs");
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown split 'holdout'"));
-    let out = agent()
-        .args(["eval", "--random", "4"])
-        .output()
-        .expect("runs");
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--split"));
+    let stderr = failure(agent().args(["eval", "--random", "4", "--split", "holdout"]));
+    assert!(stderr.contains("unknown split 'holdout'"), "{stderr}");
+    let stderr = failure(agent().args(["eval", "--random", "4"]));
+    assert!(stderr.contains("--split"), "{stderr}");
 }
 
 #[test]
@@ -161,13 +160,11 @@ fn a_partial_thresholds_file_is_laid_over_each_scenario_and_a_bad_one_is_named()
 
     let bad = dir.join("bad.json");
     std::fs::write(&bad, r#"{"robot": {"field_grip_mu": -1}}"#).expect("write");
-    let out = agent()
-        .args(["eval", "--scenario", "braking", "--thresholds"])
-        .arg(&bad)
-        .output()
-        .expect("runs");
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = failure(
+        agent()
+            .args(["eval", "--scenario", "braking", "--thresholds"])
+            .arg(&bad),
+    );
     assert!(
         stderr.contains("robot.field_grip_mu") && stderr.contains("bad.json"),
         "{stderr}"
@@ -176,12 +173,8 @@ fn a_partial_thresholds_file_is_laid_over_each_scenario_and_a_bad_one_is_named()
 
 #[test]
 fn bad_flags_and_files_say_what_is_wrong() {
-    let out = agent()
-        .args(["eval", "--surface", "ice_rink"])
-        .output()
-        .expect("runs");
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown surface 'ice_rink'"));
+    let stderr = failure(agent().args(["eval", "--surface", "ice_rink"]));
+    assert!(stderr.contains("unknown surface 'ice_rink'"), "{stderr}");
 
     let tmp = datcos_testkit::temp_dir("cli-test");
     let dir = tmp.path().join("cli-test");
@@ -192,13 +185,7 @@ fn bad_flags_and_files_say_what_is_wrong() {
         "name = \"bad\"\nduration_s = 2.0\n[[script]]\nat_s = 1.0\n",
     )
     .expect("write");
-    let out = agent()
-        .args(["eval", "--scenario"])
-        .arg(&file)
-        .output()
-        .expect("runs");
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = failure(agent().args(["eval", "--scenario"]).arg(&file));
     assert!(
         stderr.contains("script[0]") && stderr.contains("bad.toml"),
         "{stderr}"
