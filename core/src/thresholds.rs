@@ -152,7 +152,9 @@ macro_rules! thresholds {
         /// The thresholds object of the DATCOS contract: one version number and
         /// its sections, exactly what `GET` returns and `PUT` takes. A section
         /// left out takes its defaults (a set written before the section
-        /// existed still reads); a section given must be whole.
+        /// existed still reads); a section given must be whole. Sets saved by
+        /// an older version are read with [`Thresholds::with_overrides`] over
+        /// the defaults, so a field added since takes its default.
         #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
         #[serde(deny_unknown_fields)]
         pub struct Thresholds {

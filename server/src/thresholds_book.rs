@@ -61,6 +61,29 @@ pub struct BookError {
     pub reason: String,
 }
 
+/// Lays each saved set of a book over the defaults, so a set saved before
+/// a field existed still reads, with that field's default.
+fn over_defaults(book: &mut serde_json::Value) -> Result<(), String> {
+    let Some(book) = book.as_object_mut() else {
+        return Ok(());
+    };
+    let mut sets: Vec<&mut serde_json::Value> = Vec::new();
+    for (key, value) in book.iter_mut() {
+        match (key.as_str(), value) {
+            ("team", team) if !team.is_null() => sets.push(team),
+            ("robots", serde_json::Value::Object(robots)) => sets.extend(robots.values_mut()),
+            _ => {}
+        }
+    }
+    for set in sets {
+        let read = Thresholds::default()
+            .with_overrides(&set.to_string())
+            .map_err(|e| e.to_string())?;
+        *set = serde_json::to_value(read).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
 impl ThresholdsBook {
     /// The book in `dir`, read back if it was saved before.
     pub fn open(dir: &Path) -> Result<Self, BookError> {
@@ -71,8 +94,11 @@ impl ThresholdsBook {
         };
         let data = match std::fs::read_to_string(&path) {
             Ok(text) => {
-                let data: Persisted =
+                let mut raw: serde_json::Value =
                     serde_json::from_str(&text).map_err(|e| error(e.to_string()))?;
+                over_defaults(&mut raw).map_err(error)?;
+                let data: Persisted =
+                    serde_json::from_value(raw).map_err(|e| error(e.to_string()))?;
                 for set in data.team.iter().chain(data.robots.values()) {
                     set.validate().map_err(|e| error(e.to_string()))?;
                 }
@@ -187,5 +213,30 @@ mod tests {
         assert!(!dir.join("thresholds.json.tmp").exists());
         std::fs::write(dir.join("thresholds.json"), "{\"team\": 5").unwrap();
         assert!(ThresholdsBook::open(&dir).is_err());
+    }
+
+    #[test]
+    fn a_book_saved_before_a_field_existed_opens_with_its_default() {
+        let tmp = datcos_testkit::temp_dir("book-upgrade");
+        let dir = tmp.path().join("book");
+        let mut book = ThresholdsBook::open(&dir).unwrap();
+        let mut strict = Thresholds::default();
+        strict.events.slip_index_on = 0.2;
+        book.set_robot("r1", strict).unwrap();
+        // The file as an older server wrote it, without a field added since.
+        let path = dir.join("thresholds.json");
+        let mut saved: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        saved["robots"]["r1"]["robot"]
+            .as_object_mut()
+            .unwrap()
+            .remove("field_grip_mu");
+        std::fs::write(&path, saved.to_string()).unwrap();
+        let again = ThresholdsBook::open(&dir).unwrap();
+        assert_eq!(again.effective("r1").events.slip_index_on, 0.2);
+        assert_eq!(
+            again.effective("r1").robot.field_grip_mu,
+            Thresholds::default().robot.field_grip_mu
+        );
     }
 }

@@ -58,7 +58,9 @@ impl ThresholdsStore {
                 });
             }
         };
-        Thresholds::from_json(&text)
+        // Over the defaults: a set saved before a field existed still reads.
+        Thresholds::default()
+            .with_overrides(&text)
             .map(Some)
             .map_err(|e| StoreError::Invalid {
                 path: self.path.clone(),
@@ -97,6 +99,25 @@ mod tests {
         store.save(&set).unwrap();
         assert_eq!(store.load().unwrap(), Some(set));
         assert!(!store.path().with_extension("json.tmp").exists());
+    }
+
+    #[test]
+    fn a_set_saved_before_a_field_existed_reads_with_its_default() {
+        let dir = temp_dir("store");
+        let store = ThresholdsStore::new(dir.path(), "t", "r1");
+        let mut saved = serde_json::to_value(Thresholds::default()).unwrap();
+        saved["version"] = 9.into();
+        saved["robot"]
+            .as_object_mut()
+            .unwrap()
+            .remove("field_grip_mu");
+        std::fs::write(store.path(), saved.to_string()).unwrap();
+        let set = store.load().unwrap().expect("a set");
+        assert_eq!(set.version, 9, "what was saved is kept");
+        assert_eq!(
+            set.robot.field_grip_mu,
+            Thresholds::default().robot.field_grip_mu
+        );
     }
 
     #[test]
