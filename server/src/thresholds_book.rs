@@ -96,13 +96,9 @@ impl ThresholdsBook {
             Ok(text) => {
                 let mut raw: serde_json::Value =
                     serde_json::from_str(&text).map_err(|e| error(e.to_string()))?;
+                // Each set is validated as it is laid over the defaults.
                 over_defaults(&mut raw).map_err(error)?;
-                let data: Persisted =
-                    serde_json::from_value(raw).map_err(|e| error(e.to_string()))?;
-                for set in data.team.iter().chain(data.robots.values()) {
-                    set.validate().map_err(|e| error(e.to_string()))?;
-                }
-                data
+                serde_json::from_value(raw).map_err(|e| error(e.to_string()))?
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Persisted::default(),
             Err(e) => return Err(error(e.to_string())),
@@ -238,5 +234,10 @@ mod tests {
             again.effective("r1").robot.field_grip_mu,
             Thresholds::default().robot.field_grip_mu
         );
+        // A saved value out of its range is still refused.
+        saved["robots"]["r1"]["events"]["slip_index_on"] = (-1.0).into();
+        std::fs::write(&path, saved.to_string()).unwrap();
+        let err = ThresholdsBook::open(&dir).unwrap_err();
+        assert!(err.reason.contains("slip_index_on"), "{err}");
     }
 }
