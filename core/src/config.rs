@@ -203,6 +203,13 @@ pub const DEFAULT_CG_FORWARD_M: f32 = 0.075;
 /// Height of the centre of gravity, m.
 pub const DEFAULT_CG_HEIGHT_M: f32 = 0.1;
 
+/// Distance of a moving arm's centre of mass from its pivot, m.
+pub const DEFAULT_ARM_LENGTH_M: f32 = 0.3;
+/// A moving arm's angle limit either side of centre, rad.
+pub const DEFAULT_ARM_MAX_ANGLE_RAD: f32 = 1.0;
+/// A moving arm's rate limit, rad/s.
+pub const DEFAULT_ARM_MAX_RATE_RAD_S: f32 = 2.0;
+
 /// The robot as its main computer knows it: what the robot-level
 /// detectors need to balance both wheels' forces against the chassis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -222,6 +229,15 @@ pub struct RobotConfig {
     pub cg_forward_m: f32,
     /// Height of the centre of gravity, m (sets the weight transfer).
     pub cg_height_m: f32,
+    /// Mass of a moving arm (or ballast) that shifts the centre of gravity
+    /// sideways, kg, part of `mass_kg`; 0: the robot has none, as an MSL robot.
+    pub arm_mass_kg: f32,
+    /// Distance of the arm's centre of mass from its pivot on the centre line, m.
+    pub arm_length_m: f32,
+    /// Arm angle limit either side of centre, rad.
+    pub arm_max_angle_rad: f32,
+    /// Arm rate limit, rad/s.
+    pub arm_max_rate_rad_s: f32,
 }
 
 impl Default for RobotConfig {
@@ -234,6 +250,10 @@ impl Default for RobotConfig {
             castor_offset_m: DEFAULT_CASTOR_OFFSET_M,
             cg_forward_m: DEFAULT_CG_FORWARD_M,
             cg_height_m: DEFAULT_CG_HEIGHT_M,
+            arm_mass_kg: 0.0,
+            arm_length_m: DEFAULT_ARM_LENGTH_M,
+            arm_max_angle_rad: DEFAULT_ARM_MAX_ANGLE_RAD,
+            arm_max_rate_rad_s: DEFAULT_ARM_MAX_RATE_RAD_S,
         }
     }
 }
@@ -258,6 +278,10 @@ impl RobotConfig {
         let non_negative = [
             ("robot.rolling_resistance", self.rolling_resistance),
             ("robot.cg_height_m", self.cg_height_m),
+            ("robot.arm_mass_kg", self.arm_mass_kg),
+            ("robot.arm_length_m", self.arm_length_m),
+            ("robot.arm_max_angle_rad", self.arm_max_angle_rad),
+            ("robot.arm_max_rate_rad_s", self.arm_max_rate_rad_s),
         ];
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
@@ -288,6 +312,23 @@ impl RobotConfig {
     /// Load one driven wheel gains per m/s^2 of forward acceleration, N s^2/m.
     pub fn load_transfer_n_per_mps2(&self) -> f32 {
         self.mass_kg * self.cg_height_m / self.castor_offset_m / 2.0
+    }
+
+    /// Whether the robot has a moving arm to shift its centre of gravity.
+    pub fn has_arm(&self) -> bool {
+        self.arm_mass_kg > 0.0
+    }
+
+    /// Load the right wheel gains (and the left loses) with the arm at
+    /// `arm_angle_rad` (positive toward the right wheel), out of
+    /// `axle_load_n` on both driven wheels, N: eq. 16 for the arm's
+    /// moment `M x sin(theta)`, taken on the driven axle's share of the weight.
+    pub fn arm_load_shift_n(&self, arm_angle_rad: f32, axle_load_n: f32) -> f32 {
+        if !self.has_arm() || !arm_angle_rad.is_finite() {
+            return 0.0;
+        }
+        let cg_right_m = self.arm_mass_kg * self.arm_length_m * arm_angle_rad.sin() / self.mass_kg;
+        axle_load_n * cg_right_m / self.track_width_m
     }
 }
 

@@ -8,7 +8,7 @@ use crate::events::{ActiveKinds, DetectorInput, EventBank, EventBatch};
 use crate::observer::{ObserverInput, ObserverOutput, SlipObserver};
 use crate::optimal_slip::{
     DisturbanceObserver, DisturbanceParams, FixedTraceRls, OptimalSlipEstimator, OptimalSlipParams,
-    RlsParams, mu_estimate, slip_ratio,
+    ProtectiveInput, RlsParams, mu_estimate, slip_ratio,
 };
 use crate::signal::{DefaultSlopeEstimator, FilterDesignError, FirFilter, design_lowpass};
 use crate::thresholds::{ThresholdError, Thresholds};
@@ -65,6 +65,11 @@ pub struct WheelOutput {
     pub gradient_updated: bool,
     /// Estimated optimal slip, where a ground speed was given.
     pub optimal_slip: Option<f32>,
+    /// What this wheel's protective torque (`T_pro`) is computed from, where a
+    /// ground speed was given: the main computer's low select takes it.
+    pub protective: Option<ProtectiveInput>,
+    /// Normal force the friction estimate divided by, N.
+    pub normal_force_n: f32,
     /// Events that started or ended this sample.
     pub events: EventBatch,
     /// Kinds active after this sample.
@@ -128,6 +133,7 @@ pub struct WheelPipeline {
     last_voltage_v: f32,
     last_speed_mps: f32,
     ref_rate_mps2: f32,
+    normal_force_n: f32,
     observer: SlipObserver,
     contact: DisturbanceObserver,
     gradient: FixedTraceRls,
@@ -156,6 +162,7 @@ impl WheelPipeline {
             last_voltage_v: 0.0,
             last_speed_mps: 0.0,
             ref_rate_mps2: 0.0,
+            normal_force_n: wheel.normal_force_n,
             observer: SlipObserver::new(),
             contact: DisturbanceObserver::new(DisturbanceParams {
                 force_per_amp_n: wheel.force_per_amp_n(),
@@ -188,6 +195,29 @@ impl WheelPipeline {
         Ok(())
     }
 
+    /// Takes the wheel's normal force as the main computer estimates it
+    /// (eq. 15-16 with the arm, plus the weight transfer of the robot's
+    /// acceleration), N, for the friction estimate (eq. 17) from the next
+    /// sample on; a value that is not a finite, non-negative force goes back
+    /// to the wheel's static load.
+    pub fn set_normal_force_n(&mut self, normal_n: f32) {
+        self.normal_force_n = if normal_n.is_finite() && normal_n >= 0.0 {
+            normal_n
+        } else {
+            self.wheel.normal_force_n
+        };
+    }
+
+    /// Holds this sample's current command to `current_a`, as the main
+    /// computer's low select limited it: the voltage follows, and the speed
+    /// loop goes on from the limited command.
+    pub fn limit_current(&mut self, output: &mut WheelOutput, current_a: f32) {
+        output.command =
+            self.traction
+                .limit_current(&output.command, current_a, output.speed_mps, &self.wheel);
+        self.last_voltage_v = output.command.voltage_cmd_v;
+    }
+
     /// The winding's current with its sign: a magnitude-only sensor's
     /// reading takes the sign of the last drive, since at 1 kHz the current
     /// is quasi-static and flows the way the bridge's voltage exceeds the
@@ -214,7 +244,13 @@ impl WheelPipeline {
         };
         let slip = slip_ratio(speed_mps, ground, self.wheel.slip_min_speed_mps);
         let rls = self.gradient.step(slip, mu_est);
-        let optimal = self.optimal.step(slip, rls.gradient, dt_s).optimal_slip;
+        // A slip that does not move says nothing of the curve: eq. 19 would
+        // pull the estimate to the present slip (to zero at rest), so it holds.
+        let optimal = if rls.updated {
+            self.optimal.step(slip, rls.gradient, dt_s).optimal_slip
+        } else {
+            self.optimal.optimal_slip()
+        };
         (Some(slip), Some(rls.gradient), Some(optimal), rls.updated)
     }
 
@@ -256,6 +292,19 @@ impl WheelPipeline {
         let contact = self.read_contact(c.current_a, c.speed_mps, dt_s);
         let (slip, mu_gradient, optimal_slip, gradient_updated) =
             self.road_condition(sample.ground_speed_mps, c.speed_mps, contact.mu_est, dt_s);
+        let protective =
+            sample
+                .ground_speed_mps
+                .zip(optimal_slip)
+                .map(|(ground_speed_mps, optimal_slip)| ProtectiveInput {
+                    wheel_speed_mps: c.speed_mps,
+                    ground_speed_mps,
+                    optimal_slip: optimal_slip.max(self.thresholds.traction.optimal_slip_floor),
+                    contact_force_n: contact.force_n,
+                    force_per_amp_n: self.wheel.force_per_amp_n(),
+                    gain_a_per_mps: self.thresholds.traction.speed_kp_a_per_mps,
+                    min_speed_mps: self.wheel.slip_min_speed_mps,
+                });
         let disturbance_n = self.disturbance_n(c.current_a, c.dv_mps2);
         let detector_input = DetectorInput {
             dt_s,
@@ -292,6 +341,8 @@ impl WheelPipeline {
             mu_gradient,
             gradient_updated,
             optimal_slip,
+            protective,
+            normal_force_n: self.normal_force_n,
             events,
             active,
             command,
@@ -332,7 +383,7 @@ impl WheelPipeline {
         let force_n = contact.force_n;
         let rotating_mass_kg = self.contact.params().nominal_mass_kg;
         let accel_mps2 = contact.inertial_force_n / rotating_mass_kg.max(f32::EPSILON);
-        let mu_est = mu_estimate(force_n, self.wheel.normal_force_n);
+        let mu_est = mu_estimate(force_n, self.normal_force_n);
         let force_rate_n_per_s = self.contact_slope.step(force_n, dt_s);
         ContactReading {
             force_n,

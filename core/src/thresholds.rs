@@ -326,8 +326,16 @@ thresholds! {
         slip_rate_window_s = 20.0 in 0.1 ..= 3600.0;
         /// Relative change of the acceleration limit per second at full rate error.
         accel_adapt_gain_per_s = 0.2 in 0.0 ..= 100.0;
-        /// Whether traction control acts (1) or only observes (0).
+        /// Whether the node's own traction control (the datcos local control: ramp, reduction on slip, caps, lifted stop) acts (1) or only observes (0).
         enabled = 1.0 in 0.0 ..= 1.0;
+        /// Whether the optimal-slip loop acts (1): low select of each wheel's command against its protective torque on the main computer, the other wheel scaled to keep the path, and the moving mass where the robot has one. It needs a ground speed (a free wheel); without one it only observes.
+        optimal_slip_enabled = 0.0 in 0.0 ..= 1.0;
+        /// Least slip ratio magnitude the protective torque lets a wheel reach, whatever the progressive estimate: eq. 19 draws its estimate toward the present slip (to 0 at rest). The lowest peak slip of the grounds a robot meets (line paint, about 0.08): no ground is past its peak below it.
+        optimal_slip_floor = 0.08 in 0.0 ..= 0.9;
+        /// Proportional gain of the moving mass in rad of arm angle per unit of left-right slip difference (paper Fig. 6).
+        arm_kp_rad = 5.0 in 0.0 ..= 1000.0;
+        /// Derivative gain of the moving mass in rad s per unit of slip difference.
+        arm_kd_rad_s = 0.05 in 0.0 ..= 100.0;
     }
 
     /// The robot level, where the main computer sees both wheels: the
@@ -671,6 +679,23 @@ impl Thresholds {
             serde_json::to_value(self).map_err(|e| ThresholdError::new("", e.to_string()))?;
         merge(&mut value, overrides);
         Self::from_json(&value.to_string())
+    }
+
+    /// A set saved or recorded by an earlier release, read over the
+    /// defaults: a field added since takes its default, every saved value
+    /// is kept and checked.
+    pub fn over_defaults(json: &str) -> Result<Self, ThresholdError> {
+        Self::default().with_overrides(json)
+    }
+
+    /// Deserializes a saved set as [`Thresholds::over_defaults`] reads it,
+    /// for a field of a recorded message (`#[serde(deserialize_with)]`).
+    pub fn deserialize_over_defaults<'de, D>(deserializer: D) -> Result<Self, D::Error>
+    where
+        D: serde::Deserializer<'de>,
+    {
+        let value = serde_json::Value::deserialize(deserializer)?;
+        Self::over_defaults(&value.to_string()).map_err(serde::de::Error::custom)
     }
 
     /// The spec of a field by its dotted path.

@@ -22,6 +22,77 @@ const GRIP_RAMP_SHARE: f32 = 1.0;
 /// acceleration limit, so the next manoeuvre may find more grip.
 const GRIP_RELAX_S: f32 = 1.0;
 
+/// How a robot's traction control runs: two switches of the thresholds'
+/// `traction` section, `enabled` (the node's local control) and
+/// `optimal_slip_enabled` (the optimal-slip loop on the main computer).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TractionMode {
+    /// Neither acts: the speed loop follows the command as given.
+    Off,
+    /// The node's local control alone (the DATCOS paper).
+    Datcos,
+    /// The optimal-slip loop alone (the second paper), where a ground speed exists.
+    OptimalSlip,
+    /// The local control, with the optimal-slip loop's low select on top.
+    Both,
+}
+
+impl TractionMode {
+    /// Every mode, in the order of their names.
+    pub const ALL: [Self; 4] = [Self::Off, Self::Datcos, Self::OptimalSlip, Self::Both];
+
+    /// The mode the switches of `gains` select.
+    pub fn of(gains: &TractionGains) -> Self {
+        match (gains.enabled >= 0.5, gains.optimal_slip_enabled >= 0.5) {
+            (false, false) => Self::Off,
+            (true, false) => Self::Datcos,
+            (false, true) => Self::OptimalSlip,
+            (true, true) => Self::Both,
+        }
+    }
+
+    /// Sets the switches of `gains` to this mode.
+    pub fn apply(self, gains: &mut TractionGains) {
+        let flag = |on: bool| if on { 1.0 } else { 0.0 };
+        gains.enabled = flag(self.local_control());
+        gains.optimal_slip_enabled = flag(self.optimal_slip());
+    }
+
+    /// Whether the node's local control acts.
+    pub fn local_control(self) -> bool {
+        matches!(self, Self::Datcos | Self::Both)
+    }
+
+    /// Whether the optimal-slip loop acts.
+    pub fn optimal_slip(self) -> bool {
+        matches!(self, Self::OptimalSlip | Self::Both)
+    }
+
+    /// The mode's name in the contract.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Off => "off",
+            Self::Datcos => "datcos",
+            Self::OptimalSlip => "optimal_slip",
+            Self::Both => "both",
+        }
+    }
+}
+
+impl std::str::FromStr for TractionMode {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| {
+                format!("unknown traction mode {name:?}: one of off, datcos, optimal_slip, both")
+            })
+    }
+}
+
 /// What the traction controller commands this sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TractionOutput {
@@ -43,6 +114,13 @@ pub struct TractionOutput {
     pub slip_rate_per_min: f32,
     /// Whether the motor is stopped because the wheel is lifted.
     pub motor_stopped: bool,
+}
+
+/// The H-bridge voltage that drives `current_a` through the winding at
+/// `speed_mps`: resistive drop plus back-EMF, within the supply.
+fn drive_voltage_v(wheel: &WheelConfig, current_a: f32, speed_mps: f32) -> f32 {
+    (wheel.winding_resistance_ohm * current_a + wheel.back_emf_v_per_mps() * speed_mps)
+        .clamp(-wheel.supply_voltage_v, wheel.supply_voltage_v)
 }
 
 /// The adaptive acceleration limit: slip-event rate in, ramp limit out.
@@ -92,6 +170,8 @@ impl AdaptiveAccelLimit {
 pub struct TractionController {
     ref_eff_mps: f32,
     integral_a: f32,
+    /// The integral before this sample's step, for a command limited after it.
+    integral_before_a: f32,
     adherent_speed_mps: f32,
     slip_current_cap_a: Option<f32>,
     grip_ramp_mps2: Option<f32>,
@@ -124,6 +204,7 @@ impl TractionController {
         Self {
             ref_eff_mps: 0.0,
             integral_a: 0.0,
+            integral_before_a: 0.0,
             adherent_speed_mps: 0.0,
             slip_current_cap_a: None,
             grip_ramp_mps2: None,
@@ -162,9 +243,7 @@ impl TractionController {
         }
         let (current_cmd_a, p_term_a) =
             self.speed_loop(input.speed_mps, gains, current_limit_a, dt_s);
-        let voltage_cmd_v = (wheel.winding_resistance_ohm * current_cmd_a
-            + wheel.back_emf_v_per_mps() * input.speed_mps)
-            .clamp(-wheel.supply_voltage_v, wheel.supply_voltage_v);
+        let voltage_cmd_v = drive_voltage_v(wheel, current_cmd_a, input.speed_mps);
         TractionOutput {
             ref_eff_mps: self.ref_eff_mps,
             current_cmd_a,
@@ -175,6 +254,32 @@ impl TractionController {
             accel_limit_mps2: accel_limit,
             slip_rate_per_min: self.accel_limit.rate_per_min(),
             motor_stopped,
+        }
+    }
+
+    /// Holds this sample's command to `current_a`, as the robot's low select
+    /// limited it: the voltage follows, and the integral neither integrates
+    /// this sample nor stays beyond the limited command, so the loop does not
+    /// wind up against the limit (its proportional part stays whole).
+    pub fn limit_current(
+        &mut self,
+        output: &TractionOutput,
+        current_a: f32,
+        speed_mps: f32,
+        wheel: &WheelConfig,
+    ) -> TractionOutput {
+        if output.motor_stopped || !current_a.is_finite() {
+            return *output;
+        }
+        let limit = output.current_limit_a;
+        let current_a = current_a.clamp(-limit, limit);
+        let held = current_a.abs();
+        self.integral_a = self.integral_before_a.clamp(-held, held);
+        TractionOutput {
+            current_cmd_a: current_a,
+            voltage_cmd_v: drive_voltage_v(wheel, current_a, speed_mps),
+            i_term_a: self.integral_a,
+            ..*output
         }
     }
 
@@ -257,6 +362,7 @@ impl TractionController {
     ) -> (f32, f32) {
         let error_mps = self.ref_eff_mps - speed_mps;
         let p_term_a = gains.speed_kp_a_per_mps * error_mps;
+        self.integral_before_a = self.integral_a;
         let unclamped = p_term_a + self.integral_a;
         let saturated =
             unclamped.abs() >= current_limit_a && unclamped.signum() == error_mps.signum();

@@ -271,6 +271,7 @@ pub fn render_table(report: &EvalReport) -> String {
     write_detection(&mut out, report);
     write_traction(&mut out, &report.traction_control);
     write_optimal_slip(&mut out, report);
+    write_modes(&mut out, report);
     out
 }
 
@@ -365,6 +366,35 @@ fn write_optimal_slip(out: &mut String, report: &EvalReport) {
             cell(s.sign_agreement, 2),
             cell(s.optimal_slip_error_p50, 3),
             cell(s.mu_error_p50, 3),
+        );
+    }
+}
+
+/// The traction-control modes on the scenarios built for them, when they ran.
+fn write_modes(out: &mut String, report: &EvalReport) {
+    if report.traction_modes.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "\ntraction modes (median)     mode          path m  head deg  slip mean L/R  slip peak L/R  near opt  to speed s  stop m  limited"
+    );
+    for row in &report.traction_modes {
+        let _ = writeln!(
+            out,
+            "{:<27} {:<13} {:>6} {:>9} {:>6}/{:<6} {:>6}/{:<6} {:>9} {:>11} {:>7} {:>8}",
+            row.scenario,
+            row.mode,
+            cell(row.path_deviation_m, 3),
+            cell(row.heading_error_deg, 1),
+            cell(row.mean_slip[0], 3),
+            cell(row.mean_slip[1], 3),
+            cell(row.peak_slip[0], 2),
+            cell(row.peak_slip[1], 2),
+            cell(row.near_optimum_share, 2),
+            cell(row.time_to_speed_s, 2),
+            cell(row.stopping_distance_m, 2),
+            cell(row.limited_share, 2),
         );
     }
 }

@@ -55,6 +55,7 @@ fn state_payload(robot: &str, seq: u64) -> Vec<u8> {
         optimal_slip: None,
         contact_force_n: Some(45.6),
         accel_limit_mps2: None,
+        mu_gradient: None,
     })
     .unwrap()
 }

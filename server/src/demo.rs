@@ -1,6 +1,7 @@
 //! `datcos-server demo`: the server and N simulated robots, each a real
 //! agent runtime with its own Zenoh session over loopback, playing the match
-//! scenario in a loop with its own seeds.
+//! scenario in a loop with its own seeds. The last robot has a free
+//! measuring wheel and runs the optimal-slip loop.
 
 use std::path::Path;
 use std::time::Duration;
@@ -9,12 +10,17 @@ use datcos_agent::net::runtime::{self, RuntimeConfig};
 use datcos_agent::realtime::rt_loop::LoopPace;
 use datcos_agent::sources::sim_robot::SimRobot;
 use datcos_core::telemetry::keys::RobotKeys;
+use datcos_core::traction::TractionMode;
 use datcos_net::clock::unix_now_us;
 use datcos_net::session::SessionOptions;
+use datcos_sim::params::GroundSpeedSource;
 use datcos_sim::scenario::builtin;
 use tokio::task::JoinSet;
 use tokio_util::sync::CancellationToken;
 use tracing::warn;
+
+use crate::state::AppState;
+use crate::thresholds_book::BookError;
 
 /// Robots when `--robots` is not given.
 pub const DEFAULT_ROBOTS: usize = 5;
@@ -24,6 +30,27 @@ pub fn loopback_endpoint(listen: &str) -> String {
     listen
         .replace("0.0.0.0", "127.0.0.1")
         .replace("[::]", "[::1]")
+}
+
+/// The demo robot that runs the optimal-slip loop, on a free measuring wheel:
+/// the last one, when there are two or more (the others run datcos).
+pub fn optimal_slip_robot(robots: usize) -> Option<String> {
+    (robots >= 2).then(|| format!("r{robots}"))
+}
+
+/// Gives the optimal-slip robot its own thresholds in the book (the team's
+/// in mode `optimal_slip`), unless a coach already set it some.
+pub fn prepare_book(state: &AppState, robots: usize) -> Result<(), BookError> {
+    let Some(robot) = optimal_slip_robot(robots) else {
+        return Ok(());
+    };
+    let mut book = crate::state::lock(&state.book);
+    if book.has_override(&robot) {
+        return Ok(());
+    }
+    let mut set = book.team();
+    TractionMode::OptimalSlip.apply(&mut set.traction);
+    book.set_robot(&robot, set).map(|_| ())
 }
 
 /// Starts `robots` simulated robots against `endpoint` until `shutdown`.
@@ -57,7 +84,10 @@ pub fn spawn_robots(
             pace: LoopPace::Every(Duration::from_millis(1)),
             tracker_pose: true,
         };
-        let scenario = scenario.clone();
+        let mut scenario = scenario.clone();
+        if optimal_slip_robot(robots) == Some(format!("r{i}")) {
+            scenario.robot.sensors.ground_speed = GroundSpeedSource::FreeWheel;
+        }
         let stop = shutdown.clone();
         // Each robot plays its own seeds: robot i starts at 1000 i.
         let seed = 1000 * i as u64;

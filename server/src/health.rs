@@ -480,6 +480,7 @@ mod tests {
             optimal_slip: None,
             contact_force_n: None,
             accel_limit_mps2: None,
+            mu_gradient: None,
         }
     }
 

@@ -171,6 +171,13 @@ async fn run(cli: Cli) -> Result<()> {
                 "demo: {robots} simulated robots of team {} at {endpoint}",
                 settings.team
             );
+            demo::prepare_book(&started.state, robots)?;
+            if let Some(robot) = demo::optimal_slip_robot(robots) {
+                let _ = writeln!(
+                    banner,
+                    "demo: {robot} runs the optimal-slip loop on a free measuring wheel"
+                );
+            }
             // The demo always shows the token; a new one is shown above.
             if !started.token_is_new {
                 let _ = writeln!(banner, "write token: {}", started.token);

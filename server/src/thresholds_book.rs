@@ -76,9 +76,7 @@ fn over_defaults(book: &mut serde_json::Value) -> Result<(), String> {
         }
     }
     for set in sets {
-        let read = Thresholds::default()
-            .with_overrides(&set.to_string())
-            .map_err(|e| e.to_string())?;
+        let read = Thresholds::over_defaults(&set.to_string()).map_err(|e| e.to_string())?;
         *set = serde_json::to_value(read).map_err(|e| e.to_string())?;
     }
     Ok(())

@@ -10,10 +10,12 @@ use datcos_core::events::robot::chassis::ChassisEstimate;
 use datcos_core::events::robot::{RobotEventBank, RobotEvents, Site};
 use datcos_core::events::{EventKind, Phase, WheelEvent};
 use datcos_core::observer::WheelState;
+use datcos_core::optimal_slip::{LoopOutput, OptimalSlipLoop};
 use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 
 use crate::eval::optimal_slip::OptimalSlipSamples;
+use crate::friction::Surface;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::simulation::{Simulation, Tick};
 use crate::truth::{Interval, Labeller, RobotFacts};
@@ -47,6 +49,8 @@ pub struct LoopTick {
     pub slip_est: [f32; 2],
     /// Each wheel's traction phase at the robot level: 0 rolling, 1 suspect, 2 lost.
     pub traction_phase: [u8; 2],
+    /// What the optimal-slip loop decided.
+    pub control: LoopOutput,
 }
 
 /// Scenario, nodes, baseline and labeller stepping together.
@@ -55,6 +59,7 @@ pub struct ClosedLoop {
     sim: Simulation,
     pipelines: [WheelPipeline; 2],
     robot: RobotEventBank,
+    control: OptimalSlipLoop,
     baselines: [SpeedDifferenceCheck; 2],
     labeller: Labeller,
     dt_s: f32,
@@ -75,6 +80,7 @@ impl ClosedLoop {
             dt_s: wheel.sample_period_s(),
             pipelines: [pipeline.clone(), pipeline],
             robot: RobotEventBank::new(scenario.robot.robot_config()),
+            control: OptimalSlipLoop::new(&scenario.robot.robot_config()),
             baselines: [SpeedDifferenceCheck::default(); 2],
             sim,
         })
@@ -93,17 +99,27 @@ impl ClosedLoop {
     /// One millisecond of plant, nodes, baseline and truth.
     pub fn step(&mut self) -> LoopTick {
         let tick = self.sim.step();
-        let outputs = [Side::Left, Side::Right].map(|side| {
+        let mut outputs = Side::BOTH.map(|side| {
             let i = side.index();
             let sample = tick.nodes[i].sample(tick.references_mps[i]);
-            let output = self.pipelines[i].step(&sample, self.dt_s);
-            self.sim.set_voltage(side, output.command.voltage_cmd_v);
-            output
+            self.pipelines[i].step(&sample, self.dt_s)
         });
+        let control = self
+            .control
+            .limit(&mut self.pipelines, &mut outputs, self.dt_s);
+        for side in Side::BOTH {
+            self.sim
+                .set_voltage(side, outputs[side.index()].command.voltage_cmd_v);
+        }
+        self.sim.command_arm(control.arm_angle_rad);
+        self.robot.set_arm_angle_rad(control.arm_angle_rad);
         let robot_events = self.robot.step(
             [&outputs[0].detector_input, &outputs[1].detector_input],
             self.pipelines[0].thresholds(),
         );
+        for (pipeline, normal_n) in self.pipelines.iter_mut().zip(self.robot.chassis().normal_n) {
+            pipeline.set_normal_force_n(normal_n);
+        }
         let baseline_slip = [
             self.baselines[0].step(outputs[0].speed_mps, outputs[1].speed_mps, self.dt_s),
             self.baselines[1].step(outputs[1].speed_mps, outputs[0].speed_mps, self.dt_s),
@@ -118,6 +134,7 @@ impl ClosedLoop {
             chassis: *self.robot.chassis(),
             slip_est: self.robot.slip_ratio(),
             traction_phase: self.robot.traction_phases().map(|p| p as u8),
+            control,
         }
     }
 
@@ -132,7 +149,7 @@ impl ClosedLoop {
         let static_load_n = self.sim.params().static_wheel_load_n();
         while !self.is_finished() {
             let step = self.step();
-            trace.push(&step);
+            trace.push(&step, scenario.surface);
             for (contact, output) in step.tick.truth.contacts.iter().zip(&step.outputs) {
                 optimal_slip.record(contact, output, static_load_n);
             }
@@ -223,6 +240,12 @@ pub struct WheelTrace {
     pub ground_mps: Vec<f32>,
     /// True normal force, N.
     pub normal_n: Vec<f32>,
+    /// True peak slip of the surface under the wheel (the true optimal slip).
+    pub peak_slip: Vec<f32>,
+    /// Estimated optimal slip, NaN without a ground speed.
+    pub optimal_slip: Vec<f32>,
+    /// Whether the wheel is on other ground than the field's (a patch or a line).
+    pub on_patch: Vec<bool>,
 }
 
 /// The signals of a run, for plots and checks.
@@ -242,6 +265,16 @@ pub struct Trace {
     pub external_moment_nm: Vec<f32>,
     /// The effective mass the robot level has learnt, over the described one.
     pub mass_scale: Vec<f32>,
+    /// True field x of the driven axle's centre, m.
+    pub x_m: Vec<f32>,
+    /// True field y, m.
+    pub y_m: Vec<f32>,
+    /// True heading, rad.
+    pub heading_rad: Vec<f32>,
+    /// Whether the optimal-slip loop held the robot traction-limited.
+    pub traction_limited: Vec<bool>,
+    /// Arm angle command, rad.
+    pub arm_angle_rad: Vec<f32>,
 }
 
 impl Trace {
@@ -267,6 +300,9 @@ impl Trace {
             true_slip: Vec::with_capacity(samples),
             ground_mps: Vec::with_capacity(samples),
             normal_n: Vec::with_capacity(samples),
+            peak_slip: Vec::with_capacity(samples),
+            optimal_slip: Vec::with_capacity(samples),
+            on_patch: Vec::with_capacity(samples),
         };
         Self {
             dt_s,
@@ -276,17 +312,27 @@ impl Trace {
             external_force_n: Vec::with_capacity(samples),
             external_moment_nm: Vec::with_capacity(samples),
             mass_scale: Vec::with_capacity(samples),
+            x_m: Vec::with_capacity(samples),
+            y_m: Vec::with_capacity(samples),
+            heading_rad: Vec::with_capacity(samples),
+            traction_limited: Vec::with_capacity(samples),
+            arm_angle_rad: Vec::with_capacity(samples),
         }
     }
 
-    fn push(&mut self, step: &LoopTick) {
+    fn push(&mut self, step: &LoopTick, field: Surface) {
         self.t_ms.push(step.tick.t_ms);
         self.external_force_n.push(step.chassis.external_force_n);
         self.external_moment_nm
             .push(step.chassis.external_moment_nm);
         self.mass_scale.push(step.chassis.mass_scale);
-        self.body_speed_mps
-            .push(step.tick.truth.chassis.speed_mps as f32);
+        let chassis = &step.tick.truth.chassis;
+        self.body_speed_mps.push(chassis.speed_mps as f32);
+        self.x_m.push(chassis.x_m as f32);
+        self.y_m.push(chassis.y_m as f32);
+        self.heading_rad.push(chassis.heading_rad as f32);
+        self.traction_limited.push(step.control.traction_limited);
+        self.arm_angle_rad.push(step.control.arm_angle_rad);
         for side in Side::BOTH {
             let i = side.index();
             let out = &step.outputs[i];
@@ -312,6 +358,9 @@ impl Trace {
             w.true_slip.push(contact.slip_ratio as f32);
             w.ground_mps.push(contact.ground_mps as f32);
             w.normal_n.push(contact.normal_n as f32);
+            w.peak_slip.push(contact.peak_slip as f32);
+            w.optimal_slip.push(out.optimal_slip.unwrap_or(f32::NAN));
+            w.on_patch.push(contact.surface != field);
         }
     }
 

@@ -61,8 +61,15 @@ pub struct ChassisParams {
     pub cg_left_m: f64,
     /// Height of the centre of gravity, m (sets longitudinal weight transfer).
     pub cg_height_m: f64,
-    /// Mass that can be moved sideways (an arm or a ballast), kg; part of `mass_kg`.
+    /// Mass that can be moved sideways on an arm, kg; part of `mass_kg`
+    /// (0: no arm, as an MSL robot).
     pub movable_mass_kg: f64,
+    /// Distance of that mass from the arm's pivot on the centre line, m.
+    pub arm_length_m: f64,
+    /// Arm angle limit either side of centre, rad.
+    pub arm_max_angle_rad: f64,
+    /// Fastest the arm's actuator turns, rad/s.
+    pub arm_rate_rad_s: f64,
     /// Rolling resistance of tyres and castors, share of the weight.
     pub rolling_resistance: f64,
     /// Distance from the driven axle to the bumper, m.
@@ -83,6 +90,9 @@ impl Default for ChassisParams {
             cg_left_m: 0.0,
             cg_height_m: 0.1,
             movable_mass_kg: 0.0,
+            arm_length_m: f64::from(datcos_core::config::DEFAULT_ARM_LENGTH_M),
+            arm_max_angle_rad: f64::from(datcos_core::config::DEFAULT_ARM_MAX_ANGLE_RAD),
+            arm_rate_rad_s: f64::from(datcos_core::config::DEFAULT_ARM_MAX_RATE_RAD_S),
             rolling_resistance: 0.02,
             bumper_forward_m: 0.25,
             side_hit_height_m: 0.12,
@@ -259,6 +269,9 @@ impl RobotParams {
         non_negative("chassis.rolling_resistance", c.rolling_resistance)?;
         non_negative("chassis.side_hit_height_m", c.side_hit_height_m)?;
         non_negative("chassis.movable_mass_kg", c.movable_mass_kg)?;
+        non_negative("chassis.arm_length_m", c.arm_length_m)?;
+        non_negative("chassis.arm_max_angle_rad", c.arm_max_angle_rad)?;
+        non_negative("chassis.arm_rate_rad_s", c.arm_rate_rad_s)?;
         if !(0.0..c.castor_offset_m).contains(&c.cg_forward_m) {
             return Err(ParamsError {
                 field: "chassis.cg_forward_m",
@@ -362,6 +375,10 @@ impl RobotParams {
             castor_offset_m: c.castor_offset_m as f32,
             cg_forward_m: c.cg_forward_m as f32,
             cg_height_m: c.cg_height_m as f32,
+            arm_mass_kg: c.movable_mass_kg as f32,
+            arm_length_m: c.arm_length_m as f32,
+            arm_max_angle_rad: c.arm_max_angle_rad as f32,
+            arm_max_rate_rad_s: c.arm_rate_rad_s as f32,
         }
     }
 

@@ -108,6 +108,15 @@ pub struct ChassisState {
     pub accel_mps2: f64,
 }
 
+/// The arm that carries the movable mass: where it is and where it goes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct ArmState {
+    /// Angle from centre, rad (positive toward the right wheel).
+    angle_rad: f64,
+    /// Angle it turns to, rad.
+    target_rad: f64,
+}
+
 /// The still robot's motion along x.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct BodyState {
@@ -127,7 +136,7 @@ pub struct Plant {
     contacts: [ContactTruth; 2],
     forces: ExternalForces,
     other: Option<BodyState>,
-    movable_left_m: f64,
+    arm: ArmState,
     t_s: f64,
 }
 
@@ -145,7 +154,7 @@ impl Plant {
                 x_m: o.x_m,
                 speed_mps: 0.0,
             }),
-            movable_left_m: 0.0,
+            arm: ArmState::default(),
             t_s: 0.0,
         }
     }
@@ -185,9 +194,32 @@ impl Plant {
         self.other.as_ref()
     }
 
-    /// Moves the movable mass to `left_m` left of the centre line.
+    /// Sends the arm toward putting the movable mass `left_m` left of the
+    /// centre line (as far as its length and angle limit reach).
     pub fn set_movable_mass(&mut self, left_m: f64) {
-        self.movable_left_m = left_m;
+        let length = self.params.chassis.arm_length_m;
+        if length > 0.0 {
+            self.command_arm(-(left_m / length).clamp(-1.0, 1.0).asin());
+        }
+    }
+
+    /// Sends the arm toward `angle_rad` (positive toward the right wheel);
+    /// it gets there at its actuator's rate, within its angle limit.
+    pub fn command_arm(&mut self, angle_rad: f64) {
+        let limit = self.params.chassis.arm_max_angle_rad;
+        if angle_rad.is_finite() {
+            self.arm.target_rad = angle_rad.clamp(-limit, limit);
+        }
+    }
+
+    /// The arm's angle now, rad (positive toward the right wheel).
+    pub fn arm_angle_rad(&self) -> f64 {
+        self.arm.angle_rad
+    }
+
+    /// How far the movable mass sits left of the centre line, m.
+    fn movable_left_m(&self) -> f64 {
+        -self.params.chassis.arm_length_m * self.arm.angle_rad.sin()
     }
 
     /// Total kinetic energy of chassis, wheels and rotors, J.
@@ -211,7 +243,7 @@ impl Plant {
             * (GRAVITY * (c.castor_offset_m - c.cg_forward_m)
                 + self.chassis.accel_mps2 * c.cg_height_m)
             / c.castor_offset_m;
-        let cg_left = c.cg_left_m + c.movable_mass_kg * self.movable_left_m / c.mass_kg;
+        let cg_left = c.cg_left_m + c.movable_mass_kg * self.movable_left_m() / c.mass_kg;
         let lateral = axle * cg_left / c.track_width_m;
         let roll = side_force_n * c.side_hit_height_m / c.track_width_m;
         let left = (axle / 2.0 + lateral - roll).max(0.0);
@@ -222,6 +254,8 @@ impl Plant {
     /// Advances the plant by `dt_s` with the H-bridges applying `voltages_v`.
     pub fn step(&mut self, world: &World, voltages_v: [f64; 2], dt_s: f64) {
         let c = self.params.chassis;
+        let max_step = c.arm_rate_rad_s * dt_s;
+        self.arm.angle_rad += (self.arm.target_rad - self.arm.angle_rad).clamp(-max_step, max_step);
         let t_s = self.t_s;
         let side_hit = world.side_hits(t_s);
         let side_push = world.side_push(t_s);

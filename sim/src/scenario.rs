@@ -52,6 +52,22 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ),
     ("vinyl_tape", include_str!("../scenarios/vinyl_tape.toml")),
     ("match", include_str!("../scenarios/match.toml")),
+    (
+        "tape_straight",
+        include_str!("../scenarios/tape_straight.toml"),
+    ),
+    (
+        "patch_turning",
+        include_str!("../scenarios/patch_turning.toml"),
+    ),
+    (
+        "split_mu_start",
+        include_str!("../scenarios/split_mu_start.toml"),
+    ),
+    (
+        "stop_on_tape",
+        include_str!("../scenarios/stop_on_tape.toml"),
+    ),
 ];
 
 /// A scenario could not be read.

@@ -112,6 +112,14 @@ impl Simulation {
         };
     }
 
+    /// Sends the robot's arm toward `angle_rad` (positive toward the right
+    /// wheel); without a movable mass nothing moves.
+    pub fn command_arm(&mut self, angle_rad: f32) {
+        if self.plant.params().chassis.movable_mass_kg > 0.0 {
+            self.plant.command_arm(f64::from(angle_rad));
+        }
+    }
+
     /// Advances one sample period and samples the sensors.
     pub fn step(&mut self) -> Tick {
         if let Some(left_m) = self.scenario.movable_mass_left_m(self.plant.time_s()) {

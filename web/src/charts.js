@@ -1,6 +1,7 @@
 // The robot view's plots: uPlot strip charts of current, speed and reference
-// with the observer state as a coloured band and events as markers; the
-// dI/dt versus dV/dt quadrant plot; a snapshot's own chart.
+// with the observer state as a coloured band and events as markers; the road
+// condition where a ground speed is known; the dI/dt versus dV/dt quadrant
+// plot; a snapshot's own chart.
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
 
@@ -126,6 +127,51 @@ export class StripChart {
       this.plot.setData(data, false);
       this.plot.setScale('x', { min: nowS - windowS, max: nowS });
     });
+  }
+}
+
+function roadOptions(width) {
+  return {
+    width,
+    height: 200,
+    scales: { x: { time: true }, ratio: { auto: true }, sign: { range: [-1.5, 1.5] } },
+    axes: [
+      {},
+      { scale: 'ratio', label: 'slip, mu', size: 50 },
+      { scale: 'sign', label: 'sign of dmu/dslip', side: 1, grid: { show: false }, size: 50, values: (u, vals) => vals.map((v) => (v === 1 ? '+' : v === -1 ? '-' : '')) },
+    ],
+    series: [
+      {},
+      { label: 'slip ratio', scale: 'ratio', stroke: '#c62828', width: 1.5 },
+      { label: 'optimal slip', scale: 'ratio', stroke: '#2e7d32', width: 1.5, dash: [6, 4] },
+      { label: 'mu', scale: 'ratio', stroke: '#0a4fb3', width: 1.5 },
+      { label: 'gradient sign', scale: 'sign', stroke: '#616161', width: 1, paths: uPlot.paths.stepped({ align: 1 }) },
+    ],
+    legend: { live: false },
+  };
+}
+
+/** One wheel's road condition (paper Fig. 9 and 11): slip ratio, optimal slip, mu and the gradient's sign. */
+export class RoadChart {
+  constructor(element) {
+    const width = Math.max(300, element.clientWidth || 500);
+    this.plot = new uPlot(roadOptions(width), [[], [], [], [], []], element);
+    new ResizeObserver(() => {
+      const w = element.clientWidth;
+      if (w > 0 && Math.abs(w - this.plot.width) > 4) this.plot.setSize({ width: w, height: 200 });
+    }).observe(element);
+  }
+
+  /** Draws `series`; returns how many of its samples carry a slip ratio. */
+  update(series, nowS, windowS) {
+    const data = series
+      ? [series.t, series.slip, series.optimal, series.mu, series.gradientSign]
+      : [[], [], [], [], []];
+    this.plot.batch(() => {
+      this.plot.setData(data, false);
+      this.plot.setScale('x', { min: nowS - windowS, max: nowS });
+    });
+    return series ? series.slip.reduce((n, s) => n + (s === null ? 0 : 1), 0) : 0;
   }
 }
 

@@ -19,6 +19,11 @@ export class WheelSeries {
     this.speed = [];
     this.ref = [];
     this.state = [];
+    /** Road condition where a ground-speed source exists, null where not. */
+    this.slip = [];
+    this.optimal = [];
+    this.mu = [];
+    this.gradientSign = [];
     /** [dI/dt, dV/dt] of consecutive samples, for the quadrant plot. */
     this.slopes = [];
   }
@@ -39,10 +44,16 @@ export class WheelSeries {
     this.speed.push(m.speed_mps);
     this.ref.push(m.ref_mps);
     this.state.push(m.state);
+    this.slip.push(m.slip_ratio ?? null);
+    this.optimal.push(m.optimal_slip ?? null);
+    this.mu.push(m.slip_ratio === undefined ? null : (m.mu_est ?? null));
+    this.gradientSign.push(m.mu_gradient === undefined ? null : Math.sign(m.mu_gradient));
     // Trim in steps, not per sample.
     if (t - this.t[0] > KEEP_S * 1.5) {
       const cut = this.t.findIndex((x) => x >= t - KEEP_S);
-      for (const a of [this.t, this.current, this.speed, this.ref, this.state]) a.splice(0, cut);
+      for (const a of [this.t, this.current, this.speed, this.ref, this.state, this.slip, this.optimal, this.mu, this.gradientSign]) {
+        a.splice(0, cut);
+      }
     }
   }
 }

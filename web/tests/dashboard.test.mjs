@@ -56,6 +56,20 @@ test('the robot view charts advance, and it reports its frame rate', async () =>
   const canvases = await page.$$eval('#chart-left canvas, #chart-right canvas', (c) => c.length);
   assert.ok(canvases >= 2, 'both wheels have a chart');
   figures['robot view, frames per second (5 s, 5-robot demo)'] = later.fps.toFixed(1);
+  // r2 has no ground-speed source: no road condition; the demo's last robot
+  // (a free measuring wheel, the optimal-slip loop) charts it.
+  assert.equal(await page.evaluate(() => window.datcosStats.road?.points), 0);
+  assert.equal(await page.isVisible('#road-note-left'), true);
+  // The robot's health says how its traction control runs.
+  await page.waitForFunction(() => /Traction modedatcosTraction-limitedno/
+    .test(document.getElementById('robot-facts').textContent), null, { timeout: 10_000 });
+  const lastRobot = `r${ROBOTS}`;
+  await page.selectOption('#robot-select', lastRobot);
+  await page.waitForFunction((name) => window.datcosStats.road?.robot === name && window.datcosStats.road.points > 10, lastRobot, { timeout: 20_000 });
+  assert.equal(await page.isVisible('#road-note-left'), false);
+  await page.waitForFunction(() => /Traction modeoptimal_slip/.test(document.getElementById('robot-facts').textContent), null, { timeout: 10_000 });
+  const roadCanvases = await page.$$eval('#road-left canvas, #road-right canvas', (c) => c.length);
+  assert.ok(roadCanvases >= 2, 'both wheels chart their road condition');
 });
 
 test('events reach the log within a second of being published', async () => {
@@ -102,7 +116,10 @@ test('a bad value is refused in the page and nothing is sent', async () => {
   await page.click('nav a[data-view="team"]');
 });
 
-test('a threshold change made in the page is reported applied by every robot', async () => {
+test('a threshold change made in the page is reported applied by every robot on the team set', async () => {
+  // The demo's last robot runs the optimal-slip loop on a set of its own:
+  // a team change is not its to take.
+  const onTeamSet = ROBOTS - 1;
   await page.click('nav a[data-view="thresholds"]');
   const field = '#th-observer-min_dwell_ms';
   await page.waitForFunction((f) => document.querySelector(f)?.getAttribute('aria-invalid') === 'false', field);
@@ -114,10 +131,10 @@ test('a threshold change made in the page is reported applied by every robot', a
   await page.waitForSelector('#token-dialog[open]');
   await page.fill('#token-input', demo.token);
   await page.click('#token-ok');
-  await page.waitForFunction((n) => document.querySelectorAll('#threshold-results .result-applied').length === n, ROBOTS, { timeout: 20_000 });
+  await page.waitForFunction((n) => document.querySelectorAll('#threshold-results .result-applied').length === n, onTeamSet, { timeout: 20_000 });
   const version = Number(await page.textContent('#threshold-results tbody tr td:nth-child(3)'));
   const robots = await page.$$eval('#threshold-results tbody tr', (r) => r.map((x) => x.dataset.robot).sort());
-  assert.equal(robots.length, ROBOTS);
+  assert.deepEqual(robots, Array.from({ length: onTeamSet }, (_, i) => `r${i + 1}`));
   // The robots run it: their next health messages carry the version.
   const deadline = Date.now() + 10_000;
   let seen;

@@ -329,6 +329,7 @@ impl Reporter {
             optimal_slip: row.optimal_slip.map(milli),
             contact_force_n: row.contact_force_n.map(|f| quantised(f, 10.0)),
             accel_limit_mps2: None,
+            mu_gradient: row.mu_gradient.map(milli),
         }
     }
 
@@ -370,6 +371,8 @@ impl Reporter {
             odometry_degraded_m: tick.odometry.degraded_m as f32,
             reaction: Some(tick.reaction.name().to_owned()),
             teleop: tick.teleop,
+            traction_mode: Some(tick.traction_mode.name().to_owned()),
+            traction_limited: tick.traction_limited,
         }
     }
 }
@@ -392,6 +395,7 @@ mod tests {
             mu_est: None,
             optimal_slip: None,
             contact_force_n: None,
+            mu_gradient: None,
         }
     }
 

@@ -59,8 +59,7 @@ impl ThresholdsStore {
             }
         };
         // Over the defaults: a set saved before a field existed still reads.
-        Thresholds::default()
-            .with_overrides(&text)
+        Thresholds::over_defaults(&text)
             .map(Some)
             .map_err(|e| StoreError::Invalid {
                 path: self.path.clone(),

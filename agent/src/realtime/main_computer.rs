@@ -11,6 +11,7 @@ use datcos_core::can::{
     CanFrame, CanMessage, NodeId, ReferenceCommand, ThresholdAck, ThresholdResult, threshold_frames,
 };
 use datcos_core::thresholds::{FIELD_COUNT, Thresholds};
+use datcos_core::traction::TractionMode;
 
 use crate::realtime::main_side::{MainSide, NodeMessage};
 use crate::realtime::motion::{BodyCommand, MotionControl};
@@ -175,6 +176,7 @@ impl MainComputer {
                     mu_est: None,
                     optimal_slip: None,
                     contact_force_n: None,
+                    mu_gradient: None,
                 });
                 tick.row_period_us =
                     (1e6 / self.running.reporting.can_state_rate_hz.max(1.0)).round() as u32;
@@ -269,6 +271,7 @@ impl MainComputer {
         tick.reaction = self.motion.reaction();
         tick.teleop = self.teleop.is_some();
         tick.thresholds_version = self.running.version;
+        tick.traction_mode = TractionMode::of(&self.running.traction);
         self.t_ms += 1;
     }
 }

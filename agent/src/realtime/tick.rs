@@ -8,6 +8,7 @@ use datcos_core::events::{EventBatch, WheelEvent};
 use datcos_core::observer::WheelState;
 use datcos_core::pipeline::WheelOutput;
 use datcos_core::thresholds::Thresholds;
+use datcos_core::traction::TractionMode;
 
 use crate::realtime::main_side::LinkCounters;
 use crate::realtime::motion::{Odometry, Reaction};
@@ -55,6 +56,8 @@ pub struct WheelRow {
     pub optimal_slip: Option<f32>,
     /// Contact force, N, where known.
     pub contact_force_n: Option<f32>,
+    /// Identified friction gradient dmu/dlambda, where known.
+    pub mu_gradient: Option<f32>,
 }
 
 impl WheelRow {
@@ -71,6 +74,7 @@ impl WheelRow {
             mu_est: Some(output.mu_est),
             optimal_slip: output.optimal_slip,
             contact_force_n: Some(output.contact_force_n),
+            mu_gradient: output.mu_gradient,
         }
     }
 }
@@ -169,6 +173,10 @@ pub struct Tick {
     pub seed: Option<u64>,
     /// A tracker fix of this millisecond (the simulator's 15 fps tracker).
     pub pose: Option<TrackerPose>,
+    /// Whether the optimal-slip loop holds the robot traction-limited.
+    pub traction_limited: bool,
+    /// How the robot's traction control runs.
+    pub traction_mode: TractionMode,
 }
 
 impl Tick {
@@ -190,6 +198,8 @@ impl Tick {
             thresholds_version: 0,
             seed: None,
             pose: None,
+            traction_limited: false,
+            traction_mode: TractionMode::Datcos,
         }
     }
 

@@ -10,6 +10,7 @@ use datcos_core::can::{
     ThresholdResult,
 };
 use datcos_core::events::robot::{RobotEventBank, Site};
+use datcos_core::optimal_slip::OptimalSlipLoop;
 use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 use datcos_sim::scenario::{Scenario, ScenarioError};
@@ -49,6 +50,8 @@ pub struct SimRobot {
     bus: SimBus,
     main: MainComputer,
     robot: RobotEventBank,
+    optimal_slip: OptimalSlipLoop,
+    traction_limited: bool,
     epoch_unix_us: i64,
     t_ms: u64,
     frames: Vec<CanFrame>,
@@ -83,6 +86,8 @@ impl SimRobot {
             links: nodes.map(NodeLink::new),
             bus: SimBus::new(),
             robot: RobotEventBank::new(scenario.robot.robot_config()),
+            optimal_slip: OptimalSlipLoop::new(&scenario.robot.robot_config()),
+            traction_limited: false,
             epoch_unix_us,
             t_ms: 0,
             frames: Vec::with_capacity(FRAMES_PER_MS),
@@ -113,6 +118,7 @@ impl SimRobot {
             *pipeline = WheelPipeline::new(&wheel, pipeline.thresholds())?;
         }
         self.node_refs_mps = [0.0; 2];
+        self.optimal_slip = OptimalSlipLoop::new(&self.scenario.robot.robot_config());
         Ok(())
     }
 
@@ -128,6 +134,10 @@ impl SimRobot {
         let step = self.sim.step();
         let outputs = self.step_nodes(&step.nodes, now_us);
         self.robot_events(&outputs, &mut tick);
+        for (pipeline, normal_n) in self.pipelines.iter_mut().zip(self.robot.chassis().normal_n) {
+            pipeline.set_normal_force_n(normal_n);
+        }
+        tick.traction_limited = self.traction_limited;
         self.deliver(now_us, &mut tick);
         self.main.finish(&mut tick);
         // The simulated nodes' own 1 kHz signals stand in for what a real
@@ -162,10 +172,23 @@ impl SimRobot {
     /// Each node's pipeline on its sensors: its voltage to the plant, its
     /// frames onto the bus.
     fn step_nodes(&mut self, nodes: &[NodeReading; 2], now_us: u64) -> [WheelOutput; 2] {
+        let mut outputs = Side::BOTH.map(|side| {
+            let i = side.index();
+            self.pipelines[i].step(&nodes[i].sample(self.node_refs_mps[i]), 0.001)
+        });
+        // The main computer's optimal-slip loop takes the nodes' commands
+        // within the same millisecond, as the robot level takes their
+        // detector inputs: a shortcut of the simulated robot (a real bus
+        // would carry T_com and T_pro up and the limits down).
+        let decided = self
+            .optimal_slip
+            .limit(&mut self.pipelines, &mut outputs, 0.001);
+        self.traction_limited = decided.traction_limited;
+        self.sim.command_arm(decided.arm_angle_rad);
+        self.robot.set_arm_angle_rad(decided.arm_angle_rad);
         Side::BOTH.map(|side| {
             let i = side.index();
-            let sample = nodes[i].sample(self.node_refs_mps[i]);
-            let output = self.pipelines[i].step(&sample, 0.001);
+            let output = outputs[i];
             self.sim.set_voltage(side, output.command.voltage_cmd_v);
             self.frames.clear();
             let thresholds = self.pipelines[i].thresholds();
@@ -311,6 +334,26 @@ mod tests {
         assert!(speed.abs() < 0.05, "still moving at {speed} m/s");
         let load = last.bus_bits as f64 / 2.5 / 1e6;
         assert!(load > 0.05 && load < 0.3, "bus load {load}");
+    }
+
+    #[test]
+    fn the_optimal_slip_loop_limits_the_wheel_on_tape_and_the_tick_says_so() {
+        use datcos_core::traction::TractionMode;
+        let scenario = builtin("split_mu_start").unwrap();
+        let run = |mode: TractionMode| {
+            let mut set = Thresholds::default();
+            mode.apply(&mut set.traction);
+            let mut robot = SimRobot::new(&scenario, &set, 1, 0).unwrap();
+            let ticks: Vec<Tick> = (0..1500).map(|_| robot.tick()).collect();
+            let limited = ticks.iter().filter(|t| t.traction_limited).count();
+            (limited, ticks.last().map(|t| t.traction_mode))
+        };
+        // The left wheel starts on tape: low select holds it a good part of
+        // the first 1.5 s.
+        let (limited, mode) = run(TractionMode::OptimalSlip);
+        assert!(limited > 200, "limited {limited} ms");
+        assert_eq!(mode, Some(TractionMode::OptimalSlip));
+        assert_eq!(run(TractionMode::Datcos), (0, Some(TractionMode::Datcos)));
     }
 
     #[test]

@@ -74,6 +74,56 @@ fn eval_json_has_the_contract_shape() {
 }
 
 #[test]
+fn eval_json_carries_the_traction_mode_table() {
+    let report = eval_json(agent().args([
+        "eval",
+        "--scenario",
+        "split_mu_start",
+        "--scenario",
+        "braking",
+        "--seed",
+        "1",
+        "--surface",
+        "carpet",
+        "--json",
+    ]));
+    let rows = report["traction_modes"].as_array().expect("traction_modes");
+    // One row per mode of the one scenario built for them; braking has none.
+    let modes: Vec<&str> = rows
+        .iter()
+        .map(|r| r["mode"].as_str().expect("mode"))
+        .collect();
+    assert_eq!(modes, ["off", "datcos", "optimal_slip", "both"]);
+    for row in rows {
+        assert_eq!(row["scenario"], "split_mu_start");
+        assert_eq!(row["runs"], 1);
+        for field in [
+            "path_deviation_m",
+            "heading_error_deg",
+            "time_to_speed_s",
+            "limited_share",
+        ] {
+            assert!(row[field].is_f64(), "{field}: {row}");
+        }
+        for field in ["mean_slip", "peak_slip"] {
+            let pair = row[field].as_array().expect("per wheel");
+            assert!(
+                pair.len() == 2 && pair.iter().all(serde_json::Value::is_f64),
+                "{row}"
+            );
+        }
+        // The start has no stop to measure.
+        assert!(row["stopping_distance_m"].is_null());
+    }
+    let limited = |i: usize| rows[i]["limited_share"].as_f64().expect("f64");
+    assert_eq!(limited(0), 0.0, "off never limits");
+    assert!(
+        limited(2) > 0.0,
+        "optimal_slip limits the wheel on the tape"
+    );
+}
+
+#[test]
 fn generated_scenarios_are_evaluated_and_written_out_to_replay() {
     let tmp = datcos_testkit::temp_dir("random-cli");
     let dir = tmp.path().join("random-cli");

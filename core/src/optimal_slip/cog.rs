@@ -159,6 +159,18 @@ impl CogController {
         &self.params
     }
 
+    /// The last sample's output.
+    pub fn output(&self) -> &CogOutput {
+        &self.output
+    }
+
+    /// Takes new PD gains (as the thresholds change), keeping the arm where it is.
+    pub fn set_gains(&mut self, kp_rad: f32, kd_rad_s: f32, derivative_time_constant_s: f32) {
+        self.params.kp_rad = kp_rad;
+        self.params.kd_rad_s = kd_rad_s;
+        self.params.derivative_time_constant_s = derivative_time_constant_s;
+    }
+
     /// Centre the arm and forget the error history.
     pub fn reset(&mut self) {
         *self = Self::new(self.params);

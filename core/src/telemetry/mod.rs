@@ -120,6 +120,10 @@ pub struct WheelStateMsg {
     /// Active acceleration limit in m/s^2.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub accel_limit_mps2: Option<f32>,
+    /// Identified friction gradient dmu/dlambda (its sign: below or past the
+    /// curve's peak), where a ground-speed source exists.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu_gradient: Option<f32>,
 }
 
 /// A friction event (key `.../event`), sent reliably, `seq` without gaps per robot.
@@ -255,6 +259,13 @@ pub struct HealthMsg {
     /// Whether a teleop command drives the robot.
     #[serde(default)]
     pub teleop: bool,
+    /// How the robot's traction control runs: `off`, `datcos`, `optimal_slip`, `both`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traction_mode: Option<String>,
+    /// Whether the optimal-slip loop holds the robot traction-limited now
+    /// (low select limited a wheel within the last 100 ms).
+    #[serde(default)]
+    pub traction_limited: bool,
 }
 
 /// The robot's pose from an external tracker (key `.../pose`): a field
@@ -542,6 +553,7 @@ mod tests {
             optimal_slip: None,
             contact_force_n: None,
             accel_limit_mps2: None,
+            mu_gradient: None,
         };
         let json = serde_json::to_value(&state).expect("serialises");
         assert_eq!(json["state"], "slipping");

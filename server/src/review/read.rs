@@ -46,7 +46,8 @@ pub struct AuditEntry {
     pub t_unix_us: u64,
     /// `team` or the robot's name.
     pub scope: String,
-    /// The set.
+    /// The set; one recorded before a field existed reads with its default.
+    #[serde(deserialize_with = "Thresholds::deserialize_over_defaults")]
     pub thresholds: Thresholds,
 }
 
@@ -247,7 +248,9 @@ fn take_records(
             }
             Record::Metadata(m) if m.name == "datcos" => r.metadata = m.metadata,
             Record::Attachment { header, data, .. } if header.name == "thresholds.json" => {
-                if let Ok(set) = decode::<Thresholds>(&data) {
+                // A set recorded before a field existed reads with its default.
+                let read = std::str::from_utf8(&data).map(Thresholds::over_defaults);
+                if let Ok(Ok(set)) = read {
                     r.thresholds.push((header.log_time, set));
                 }
             }

@@ -28,6 +28,28 @@ fn spawn_server(args: &[&str], dir: &std::path::Path) -> (Running, String) {
     (server, base.to_owned())
 }
 
+/// Waits up to 20 s for `robot`'s last health to report traction `mode`.
+async fn wait_for_traction_mode(base: &str, robot: &str, mode: &str) {
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    loop {
+        let r: serde_json::Value = reqwest::get(format!("{base}/api/v1/robots/{robot}"))
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let running = &r["last_health"]["traction_mode"];
+        if running == mode {
+            return;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "{robot} runs {running}"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
     let tmp = datcos_testkit::temp_dir("kill");
@@ -52,6 +74,9 @@ async fn sigkill_mid_recording_then_recover_keeps_all_but_the_last_second() {
         assert!(std::time::Instant::now() < deadline, "no events: {team}");
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
+    // The last demo robot runs the optimal-slip loop; its health says so.
+    wait_for_traction_mode(&base, "r2", "optimal_slip").await;
+    wait_for_traction_mode(&base, "r1", "datcos").await;
     tokio::time::sleep(Duration::from_millis(2500)).await;
     let killed_at_ns = SystemTime::now()
         .duration_since(SystemTime::UNIX_EPOCH)

@@ -8,6 +8,7 @@
 //! Runs are independent: the caller may run [`run_job`] in parallel.
 
 pub mod matching;
+pub mod modes;
 pub mod optimal_slip;
 pub mod traction;
 
@@ -20,7 +21,9 @@ use crate::closed_loop::{RunError, run_scenario};
 use crate::friction::{Surface, SurfacePreset};
 use crate::generator::{self, Split};
 use crate::scenario::{Scenario, ScenarioError};
+use datcos_core::traction::TractionMode;
 use matching::{KindCounts, RunScore, score_run};
+use modes::{MODE_SCENARIOS, ModeFigures, ModeRow, mode_table, run_modes};
 use optimal_slip::{OptimalSlipSamples, SurfaceFigures};
 use traction::{Experiment, TractionFigures, run_experiment};
 
@@ -88,6 +91,8 @@ pub struct JobResult {
     pub traction: Option<(Experiment, TractionFigures, TractionFigures)>,
     /// The optimal-slip estimates against the truth.
     pub optimal_slip: OptimalSlipSamples,
+    /// For the scenarios built for it: the run's figures in each traction mode.
+    pub modes: Vec<(TractionMode, ModeFigures)>,
 }
 
 /// Runs and scores one job; `overrides` (a thresholds JSON object, whole
@@ -112,10 +117,16 @@ pub fn run_job(job: &Job, overrides: Option<&str>) -> Result<JobResult, RunError
         )),
         None => None,
     };
+    let modes = if MODE_SCENARIOS.contains(&job.scenario.name.as_str()) {
+        run_modes(&job.scenario, &thresholds, job.seed)?
+    } else {
+        Vec::new()
+    };
     Ok(JobResult {
         score,
         traction,
         optimal_slip: run.optimal_slip,
+        modes,
     })
 }
 
@@ -212,6 +223,9 @@ pub struct EvalReport {
     pub traction_control: TractionReport,
     /// The optimal-slip estimates against the truth, per surface.
     pub optimal_slip: Vec<SurfaceFigures>,
+    /// Per scenario built for it and per traction mode: medians over the
+    /// sweep's seeds and surfaces (empty when none of them ran).
+    pub traction_modes: Vec<ModeRow>,
 }
 
 /// Percentile `q` (0 to 1) by nearest rank.
@@ -371,6 +385,18 @@ pub fn report(jobs: &[Job], results: &[JobResult]) -> EvalReport {
         baseline_false_alarms_per_min: totals.per_min(totals.baseline_alarms),
         normal_minutes: totals.minutes,
         traction_control: traction_report(results),
+        traction_modes: mode_table(
+            &jobs
+                .iter()
+                .zip(results)
+                .flat_map(|(job, result)| {
+                    result
+                        .modes
+                        .iter()
+                        .map(|(mode, figures)| (job.scenario.name.clone(), *mode, *figures))
+                })
+                .collect::<Vec<_>>(),
+        ),
         optimal_slip: totals.optimal_slip.figures(),
     }
 }

@@ -196,3 +196,52 @@ ramp_s = 0.3
         }
     }
 }
+
+#[test]
+fn the_optimal_slip_loop_keeps_the_tape_run_on_its_path() {
+    use datcos_core::traction::TractionMode;
+    use datcos_sim::eval::modes::run_modes;
+    let scenario = builtin("tape_straight").expect("exists");
+    let thresholds = scenario.thresholds().expect("valid thresholds");
+    let figures = run_modes(&scenario, &thresholds, 1).expect("runs");
+    let of = |mode: TractionMode| {
+        figures
+            .iter()
+            .find(|(m, _)| *m == mode)
+            .map(|(_, f)| *f)
+            .expect("every mode ran")
+    };
+    let (off, optimal) = (of(TractionMode::Off), of(TractionMode::OptimalSlip));
+    // The left wheel spins on the tape and the robot turns off its line;
+    // low select holds it near its optimal slip with both wheels scaled.
+    assert!(
+        optimal.path_deviation_m < 0.5 * off.path_deviation_m,
+        "{optimal:?} against {off:?}"
+    );
+    assert!(optimal.peak_slip[0] < off.peak_slip[0], "{optimal:?}");
+    assert!(optimal.limited_share > 0.0);
+    // Without the loop nothing is limited.
+    assert_eq!(off.limited_share, 0.0);
+    assert_eq!(of(TractionMode::Datcos).limited_share, 0.0);
+}
+
+#[test]
+fn the_arm_leans_toward_the_wheel_on_the_slippery_patch() {
+    use datcos_core::traction::TractionMode;
+    let mut scenario = builtin("patch_turning").expect("exists");
+    scenario.robot.chassis.movable_mass_kg = 4.0;
+    let mut thresholds = scenario.thresholds().expect("valid thresholds");
+    TractionMode::OptimalSlip.apply(&mut thresholds.traction);
+    let run = run_scenario(&scenario, &thresholds, 1).expect("runs");
+    // The outer right wheel is on line marking from 2.5 s to 3.5 s: the arm
+    // turns toward it (positive) and back to centre once both grip alike.
+    let at = |t_s: f64| run.trace.arm_angle_rad[(t_s * 1000.0) as usize];
+    let on_patch = (2600..3500).map(|ms| run.trace.arm_angle_rad[ms]);
+    let most = on_patch.fold(f32::MIN, f32::max);
+    assert!(most > 0.05, "arm at most {most} rad on the patch");
+    assert!(at(2.0).abs() < most, "{} before the patch", at(2.0));
+    // Off, it never moves.
+    TractionMode::Datcos.apply(&mut thresholds.traction);
+    let still = run_scenario(&scenario, &thresholds, 1).expect("runs");
+    assert!(still.trace.arm_angle_rad.iter().all(|a| *a == 0.0));
+}

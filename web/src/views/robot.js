@@ -2,7 +2,7 @@
 // window, the quadrant plot, odometry and health figures, and snapshots of
 // recent events opened as their own chart.
 import { h, clock, fixed } from '../dom.js';
-import { StripChart, drawQuadrant, snapshotChart } from '../charts.js';
+import { RoadChart, StripChart, drawQuadrant, snapshotChart } from '../charts.js';
 
 export function robotView(store, stats) {
   const select = document.getElementById('robot-select');
@@ -38,6 +38,8 @@ export function robotView(store, stats) {
       ['Odometry degraded', health.odometry_degraded ? 'yes' : 'no'],
       ['Distance on degraded odometry', `${fixed(health.odometry_degraded_m ?? r.health?.odometry_degraded_m, 2)} m`],
       ['Reaction', health.reaction ?? '–'],
+      ['Traction mode', health.traction_mode ?? '–'],
+      ['Traction-limited', health.traction_limited ? 'yes' : 'no'],
       ['Loop jitter p99', health.loop_jitter_p99_us === undefined ? '–' : `${health.loop_jitter_p99_us} µs`],
       ['Thresholds version', health.thresholds_version ?? '–'],
     ];
@@ -77,9 +79,14 @@ export function robotView(store, stats) {
     // Follow the wall clock, so the charts scroll smoothly between bursts.
     const nowS = latest ? Math.min(Date.now() / 1000, latest + 1) : Date.now() / 1000;
     const events = store.events.filter((e) => e.robot === robot && e.t_unix_us / 1e6 > nowS - span);
+    let roadPoints = 0;
     for (const wheel of ['left', 'right']) {
       charts[wheel].update(r.series[wheel], events.filter((e) => e.wheel === wheel || e.wheel === 'both'), nowS, span);
+      const points = charts[`road-${wheel}`].update(r.series[wheel], nowS, span);
+      document.getElementById(`road-note-${wheel}`).hidden = points > 0;
+      roadPoints += points;
     }
+    stats.road = { robot, points: roadPoints };
     drawQuadrant(quadrant, [
       { colour: '#0a4fb3', slopes: r.series.left?.slopes ?? [] },
       { colour: '#b45309', slopes: r.series.right?.slopes ?? [] },
@@ -101,6 +108,8 @@ export function robotView(store, stats) {
         charts = {
           left: new StripChart(document.getElementById('chart-left')),
           right: new StripChart(document.getElementById('chart-right')),
+          'road-left': new RoadChart(document.getElementById('road-left')),
+          'road-right': new RoadChart(document.getElementById('road-right')),
         };
       }
       shownSnapshots = '';

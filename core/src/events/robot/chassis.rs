@@ -56,6 +56,8 @@ pub struct ChassisObserver {
     /// Acceleration and net force, low-passed alike for the mass estimate:
     /// the encoder's steps make the raw acceleration too noisy to regress on.
     smoothed: (f32, f32),
+    /// The moving arm's angle, rad (0 without one).
+    arm_angle_rad: f32,
 }
 
 impl ChassisObserver {
@@ -66,7 +68,14 @@ impl ChassisObserver {
             mass_scale: 1.0,
             covariance: None,
             smoothed: (0.0, 0.0),
+            arm_angle_rad: 0.0,
         }
+    }
+
+    /// Where the robot's moving arm is now, rad (positive toward the right
+    /// wheel): it shifts load between the wheels (eq. 15-16).
+    pub fn set_arm_angle_rad(&mut self, arm_angle_rad: f32) {
+        self.arm_angle_rad = arm_angle_rad;
     }
 
     /// The effective mass over the described one, as learnt so far.
@@ -146,13 +155,17 @@ impl ChassisObserver {
         // error cancels out of the friction coefficient.
         let load_n =
             scale * (c.static_wheel_load_n() + c.load_transfer_n_per_mps2() * force_accel_mps2);
+        let shift_n = c.arm_load_shift_n(self.arm_angle_rad, 2.0 * load_n);
         let finite = |x: f32| if x.is_finite() { x } else { 0.0 };
         ChassisEstimate {
             external_force_n: finite(external_force_n),
             external_moment_nm: finite(external_moment_nm),
             force_accel_mps2: finite(force_accel_mps2),
             wheel_accel_mps2: finite(wheel_accel_mps2),
-            normal_n: [finite(load_n).max(0.0); 2],
+            normal_n: [
+                finite(load_n - shift_n).max(0.0),
+                finite(load_n + shift_n).max(0.0),
+            ],
             speed_mps: finite(speed_mps),
             yaw_rate_rad_s: finite((right.speed_mps - left.speed_mps) / c.track_width_m),
             mass_scale: scale,

@@ -220,6 +220,12 @@ impl RobotEventBank {
         &self.estimate
     }
 
+    /// Where the robot's moving arm is now, rad (positive toward the right
+    /// wheel), for the loads of the next step.
+    pub fn set_arm_angle_rad(&mut self, arm_angle_rad: f32) {
+        self.chassis.set_arm_angle_rad(arm_angle_rad);
+    }
+
     /// Each wheel's estimated slip ratio at the last step.
     pub fn slip_ratio(&self) -> [f32; 2] {
         self.slip_ratio
