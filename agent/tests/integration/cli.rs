@@ -22,6 +22,16 @@ fn eval_json(command: &mut Command) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("one JSON object")
 }
 
+/// `eval --json` of built-in `scenarios` with seed 1 on carpet.
+fn eval_on_carpet(scenarios: &[&str]) -> serde_json::Value {
+    let mut command = agent();
+    command.arg("eval");
+    for scenario in scenarios {
+        command.args(["--scenario", scenario]);
+    }
+    eval_json(command.args(["--seed", "1", "--surface", "carpet", "--json"]))
+}
+
 /// Runs a command line that must fail; what it said.
 fn failure(command: &mut Command) -> String {
     let out = command.output().expect("runs");
@@ -31,16 +41,7 @@ fn failure(command: &mut Command) -> String {
 
 #[test]
 fn eval_json_has_the_contract_shape() {
-    let report = eval_json(agent().args([
-        "eval",
-        "--scenario",
-        "braking",
-        "--seed",
-        "1",
-        "--surface",
-        "carpet",
-        "--json",
-    ]));
+    let report = eval_on_carpet(&["braking"]);
     assert_eq!(report["scenarios"], serde_json::json!(["braking"]));
     assert_eq!(report["seeds"], serde_json::json!([1]));
     for (kind, figures) in report["kinds"].as_object().expect("kinds") {
@@ -75,18 +76,7 @@ fn eval_json_has_the_contract_shape() {
 
 #[test]
 fn eval_json_carries_the_traction_mode_table() {
-    let report = eval_json(agent().args([
-        "eval",
-        "--scenario",
-        "split_mu_start",
-        "--scenario",
-        "braking",
-        "--seed",
-        "1",
-        "--surface",
-        "carpet",
-        "--json",
-    ]));
+    let report = eval_on_carpet(&["split_mu_start", "braking"]);
     let rows = report["traction_modes"].as_array().expect("traction_modes");
     // One row per mode of the one scenario built for them; braking has none.
     let modes: Vec<&str> = rows
