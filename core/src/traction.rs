@@ -80,19 +80,6 @@ impl TractionMode {
     }
 }
 
-impl std::str::FromStr for TractionMode {
-    type Err = String;
-
-    fn from_str(name: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|m| m.name() == name)
-            .ok_or_else(|| {
-                format!("unknown traction mode {name:?}: one of off, datcos, optimal_slip, both")
-            })
-    }
-}
-
 /// What the traction controller commands this sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TractionOutput {
@@ -482,6 +469,49 @@ mod tests {
         assert!((out.ref_eff_mps - 0.8).abs() < 0.01, "{}", out.ref_eff_mps);
         assert_eq!(out.current_cmd_a, g.current_limit_a);
         assert!(out.voltage_cmd_v > 0.0 && out.voltage_cmd_v <= wheel.supply_voltage_v);
+    }
+
+    #[test]
+    fn the_two_switches_make_the_four_modes() {
+        let mut g = gains();
+        assert_eq!(TractionMode::of(&g), TractionMode::Datcos, "the default");
+        for mode in TractionMode::ALL {
+            mode.apply(&mut g);
+            assert_eq!(TractionMode::of(&g), mode);
+        }
+        g.enabled = 0.0;
+        g.optimal_slip_enabled = 1.0;
+        assert_eq!(TractionMode::of(&g).name(), "optimal_slip");
+    }
+
+    #[test]
+    fn a_limited_command_does_not_wind_the_loop_up() {
+        // The wheel stands while its reference ramps to 1 m/s: the speed
+        // loop asks for up to 25 A.
+        let g = gains();
+        let wheel = WheelConfig::default();
+        let mut controller = TractionController::new(&g);
+        let none = EventBatch::default();
+        let mut held = 0.0;
+        for _ in 0..200 {
+            let out = controller.step(
+                &input(1.0, 0.0, &none, ActiveKinds::default()),
+                &g,
+                &wheel,
+                0.001,
+            );
+            // Low select holds it to 2 A each sample.
+            held = controller
+                .limit_current(&out, 2.0, 0.0, &wheel)
+                .current_cmd_a;
+        }
+        assert_eq!(held, 2.0);
+        // The integral never went past what was allowed.
+        assert!(
+            controller.integral_a.abs() <= 2.0,
+            "{}",
+            controller.integral_a
+        );
     }
 
     #[test]
