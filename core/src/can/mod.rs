@@ -74,6 +74,7 @@
 //! [`crc32`], [`bus_load`](mod@bus_load).
 
 pub mod bus_load;
+pub mod controllers;
 pub mod crc32;
 pub mod frame;
 pub mod messages;
