@@ -26,6 +26,59 @@ pub fn frame_bits_worst_case(data_len: usize) -> u32 {
     bits + 47 + (34 + bits - 1) / 4
 }
 
+/// Bit times of an extended (29-bit id) data frame with `data_len` bytes
+/// (clamped to 8), without stuff bits: the SRR and IDE bits, 18 more id bits
+/// and r1 make it 20 longer than a standard one (8n + 67).
+pub fn extended_frame_bits_unstuffed(data_len: usize) -> u32 {
+    let bits = 8 * data_len.min(8) as u32;
+    bits + 67
+}
+
+/// Bit times of an extended data frame with the most stuff bits its
+/// 54 + 8n stuffable bits can cause: 160 for 8 bytes.
+pub fn extended_frame_bits_worst_case(data_len: usize) -> u32 {
+    let bits = 8 * data_len.min(8) as u32;
+    bits + 67 + (54 + bits - 1) / 4
+}
+
+/// A motor controller whose CAN protocol the agent reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MotorController {
+    /// VESC: 8-byte status frames and 4-byte `SET_CURRENT`, 29-bit ids.
+    Vesc,
+    /// `ODrive` `CANSimple`: 8-byte cyclic frames and 4-byte `Set_Input_Torque`, 11-bit ids.
+    Odrive,
+}
+
+/// The load of `controllers` motor controllers each sending
+/// `status_frames` 8-byte status frames and taking one 4-byte command per
+/// period of `rate_hz` (VESC: `STATUS`, and `STATUS_5` for the tachometer;
+/// `ODrive`: `Get_Encoder_Estimates` and `Get_Iq`), on a bus of `bitrate_bps`.
+pub fn controller_bus_load(
+    controller: MotorController,
+    controllers: u32,
+    status_frames: u32,
+    rate_hz: f64,
+    bitrate_bps: f64,
+) -> BusLoad {
+    let width = match controller {
+        MotorController::Vesc => IdWidth::Extended,
+        MotorController::Odrive => IdWidth::Standard,
+    };
+    let n = f64::from(controllers) * rate_hz;
+    load_of(
+        &[(n * f64::from(status_frames), 8, width), (n, 4, width)],
+        bitrate_bps,
+    )
+}
+
+/// The identifier width of a frame class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum IdWidth {
+    Standard,
+    Extended,
+}
+
 /// Frame rates on one robot's bus.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BusRates {
@@ -82,9 +135,10 @@ pub struct BusLoad {
     pub unstuffed_utilisation: f64,
 }
 
-/// Sums frames of `(frames per second, data length)` classes on a bus of
-/// `bitrate_bps`; a bit rate that is not positive gives infinite utilisation.
-fn load_of(classes: &[(f64, u8)], bitrate_bps: f64) -> BusLoad {
+/// Sums frames of `(frames per second, data length, id width)` classes on a
+/// bus of `bitrate_bps`; a bit rate that is not positive gives infinite
+/// utilisation.
+fn load_of(classes: &[(f64, u8, IdWidth)], bitrate_bps: f64) -> BusLoad {
     let mut load = BusLoad {
         frames_per_s: 0.0,
         bits_per_s: 0.0,
@@ -92,10 +146,18 @@ fn load_of(classes: &[(f64, u8)], bitrate_bps: f64) -> BusLoad {
         unstuffed_bits_per_s: 0.0,
         unstuffed_utilisation: 0.0,
     };
-    for &(rate_hz, len) in classes {
+    for &(rate_hz, len, width) in classes {
+        let len = usize::from(len);
+        let (worst, unstuffed) = match width {
+            IdWidth::Standard => (frame_bits_worst_case(len), frame_bits_unstuffed(len)),
+            IdWidth::Extended => (
+                extended_frame_bits_worst_case(len),
+                extended_frame_bits_unstuffed(len),
+            ),
+        };
         load.frames_per_s += rate_hz;
-        load.bits_per_s += rate_hz * f64::from(frame_bits_worst_case(usize::from(len)));
-        load.unstuffed_bits_per_s += rate_hz * f64::from(frame_bits_unstuffed(usize::from(len)));
+        load.bits_per_s += rate_hz * f64::from(worst);
+        load.unstuffed_bits_per_s += rate_hz * f64::from(unstuffed);
     }
     let share = |bits: f64| {
         if bitrate_bps > 0.0 {
@@ -115,10 +177,22 @@ pub fn bus_load(rates: &BusRates, bitrate_bps: f64) -> BusLoad {
     let nodes = f64::from(rates.wheel_nodes);
     load_of(
         &[
-            (nodes * rates.state_rate_hz, WheelStateFrame::LEN),
-            (nodes * rates.reference_rate_hz, ReferenceCommand::LEN),
-            (nodes * rates.heartbeat_rate_hz, Heartbeat::LEN),
-            (rates.events_per_s, EventStatusFrame::LEN),
+            (
+                nodes * rates.state_rate_hz,
+                WheelStateFrame::LEN,
+                IdWidth::Standard,
+            ),
+            (
+                nodes * rates.reference_rate_hz,
+                ReferenceCommand::LEN,
+                IdWidth::Standard,
+            ),
+            (
+                nodes * rates.heartbeat_rate_hz,
+                Heartbeat::LEN,
+                IdWidth::Standard,
+            ),
+            (rates.events_per_s, EventStatusFrame::LEN, IdWidth::Standard),
         ],
         bitrate_bps,
     )
@@ -128,12 +202,42 @@ pub fn bus_load(rates: &BusRates, bitrate_bps: f64) -> BusLoad {
 /// its own 8-byte frame: what DATCOS avoids by sending events and decimated
 /// state.
 pub fn raw_streaming_load(nodes: u32, sample_rate_hz: f64, bitrate_bps: f64) -> BusLoad {
-    load_of(&[(f64::from(nodes) * sample_rate_hz, 8)], bitrate_bps)
+    load_of(
+        &[(f64::from(nodes) * sample_rate_hz, 8, IdWidth::Standard)],
+        bitrate_bps,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_extended_frame_is_twenty_bits_longer() {
+        // 8 bytes: 64 + 67 = 131 bits, and (54 + 64 - 1) / 4 = 29 stuff bits.
+        assert_eq!(extended_frame_bits_unstuffed(8), 131);
+        assert_eq!(extended_frame_bits_worst_case(8), 160);
+        // 4 bytes: 99, and (54 + 32 - 1) / 4 = 21 more.
+        assert_eq!(extended_frame_bits_worst_case(4), 120);
+        assert_eq!(
+            extended_frame_bits_unstuffed(0),
+            frame_bits_unstuffed(0) + 20
+        );
+    }
+
+    #[test]
+    fn motor_controllers_at_one_kilohertz() {
+        // Two VESCs, STATUS alone and SET_CURRENT, 1 kHz: 2 x (160 + 120)
+        // = 560 kbit/s at worst, 2 x (131 + 99) = 460 unstuffed.
+        let vesc = controller_bus_load(MotorController::Vesc, 2, 1, 1000.0, DATCOS_BITRATE_BPS);
+        assert!((vesc.utilisation - 0.56).abs() < 1e-9);
+        assert!((vesc.unstuffed_utilisation - 0.46).abs() < 1e-9);
+        assert!((vesc.frames_per_s - 4000.0).abs() < 1e-9);
+        // Four ODrives with encoder estimates, Iq and a torque command:
+        // 4 x (2 x 135 + 95) = 1460 kbit/s, more than the bus.
+        let odrive = controller_bus_load(MotorController::Odrive, 4, 2, 1000.0, DATCOS_BITRATE_BPS);
+        assert!((odrive.utilisation - 1.46).abs() < 1e-9);
+    }
 
     #[test]
     fn eight_byte_frame_takes_111_to_135_bits() {
