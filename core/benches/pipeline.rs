@@ -4,7 +4,7 @@
 //! Run: `cargo bench -p datcos-core --bench pipeline`
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use datcos_core::baseline::SpeedDifferenceCheck;
+use datcos_core::baseline::VescTractionControl;
 use datcos_core::config::WheelConfig;
 use datcos_core::pipeline::WheelPipeline;
 use datcos_core::thresholds::Thresholds;
@@ -34,7 +34,7 @@ fn per_sample(c: &mut Criterion) {
         b.iter(|| run_pipeline(&mut observer_only, &without_ground));
     });
 
-    let mut check = SpeedDifferenceCheck::default();
+    let mut check = VescTractionControl::default();
     group.bench_function("vesc_speed_difference_baseline", |b| {
         b.iter(|| run_baseline(&mut check, &samples));
     });

@@ -6,7 +6,7 @@
 //!
 //!     per_sample pipeline|no_ground_speed|baseline SECONDS
 
-use datcos_core::baseline::SpeedDifferenceCheck;
+use datcos_core::baseline::VescTractionControl;
 use datcos_core::config::WheelConfig;
 use datcos_core::pipeline::WheelPipeline;
 use datcos_core::thresholds::Thresholds;
@@ -36,7 +36,7 @@ fn main() -> Result<(), String> {
             }
         }
         "baseline" => {
-            let mut check = SpeedDifferenceCheck::default();
+            let mut check = VescTractionControl::default();
             for _ in 0..seconds {
                 trace::run_baseline(&mut check, &samples);
             }

@@ -1,11 +1,11 @@
 //! A scenario in closed loop with the real per-wheel pipeline of
 //! `datcos-core`: each sample the nodes read their sensors, run the
 //! pipeline, and their traction control sets the H-bridge voltage for the
-//! next millisecond. Beside it runs the VESC-style baseline, and the
-//! labeller records the truth; a finished run holds the trace, the true and
-//! the detected intervals.
+//! next millisecond. Beside it runs VESC's own traction control as the
+//! baseline, and the labeller records the truth; a finished run holds the
+//! trace, the true and the detected intervals.
 
-use datcos_core::baseline::SpeedDifferenceCheck;
+use datcos_core::baseline::VescTractionControl;
 use datcos_core::events::robot::chassis::ChassisEstimate;
 use datcos_core::events::robot::{RobotEventBank, RobotEvents, Site};
 use datcos_core::events::{EventKind, Phase, WheelEvent};
@@ -60,7 +60,7 @@ pub struct ClosedLoop {
     pipelines: [WheelPipeline; 2],
     robot: RobotEventBank,
     control: OptimalSlipLoop,
-    baselines: [SpeedDifferenceCheck; 2],
+    baseline: VescTractionControl,
     labeller: Labeller,
     dt_s: f32,
 }
@@ -81,7 +81,14 @@ impl ClosedLoop {
             pipelines: [pipeline.clone(), pipeline],
             robot: RobotEventBank::new(scenario.robot.robot_config()),
             control: OptimalSlipLoop::new(&scenario.robot.robot_config()),
-            baselines: [SpeedDifferenceCheck::default(); 2],
+            baseline: VescTractionControl {
+                drive: datcos_core::can::controllers::WheelDrive {
+                    pole_pairs: 1.0,
+                    gear_ratio: wheel.gear_ratio,
+                    wheel_radius_m: wheel.wheel_radius_m,
+                },
+                ..VescTractionControl::default()
+            },
             sim,
         })
     }
@@ -121,8 +128,16 @@ impl ClosedLoop {
             pipeline.set_normal_force_n(normal_n);
         }
         let baseline_slip = [
-            self.baselines[0].step(outputs[0].speed_mps, outputs[1].speed_mps, self.dt_s),
-            self.baselines[1].step(outputs[1].speed_mps, outputs[0].speed_mps, self.dt_s),
+            self.baseline.step(
+                outputs[0].speed_mps,
+                outputs[1].speed_mps,
+                outputs[0].ref_mps,
+            ),
+            self.baseline.step(
+                outputs[1].speed_mps,
+                outputs[0].speed_mps,
+                outputs[1].ref_mps,
+            ),
         ];
         self.labeller
             .step(tick.t_ms, &tick.truth, tick.references_mps);

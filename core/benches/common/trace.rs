@@ -4,7 +4,7 @@
 
 use std::hint::black_box;
 
-use datcos_core::baseline::SpeedDifferenceCheck;
+use datcos_core::baseline::VescTractionControl;
 use datcos_core::config::WheelConfig;
 use datcos_core::pipeline::{WheelPipeline, WheelSample};
 
@@ -51,7 +51,7 @@ pub fn run_pipeline(pipeline: &mut WheelPipeline, samples: &[WheelSample]) {
 }
 
 /// The baseline over `samples`; it too must turn ticks into speed.
-pub fn run_baseline(check: &mut SpeedDifferenceCheck, samples: &[WheelSample]) {
+pub fn run_baseline(check: &mut VescTractionControl, samples: &[WheelSample]) {
     let meters_per_tick = WheelConfig::default().meters_per_tick();
     let mut last_ticks = samples[0].encoder_ticks;
     for sample in samples {
@@ -60,7 +60,7 @@ pub fn run_baseline(check: &mut SpeedDifferenceCheck, samples: &[WheelSample]) {
         black_box(check.step(
             black_box(speed),
             black_box(sample.ground_speed_mps.unwrap_or(0.0)),
-            1e-3,
+            black_box(sample.ref_mps),
         ));
     }
 }
