@@ -35,7 +35,7 @@ fn per_sample(c: &mut Criterion) {
     });
 
     let mut check = VescTractionControl::default();
-    group.bench_function("vesc_speed_difference_baseline", |b| {
+    group.bench_function("vesc_traction_control_baseline", |b| {
         b.iter(|| run_baseline(&mut check, &samples));
     });
     group.finish();
