@@ -15,14 +15,13 @@ pub const DATCOS_BITRATE_BPS: f64 = 1_000_000.0;
 /// Bit times of a standard data frame with `data_len` bytes (clamped to 8),
 /// without stuff bits.
 pub fn frame_bits_unstuffed(data_len: usize) -> u32 {
-    let bits = 8 * data_len.min(8) as u32;
-    bits + 47
+    data_bits(data_len) + 47
 }
 
 /// Bit times of a standard data frame with `data_len` bytes (clamped to 8)
 /// and the most stuff bits its content can cause: 135 for 8 bytes.
 pub fn frame_bits_worst_case(data_len: usize) -> u32 {
-    let bits = 8 * data_len.min(8) as u32;
+    let bits = data_bits(data_len);
     bits + 47 + (34 + bits - 1) / 4
 }
 
@@ -30,15 +29,19 @@ pub fn frame_bits_worst_case(data_len: usize) -> u32 {
 /// (clamped to 8), without stuff bits: the SRR and IDE bits, 18 more id bits
 /// and r1 make it 20 longer than a standard one (8n + 67).
 pub fn extended_frame_bits_unstuffed(data_len: usize) -> u32 {
-    let bits = 8 * data_len.min(8) as u32;
-    bits + 67
+    data_bits(data_len) + 67
 }
 
 /// Bit times of an extended data frame with the most stuff bits its
 /// 54 + 8n stuffable bits can cause: 160 for 8 bytes.
 pub fn extended_frame_bits_worst_case(data_len: usize) -> u32 {
-    let bits = 8 * data_len.min(8) as u32;
+    let bits = data_bits(data_len);
     bits + 67 + (54 + bits - 1) / 4
+}
+
+/// Data bits of a frame of `data_len` bytes, clamped to 8.
+fn data_bits(data_len: usize) -> u32 {
+    8 * data_len.min(8) as u32
 }
 
 /// A motor controller whose CAN protocol the agent reads.
