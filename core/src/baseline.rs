@@ -13,7 +13,7 @@
 //! is a speed difference, which is why VESC leaves it off.
 
 use crate::can::controllers::WheelDrive;
-use crate::config::{DEFAULT_GEAR_RATIO, DEFAULT_WHEEL_RADIUS_M};
+use crate::config::WheelConfig;
 
 /// `TC_DIFF_MAX_PASS`: a difference under this passes, ERPM.
 pub const TC_DIFF_MAX_PASS_ERPM: f32 = 60.0;
@@ -30,21 +30,26 @@ pub struct VescTractionControl {
 }
 
 impl Default for VescTractionControl {
-    /// The default wheel's drive with one pole pair (a brushed DC motor, as
-    /// VESC reports it) and VESC's default `tc_max_diff`.
+    /// The rule on the default wheel.
     fn default() -> Self {
-        Self {
-            drive: WheelDrive {
-                pole_pairs: 1.0,
-                gear_ratio: DEFAULT_GEAR_RATIO,
-                wheel_radius_m: DEFAULT_WHEEL_RADIUS_M,
-            },
-            max_diff_erpm: DEFAULT_TC_MAX_DIFF_ERPM,
-        }
+        Self::for_wheel(&WheelConfig::default())
     }
 }
 
 impl VescTractionControl {
+    /// The rule on `wheel`'s gear and radius with one pole pair (a brushed
+    /// DC motor, as VESC reports it) and VESC's default `tc_max_diff`.
+    pub fn for_wheel(wheel: &WheelConfig) -> Self {
+        Self {
+            drive: WheelDrive {
+                pole_pairs: 1.0,
+                gear_ratio: wheel.gear_ratio,
+                wheel_radius_m: wheel.wheel_radius_m,
+            },
+            max_diff_erpm: DEFAULT_TC_MAX_DIFF_ERPM,
+        }
+    }
+
     /// The share of the commanded current this wheel gets, 0 to 1, at
     /// `speed_mps` with its partner at `partner_speed_mps` and the command
     /// driving in the direction of `command_sign`.

@@ -68,8 +68,6 @@ pub struct WheelOutput {
     /// What this wheel's protective torque (`T_pro`) is computed from, where a
     /// ground speed was given: the main computer's low select takes it.
     pub protective: Option<ProtectiveInput>,
-    /// Normal force the friction estimate divided by, N.
-    pub normal_force_n: f32,
     /// Events that started or ended this sample.
     pub events: EventBatch,
     /// Kinds active after this sample.
@@ -342,7 +340,6 @@ impl WheelPipeline {
             gradient_updated,
             optimal_slip,
             protective,
-            normal_force_n: self.normal_force_n,
             events,
             active,
             command,

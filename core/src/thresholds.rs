@@ -153,8 +153,8 @@ macro_rules! thresholds {
         /// its sections, exactly what `GET` returns and `PUT` takes. A section
         /// left out takes its defaults (a set written before the section
         /// existed still reads); a section given must be whole. Sets saved by
-        /// an older version are read with [`Thresholds::with_overrides`] over
-        /// the defaults, so a field added since takes its default.
+        /// an older version are read with [`Thresholds::over_defaults`], so a
+        /// field added since takes its default.
         #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
         #[serde(deny_unknown_fields)]
         pub struct Thresholds {

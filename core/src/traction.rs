@@ -25,8 +25,7 @@ const GRIP_RELAX_S: f32 = 1.0;
 /// How a robot's traction control runs: two switches of the thresholds'
 /// `traction` section, `enabled` (the node's local control) and
 /// `optimal_slip_enabled` (the optimal-slip loop on the main computer).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TractionMode {
     /// Neither acts: the speed loop follows the command as given.
     Off,

@@ -81,14 +81,7 @@ impl ClosedLoop {
             pipelines: [pipeline.clone(), pipeline],
             robot: RobotEventBank::new(scenario.robot.robot_config()),
             control: OptimalSlipLoop::new(&scenario.robot.robot_config()),
-            baseline: VescTractionControl {
-                drive: datcos_core::can::controllers::WheelDrive {
-                    pole_pairs: 1.0,
-                    gear_ratio: wheel.gear_ratio,
-                    wheel_radius_m: wheel.wheel_radius_m,
-                },
-                ..VescTractionControl::default()
-            },
+            baseline: VescTractionControl::for_wheel(&wheel),
             sim,
         })
     }

@@ -212,11 +212,6 @@ impl Plant {
         }
     }
 
-    /// The arm's angle now, rad (positive toward the right wheel).
-    pub fn arm_angle_rad(&self) -> f64 {
-        self.arm.angle_rad
-    }
-
     /// How far the movable mass sits left of the centre line, m.
     fn movable_left_m(&self) -> f64 {
         -self.params.chassis.arm_length_m * self.arm.angle_rad.sin()

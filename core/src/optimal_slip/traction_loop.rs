@@ -111,11 +111,12 @@ impl OptimalSlipLoop {
             w.protective
                 .map_or(f32::INFINITY, |p| protective_allowance_a(&p, w.command_a))
         });
-        let selected = if acting {
-            low_select(commands, allowance_a)
+        let allowed = if acting {
+            allowance_a
         } else {
-            low_select(commands, [f32::INFINITY; 2])
+            [f32::INFINITY; 2]
         };
+        let selected = low_select(commands, allowed);
         if selected.limited.is_some() {
             self.since_limited_ms = 0.0;
         } else {
