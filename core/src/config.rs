@@ -186,6 +186,23 @@ impl WheelConfig {
     pub fn sample_period_s(&self) -> f32 {
         1.0 / self.sample_rate_hz
     }
+
+    /// This wheel sampled at `rate_hz`: the filter's band edges scale with
+    /// the rate, so its taps (and its delay in samples) stay the same. A
+    /// rate that is not a positive number leaves the wheel as it is.
+    #[must_use]
+    pub fn at_sample_rate(&self, rate_hz: f32) -> Self {
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
+            return *self;
+        }
+        let scale = f64::from(rate_hz) / self.filter.sample_rate_hz;
+        let mut wheel = *self;
+        wheel.sample_rate_hz = rate_hz;
+        wheel.filter.sample_rate_hz = f64::from(rate_hz);
+        wheel.filter.passband_edge_hz *= scale;
+        wheel.filter.stopband_edge_hz *= scale;
+        wheel
+    }
 }
 
 /// Robot mass, kg (an ISePorto-class MSL robot).

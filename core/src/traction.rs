@@ -104,7 +104,7 @@ pub struct TractionOutput {
 
 /// The H-bridge voltage that drives `current_a` through the winding at
 /// `speed_mps`: resistive drop plus back-EMF, within the supply.
-fn drive_voltage_v(wheel: &WheelConfig, current_a: f32, speed_mps: f32) -> f32 {
+pub fn drive_voltage_v(wheel: &WheelConfig, current_a: f32, speed_mps: f32) -> f32 {
     (wheel.winding_resistance_ohm * current_a + wheel.back_emf_v_per_mps() * speed_mps)
         .clamp(-wheel.supply_voltage_v, wheel.supply_voltage_v)
 }

@@ -7,8 +7,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use datcos_core::can::bus_load::MotorController;
 use datcos_core::thresholds::{ThresholdError, Thresholds};
 use datcos_sim::closed_loop::RunError;
+use datcos_sim::controller_rig::ControllerOptions;
 use datcos_sim::eval::{self, EvalReport, Job, JobResult, OnOff, TractionReport};
 use datcos_sim::friction::{Surface, SurfacePreset};
 use datcos_sim::generator::Split;
@@ -113,9 +115,49 @@ pub struct EvalArgs {
     /// Thresholds JSON laid over each scenario's own: a whole set, or only the fields to change (`{"robot": {"field_grip_mu": 0.7}}`).
     #[arg(long)]
     pub thresholds: Option<PathBuf>,
+    /// Drive the wheels by simulated motor controllers instead of DATCOS
+    /// nodes: `vesc` or `odrive` (their firmware's status frames over a
+    /// simulated bus, the pipelines on the main computer).
+    #[arg(long, value_parser = parse_controller)]
+    pub controller: Option<MotorController>,
+    /// Status frames per second each controller sends, 1 to 1000.
+    #[arg(long, default_value_t = 1000.0, requires = "controller", value_parser = parse_status_rate)]
+    pub status_rate: f64,
     /// Print one JSON object instead of tables.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Parses a motor controller's name.
+pub fn parse_controller(name: &str) -> Result<MotorController, String> {
+    match name {
+        "vesc" => Ok(MotorController::Vesc),
+        "odrive" => Ok(MotorController::Odrive),
+        _ => Err(format!("unknown controller '{name}' (vesc or odrive)")),
+    }
+}
+
+/// Parses a status rate, Hz.
+pub fn parse_status_rate(text: &str) -> Result<f64, String> {
+    let rate: f64 = text
+        .parse()
+        .map_err(|_| format!("status rate '{text}' is not a number"))?;
+    if (1.0..=1000.0).contains(&rate) {
+        Ok(rate)
+    } else {
+        Err(format!("status rate {rate} Hz is outside 1 to 1000"))
+    }
+}
+
+/// The jobs with the controllers `args` name, if any.
+fn with_controllers(args: &EvalArgs, mut jobs: Vec<Job>) -> Vec<Job> {
+    if let Some(controller) = args.controller {
+        let options = ControllerOptions::new(controller, args.status_rate);
+        for job in &mut jobs {
+            job.controllers = Some(options);
+        }
+    }
+    jobs
 }
 
 /// Parses a surface preset name.
@@ -226,7 +268,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport, EvalError> {
         .map(read_thresholds)
         .transpose()?;
     if let (Some(n), Some(split)) = (args.random, args.split) {
-        let jobs = random_jobs(args, n, split)?;
+        let jobs = with_controllers(args, random_jobs(args, n, split)?);
         let results = run_all(&jobs, thresholds.as_deref())?;
         return Ok(eval::report(&jobs, &results));
     }
@@ -242,7 +284,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport, EvalError> {
         args.surface.clone()
     };
     let surfaces: Vec<Surface> = presets.into_iter().map(Surface::Preset).collect();
-    let jobs = eval::jobs(&scenarios, &seeds, &surfaces);
+    let jobs = with_controllers(args, eval::jobs(&scenarios, &seeds, &surfaces));
     let results = run_all(&jobs, thresholds.as_deref())?;
     Ok(eval::report(&jobs, &results))
 }
@@ -289,9 +331,10 @@ fn write_sweep(out: &mut String, report: &EvalReport) {
     };
     let _ = writeln!(
         out,
-        "{} runs: {} scenarios x {seeds} x {surfaces}\n",
+        "{} runs: {} scenarios x {seeds} x {surfaces}; wheels: {}\n",
         report.runs,
         report.scenarios.len(),
+        report.wheels.join(", "),
     );
 }
 

@@ -5,16 +5,44 @@
 
 use std::collections::VecDeque;
 
-use datcos_core::can::CanFrame;
 use datcos_core::can::bus_load::{DATCOS_BITRATE_BPS, frame_bits_worst_case};
+use datcos_core::can::{CanFrame, RawFrame};
+
+/// What the bus needs of a frame: its place in arbitration and its length.
+pub trait BusFrame: Copy {
+    /// Lower wins arbitration.
+    fn arbitration_key(&self) -> u32;
+    /// Bit times with the most stuff bits its content can cause.
+    fn bits_worst_case(&self) -> u32;
+}
+
+impl BusFrame for CanFrame {
+    fn arbitration_key(&self) -> u32 {
+        u32::from(self.id())
+    }
+
+    fn bits_worst_case(&self) -> u32 {
+        frame_bits_worst_case(usize::from(self.len()))
+    }
+}
+
+impl BusFrame for RawFrame {
+    fn arbitration_key(&self) -> u32 {
+        RawFrame::arbitration_key(self)
+    }
+
+    fn bits_worst_case(&self) -> u32 {
+        RawFrame::bits_worst_case(self)
+    }
+}
 
 /// A frame on the simulated bus, with the time its last bit left the wire.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Delivered {
+pub struct Delivered<F = CanFrame> {
     /// When the frame was complete, microseconds of bus time.
     pub t_us: u64,
     /// The frame.
-    pub frame: CanFrame,
+    pub frame: F,
 }
 
 /// Frames the simulated bus holds without growing its queue.
@@ -23,30 +51,37 @@ const BACKLOG_FRAMES: usize = 64;
 /// A 1 Mbit/s CAN bus: frames queue, the lowest identifier wins arbitration
 /// whenever the bus falls idle, and each frame occupies it for its
 /// worst-case bit time.
-#[derive(Debug, Clone, Default)]
-pub struct SimBus {
-    pending: VecDeque<(u64, CanFrame)>,
+#[derive(Debug, Clone)]
+pub struct SimBus<F = CanFrame> {
+    pending: VecDeque<(u64, F)>,
     busy_until_us: u64,
     bits_sent: u64,
 }
 
-impl SimBus {
+impl<F: BusFrame> Default for SimBus<F> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<F: BusFrame> SimBus<F> {
     /// An idle bus, with room for the backlog a thresholds transfer
     /// leaves beside the 1 kHz traffic (so the loop never allocates).
     pub fn new() -> Self {
         Self {
             pending: VecDeque::with_capacity(BACKLOG_FRAMES),
-            ..Self::default()
+            busy_until_us: 0,
+            bits_sent: 0,
         }
     }
 
     /// Queues `frame`, ready to send at `t_us`.
-    pub fn send(&mut self, t_us: u64, frame: CanFrame) {
+    pub fn send(&mut self, t_us: u64, frame: F) {
         self.pending.push_back((t_us, frame));
     }
 
     /// Frames whose transmission completes by `t_us`, in bus order.
-    pub fn deliver_until(&mut self, t_us: u64, out: &mut Vec<Delivered>) {
+    pub fn deliver_until(&mut self, t_us: u64, out: &mut Vec<Delivered<F>>) {
         loop {
             let start = self.busy_until_us;
             // Arbitration among the frames ready when the bus falls idle; an
@@ -62,13 +97,13 @@ impl SimBus {
                 .iter()
                 .enumerate()
                 .filter(|(_, (t, _))| *t <= start)
-                .min_by_key(|(_, (_, f))| f.id())
+                .min_by_key(|(_, (_, f))| f.arbitration_key())
                 .map(|(i, _)| i);
             let Some(index) = winner else { return };
             let Some((_, frame)) = self.pending.remove(index) else {
                 return;
             };
-            let bits = u64::from(frame_bits_worst_case(usize::from(frame.len())));
+            let bits = u64::from(frame.bits_worst_case());
             let duration_us = (bits as f64 * 1e6 / DATCOS_BITRATE_BPS).ceil() as u64;
             self.busy_until_us = start + duration_us;
             self.bits_sent += bits;

@@ -14,6 +14,7 @@ use datcos_core::optimal_slip::{LoopOutput, OptimalSlipLoop};
 use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 
+use crate::controller_rig::{ControllerOptions, ControllerRig};
 use crate::eval::optimal_slip::OptimalSlipSamples;
 use crate::friction::Surface;
 use crate::scenario::{Scenario, ScenarioError};
@@ -63,6 +64,7 @@ pub struct ClosedLoop {
     baseline: VescTractionControl,
     labeller: Labeller,
     dt_s: f32,
+    rig: Option<Box<ControllerRig>>,
 }
 
 impl ClosedLoop {
@@ -83,7 +85,29 @@ impl ClosedLoop {
             control: OptimalSlipLoop::new(&scenario.robot.robot_config()),
             baseline: VescTractionControl::for_wheel(&wheel),
             sim,
+            rig: None,
         })
+    }
+
+    /// The loop of a robot whose wheels are driven by the motor
+    /// controllers of `options` instead of DATCOS nodes: their firmware
+    /// sends status frames over a simulated bus and the main computer's
+    /// pipelines run on them ([`ControllerRig`]).
+    pub fn with_controllers(
+        scenario: &Scenario,
+        thresholds: &Thresholds,
+        seed: u64,
+        options: &ControllerOptions,
+    ) -> Result<Self, RunError> {
+        let mut closed = Self::new(scenario, thresholds, seed)?;
+        let rig = ControllerRig::new(
+            options,
+            &closed.sim,
+            scenario.robot.robot_config(),
+            thresholds,
+        )?;
+        closed.rig = Some(Box::new(rig));
+        Ok(closed)
     }
 
     /// The simulation.
@@ -99,6 +123,33 @@ impl ClosedLoop {
     /// One millisecond of plant, nodes, baseline and truth.
     pub fn step(&mut self) -> LoopTick {
         let tick = self.sim.step();
+        if let Some(rig) = self.rig.as_mut() {
+            let now_us = tick.t_ms * 1000;
+            let step = rig.step(
+                &mut self.sim,
+                &tick.nodes,
+                tick.references_mps,
+                now_us,
+                &mut |_, _| {},
+            );
+            let robot = rig.main().robot();
+            let (chassis, slip_est, traction_phase) = (
+                *robot.chassis(),
+                robot.slip_ratio(),
+                robot.traction_phases().map(|p| p as u8),
+            );
+            let control = LoopOutput::unlimited(step.outputs.map(|o| o.command.current_cmd_a));
+            return self.judge(LoopTick {
+                tick,
+                outputs: step.outputs,
+                robot_events: step.robot_events,
+                baseline_slip: [false; 2],
+                chassis,
+                slip_est,
+                traction_phase,
+                control,
+            });
+        }
         let mut outputs = Side::BOTH.map(|side| {
             let i = side.index();
             let sample = tick.nodes[i].sample(tick.references_mps[i]);
@@ -120,30 +171,34 @@ impl ClosedLoop {
         for (pipeline, normal_n) in self.pipelines.iter_mut().zip(self.robot.chassis().normal_n) {
             pipeline.set_normal_force_n(normal_n);
         }
-        let baseline_slip = [
-            self.baseline.step(
-                outputs[0].speed_mps,
-                outputs[1].speed_mps,
-                outputs[0].ref_mps,
-            ),
-            self.baseline.step(
-                outputs[1].speed_mps,
-                outputs[0].speed_mps,
-                outputs[1].ref_mps,
-            ),
-        ];
-        self.labeller
-            .step(tick.t_ms, &tick.truth, tick.references_mps);
-        LoopTick {
+        let chassis = *self.robot.chassis();
+        let slip_est = self.robot.slip_ratio();
+        let traction_phase = self.robot.traction_phases().map(|p| p as u8);
+        self.judge(LoopTick {
             tick,
             outputs,
             robot_events,
-            baseline_slip,
-            chassis: *self.robot.chassis(),
-            slip_est: self.robot.slip_ratio(),
-            traction_phase: self.robot.traction_phases().map(|p| p as u8),
+            baseline_slip: [false; 2],
+            chassis,
+            slip_est,
+            traction_phase,
             control,
-        }
+        })
+    }
+
+    /// The baseline and the truth of a millisecond whose outputs are known.
+    fn judge(&mut self, mut step: LoopTick) -> LoopTick {
+        let [left, right] = &step.outputs;
+        step.baseline_slip = [
+            self.baseline
+                .step(left.speed_mps, right.speed_mps, left.ref_mps),
+            self.baseline
+                .step(right.speed_mps, left.speed_mps, right.ref_mps),
+        ];
+        let tick = &step.tick;
+        self.labeller
+            .step(tick.t_ms, &tick.truth, tick.references_mps);
+        step
     }
 
     /// Runs to the scenario's end, recording everything.

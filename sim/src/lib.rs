@@ -14,6 +14,8 @@
 //! - [`generator`]: randomized scenarios with a train and a test split.
 //! - [`closed_loop`]: the real node pipeline driving the plant.
 //! - [`can_bus`]: a simulated 1 Mbit/s CAN bus with arbitration and worst-case frame times.
+//! - [`controllers`]: VESC and `ODrive` firmware: status frames, current loop, timeout.
+//! - [`controller_rig`]: those controllers on a bus with the main computer's pipelines.
 //! - [`eval`]: detection quality against the truth, and traction control on/off.
 //!
 //! ```
@@ -38,6 +40,8 @@
 
 pub mod can_bus;
 pub mod closed_loop;
+pub mod controller_rig;
+pub mod controllers;
 pub mod eval;
 pub mod friction;
 pub mod generator;

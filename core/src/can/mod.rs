@@ -69,9 +69,10 @@
 //! # Ok::<(), datcos_core::can::CanError>(())
 //! ```
 //!
-//! Layout: [`frame`] (the raw frame), [`messages`] (fixed-layout messages),
-//! [`threshold_transfer`] (multi-frame thresholds and the node's assembler),
-//! [`crc32`], [`bus_load`](mod@bus_load).
+//! Layout: [`frame`] (the DATCOS frame), [`raw_frame`] (11- or 29-bit, for
+//! the motor controllers' protocols), [`controllers`] (VESC and `ODrive`),
+//! [`messages`] (fixed-layout messages), [`threshold_transfer`] (multi-frame
+//! thresholds and the node's assembler), [`crc32`], [`bus_load`](mod@bus_load).
 
 pub mod bus_load;
 pub mod controllers;
@@ -79,6 +80,7 @@ pub mod crc32;
 pub mod frame;
 pub mod messages;
 pub mod node_link;
+pub mod raw_frame;
 pub mod threshold_transfer;
 
 pub use bus_load::{
@@ -89,6 +91,7 @@ pub use frame::{CanFrame, MAX_DATA_LEN, MAX_STANDARD_ID};
 pub use messages::{
     DriveMode, EventStatusFrame, Heartbeat, ModeCommand, ReferenceCommand, WheelStateFrame,
 };
+pub use raw_frame::{MAX_EXTENDED_ID, RawFrame};
 pub use threshold_transfer::{
     NO_FIELD, RejectReason, ThresholdAck, ThresholdAssembler, ThresholdBegin, ThresholdCommit,
     ThresholdRejection, ThresholdResult, ThresholdTransfer, ThresholdValue, threshold_crc,
@@ -103,6 +106,12 @@ pub enum CanError {
     IdOutOfRange {
         /// The identifier given.
         id: u16,
+    },
+    /// The identifier does not fit 29 bits.
+    #[error("CAN id {id:#x} is not a 29-bit extended id")]
+    ExtendedIdOutOfRange {
+        /// The identifier given.
+        id: u32,
     },
     /// More than 8 data bytes.
     #[error("a CAN frame carries at most 8 data bytes, got {len}")]

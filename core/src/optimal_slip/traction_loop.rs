@@ -70,6 +70,21 @@ pub struct LoopOutput {
     pub arm_angle_rad: f32,
 }
 
+impl LoopOutput {
+    /// What a robot without the loop does: each wheel drives its own
+    /// command, nothing limited, the arm centred.
+    pub fn unlimited(current_a: [f32; 2]) -> Self {
+        Self {
+            current_a,
+            allowance_a: [f32::INFINITY; 2],
+            scale: 1.0,
+            limited_wheel: None,
+            traction_limited: false,
+            arm_angle_rad: 0.0,
+        }
+    }
+}
+
 /// Low select, trajectory logic and the moving arm of one robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OptimalSlipLoop {

@@ -14,10 +14,12 @@ pub mod traction;
 
 use std::collections::BTreeMap;
 
+use datcos_core::can::bus_load::MotorController;
 use datcos_core::events::EventKind;
 use serde::Serialize;
 
-use crate::closed_loop::{RunError, run_scenario};
+use crate::closed_loop::{ClosedLoop, RunError, run_scenario};
+use crate::controller_rig::ControllerOptions;
 use crate::friction::{Surface, SurfacePreset};
 use crate::generator::{self, Split};
 use crate::scenario::{Scenario, ScenarioError};
@@ -38,6 +40,8 @@ pub struct Job {
     pub surface: String,
     /// The runs whose F1 spread is reported are grouped by this.
     pub group: String,
+    /// Motor controllers driving the wheels instead of DATCOS nodes, if any.
+    pub controllers: Option<ControllerOptions>,
 }
 
 /// The sweep: every scenario with every seed on every surface. A surface
@@ -58,6 +62,7 @@ pub fn jobs(scenarios: &[Scenario], seeds: &[u64], surfaces: &[Surface]) -> Vec<
                     group: format!("{} seed {seed}", scenario.surface.name()),
                     scenario,
                     seed,
+                    controllers: None,
                 });
             }
         }
@@ -78,6 +83,7 @@ pub fn random_jobs(split: Split, base_seed: u64, n: usize) -> Vec<Job> {
             },
             seed: scenario.seed,
             scenario,
+            controllers: None,
         })
         .collect()
 }
@@ -103,12 +109,19 @@ pub fn run_job(job: &Job, overrides: Option<&str>) -> Result<JobResult, RunError
         Some(json) => own.with_overrides(json).map_err(ScenarioError::from)?,
         None => own,
     };
-    let run = run_scenario(&job.scenario, &thresholds, job.seed)?;
+    let run = match &job.controllers {
+        Some(options) => {
+            ClosedLoop::with_controllers(&job.scenario, &thresholds, job.seed, options)?.run()
+        }
+        None => run_scenario(&job.scenario, &thresholds, job.seed)?,
+    };
     let duration_ms = run.trace.len() as u64;
     let score = score_run(&run.truth, &run.detected, &run.baseline, duration_ms);
     let experiment = Experiment::ALL
         .into_iter()
         .find(|e| e.scenario_name() == job.scenario.name);
+    // The traction and mode experiments compare the nodes' own control.
+    let experiment = experiment.filter(|_| job.controllers.is_none());
     let traction = match experiment {
         Some(e) => Some((
             e,
@@ -117,7 +130,8 @@ pub fn run_job(job: &Job, overrides: Option<&str>) -> Result<JobResult, RunError
         )),
         None => None,
     };
-    let modes = if MODE_SCENARIOS.contains(&job.scenario.name.as_str()) {
+    let modes = if job.controllers.is_none() && MODE_SCENARIOS.contains(&job.scenario.name.as_str())
+    {
         run_modes(&job.scenario, &thresholds, job.seed)?
     } else {
         Vec::new()
@@ -209,6 +223,9 @@ pub struct EvalReport {
     pub seeds: Vec<u64>,
     /// Surfaces run.
     pub surfaces: Vec<String>,
+    /// What drove the wheels: `datcos nodes`, or a controller and its
+    /// status rate (`vesc at 500 Hz`).
+    pub wheels: Vec<String>,
     /// Number of closed-loop runs scored.
     pub runs: usize,
     /// Per event kind.
@@ -226,6 +243,26 @@ pub struct EvalReport {
     /// Per scenario built for it and per traction mode: medians over the
     /// sweep's seeds and surfaces (empty when none of them ran).
     pub traction_modes: Vec<ModeRow>,
+}
+
+/// How a run's wheels were driven, in words.
+fn wheels_name(controllers: Option<&ControllerOptions>) -> String {
+    match controllers {
+        None => "datcos nodes".to_owned(),
+        Some(c) => format!(
+            "{} at {} Hz",
+            controller_name(c.controller),
+            c.status_rate_hz
+        ),
+    }
+}
+
+/// A controller's name as the settings spell it.
+pub fn controller_name(controller: MotorController) -> &'static str {
+    match controller {
+        MotorController::Vesc => "vesc",
+        MotorController::Odrive => "odrive",
+    }
 }
 
 /// Percentile `q` (0 to 1) by nearest rank.
@@ -379,6 +416,7 @@ pub fn report(jobs: &[Job], results: &[JobResult]) -> EvalReport {
         scenarios: distinct(jobs.iter().map(|j| j.scenario.name.clone())),
         seeds: distinct(jobs.iter().map(|j| j.seed)),
         surfaces: distinct(jobs.iter().map(|j| j.surface.clone())),
+        wheels: distinct(jobs.iter().map(|j| wheels_name(j.controllers.as_ref()))),
         runs: results.len(),
         kinds,
         false_alarms_per_min: totals.per_min(totals.alarms),

@@ -8,10 +8,20 @@
 //! reason, a frame of another length than its layout or of a command it does
 //! not know; the caller counts refusals and goes on. Nothing allocates and
 //! nothing panics. [`WheelDrive`] turns the controllers' motor speeds into
-//! the wheel's surface speed.
+//! the wheel's surface speed; [`ControllerLink`] is the main computer's
+//! side of a robot's two controllers and [`SampleClock`] the sample period
+//! their status frames' arrival gives; [`ControllerWheels`] runs the
+//! wheels' pipelines on the main computer from those frames.
 
+pub mod link;
 pub mod odrive;
+pub mod sample_clock;
 pub mod vesc;
+pub mod wheels;
+
+pub use link::{ControllerFrame, ControllerLink, ControllerSetup};
+pub use sample_clock::{SampleClock, SampleStep};
+pub use wheels::{ControllerCounters, ControllerWheels, Heard};
 
 /// A controller frame was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -31,6 +41,22 @@ pub enum ControllerFrameError {
         id: u32,
         /// Its command or packet number.
         command: u8,
+    },
+    /// The frame's id width is not the protocol's.
+    #[error("CAN id {id:#x}: a {} id, the protocol's are not", if *extended { "29-bit" } else { "11-bit" })]
+    WrongIdWidth {
+        /// The frame's identifier.
+        id: u32,
+        /// Whether it was a 29-bit one.
+        extended: bool,
+    },
+    /// A controller id that serves no wheel of this robot.
+    #[error("CAN id {id:#x}: controller {sender} serves no wheel here")]
+    UnknownController {
+        /// The frame's identifier.
+        id: u32,
+        /// The sender's (or addressee's) controller id.
+        sender: u8,
     },
     /// The data length differs from the command's layout.
     #[error("CAN id {id:#x}: command {command} carries {expected} bytes, got {got}")]

@@ -143,6 +143,72 @@ pub fn encode(node: u8, command: OdriveCommand) -> (u16, [u8; 8], usize) {
     }
 }
 
+/// Encodes a cyclic frame as the firmware sends it (`can_simple.cpp`):
+/// its 11-bit id and 8 bytes.
+pub fn encode_status(node: u8, status: &OdriveStatus) -> (u16, [u8; 8]) {
+    let mut data = [0; 8];
+    let command = match *status {
+        OdriveStatus::Heartbeat {
+            axis_error,
+            axis_state,
+        } => {
+            data[..4].copy_from_slice(&axis_error.to_le_bytes());
+            data[4] = axis_state;
+            CMD_HEARTBEAT
+        }
+        OdriveStatus::EncoderEstimates {
+            pos_turns,
+            vel_turns_per_s,
+        } => {
+            data[..4].copy_from_slice(&pos_turns.to_le_bytes());
+            data[4..].copy_from_slice(&vel_turns_per_s.to_le_bytes());
+            CMD_GET_ENCODER_ESTIMATES
+        }
+        OdriveStatus::Iq {
+            setpoint_a,
+            measured_a,
+        } => {
+            data[..4].copy_from_slice(&setpoint_a.to_le_bytes());
+            data[4..].copy_from_slice(&measured_a.to_le_bytes());
+            CMD_GET_IQ
+        }
+    };
+    (u16::from(node & 0x3F) << 5 | u16::from(command), data)
+}
+
+/// Decodes a command as the firmware reads it: the addressee's node id
+/// and the command.
+pub fn decode_command(id: u16, data: &[u8]) -> Result<(u8, OdriveCommand), ControllerFrameError> {
+    let (node, command) = split_id(id)?;
+    let expected = match command {
+        CMD_SET_INPUT_VEL => 8,
+        CMD_SET_INPUT_TORQUE => 4,
+        _ => {
+            return Err(ControllerFrameError::UnknownCommand {
+                id: u32::from(id),
+                command,
+            });
+        }
+    };
+    if data.len() < expected {
+        return Err(ControllerFrameError::WrongLength {
+            id: u32::from(id),
+            command,
+            expected: expected as u8,
+            got: data.len(),
+        });
+    }
+    let decoded = if command == CMD_SET_INPUT_VEL {
+        OdriveCommand::SetInputVel {
+            vel_turns_per_s: f32_at(data, 0),
+            torque_ff_nm: f32_at(data, 4),
+        }
+    } else {
+        OdriveCommand::SetInputTorque(f32_at(data, 0))
+    };
+    Ok((node, decoded))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -209,6 +275,26 @@ mod tests {
         assert!(matches!(
             decode(0x800, &[0; 8]),
             Err(ControllerFrameError::IdOutOfRange { bits: 11, .. })
+        ));
+    }
+
+    #[test]
+    fn cyclic_frames_and_commands_round_trip() {
+        let status = OdriveStatus::EncoderEstimates {
+            pos_turns: 1.5,
+            vel_turns_per_s: -20.0,
+        };
+        let (id, data) = encode_status(3, &status);
+        assert_eq!(id, 0x069);
+        assert_eq!(decode(id, &data), Ok((3, status)));
+        let (id, data, len) = encode(2, OdriveCommand::SetInputTorque(0.5));
+        assert_eq!(
+            decode_command(id, &data[..len]),
+            Ok((2, OdriveCommand::SetInputTorque(0.5)))
+        );
+        assert!(matches!(
+            decode_command(0x04D, &[0; 4]),
+            Err(ControllerFrameError::WrongLength { expected: 8, .. })
         ));
     }
 

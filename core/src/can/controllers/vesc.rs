@@ -154,6 +154,82 @@ pub fn encode(controller: u8, command: VescCommand) -> (u32, [u8; 4]) {
     (u32::from(controller) | u32::from(packet) << 8, data)
 }
 
+/// The wire value of a firmware float: C's `(int16_t)(value * scale)`
+/// truncates toward zero, as Rust's `as` does (saturating).
+fn firmware_i16(value: f32, scale: f32) -> [u8; 2] {
+    ((value * scale) as i16).to_be_bytes()
+}
+
+/// Encodes a status frame as the firmware sends it (`comm_can.c`,
+/// `send_status1` and the like): its 29-bit id and 8 bytes.
+pub fn encode_status(controller: u8, status: &VescStatus) -> (u32, [u8; 8]) {
+    let mut data = [0; 8];
+    let packet = match *status {
+        VescStatus::Status {
+            erpm,
+            current_a,
+            duty,
+        } => {
+            data[..4].copy_from_slice(&erpm.to_be_bytes());
+            data[4..6].copy_from_slice(&firmware_i16(current_a, 10.0));
+            data[6..].copy_from_slice(&firmware_i16(duty, 1000.0));
+            PACKET_STATUS
+        }
+        VescStatus::Status4 {
+            temp_fet_c,
+            temp_motor_c,
+            current_in_a,
+            pid_pos_deg,
+        } => {
+            data[..2].copy_from_slice(&firmware_i16(temp_fet_c, 10.0));
+            data[2..4].copy_from_slice(&firmware_i16(temp_motor_c, 10.0));
+            data[4..6].copy_from_slice(&firmware_i16(current_in_a, 10.0));
+            data[6..].copy_from_slice(&firmware_i16(pid_pos_deg, 50.0));
+            PACKET_STATUS_4
+        }
+        VescStatus::Status5 {
+            tachometer,
+            input_voltage_v,
+        } => {
+            data[..4].copy_from_slice(&tachometer.to_be_bytes());
+            data[4..6].copy_from_slice(&firmware_i16(input_voltage_v, 10.0));
+            PACKET_STATUS_5
+        }
+    };
+    (u32::from(controller) | u32::from(packet) << 8, data)
+}
+
+/// Decodes a command as the firmware reads it (`comm_can.c`,
+/// `decode_msg`): the addressee's controller id and the command. Only the
+/// 4-byte current field is read, as the firmware does first.
+pub fn decode_command(id: u32, data: &[u8]) -> Result<(u8, VescCommand), ControllerFrameError> {
+    let (controller, packet) = split_id(id)?;
+    if !matches!(
+        packet,
+        PACKET_SET_CURRENT | PACKET_SET_CURRENT_BRAKE | PACKET_SET_RPM
+    ) {
+        return Err(ControllerFrameError::UnknownCommand {
+            id,
+            command: packet,
+        });
+    }
+    if data.len() < 4 {
+        return Err(ControllerFrameError::WrongLength {
+            id,
+            command: packet,
+            expected: 4,
+            got: data.len(),
+        });
+    }
+    let value = i32_at(data, 0) as f32;
+    let command = match packet {
+        PACKET_SET_CURRENT => VescCommand::SetCurrent(value / 1000.0),
+        PACKET_SET_CURRENT_BRAKE => VescCommand::SetCurrentBrake(value / 1000.0),
+        _ => VescCommand::SetRpm(value),
+    };
+    Ok((controller, command))
+}
+
 /// Motor turns of a tachometer count, for a motor of `pole_pairs`.
 pub fn tachometer_motor_turns(tachometer: i32, pole_pairs: f32) -> f32 {
     tachometer as f32 / (TACHO_STEPS_PER_ELECTRICAL_TURN as f32 * pole_pairs)
@@ -226,6 +302,37 @@ mod tests {
             message.as_deref(),
             Some("CAN id 0x90c: command 9 carries 8 bytes, got 2")
         );
+    }
+
+    #[test]
+    fn status_frames_encode_as_the_firmware_truncates_and_read_back() {
+        // 12.39 A x10 is 123.9, which C's cast truncates to 123; -0.5006
+        // duty x1000 to -500.
+        let (id, data) = encode_status(
+            12,
+            &VescStatus::Status {
+                erpm: -20_000,
+                current_a: 12.39,
+                duty: -0.5006,
+            },
+        );
+        assert_eq!(id, 0x90C);
+        assert_eq!(data, [0xFF, 0xFF, 0xB1, 0xE0, 0x00, 0x7B, 0xFE, 0x0C]);
+        let status = VescStatus::Status5 {
+            tachometer: 420,
+            input_voltage_v: 24.8,
+        };
+        let (id, data) = encode_status(1, &status);
+        assert_eq!(decode(id, &data), Ok((1, status)));
+        let (id, data) = encode(3, VescCommand::SetCurrent(-5.5));
+        assert_eq!(
+            decode_command(id, &data),
+            Ok((3, VescCommand::SetCurrent(-5.5)))
+        );
+        assert!(matches!(
+            decode_command(0x103, &[0; 2]),
+            Err(ControllerFrameError::WrongLength { got: 2, .. })
+        ));
     }
 
     #[test]
