@@ -130,11 +130,8 @@ pub struct EvalArgs {
 
 /// Parses a motor controller's name.
 pub fn parse_controller(name: &str) -> Result<MotorController, String> {
-    match name {
-        "vesc" => Ok(MotorController::Vesc),
-        "odrive" => Ok(MotorController::Odrive),
-        _ => Err(format!("unknown controller '{name}' (vesc or odrive)")),
-    }
+    MotorController::from_name(name)
+        .ok_or_else(|| format!("unknown controller '{name}' (vesc or odrive)"))
 }
 
 /// Parses a status rate, Hz.

@@ -38,8 +38,9 @@ impl Default for Limits {
 pub struct Alert {
     /// The robot.
     pub robot: String,
-    /// `slip_share` or `health_score` for a robot; `recording` or
-    /// `zenoh_router` for the server itself.
+    /// `slip_share`, `health_score` or `node` (a wheel's node or motor
+    /// controller silent) for a robot; `recording` or `zenoh_router` for
+    /// the server itself.
     pub kind: &'static str,
     /// The robot's value when it changed.
     pub value: f64,
@@ -85,22 +86,35 @@ impl Alerts {
             .map(|w| w.slip_share_window)
             .sum::<f64>()
             / n;
+        let silent: &[String] = match &robot.last_health {
+            Some(health) if robot.online => &health.silent_wheels,
+            _ => &[],
+        };
         let checks = [
             (
                 "slip_share",
                 slip,
                 self.limits.slip_share,
                 slip > self.limits.slip_share,
+                None,
             ),
             (
                 "health_score",
                 robot.health_score,
                 self.limits.health_score,
                 robot.health_score < self.limits.health_score,
+                None,
+            ),
+            (
+                "node",
+                silent.len() as f64,
+                0.0,
+                !silent.is_empty(),
+                Some(format!("no frames from the {} wheel's node or controller; it is no longer commanded", silent.join(" and "))),
             ),
         ];
         let mut changes = Vec::new();
-        for (kind, value, limit, crossed) in checks {
+        for (kind, value, limit, crossed, reason) in checks {
             let key = (robot.robot.clone(), kind);
             match (crossed, self.active.contains_key(&key)) {
                 (true, false) => {
@@ -111,7 +125,7 @@ impl Alerts {
                         limit,
                         active: true,
                         since_unix_us: now_us,
-                        reason: None,
+                        reason,
                     };
                     self.active.insert(key, alert.clone());
                     changes.push(alert);

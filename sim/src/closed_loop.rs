@@ -14,7 +14,7 @@ use datcos_core::optimal_slip::{LoopOutput, OptimalSlipLoop};
 use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
 
-use crate::controller_rig::{ControllerOptions, ControllerRig};
+use crate::controller_rig::{ControllerDrive, ControllerOptions};
 use crate::eval::optimal_slip::OptimalSlipSamples;
 use crate::friction::Surface;
 use crate::scenario::{Scenario, ScenarioError};
@@ -64,7 +64,7 @@ pub struct ClosedLoop {
     baseline: VescTractionControl,
     labeller: Labeller,
     dt_s: f32,
-    rig: Option<Box<ControllerRig>>,
+    controllers: Option<Box<ControllerDrive>>,
 }
 
 impl ClosedLoop {
@@ -85,14 +85,14 @@ impl ClosedLoop {
             control: OptimalSlipLoop::new(&scenario.robot.robot_config()),
             baseline: VescTractionControl::for_wheel(&wheel),
             sim,
-            rig: None,
+            controllers: None,
         })
     }
 
     /// The loop of a robot whose wheels are driven by the motor
     /// controllers of `options` instead of DATCOS nodes: their firmware
     /// sends status frames over a simulated bus and the main computer's
-    /// pipelines run on them ([`ControllerRig`]).
+    /// pipelines run on them ([`ControllerDrive`]).
     pub fn with_controllers(
         scenario: &Scenario,
         thresholds: &Thresholds,
@@ -100,13 +100,13 @@ impl ClosedLoop {
         options: &ControllerOptions,
     ) -> Result<Self, RunError> {
         let mut closed = Self::new(scenario, thresholds, seed)?;
-        let rig = ControllerRig::new(
+        let drive = ControllerDrive::new(
             options,
             &closed.sim,
             scenario.robot.robot_config(),
             thresholds,
         )?;
-        closed.rig = Some(Box::new(rig));
+        closed.controllers = Some(Box::new(drive));
         Ok(closed)
     }
 
@@ -123,16 +123,10 @@ impl ClosedLoop {
     /// One millisecond of plant, nodes, baseline and truth.
     pub fn step(&mut self) -> LoopTick {
         let tick = self.sim.step();
-        if let Some(rig) = self.rig.as_mut() {
+        if let Some(drive) = self.controllers.as_mut() {
             let now_us = tick.t_ms * 1000;
-            let step = rig.step(
-                &mut self.sim,
-                &tick.nodes,
-                tick.references_mps,
-                now_us,
-                &mut |_, _| {},
-            );
-            let robot = rig.main().robot();
+            let step = drive.step(&mut self.sim, &tick.nodes, tick.references_mps, now_us);
+            let robot = drive.main().robot();
             let (chassis, slip_est, traction_phase) = (
                 *robot.chassis(),
                 robot.slip_ratio(),

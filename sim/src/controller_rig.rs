@@ -1,9 +1,10 @@
 //! A simulated robot whose wheels are driven by VESCs or `ODrive`s: the two
 //! controllers' firmware ([`crate::controllers`]) on a simulated 1 Mbit/s
-//! bus with the main computer's pipelines
-//! ([`ControllerWheels`](datcos_core::can::controllers::ControllerWheels)),
-//! which take the status frames as they complete on the wire and send each
-//! wheel's current command back over the same bus.
+//! bus ([`ControllerRig`]), and with the main computer's pipelines
+//! ([`ControllerWheels`](datcos_core::can::controllers::ControllerWheels))
+//! on the other side ([`ControllerDrive`]), which take the status frames
+//! as they complete on the wire and send each wheel's current command back
+//! over the same bus.
 
 use datcos_core::can::RawFrame;
 use datcos_core::can::bus_load::MotorController;
@@ -67,30 +68,92 @@ impl ControllerOptions {
     }
 }
 
-/// What one millisecond of the rig produced.
-#[derive(Debug, Clone, Copy)]
-pub struct RigStep {
-    /// Each wheel's latest pipeline output (held between status samples).
-    pub outputs: [WheelOutput; 2],
-    /// Wheels with a new sample this millisecond.
-    pub fresh: [bool; 2],
-    /// Robot-level events of the pairs completed this millisecond.
-    pub robot_events: RobotEvents,
-}
-
-/// The controllers, their bus and the main computer's pipelines.
+/// The controllers and their bus, with a main computer on the other side.
 #[derive(Debug, Clone)]
 pub struct ControllerRig {
     firmware: [ControllerFirmware; 2],
     bus: SimBus<RawFrame>,
-    main: ControllerWheels,
-    held: [WheelOutput; 2],
     delivered: Vec<Delivered<RawFrame>>,
-    refused: u64,
 }
 
 impl ControllerRig {
-    /// The rig of `options` for the robot `sim`, its pipelines on
+    /// The controllers of `setup` for the robot `sim`, sending status
+    /// `status_rate_hz` times a second.
+    pub fn new(setup: &ControllerSetup, sim: &Simulation, status_rate_hz: f64) -> Self {
+        let wheel = sim.node_config();
+        Self {
+            firmware: [0, 1].map(|w| ControllerFirmware::new(setup, w, &wheel, status_rate_hz)),
+            bus: SimBus::new(),
+            delivered: Vec::with_capacity(16),
+        }
+    }
+
+    /// A wheel's controller.
+    pub fn firmware_mut(&mut self, side: Side) -> &mut ControllerFirmware {
+        &mut self.firmware[side.index()]
+    }
+
+    /// Bits put on the bus so far.
+    pub fn bus_bits(&self) -> u64 {
+        self.bus.bits_sent()
+    }
+
+    /// One millisecond at `now_us`: the controllers read their motors and
+    /// drive them, and every frame that completes on the wire goes, with its
+    /// time, to the controllers and to `main`, whose answer (a command)
+    /// goes onto the bus at once and may complete within the millisecond.
+    pub fn step(
+        &mut self,
+        sim: &mut Simulation,
+        readings: &[NodeReading; 2],
+        now_us: u64,
+        main: &mut impl FnMut(u64, &RawFrame) -> Option<RawFrame>,
+    ) {
+        let bus = &mut self.bus;
+        for side in Side::BOTH {
+            let i = side.index();
+            let voltage = self.firmware[i].step(&readings[i], now_us, &mut |t, f| bus.send(t, f));
+            sim.set_voltage(side, voltage);
+        }
+        loop {
+            self.delivered.clear();
+            self.bus.deliver_until(now_us + 1000, &mut self.delivered);
+            if self.delivered.is_empty() {
+                return;
+            }
+            for d in &self.delivered {
+                for firmware in &mut self.firmware {
+                    firmware.receive(&d.frame, d.t_us);
+                }
+                if let Some(answer) = main(d.t_us, &d.frame) {
+                    self.bus.send(d.t_us, answer);
+                }
+            }
+        }
+    }
+}
+
+/// What the main computer's pipelines produced in one millisecond.
+#[derive(Debug, Clone, Copy)]
+pub struct WheelsStep {
+    /// Each wheel's latest pipeline output (held between status samples).
+    pub outputs: [WheelOutput; 2],
+    /// Robot-level events of the pairs completed this millisecond.
+    pub robot_events: RobotEvents,
+}
+
+/// A rig with the main computer's pipelines on the other side: what the
+/// closed loop of the evaluation runs.
+#[derive(Debug, Clone)]
+pub struct ControllerDrive {
+    rig: ControllerRig,
+    main: ControllerWheels,
+    held: [WheelOutput; 2],
+    refused: u64,
+}
+
+impl ControllerDrive {
+    /// The drive of `options` for the robot `sim`, its pipelines on
     /// `thresholds`.
     pub fn new(
         options: &ControllerOptions,
@@ -118,12 +181,9 @@ impl ControllerRig {
             wheel.sample_period_s(),
         );
         Ok(Self {
-            firmware: [0, 1]
-                .map(|w| ControllerFirmware::new(&setup, w, &wheel, options.status_rate_hz)),
-            bus: SimBus::new(),
+            rig: ControllerRig::new(&setup, sim, options.status_rate_hz),
             main,
             held: [rest; 2],
-            delivered: Vec::with_capacity(16),
             refused: 0,
         })
     }
@@ -133,83 +193,51 @@ impl ControllerRig {
         &self.main
     }
 
-    /// Mutable access to the main computer (its thresholds).
-    pub fn main_mut(&mut self) -> &mut ControllerWheels {
-        &mut self.main
-    }
-
-    /// A wheel's controller.
-    pub fn firmware_mut(&mut self, side: Side) -> &mut ControllerFirmware {
-        &mut self.firmware[side.index()]
-    }
-
-    /// Bits put on the bus so far.
-    pub fn bus_bits(&self) -> u64 {
-        self.bus.bits_sent()
-    }
-
     /// Frames the main computer counted.
     pub fn counters(&self) -> ControllerCounters {
         self.main.counters()
     }
 
-    /// One millisecond at `now_us`: the controllers read their motors and
-    /// drive them, the bus carries what completes, the main computer runs
-    /// each status sample and answers with its command. Every frame that
-    /// completes is handed to `observe` with its time, as a bus log sees it.
+    /// One millisecond at `now_us` with the wheels to follow `refs_mps`.
     pub fn step(
         &mut self,
         sim: &mut Simulation,
         readings: &[NodeReading; 2],
         refs_mps: [f32; 2],
         now_us: u64,
-        observe: &mut impl FnMut(u64, &RawFrame),
-    ) -> RigStep {
-        let bus = &mut self.bus;
-        for side in Side::BOTH {
-            let i = side.index();
-            let voltage = self.firmware[i].step(&readings[i], now_us, &mut |t, f| bus.send(t, f));
-            sim.set_voltage(side, voltage);
-        }
+    ) -> WheelsStep {
         self.main.set_references(refs_mps);
-        let mut step = RigStep {
-            outputs: self.held,
-            fresh: [false; 2],
-            robot_events: RobotEvents::default(),
-        };
-        // Commands sent in answer may complete within the millisecond too.
-        loop {
-            self.delivered.clear();
-            self.bus.deliver_until(now_us + 1000, &mut self.delivered);
-            if self.delivered.is_empty() {
-                break;
-            }
-            for d in &self.delivered {
-                observe(d.t_us, &d.frame);
-                for firmware in &mut self.firmware {
-                    firmware.receive(&d.frame, d.t_us);
-                }
-                match self.main.receive(&d.frame, d.t_us as i64) {
+        let mut robot_events = RobotEvents::default();
+        let (main, held, refused) = (&mut self.main, &mut self.held, &mut self.refused);
+        self.rig
+            .step(
+                sim,
+                readings,
+                now_us,
+                &mut |t_us, frame| match main.receive(frame, t_us as i64) {
                     Ok(Heard::Sample {
                         wheel,
                         output,
                         command,
-                        robot_events,
+                        robot_events: events,
                     }) => {
-                        self.held[wheel] = output;
-                        step.fresh[wheel] = true;
-                        for event in robot_events.iter().flat_map(RobotEvents::iter) {
-                            step.robot_events.push(*event);
+                        held[wheel] = output;
+                        for event in events.iter().flat_map(RobotEvents::iter) {
+                            robot_events.push(*event);
                         }
-                        self.bus.send(d.t_us, command);
+                        Some(command)
                     }
-                    Ok(Heard::Other) => {}
-                    Err(_) => self.refused += 1,
-                }
-            }
+                    Ok(Heard::Other) => None,
+                    Err(_) => {
+                        *refused += 1;
+                        None
+                    }
+                },
+            );
+        WheelsStep {
+            outputs: self.held,
+            robot_events,
         }
-        step.outputs = self.held;
-        step
     }
 }
 
@@ -224,29 +252,22 @@ mod tests {
         let mut sim = Simulation::new(&scenario, 1).unwrap();
         let options = ControllerOptions::new(MotorController::Vesc, 500.0);
         let thresholds = scenario.thresholds().unwrap();
-        let mut rig =
-            ControllerRig::new(&options, &sim, scenario.robot.robot_config(), &thresholds).unwrap();
-        let mut frames = 0;
+        let mut drive =
+            ControllerDrive::new(&options, &sim, scenario.robot.robot_config(), &thresholds)
+                .unwrap();
         let mut last = None;
         for k in 0..1500_u64 {
             let tick = sim.step();
-            let s = rig.step(
-                &mut sim,
-                &tick.nodes,
-                tick.references_mps,
-                k * 1000,
-                &mut |_, _| {
-                    frames += 1;
-                },
-            );
+            let s = drive.step(&mut sim, &tick.nodes, tick.references_mps, k * 1000);
             last = Some((s, tick.references_mps));
         }
         let (s, refs) = last.unwrap();
+        let frames = drive.counters().frames;
         // 500 status frames and 500 commands a second to and from each
         // controller, over 1.5 s.
         assert!((2990..=3000).contains(&frames), "{frames} frames");
-        assert_eq!(rig.refused, 0);
-        let counters = rig.counters();
+        assert_eq!(drive.refused, 0);
+        let counters = drive.counters();
         assert_eq!(counters.missed_samples, 0);
         for (output, reference) in s.outputs.iter().zip(refs) {
             assert!(

@@ -7,6 +7,7 @@
 
 use std::collections::{BTreeMap, HashSet, VecDeque};
 
+use datcos_core::can::bus_load::MotorController;
 use datcos_core::events::{EventKind, Phase};
 use datcos_core::observer::WheelState;
 use datcos_core::telemetry::{
@@ -373,6 +374,13 @@ impl Reporter {
             teleop: tick.teleop,
             traction_mode: Some(tick.traction_mode.name().to_owned()),
             traction_limited: tick.traction_limited,
+            wheel_controller: Some(tick.wheel_controller.map_or("datcos", MotorController::name).to_owned()),
+            silent_wheels: WHEELS
+                .iter()
+                .zip(tick.silent_wheels)
+                .filter(|(_, silent)| *silent)
+                .map(|(wheel, _)| (*wheel).to_owned())
+                .collect(),
         }
     }
 }

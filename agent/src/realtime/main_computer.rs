@@ -14,7 +14,7 @@ use datcos_core::thresholds::{FIELD_COUNT, Thresholds};
 use datcos_core::traction::TractionMode;
 
 use crate::realtime::main_side::{MainSide, NodeMessage};
-use crate::realtime::motion::{BodyCommand, MotionControl};
+use crate::realtime::motion::{BodyCommand, MotionControl, TeleopHold};
 use crate::realtime::tick::{ApplyFailure, ApplyOutcome, EventSite, LoopCommand, Tick, WheelRow};
 
 /// Transfer frames sent per millisecond: about 40 % of a 1 Mbit/s bus, so
@@ -45,7 +45,7 @@ pub struct MainComputer {
     measured_mps: [f64; 2],
     refs_mps: [f32; 2],
     ref_seq: u8,
-    teleop: Option<(BodyCommand, u64)>,
+    teleop: TeleopHold,
     running: Thresholds,
     transfer: Option<Transfer>,
     refused: Option<ApplyOutcome>,
@@ -64,7 +64,7 @@ impl MainComputer {
             measured_mps: [0.0; 2],
             refs_mps: [0.0; 2],
             ref_seq: 0,
-            teleop: None,
+            teleop: TeleopHold::default(),
             running: *thresholds,
             transfer: None,
             refused: None,
@@ -126,7 +126,7 @@ impl MainComputer {
                     speed_mps,
                     yaw_rate_rad_s,
                 };
-                self.teleop = Some((command, self.t_ms + u64::from(hold_ms)));
+                self.teleop.hold(command, self.t_ms, hold_ms);
             }
         }
     }
@@ -134,13 +134,7 @@ impl MainComputer {
     /// One millisecond's output to the nodes: motion control on `script`
     /// (unless teleop holds), both references, and the next transfer frames.
     pub fn drive(&mut self, script: BodyCommand, send: &mut impl FnMut(CanFrame)) {
-        let command = match self.teleop {
-            Some((command, until_ms)) if self.t_ms < until_ms => command,
-            _ => {
-                self.teleop = None;
-                script
-            }
-        };
+        let command = self.teleop.command(script, self.t_ms);
         let refs = self.motion.step(command, self.measured_mps, 0.001);
         for (i, node) in self.nodes.iter().enumerate() {
             let reference = ReferenceCommand::from_physical(refs[i] as f32, 0.0, self.ref_seq);
@@ -269,7 +263,7 @@ impl MainComputer {
         tick.odometry = *self.motion.odometry();
         tick.odometry_degraded = self.motion.odometry_degraded();
         tick.reaction = self.motion.reaction();
-        tick.teleop = self.teleop.is_some();
+        tick.teleop = self.teleop.active();
         tick.thresholds_version = self.running.version;
         tick.traction_mode = TractionMode::of(&self.running.traction);
         self.t_ms += 1;

@@ -7,8 +7,10 @@
 //! - [`tick`]: one millisecond of the robot, handed from the loop to the network side.
 //! - [`main_computer`]: the main computer's loop share: motion, references, thresholds transfers.
 //! - [`main_side`]: the main computer's end of the CAN link.
+//! - [`controller_computer`]: the main computer when VESCs or `ODrive`s drive the wheels: the pipelines run there.
 //! - [`motion`]: robot-level kinematics, odometry and reactions to global events.
 
+pub mod controller_computer;
 pub mod main_computer;
 pub mod main_side;
 pub mod motion;

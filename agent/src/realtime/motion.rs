@@ -20,6 +20,36 @@ pub struct BodyCommand {
     pub yaw_rate_rad_s: f64,
 }
 
+/// A teleop command that holds for its time, then gives way to the script.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TeleopHold {
+    held: Option<(BodyCommand, u64)>,
+}
+
+impl TeleopHold {
+    /// Drives by `command` from `now_ms` for `hold_ms`.
+    pub fn hold(&mut self, command: BodyCommand, now_ms: u64, hold_ms: u32) {
+        self.held = Some((command, now_ms + u64::from(hold_ms)));
+    }
+
+    /// What drives the robot at `now_ms`: the held command, or `script`
+    /// once it ran out.
+    pub fn command(&mut self, script: BodyCommand, now_ms: u64) -> BodyCommand {
+        match self.held {
+            Some((command, until_ms)) if now_ms < until_ms => command,
+            _ => {
+                self.held = None;
+                script
+            }
+        }
+    }
+
+    /// Whether a teleop command holds now.
+    pub fn active(&self) -> bool {
+        self.held.is_some()
+    }
+}
+
 /// The robot's pose from its wheels.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Odometry {

@@ -4,6 +4,7 @@
 //! allocating and the bounded channel holds it by value.
 
 use datcos_core::can::RejectReason;
+use datcos_core::can::bus_load::MotorController;
 use datcos_core::events::{EventBatch, WheelEvent};
 use datcos_core::observer::WheelState;
 use datcos_core::pipeline::WheelOutput;
@@ -177,6 +178,10 @@ pub struct Tick {
     pub traction_limited: bool,
     /// How the robot's traction control runs.
     pub traction_mode: TractionMode,
+    /// The motor controllers driving the wheels, if not DATCOS nodes.
+    pub wheel_controller: Option<MotorController>,
+    /// Wheels whose node or controller is silent past its timeout.
+    pub silent_wheels: [bool; 2],
 }
 
 impl Tick {
@@ -200,6 +205,8 @@ impl Tick {
             pose: None,
             traction_limited: false,
             traction_mode: TractionMode::Datcos,
+            wheel_controller: None,
+            silent_wheels: [false; 2],
         }
     }
 

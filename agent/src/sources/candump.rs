@@ -1,12 +1,13 @@
 //! can-utils `candump -l` logs: one frame a line, `(SECONDS.MICROS) IFACE
-//! ID#DATA`. The reader takes any `BufRead`, keeps line numbers, and names
-//! what is wrong with a bad line; the writer produces the same format, so
-//! recorded and simulated buses replay alike.
+//! ID#DATA`, the id in three hex digits for an 11-bit frame and eight for a
+//! 29-bit one (a VESC's). The reader takes any `BufRead`, keeps line
+//! numbers, and names what is wrong with a bad line; the writer produces the
+//! same format, so recorded and simulated buses replay alike.
 
 use std::fmt;
 use std::io::BufRead;
 
-use datcos_core::can::CanFrame;
+use datcos_core::can::RawFrame;
 
 /// One logged frame.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -16,19 +17,19 @@ pub struct CandumpRecord {
     /// Interface name, as logged (`can0`).
     pub interface: String,
     /// The frame.
-    pub frame: CanFrame,
+    pub frame: RawFrame,
 }
 
 impl fmt::Display for CandumpRecord {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let secs = self.t_unix_us.div_euclid(1_000_000);
         let micros = self.t_unix_us.rem_euclid(1_000_000);
-        write!(
-            f,
-            "({secs}.{micros:06}) {} {:03X}#",
-            self.interface,
-            self.frame.id()
-        )?;
+        let id = self.frame.id();
+        if self.frame.is_extended() {
+            write!(f, "({secs}.{micros:06}) {} {id:08X}#", self.interface)?;
+        } else {
+            write!(f, "({secs}.{micros:06}) {} {id:03X}#", self.interface)?;
+        }
         for byte in self.frame.data() {
             write!(f, "{byte:02X}")?;
         }
@@ -92,34 +93,46 @@ fn parse_stamp(stamp: &str) -> Result<i64, String> {
         .ok_or_else(|| format!("timestamp '{stamp}' is out of range"))
 }
 
-fn parse_frame(body: &str) -> Result<CanFrame, String> {
+fn parse_frame(body: &str) -> Result<RawFrame, String> {
     if body.contains("##") {
-        return Err("CAN FD frames (##) are not DATCOS frames".into());
+        return Err("CAN FD frames (##) are not read here".into());
     }
     let (id, data) = body
         .split_once('#')
         .ok_or_else(|| format!("frame '{body}' has no '#' between id and data"))?;
-    if id.len() > 3 {
-        return Err(format!(
-            "id '{id}' is an extended 29-bit id; DATCOS uses 11-bit ids"
-        ));
-    }
-    let id = u16::from_str_radix(id, 16).map_err(|_| format!("id '{id}' is not hexadecimal"))?;
+    let extended = match id.len() {
+        1..=3 => false,
+        8 => true,
+        _ => {
+            return Err(format!(
+                "id '{id}' is neither 3 hex digits (11-bit) nor 8 (29-bit)"
+            ));
+        }
+    };
+    let id = u32::from_str_radix(id, 16).map_err(|_| format!("id '{id}' is not hexadecimal"))?;
     if data.starts_with('R') {
-        return Err("remote frames (R) carry no DATCOS message".into());
+        return Err("remote frames (R) carry no data to read".into());
     }
     if data.len() % 2 != 0 {
         return Err(format!("data '{data}' has an odd number of hex digits"));
     }
-    let mut bytes = Vec::with_capacity(data.len() / 2);
-    for pair in data.as_bytes().chunks(2) {
-        let text = std::str::from_utf8(pair).map_err(|_| "data is not text".to_owned())?;
-        bytes.push(
-            u8::from_str_radix(text, 16)
-                .map_err(|_| format!("data byte '{text}' is not hexadecimal"))?,
-        );
+    let mut bytes = [0_u8; 8];
+    let count = data.len() / 2;
+    if count > bytes.len() {
+        return Err(format!("{count} data bytes; a CAN frame carries at most 8"));
     }
-    CanFrame::new(id, &bytes).map_err(|e| e.to_string())
+    for (slot, pair) in bytes.iter_mut().zip(data.as_bytes().chunks(2)) {
+        let text = std::str::from_utf8(pair).map_err(|_| "data is not text".to_owned())?;
+        *slot = u8::from_str_radix(text, 16)
+            .map_err(|_| format!("data byte '{text}' is not hexadecimal"))?;
+    }
+    let frame = if extended {
+        RawFrame::extended(id, &bytes[..count])
+    } else {
+        // Three hex digits hold at most 0xFFF: the frame refuses above 0x7FF.
+        RawFrame::standard(id as u16, &bytes[..count])
+    };
+    frame.map_err(|e| e.to_string())
 }
 
 /// Reads a candump log line by line.
@@ -190,9 +203,15 @@ mod tests {
         // What the writer writes, the reader reads back the same.
         #[test]
         fn written_records_read_back(
-            t_unix_us in any::<i64>(), id in 0..=0x7FF_u16, data in prop::collection::vec(any::<u8>(), 0..=8),
+            t_unix_us in any::<i64>(), id in 0..=0x1FFF_FFFF_u32, extended in any::<bool>(),
+            data in prop::collection::vec(any::<u8>(), 0..=8),
         ) {
-            let record = CandumpRecord { t_unix_us, interface: "can0".into(), frame: CanFrame::new(id, &data).unwrap() };
+            let frame = if extended {
+                RawFrame::extended(id, &data).unwrap()
+            } else {
+                RawFrame::standard((id & 0x7FF) as u16, &data).unwrap()
+            };
+            let record = CandumpRecord { t_unix_us, interface: "can0".into(), frame };
             prop_assert_eq!(parse_line(&record.to_string()).unwrap(), Some(record));
         }
     }
@@ -208,6 +227,12 @@ mod tests {
         assert_eq!(record.to_string(), line);
         let empty = parse_line("(0.000001) vcan0 7FF#").unwrap().unwrap();
         assert!(empty.frame.data().is_empty());
+        // A VESC's STATUS from controller 12, as candump logs a 29-bit id.
+        let vesc = "(1.000000) can0 0000090C#FFFFB1E0007BFE0C";
+        let record = parse_line(vesc).unwrap().unwrap();
+        assert!(record.frame.is_extended());
+        assert_eq!(record.frame.id(), 0x90C);
+        assert_eq!(record.to_string(), vesc);
         assert_eq!(parse_line("  # a comment").unwrap(), None);
     }
 
@@ -218,7 +243,9 @@ mod tests {
             ("(1436509052.2497) can0 041#00", "six digits"),
             ("(1.000000) can0", "missing ID#DATA"),
             ("(1.000000) can0 041-00", "no '#'"),
-            ("(1.000000) can0 12345678#00", "extended 29-bit"),
+            ("(1.000000) can0 12345#00", "neither 3 hex digits"),
+            ("(1.000000) can0 2FFFFFFF#00", "29-bit extended"),
+            ("(1.000000) can0 800#00", "11-bit standard"),
             ("(1.000000) can0 04G#00", "not hexadecimal"),
             ("(1.000000) can0 041#0", "odd number"),
             ("(1.000000) can0 041#R", "remote frames"),

@@ -1,27 +1,46 @@
 //! A robot replayed from a candump log: the logged frames go through the
 //! main computer's code millisecond by millisecond on the log's own clock,
-//! and the run ends with the log. Nothing can reach the recorded nodes, so
-//! a thresholds set applies to the agent's reporting alone.
+//! and the run ends with the log. A log of DATCOS nodes goes through
+//! [`MainComputer`]; nothing can reach the recorded nodes, so a thresholds
+//! set applies to the agent's reporting alone. A log of VESCs or `ODrive`s
+//! goes through [`ControllerComputer`], each frame taken as received at its
+//! logged time: the pipelines run here, so a thresholds set applies to
+//! them, and the commands they answer with go nowhere.
 
 use std::io::BufRead;
 
 use datcos_core::can::NodeId;
 use tracing::warn;
 
+use crate::realtime::controller_computer::ControllerComputer;
 use crate::realtime::main_computer::MainComputer;
 use crate::realtime::motion::BodyCommand;
 use crate::realtime::rt_loop::Step;
 use crate::realtime::tick::{ApplyOutcome, LoopCommand, Tick};
 use crate::sources::replay::{Pace, Replay, Replayed};
 
+/// Refused frames said with their reason; more are only counted.
+const TOLD_REFUSALS: usize = 8;
+
 /// Track width assumed for a replayed robot's odometry, m.
 pub const REPLAY_TRACK_WIDTH_M: f64 = 0.4;
+
+/// The main computer a log is read by.
+#[allow(clippy::large_enum_variant)]
+enum ReplayMain {
+    /// DATCOS nodes' frames.
+    Datcos(MainComputer),
+    /// Motor controllers' frames.
+    Controllers(Box<ControllerComputer>),
+}
 
 /// The replayed robot.
 pub struct ReplayRobot<R: BufRead> {
     replay: Replay<R>,
     next: Option<Replayed>,
-    main: MainComputer,
+    main: ReplayMain,
+    foreign_frames: u64,
+    told_refusals: usize,
     t_ms: u64,
     first_unix_us: Option<i64>,
     applied: Option<ApplyOutcome>,
@@ -36,11 +55,23 @@ impl<R: BufRead> ReplayRobot<R> {
         nodes: [NodeId; 2],
         thresholds: &datcos_core::thresholds::Thresholds,
     ) -> Self {
+        let main = MainComputer::new(nodes, REPLAY_TRACK_WIDTH_M, thresholds);
+        Self::reading(log, ReplayMain::Datcos(main))
+    }
+
+    /// The robot of `log`, a bus of motor controllers read by `computer`.
+    pub fn with_controllers(log: R, computer: ControllerComputer) -> Self {
+        Self::reading(log, ReplayMain::Controllers(Box::new(computer)))
+    }
+
+    fn reading(log: R, main: ReplayMain) -> Self {
         Self {
             // The loop keeps the pace; the replay only hands frames out.
             replay: Replay::new(log, Pace::Fastest),
             next: None,
-            main: MainComputer::new(nodes, REPLAY_TRACK_WIDTH_M, thresholds),
+            main,
+            foreign_frames: 0,
+            told_refusals: 0,
             t_ms: 0,
             first_unix_us: None,
             applied: None,
@@ -72,11 +103,15 @@ impl<R: BufRead> Step for ReplayRobot<R> {
     type Command = LoopCommand;
 
     fn command(&mut self, command: LoopCommand) {
-        if let LoopCommand::ApplyThresholds(set) = command {
-            self.main.assume_running(&set);
-            self.applied = Some(ApplyOutcome::Applied {
-                version: set.version,
-            });
+        match (&mut self.main, command) {
+            (ReplayMain::Datcos(main), LoopCommand::ApplyThresholds(set)) => {
+                main.assume_running(&set);
+                self.applied = Some(ApplyOutcome::Applied {
+                    version: set.version,
+                });
+            }
+            (ReplayMain::Controllers(main), command) => main.command(command),
+            (ReplayMain::Datcos(_), LoopCommand::Teleop { .. }) => {}
         }
     }
 
@@ -90,15 +125,44 @@ impl<R: BufRead> Step for ReplayRobot<R> {
             .or_else(|| self.next.as_ref().map(|r| r.record.t_unix_us));
         self.first_unix_us = first;
         let mut tick = Tick::new(self.t_ms, first.unwrap_or(0) + self.t_ms as i64 * 1000);
-        tick.applied = self.applied.take();
         // What the logged main computer sent is in the log; ours goes nowhere.
-        self.main.drive(BodyCommand::default(), &mut |_| {});
+        match &mut self.main {
+            ReplayMain::Datcos(main) => main.drive(BodyCommand::default(), &mut |_| {}),
+            ReplayMain::Controllers(main) => main.drive(BodyCommand::default()),
+        }
         while let Some(next) = self.next.take_if(|r| r.offset_us < end_us) {
-            self.main.receive(&next.record.frame, &mut tick);
+            let record = &next.record;
+            match &mut self.main {
+                ReplayMain::Datcos(main) => match record.frame.datcos() {
+                    Some(frame) => main.receive(&frame, &mut tick),
+                    None => self.foreign_frames += 1,
+                },
+                ReplayMain::Controllers(main) => {
+                    main.receive(&record.frame, record.t_unix_us, &mut tick);
+                }
+            }
             self.next = self.replay.next();
         }
         self.ended = self.next.is_none();
-        self.main.finish(&mut tick);
+        match &mut self.main {
+            ReplayMain::Datcos(main) => {
+                main.finish(&mut tick);
+                tick.link.bad_frames += self.foreign_frames;
+            }
+            ReplayMain::Controllers(main) => {
+                let now_us = first.unwrap_or(0) + end_us;
+                main.finish(now_us, &mut tick);
+                if let Some(refusal) = main.take_refusal()
+                    && self.told_refusals < TOLD_REFUSALS
+                {
+                    warn!("candump: {refusal}; counting such frames");
+                    self.told_refusals += 1;
+                }
+            }
+        }
+        if let Some(applied) = self.applied.take() {
+            tick.applied = Some(applied);
+        }
         self.tell_bad_lines();
         self.t_ms += 1;
         tick

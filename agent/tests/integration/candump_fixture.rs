@@ -47,7 +47,7 @@ fn braking_log() -> String {
             let record = CandumpRecord {
                 t_unix_us: epoch_us + d.t_us as i64,
                 interface: "vcan0".into(),
-                frame: d.frame,
+                frame: d.frame.into(),
             };
             log.push_str(&record.to_string());
             log.push('\n');
@@ -82,7 +82,7 @@ fn candump_fixture_decodes_to_its_expected_messages() {
         let record = record.unwrap();
         assert!(record.t_unix_us >= last_t, "bus order is time order");
         last_t = record.t_unix_us;
-        let (node, message) = CanMessage::decode(&record.frame).unwrap();
+        let (node, message) = CanMessage::decode(&record.frame.datcos().unwrap()).unwrap();
         match message {
             CanMessage::WheelState(_) => state[usize::from(node.get() - 1)] += 1,
             CanMessage::Heartbeat(_) => heartbeats += 1,

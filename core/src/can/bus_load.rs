@@ -53,6 +53,24 @@ pub enum MotorController {
     Odrive,
 }
 
+impl MotorController {
+    /// Both, in the settings' order.
+    pub const ALL: [Self; 2] = [Self::Vesc, Self::Odrive];
+
+    /// Its name in settings and messages: `vesc` or `odrive`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Vesc => "vesc",
+            Self::Odrive => "odrive",
+        }
+    }
+
+    /// The controller of a name, if it is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.name() == name)
+    }
+}
+
 /// The load of `controllers` motor controllers each sending
 /// `status_frames` 8-byte status frames and taking one 4-byte command per
 /// period of `rate_hz` (VESC: `STATUS`, and `STATUS_5` for the tachometer;

@@ -266,6 +266,14 @@ pub struct HealthMsg {
     /// (low select limited a wheel within the last 100 ms).
     #[serde(default)]
     pub traction_limited: bool,
+    /// What drives the wheels: `datcos` (DATCOS nodes), `vesc` or `odrive`
+    /// (the pipelines then run on the main computer).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_controller: Option<String>,
+    /// Wheels whose node or controller has been silent past its timeout:
+    /// they are no longer commanded and the robot stands.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub silent_wheels: Vec<String>,
 }
 
 /// The robot's pose from an external tracker (key `.../pose`): a field

@@ -14,7 +14,6 @@ pub mod traction;
 
 use std::collections::BTreeMap;
 
-use datcos_core::can::bus_load::MotorController;
 use datcos_core::events::EventKind;
 use serde::Serialize;
 
@@ -249,19 +248,7 @@ pub struct EvalReport {
 fn wheels_name(controllers: Option<&ControllerOptions>) -> String {
     match controllers {
         None => "datcos nodes".to_owned(),
-        Some(c) => format!(
-            "{} at {} Hz",
-            controller_name(c.controller),
-            c.status_rate_hz
-        ),
-    }
-}
-
-/// A controller's name as the settings spell it.
-pub fn controller_name(controller: MotorController) -> &'static str {
-    match controller {
-        MotorController::Vesc => "vesc",
-        MotorController::Odrive => "odrive",
+        Some(c) => format!("{} at {} Hz", c.controller.name(), c.status_rate_hz),
     }
 }
 
