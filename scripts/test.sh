@@ -15,7 +15,7 @@
 #   docs     the documentation, warnings (broken intra-doc links) denied;
 #            every crate declares the workspace's rust-version
 #   fuzz     every input decoder under cargo-fuzz (DATCOS_FUZZ_SECONDS, 20)
-#   python   third-party Python clients (eclipse-zenoh, mcap) and
+#   python   third-party Python clients (eclipse-zenoh, mcap, python-can) and
 #            schemathesis against the running server's OpenAPI document
 #   faults   the multi-host fault harness: namespaces, TLS, access control
 #   browser  the dashboard in Debian's headless Chromium against a demo
@@ -110,6 +110,8 @@ stage_python() {
   "$venv/bin/python" tests/python/agent_payloads.py "$CARGO_TARGET_DIR/debug/datcos-agent"
   step "third-party clients: the Python mcap library reads a recording of the demo"
   "$venv/bin/python" tests/python/mcap_channels.py
+  step "third-party clients: python-can reads the VESC and ODrive fixtures, decoded by its own layouts"
+  "$venv/bin/python" tests/python/controller_frames.py
   step "schemathesis against the OpenAPI document of a running server: no 500, no panic"
   tests/api/schemathesis.sh "$CARGO_TARGET_DIR/debug/datcos-server" "$venv/bin/schemathesis"
 }

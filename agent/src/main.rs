@@ -10,10 +10,15 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use datcos_agent::net::runtime::{self, RunSummary};
-use datcos_agent::settings::{self, RunArgs, Settings, Source};
+use datcos_agent::realtime::controller_computer::ControllerComputer;
+use datcos_agent::settings::{self, ControllerSettings, RunArgs, Settings, Source};
 use datcos_agent::sources::can_robot::CanRobot;
+use datcos_agent::sources::controller_can_robot::ControllerCanRobot;
 use datcos_agent::sources::replay_robot::ReplayRobot;
+use datcos_agent::sources::sim_controller_robot::SimControllerRobot;
 use datcos_agent::sources::sim_robot::SimRobot;
+use datcos_core::config::RobotConfig;
+use datcos_core::thresholds::Thresholds;
 use datcos_lab::{eval, plot};
 use datcos_net::clock::unix_now_us;
 use datcos_net::process;
@@ -72,20 +77,45 @@ async fn run_robot(settings: Settings) -> Result<RunSummary> {
     let shutdown = CancellationToken::new();
     process::cancel_on_signals(shutdown.clone());
     let config = settings.runtime.clone();
-    let summary = match settings.source {
-        Source::Sim { name, mut scenario } => {
+    let summary = match (settings.source, settings.controllers) {
+        (Source::Sim { name, mut scenario }, controllers) => {
             info!("simulated robot, scenario {name}");
             // The simulator's tracker runs when its fixes are published.
             scenario.robot.sensors.pose_enabled |= config.tracker_pose;
             let seed = settings.seed;
-            runtime::run(
-                config,
-                |t| SimRobot::new(&scenario, t, seed, unix_now_us()),
-                shutdown,
-            )
-            .await?
+            match controllers {
+                None => {
+                    runtime::run(
+                        config,
+                        |t| SimRobot::new(&scenario, t, seed, unix_now_us()),
+                        shutdown,
+                    )
+                    .await?
+                }
+                Some(c) => {
+                    info!(
+                        "wheels on simulated {} controllers at {} Hz",
+                        c.controller.name(),
+                        c.status_rate_hz
+                    );
+                    runtime::run(
+                        config,
+                        |t| {
+                            SimControllerRobot::new(
+                                &scenario,
+                                c.simulated(),
+                                t,
+                                seed,
+                                unix_now_us(),
+                            )
+                        },
+                        shutdown,
+                    )
+                    .await?
+                }
+            }
         }
-        Source::Can { interface } => {
+        (Source::Can { interface }, None) => {
             let (nodes, track) = (settings.nodes, settings.track_width_m);
             // Open now, so a wrong interface is said before anything else.
             drop(datcos_agent::sources::socketcan_io::SocketCanPort::open(
@@ -99,18 +129,40 @@ async fn run_robot(settings: Settings) -> Result<RunSummary> {
             )
             .await?
         }
-        Source::Candump { path } => {
-            let file = std::fs::File::open(&path)
-                .with_context(|| format!("opening {}", path.display()))?;
-            let nodes = settings.nodes;
+        (Source::Can { interface }, Some(c)) => {
+            let track = settings.track_width_m;
+            drop(datcos_agent::sources::socketcan_io::SocketCanPort::open(
+                &interface,
+                std::time::Duration::ZERO,
+            )?);
+            info!(
+                "wheels on {} controllers on {interface}",
+                c.controller.name()
+            );
             runtime::run(
                 config,
                 |t| {
-                    Ok::<_, std::io::Error>(ReplayRobot::new(
-                        std::io::BufReader::new(file),
-                        nodes,
-                        t,
-                    ))
+                    let main = controller_computer(&c, track, t)?;
+                    ControllerCanRobot::open(&interface, main, unix_now_us())
+                },
+                shutdown,
+            )
+            .await?
+        }
+        (Source::Candump { path }, controllers) => {
+            let file = std::fs::File::open(&path)
+                .with_context(|| format!("opening {}", path.display()))?;
+            let (nodes, track) = (settings.nodes, settings.track_width_m);
+            runtime::run(
+                config,
+                |t| {
+                    let log = std::io::BufReader::new(file);
+                    Ok::<_, std::io::Error>(match controllers {
+                        None => ReplayRobot::new(log, nodes, t),
+                        Some(c) => {
+                            ReplayRobot::with_controllers(log, controller_computer(&c, track, t)?)
+                        }
+                    })
                 },
                 shutdown,
             )
@@ -118,6 +170,23 @@ async fn run_robot(settings: Settings) -> Result<RunSummary> {
         }
     };
     Ok(summary)
+}
+
+/// The main computer of a real robot's (or a log's) controllers.
+fn controller_computer(
+    c: &ControllerSettings,
+    track_width_m: f64,
+    thresholds: &Thresholds,
+) -> std::io::Result<ControllerComputer> {
+    ControllerComputer::new(
+        c.setup(),
+        &c.wheel,
+        RobotConfig::default(),
+        track_width_m,
+        thresholds,
+        (c.status_rate_hz as f32, c.timeout_ms),
+    )
+    .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))
 }
 
 fn run(cli: &Cli) -> Result<()> {

@@ -7,14 +7,19 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use datcos_core::can::NodeId;
+use datcos_core::can::bus_load::MotorController;
+use datcos_core::can::controllers::{ControllerSetup, WheelDrive};
+use datcos_core::config::WheelConfig;
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_net::session::SessionOptions;
 use datcos_net::settings::{self as layers, SettingsError};
+use datcos_sim::controller_rig::{ControllerOptions, DEFAULT_CONTROLLER_IDS, DEFAULT_POLE_PAIRS};
 use datcos_sim::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 
 use crate::net::event_log;
 use crate::net::runtime::RuntimeConfig;
+use crate::realtime::controller_computer::DEFAULT_SILENCE_MS;
 use crate::realtime::rt_loop::LoopPace;
 
 /// Team name when none is given.
@@ -35,6 +40,8 @@ pub const DEFAULT_BOOT_TIMEOUT_MS: u64 = 2000;
 pub const DEFAULT_NODES: [u8; 2] = [1, 2];
 /// Track width of a real robot when none is configured, m.
 pub const DEFAULT_TRACK_WIDTH_M: f64 = 0.4;
+/// Status frames per second a controller is set to send.
+pub const DEFAULT_STATUS_RATE_HZ: f64 = 1000.0;
 
 /// The settings of a run (`datcos-agent --robot r1 ...`): each one a flag,
 /// a `DATCOS_*` variable and a key of the `--config` file.
@@ -58,7 +65,8 @@ pub struct RunArgs {
     #[arg(long, env = "DATCOS_LISTEN", value_delimiter = ',')]
     pub listen: Option<Vec<String>>,
     /// Where the wheels' data comes from: `sim[:SCENARIO]` (a built-in name
-    /// or a .toml file; `match` by default), `can:IFACE`, or `candump:FILE`
+    /// or a .toml file; `match` by default), `can:IFACE`, `vesc:IFACE` or
+    /// `odrive:IFACE` (`can:` with that controller), or `candump:FILE`
     /// [default: sim].
     #[arg(long, env = "DATCOS_SOURCE")]
     pub source: Option<String>,
@@ -97,6 +105,36 @@ pub struct RunArgs {
     /// takes its own from the scenario [default: 0.4].
     #[arg(long, env = "DATCOS_TRACK_WIDTH_M")]
     pub track_width_m: Option<f64>,
+    /// What drives the wheels on the bus: `datcos` (DATCOS axis nodes),
+    /// `vesc` or `odrive` (the pipelines then run on the main computer from
+    /// the controllers' status frames); in the simulator too [default: datcos].
+    #[arg(long, env = "DATCOS_CONTROLLER")]
+    pub controller: Option<String>,
+    /// CAN ids of the left and right wheels' controllers: VESC controller
+    /// ids 0 to 255, `ODrive` node ids 0 to 63 [default: 1,2].
+    #[arg(long, env = "DATCOS_CONTROLLER_IDS", value_delimiter = ',')]
+    pub controller_ids: Option<Vec<u8>>,
+    /// Status frames per second each controller is set to send (VESC
+    /// `can_status_rate_1`, `ODrive` 1000 / `encoder_rate_ms`), 1 to 1000 [default: 1000].
+    #[arg(long, env = "DATCOS_STATUS_RATE_HZ")]
+    pub status_rate_hz: Option<f64>,
+    /// A controller unheard this long is silent: no longer commanded, the
+    /// robot stands, the coach sees a `node` alert, ms [default: 100].
+    #[arg(long, env = "DATCOS_CONTROLLER_TIMEOUT_MS")]
+    pub controller_timeout_ms: Option<u64>,
+    /// Motor pole pairs (a VESC reports electrical RPM) [default: 7].
+    #[arg(long, env = "DATCOS_POLE_PAIRS")]
+    pub pole_pairs: Option<f32>,
+    /// Motor turns per wheel turn of a real robot [default: 15].
+    #[arg(long, env = "DATCOS_GEAR_RATIO")]
+    pub gear_ratio: Option<f32>,
+    /// Wheel radius of a real robot, m [default: 0.05].
+    #[arg(long, env = "DATCOS_WHEEL_RADIUS_M")]
+    pub wheel_radius_m: Option<f32>,
+    /// Motor torque constant of a real robot, N m/A: the wheel's force per
+    /// amp, and an `ODrive`'s torque command [default: 0.0302].
+    #[arg(long, env = "DATCOS_TORQUE_CONSTANT_NM_PER_A")]
+    pub torque_constant_nm_per_a: Option<f32>,
     /// A Zenoh configuration file (JSON5) to start the session from: TLS
     /// certificates, user and password (see deploy/zenoh/). The endpoints,
     /// lease and compression above override what it says of them.
@@ -126,6 +164,50 @@ pub enum Source {
     },
 }
 
+/// The motor controllers driving the wheels, as the settings give them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerSettings {
+    /// VESC or `ODrive`.
+    pub controller: MotorController,
+    /// CAN ids of the left and right controllers.
+    pub ids: [u8; 2],
+    /// Status frames per second each sends.
+    pub status_rate_hz: f64,
+    /// Silence after which a controller is taken as gone, ms.
+    pub timeout_ms: u64,
+    /// Motor pole pairs.
+    pub pole_pairs: f32,
+    /// The real robot's wheel: gear, radius, torque constant (the
+    /// simulator takes its own from the scenario).
+    pub wheel: WheelConfig,
+}
+
+impl ControllerSettings {
+    /// The setup the main computer reads a real robot's controllers by.
+    pub fn setup(&self) -> ControllerSetup {
+        ControllerSetup {
+            controller: self.controller,
+            ids: self.ids,
+            drive: WheelDrive {
+                pole_pairs: self.pole_pairs,
+                gear_ratio: self.wheel.gear_ratio,
+                wheel_radius_m: self.wheel.wheel_radius_m,
+            },
+            torque_constant_nm_per_a: self.wheel.torque_constant_nm_per_a,
+        }
+    }
+
+    /// The simulated controllers these settings describe.
+    pub fn simulated(&self) -> ControllerOptions {
+        ControllerOptions {
+            controller: self.controller,
+            status_rate_hz: self.status_rate_hz,
+            pole_pairs: self.pole_pairs,
+            ids: self.ids,
+        }
+    }
+}
+
 /// The validated settings of a run.
 #[derive(Debug, Clone)]
 pub struct Settings {
@@ -139,10 +221,29 @@ pub struct Settings {
     pub nodes: [NodeId; 2],
     /// Track width of a real robot, m.
     pub track_width_m: f64,
+    /// The motor controllers driving the wheels; none for DATCOS nodes.
+    pub controllers: Option<ControllerSettings>,
 }
 
-fn parse_source(text: &str) -> Result<Source, SettingsError> {
+/// The source, and the controller its name implies (`vesc:IFACE`).
+fn parse_source(text: &str) -> Result<(Source, Option<MotorController>), SettingsError> {
     let (kind, rest) = text.split_once(':').unwrap_or((text, ""));
+    if let Some(controller) = MotorController::from_name(kind) {
+        if rest.is_empty() {
+            return Err(SettingsError::invalid(
+                "source",
+                format!("'{text}' needs an interface after the colon"),
+            ));
+        }
+        let source = Source::Can {
+            interface: rest.to_owned(),
+        };
+        return Ok((source, Some(controller)));
+    }
+    parse_plain_source(text, kind, rest).map(|source| (source, None))
+}
+
+fn parse_plain_source(text: &str, kind: &str, rest: &str) -> Result<Source, SettingsError> {
     match kind {
         "sim" => {
             let name = if rest.is_empty() {
@@ -180,7 +281,9 @@ fn parse_source(text: &str) -> Result<Source, SettingsError> {
         )),
         _ => Err(SettingsError::invalid(
             "source",
-            format!("'{text}' is none of sim[:SCENARIO], can:IFACE, candump:FILE"),
+            format!(
+                "'{text}' is none of sim[:SCENARIO], can:IFACE, vesc:IFACE, odrive:IFACE, candump:FILE"
+            ),
         )),
     }
 }
@@ -216,7 +319,8 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
         &layers::name("robot", robot)?,
     );
     let session = session(&s)?;
-    let source = parse_source(s.source.as_deref().unwrap_or("sim"))?;
+    let (source, named) = parse_source(s.source.as_deref().unwrap_or("sim"))?;
+    let controllers = controllers(&s, named)?;
     let pace = parse_pace(s.pace.as_deref().unwrap_or("realtime"))?;
     let state_batch_ms = s.state_batch_ms.unwrap_or(DEFAULT_STATE_BATCH_MS);
     let event_buffer = s.event_buffer.unwrap_or(event_log::DEFAULT_CAPACITY);
@@ -247,7 +351,110 @@ pub fn resolve(args: &RunArgs) -> Result<Settings, SettingsError> {
         seed: s.seed.unwrap_or(1),
         nodes: nodes(s.nodes.as_deref().unwrap_or(&DEFAULT_NODES))?,
         track_width_m: layers::within("track_width_m", track_width_m, 0.05..=5.0)?,
+        controllers,
     })
+}
+
+/// The controllers the settings name, checked; `named` is the one a
+/// `vesc:`/`odrive:` source implies.
+fn controllers(
+    s: &RunArgs,
+    named: Option<MotorController>,
+) -> Result<Option<ControllerSettings>, SettingsError> {
+    let given = match s.controller.as_deref() {
+        None => None,
+        Some("datcos") => {
+            if let Some(named) = named {
+                return Err(SettingsError::invalid(
+                    "controller",
+                    format!("'datcos' against the source's '{}'", named.name()),
+                ));
+            }
+            return Ok(None);
+        }
+        Some(name) => Some(MotorController::from_name(name).ok_or_else(|| {
+            SettingsError::invalid(
+                "controller",
+                format!("'{name}' is none of datcos, vesc, odrive"),
+            )
+        })?),
+    };
+    let controller = match (given, named) {
+        (Some(given), Some(named)) if given != named => {
+            return Err(SettingsError::invalid(
+                "controller",
+                format!("'{}' against the source's '{}'", given.name(), named.name()),
+            ));
+        }
+        (Some(c), _) | (None, Some(c)) => c,
+        (None, None) => return Ok(None),
+    };
+    let ids = match s
+        .controller_ids
+        .as_deref()
+        .unwrap_or(&DEFAULT_CONTROLLER_IDS)
+    {
+        &[left, right] if left != right => [left, right],
+        &[_, _] => {
+            return Err(SettingsError::invalid(
+                "controller_ids",
+                "the two wheels need two controllers",
+            ));
+        }
+        other => {
+            return Err(SettingsError::invalid(
+                "controller_ids",
+                format!(
+                    "two ids, the left wheel's and the right's, not {}",
+                    other.len()
+                ),
+            ));
+        }
+    };
+    if controller == MotorController::Odrive && ids.iter().any(|id| *id > 63) {
+        return Err(SettingsError::invalid(
+            "controller_ids",
+            "ODrive node ids are 0 to 63",
+        ));
+    }
+    let defaults = WheelConfig::default();
+    let mut wheel = defaults;
+    wheel.gear_ratio = layers::within(
+        "gear_ratio",
+        s.gear_ratio.unwrap_or(defaults.gear_ratio),
+        0.1..=1000.0,
+    )?;
+    wheel.wheel_radius_m = layers::within(
+        "wheel_radius_m",
+        s.wheel_radius_m.unwrap_or(defaults.wheel_radius_m),
+        0.005..=1.0,
+    )?;
+    wheel.torque_constant_nm_per_a = layers::within(
+        "torque_constant_nm_per_a",
+        s.torque_constant_nm_per_a
+            .unwrap_or(defaults.torque_constant_nm_per_a),
+        1e-4..=10.0,
+    )?;
+    Ok(Some(ControllerSettings {
+        controller,
+        ids,
+        status_rate_hz: layers::within(
+            "status_rate_hz",
+            s.status_rate_hz.unwrap_or(DEFAULT_STATUS_RATE_HZ),
+            1.0..=1000.0,
+        )?,
+        timeout_ms: layers::within(
+            "controller_timeout_ms",
+            s.controller_timeout_ms.unwrap_or(DEFAULT_SILENCE_MS),
+            5..=10_000,
+        )?,
+        pole_pairs: layers::within(
+            "pole_pairs",
+            s.pole_pairs.unwrap_or(DEFAULT_POLE_PAIRS),
+            1.0..=100.0,
+        )?,
+        wheel,
+    }))
 }
 
 /// The Zenoh session of the layered settings.
@@ -389,6 +596,38 @@ mod tests {
     }
 
     #[test]
+    fn a_controller_source_reads_its_wheels_settings() {
+        let mut a = args("r1");
+        a.source = Some("vesc:can1".into());
+        a.controller_ids = Some(vec![10, 11]);
+        a.status_rate_hz = Some(500.0);
+        a.pole_pairs = Some(14.0);
+        a.gear_ratio = Some(12.0);
+        let s = resolve(&a).unwrap();
+        assert!(matches!(&s.source, Source::Can { interface } if interface == "can1"));
+        let c = s.controllers.unwrap();
+        assert_eq!(c.controller, MotorController::Vesc);
+        assert_eq!(c.ids, [10, 11]);
+        let setup = c.setup();
+        assert!((setup.drive.gear_ratio - 12.0).abs() < 1e-6);
+        assert!((setup.drive.pole_pairs - 14.0).abs() < 1e-6);
+        assert_eq!(c.timeout_ms, DEFAULT_SILENCE_MS);
+        // The same by `can:` and the controller named, and the simulator too.
+        a.source = Some("can:can1".into());
+        a.controller = Some("vesc".into());
+        assert_eq!(resolve(&a).unwrap().controllers, Some(c));
+        a.source = None;
+        a.controller = Some("odrive".into());
+        let s = resolve(&a).unwrap();
+        assert!(matches!(s.source, Source::Sim { .. }));
+        assert_eq!(
+            s.controllers.map(|c| c.controller),
+            Some(MotorController::Odrive)
+        );
+        assert!(resolve(&args("r1")).unwrap().controllers.is_none());
+    }
+
+    #[test]
     fn bad_settings_name_what_is_wrong() {
         let err = |a: &RunArgs| resolve(a).unwrap_err().to_string();
         assert!(err(&RunArgs::default()).starts_with("robot: required"));
@@ -400,6 +639,35 @@ mod tests {
         assert!(err(&a).contains("no_such_scenario"), "{}", err(&a));
         a.source = Some("candump:/no/such/log".into());
         assert!(err(&a).contains("not a readable file"), "{}", err(&a));
+        a.source = Some("vesc:".into());
+        assert!(err(&a).contains("needs an interface"), "{}", err(&a));
+        a.source = Some("vesc:can0".into());
+        a.controller = Some("odrive".into());
+        assert!(
+            err(&a).starts_with("controller: 'odrive' against"),
+            "{}",
+            err(&a)
+        );
+        a.controller = Some("stepper".into());
+        assert!(
+            err(&a).contains("none of datcos, vesc, odrive"),
+            "{}",
+            err(&a)
+        );
+        a.controller = None;
+        a.controller_ids = Some(vec![3, 3]);
+        assert!(
+            err(&a).starts_with("controller_ids: the two wheels"),
+            "{}",
+            err(&a)
+        );
+        a.source = Some("odrive:can0".into());
+        a.controller_ids = Some(vec![1, 64]);
+        assert!(err(&a).contains("0 to 63"), "{}", err(&a));
+        a.controller_ids = None;
+        a.status_rate_hz = Some(2000.0);
+        assert!(err(&a).starts_with("status_rate_hz:"), "{}", err(&a));
+        a.status_rate_hz = None;
         a.source = None;
         a.connect = Some(vec!["carrier-pigeon".into()]);
         assert!(err(&a).starts_with("connect:"), "{}", err(&a));

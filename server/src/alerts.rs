@@ -110,7 +110,10 @@ impl Alerts {
                 silent.len() as f64,
                 0.0,
                 !silent.is_empty(),
-                Some(format!("no frames from the {} wheel's node or controller; it is no longer commanded", silent.join(" and "))),
+                Some(format!(
+                    "no frames from the {} wheel's node or controller; it is no longer commanded",
+                    silent.join(" and ")
+                )),
             ),
         ];
         let mut changes = Vec::new();

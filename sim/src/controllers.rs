@@ -215,8 +215,8 @@ impl ControllerFirmware {
                     setpoint_a: self.command_a,
                     measured_a: reading.current_a,
                 };
-                // Get_Iq first: the main computer pairs each speed with the
-                // current sent before it.
+                // Both each period; the bus orders them by id, and the
+                // main computer pairs them by their receipt times.
                 for status in [iq, estimates] {
                     let (id, data) = odrive::encode_status(self.id, &status);
                     send(at_us, standard(id, &data));
@@ -287,7 +287,7 @@ mod tests {
                 .iter()
                 .all(|(_, f)| f.id() == 0x902 && f.is_extended())
         );
-        let mut link = ControllerLink::new(s);
+        let link = ControllerLink::new(s);
         let got = link.receive(&frames[400].1).unwrap();
         let ControllerFrame::Sample {
             wheel: 1,
@@ -332,12 +332,12 @@ mod tests {
         assert_eq!(commands.iter().filter(|c| **c == 0x01).count(), 2);
         assert_eq!(commands.iter().filter(|c| **c == 0x14).count(), 200);
         assert_eq!(commands.iter().filter(|c| **c == 0x09).count(), 200);
-        let mut link = ControllerLink::new(s);
-        let samples = frames
+        let link = ControllerLink::new(s);
+        let speeds = frames
             .iter()
-            .filter(|(_, f)| matches!(link.receive(f), Ok(ControllerFrame::Sample { .. })))
+            .filter(|(_, f)| matches!(link.receive(f), Ok(ControllerFrame::Speed { wheel: 0, .. })))
             .count();
-        assert_eq!(samples, 200);
+        assert_eq!(speeds, 200);
         firmware.set_silent(true);
         let (frames, _) = run(&mut firmware, 50, 200_000);
         assert!(frames.is_empty());

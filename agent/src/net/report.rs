@@ -374,7 +374,11 @@ impl Reporter {
             teleop: tick.teleop,
             traction_mode: Some(tick.traction_mode.name().to_owned()),
             traction_limited: tick.traction_limited,
-            wheel_controller: Some(tick.wheel_controller.map_or("datcos", MotorController::name).to_owned()),
+            wheel_controller: Some(
+                tick.wheel_controller
+                    .map_or("datcos", MotorController::name)
+                    .to_owned(),
+            ),
             silent_wheels: WHEELS
                 .iter()
                 .zip(tick.silent_wheels)

@@ -13,21 +13,19 @@
 //! frame starts its stream afresh. A thresholds set applies to both
 //! pipelines at once, or to neither.
 
-use datcos_core::can::{NO_FIELD, RawFrame, RejectReason};
 use datcos_core::can::controllers::{
     ControllerFrameError, ControllerSetup, ControllerWheels, Heard,
 };
+use datcos_core::can::{NO_FIELD, RawFrame, RejectReason};
 use datcos_core::config::{RobotConfig, WheelConfig};
-use datcos_core::events::robot::Site;
+use datcos_core::events::robot::{RobotEvents, Site};
 use datcos_core::pipeline::PipelineError;
 use datcos_core::thresholds::Thresholds;
 use datcos_core::traction::TractionMode;
 
 use crate::realtime::main_side::LinkCounters;
 use crate::realtime::motion::{BodyCommand, MotionControl, TeleopHold};
-use crate::realtime::tick::{
-    ApplyFailure, ApplyOutcome, EventSite, LoopCommand, Tick, WheelRow,
-};
+use crate::realtime::tick::{ApplyFailure, ApplyOutcome, EventSite, LoopCommand, Tick, WheelRow};
 
 /// Silence after which a controller is taken as gone, ms: a VESC's own
 /// `MAX_CAN_AGE` for the status of its peers is 100 ms.
@@ -165,7 +163,7 @@ impl ControllerComputer {
         self.measured_mps[wheel] = f64::from(output.speed_mps);
         tick.rows[wheel] = Some(WheelRow::from_output(&output));
         tick.row_period_us = (self.wheels.sample_period_s(wheel) * 1e6).round() as u32;
-        for (site, event) in robot_events.iter().flat_map(|events| events.iter()) {
+        for (site, event) in robot_events.iter().flat_map(RobotEvents::iter) {
             let site = match site {
                 Site::Left => EventSite::Wheel(0),
                 Site::Right => EventSite::Wheel(1),
@@ -284,7 +282,10 @@ mod tests {
         let mut silent_at = None;
         for t in 50..300 {
             let (tick, sent) = ms(&mut c, t, &[1]);
-            assert!(sent.iter().all(|f| f.id() == 0x101), "only the left is commanded");
+            assert!(
+                sent.iter().all(|f| f.id() == 0x101),
+                "only the left is commanded"
+            );
             if tick.silent_wheels == [false, true] && silent_at.is_none() {
                 silent_at = Some(t);
             }
@@ -307,7 +308,10 @@ mod tests {
         let mut tick = Tick::new(0, 0);
         let junk = RawFrame::extended(0x901, &[1, 2]).unwrap();
         assert!(c.receive(&junk, 0, &mut tick).is_none());
-        assert!(c.take_refusal().is_some_and(|r| r.to_string().contains("8 bytes")));
+        assert!(
+            c.take_refusal()
+                .is_some_and(|r| r.to_string().contains("8 bytes"))
+        );
         assert!(c.take_refusal().is_none());
         let mut last = tick;
         for t in 0..200 {

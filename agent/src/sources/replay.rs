@@ -120,7 +120,9 @@ mod tests {
         for frame in replay.by_ref() {
             assert!(frame.offset_us >= last_offset);
             last_offset = frame.offset_us;
-            if let (wheel, NodeMessage::State(_)) = main.receive(&frame.record.frame.datcos().unwrap()).unwrap() {
+            if let (wheel, NodeMessage::State(_)) =
+                main.receive(&frame.record.frame.datcos().unwrap()).unwrap()
+            {
                 states[wheel] += 1;
             }
         }

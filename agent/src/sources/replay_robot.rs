@@ -177,6 +177,10 @@ impl<R: BufRead> Step for ReplayRobot<R> {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::realtime::controller_computer::DEFAULT_SILENCE_MS;
+    use datcos_core::can::bus_load::MotorController;
+    use datcos_core::can::controllers::{ControllerSetup, WheelDrive};
+    use datcos_core::config::{RobotConfig, WheelConfig};
     use datcos_core::events::{EventKind, Phase};
     use datcos_core::thresholds::Thresholds;
 
@@ -216,6 +220,100 @@ mod tests {
         assert_eq!(last.t_unix_us - ticks[0].t_unix_us, last.t_ms as i64 * 1000);
         assert_eq!(last.row_period_us, 5000);
         assert_eq!(last.link.bad_frames, 0);
+    }
+
+    fn controller_fixture(controller: MotorController) -> String {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!(
+            "../tests/data/braking-{}.candump",
+            controller.name()
+        ));
+        std::fs::read_to_string(path).unwrap()
+    }
+
+    fn controller_computer(controller: MotorController) -> ControllerComputer {
+        let setup = ControllerSetup {
+            controller,
+            ids: [1, 2],
+            drive: WheelDrive {
+                pole_pairs: 7.0,
+                gear_ratio: datcos_core::config::DEFAULT_GEAR_RATIO,
+                wheel_radius_m: datcos_core::config::DEFAULT_WHEEL_RADIUS_M,
+            },
+            torque_constant_nm_per_a: datcos_core::config::DEFAULT_TORQUE_CONSTANT_NM_PER_A,
+        };
+        ControllerComputer::new(
+            setup,
+            &WheelConfig::default(),
+            RobotConfig::default(),
+            REPLAY_TRACK_WIDTH_M,
+            &Thresholds::default(),
+            (500.0, DEFAULT_SILENCE_MS),
+        )
+        .unwrap()
+    }
+
+    /// Replays `log` to its end: the ticks.
+    fn replay(log: &str, controller: MotorController) -> Vec<Tick> {
+        let mut robot =
+            ReplayRobot::with_controllers(log.as_bytes(), controller_computer(controller));
+        let mut ticks = Vec::new();
+        while !robot.finished() {
+            ticks.push(robot.step());
+        }
+        ticks
+    }
+
+    #[test]
+    fn controller_logs_run_the_pipelines_here() {
+        for controller in MotorController::ALL {
+            let ticks = replay(&controller_fixture(controller), controller);
+            let rows: usize = ticks.iter().map(|t| t.rows.iter().flatten().count()).sum();
+            let braking = ticks
+                .iter()
+                .flat_map(Tick::events)
+                .filter(|(_, e)| e.kind == EventKind::BrakingSlip && e.phase == Phase::Start)
+                .count();
+            let last = ticks.last().unwrap();
+            let name = controller.name();
+            assert!((2500..=2502).contains(&rows), "{name}: {rows} rows");
+            assert!(braking >= 1, "{name}: the stop slides the wheels");
+            assert_eq!(last.link.bad_frames, 0, "{name}");
+            assert_eq!(last.link.lost_state_frames, 0, "{name}");
+            assert_eq!(last.silent_wheels, [false; 2], "{name}");
+            assert_eq!(last.wheel_controller, Some(controller));
+        }
+    }
+
+    #[test]
+    fn a_controller_gone_from_the_log_is_silent_and_damage_is_counted() {
+        // The right VESC's frames stop after 1 s; one frame is cut short.
+        let log: String = controller_fixture(MotorController::Vesc)
+            .lines()
+            .filter(|line| {
+                let t: f64 = line[1..18].parse().unwrap();
+                !(line.contains(" 00000902#") && t > 1_767_225_601.0)
+            })
+            .enumerate()
+            .map(|(i, line)| {
+                if i == 10 {
+                    "(1767225600.005000) can0 00000901#0000".to_owned()
+                } else {
+                    line.to_owned()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let ticks = replay(&log, MotorController::Vesc);
+        let silent_from = ticks.iter().position(|t| t.silent_wheels == [false, true]);
+        // Silent 100 ms after the last frame at about 1 s.
+        assert!(
+            silent_from.is_some_and(|ms| (1095..=1102).contains(&ms)),
+            "{silent_from:?}"
+        );
+        let last = ticks.last().unwrap();
+        assert_eq!(last.silent_wheels, [false, true]);
+        assert_eq!(last.link.bad_frames, 1);
+        assert!(last.rows[1].is_none());
     }
 
     #[test]

@@ -1,12 +1,14 @@
-//! `SocketCAN` at the edge: real DATCOS nodes on a Linux CAN interface. Frames
-//! convert to and from the core's own `CanFrame`; what is not a DATCOS frame
-//! (29-bit ids, remote frames, bus error frames) is refused with the reason,
-//! so a noisy bus is reported, never misread.
+//! `SocketCAN` at the edge: real DATCOS nodes or motor controllers on a
+//! Linux CAN interface. Frames convert to and from the core's own
+//! `CanFrame` (DATCOS, 11-bit) or `RawFrame` (either width, for VESC and
+//! `ODrive`); what cannot be read (29-bit ids on a DATCOS bus, remote
+//! frames, bus error frames) is refused with the reason, so a noisy bus is
+//! reported, never misread.
 
 use std::time::Duration;
 
-use datcos_core::can::CanFrame;
-use socketcan::{EmbeddedFrame, Frame as _, Socket as _, StandardId};
+use datcos_core::can::{CanFrame, RawFrame};
+use socketcan::{EmbeddedFrame, ExtendedId, Frame as _, Socket as _, StandardId};
 
 /// A frame from the bus that DATCOS does not read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -38,6 +40,36 @@ pub fn from_socketcan(frame: &socketcan::CanFrame) -> Result<CanFrame, ForeignFr
             Err(ForeignFrame::BusError(error.into_error().to_string()))
         }
     }
+}
+
+/// The raw frame (11- or 29-bit) of a `SocketCAN` data frame, for the motor
+/// controllers' protocols; remote and error frames are refused.
+pub fn raw_from_socketcan(frame: &socketcan::CanFrame) -> Result<RawFrame, ForeignFrame> {
+    match frame {
+        socketcan::CanFrame::Data(data) => {
+            let raw = if data.is_extended() {
+                RawFrame::extended(data.raw_id(), data.data())
+            } else {
+                RawFrame::standard(data.raw_id() as u16, data.data())
+            };
+            raw.map_err(|e| ForeignFrame::BusError(e.to_string()))
+        }
+        socketcan::CanFrame::Remote(remote) => Err(ForeignFrame::Remote(remote.raw_id())),
+        socketcan::CanFrame::Error(error) => {
+            Err(ForeignFrame::BusError(error.into_error().to_string()))
+        }
+    }
+}
+
+/// The `SocketCAN` frame of a raw frame.
+pub fn raw_to_socketcan(frame: &RawFrame) -> socketcan::CanFrame {
+    // A raw frame's id fits its width and its data 8 bytes: both convert.
+    let built = if frame.is_extended() {
+        ExtendedId::new(frame.id()).and_then(|id| socketcan::CanFrame::new(id, frame.data()))
+    } else {
+        StandardId::new(frame.id() as u16).and_then(|id| socketcan::CanFrame::new(id, frame.data()))
+    };
+    built.unwrap_or_else(|| unreachable!("a raw frame always fits a CAN frame"))
 }
 
 /// The `SocketCAN` frame of a core frame.
@@ -101,13 +133,35 @@ impl SocketCanPort {
     pub fn send(&self, frame: &CanFrame) -> std::io::Result<()> {
         self.socket.write_frame(&to_socketcan(frame))
     }
+
+    /// The next frame of any id width, `Ok(None)` when the timeout passed;
+    /// a remote or error frame comes back as `Ok(Some(Err(..)))`.
+    pub fn recv_raw(&self) -> std::io::Result<Option<Result<RawFrame, ForeignFrame>>> {
+        match self.socket.read_frame() {
+            Ok(frame) => Ok(Some(raw_from_socketcan(&frame))),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Sends a frame of any id width.
+    pub fn send_raw(&self, frame: &RawFrame) -> std::io::Result<()> {
+        self.socket.write_frame(&raw_to_socketcan(frame))
+    }
 }
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use socketcan::{CanErrorFrame, ExtendedId};
+    use socketcan::CanErrorFrame;
 
     #[test]
     fn datcos_frames_round_trip() {
@@ -137,6 +191,25 @@ mod tests {
         let error = CanErrorFrame::new_error(0x040, &[]).unwrap();
         let err = from_socketcan(&socketcan::CanFrame::Error(error)).unwrap_err();
         assert!(matches!(err, ForeignFrame::BusError(_)), "{err}");
+    }
+
+    #[test]
+    fn controller_frames_of_both_widths_round_trip() {
+        let vesc =
+            RawFrame::extended(0x90C, &[0xFF, 0xFF, 0xB1, 0xE0, 0, 0x7B, 0xFE, 0x0C]).unwrap();
+        let wire = raw_to_socketcan(&vesc);
+        assert_eq!(wire.raw_id(), 0x90C);
+        assert!(wire.is_extended());
+        assert_eq!(raw_from_socketcan(&wire).unwrap(), vesc);
+        let odrive = RawFrame::standard(0x069, &[0; 8]).unwrap();
+        let wire = raw_to_socketcan(&odrive);
+        assert!(!wire.is_extended());
+        assert_eq!(raw_from_socketcan(&wire).unwrap(), odrive);
+        let remote = socketcan::CanFrame::remote_from_raw_id(0x069, 8).unwrap();
+        assert!(matches!(
+            raw_from_socketcan(&remote),
+            Err(ForeignFrame::Remote(0x069))
+        ));
     }
 
     #[test]

@@ -3,10 +3,11 @@
 //!
 //! - VESC: one `STATUS` frame is one sample (ERPM and motor current
 //!   together); `STATUS_4` and `STATUS_5` are read and counted, not sampled.
-//! - `ODrive`: a sample is one `Get_Encoder_Estimates` frame (the motor's
-//!   speed) with the latest `Get_Iq` measured current; the two cyclic
-//!   messages run at the same rate, so the current is at most one period
-//!   old. Encoder frames before the first `Get_Iq` are not samples.
+//! - `ODrive`: `Get_Encoder_Estimates` (the motor's speed) and `Get_Iq`
+//!   (its measured current) come as two frames each period, in the order
+//!   arbitration puts them; the link hands each out on its own and
+//!   [`ControllerWheels`](super::ControllerWheels) pairs those of one
+//!   period by their receipt times.
 //!
 //! The commands a main computer sends (VESC `SET_CURRENT`,
 //! `SET_CURRENT_BRAKE`, `SET_RPM`; `ODrive` `Set_Input_Vel`,
@@ -45,6 +46,20 @@ pub enum ControllerFrame {
         /// Wheel surface speed, m/s.
         speed_mps: f32,
     },
+    /// A wheel's speed, waiting for its current (`ODrive`).
+    Speed {
+        /// 0 left, 1 right.
+        wheel: usize,
+        /// Wheel surface speed, m/s.
+        speed_mps: f32,
+    },
+    /// A wheel's current, waiting for its speed (`ODrive`).
+    Current {
+        /// 0 left, 1 right.
+        wheel: usize,
+        /// Motor current, A.
+        current_a: f32,
+    },
     /// A status of a wheel's controller that is not a sample.
     Status {
         /// 0 left, 1 right.
@@ -61,16 +76,12 @@ pub enum ControllerFrame {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControllerLink {
     setup: ControllerSetup,
-    last_iq_a: [Option<f32>; 2],
 }
 
 impl ControllerLink {
     /// The link of `setup`.
     pub fn new(setup: ControllerSetup) -> Self {
-        Self {
-            setup,
-            last_iq_a: [None; 2],
-        }
+        Self { setup }
     }
 
     /// The setup.
@@ -87,7 +98,7 @@ impl ControllerLink {
     }
 
     /// Reads a frame from the bus.
-    pub fn receive(&mut self, frame: &RawFrame) -> Result<ControllerFrame, ControllerFrameError> {
+    pub fn receive(&self, frame: &RawFrame) -> Result<ControllerFrame, ControllerFrameError> {
         let id = frame.id();
         let wanted_extended = self.setup.controller == MotorController::Vesc;
         if frame.is_extended() != wanted_extended {
@@ -126,7 +137,7 @@ impl ControllerLink {
     }
 
     fn receive_odrive(
-        &mut self,
+        &self,
         id: u16,
         data: &[u8],
     ) -> Result<ControllerFrame, ControllerFrameError> {
@@ -139,19 +150,15 @@ impl ControllerLink {
             return Ok(ControllerFrame::Command { wheel });
         }
         Ok(match odrive::decode(id, data)?.1 {
-            OdriveStatus::Iq { measured_a, .. } => {
-                self.last_iq_a[wheel] = Some(measured_a);
-                ControllerFrame::Status { wheel }
-            }
+            OdriveStatus::Iq { measured_a, .. } => ControllerFrame::Current {
+                wheel,
+                current_a: measured_a,
+            },
             OdriveStatus::EncoderEstimates {
                 vel_turns_per_s, ..
-            } => match self.last_iq_a[wheel] {
-                Some(current_a) => ControllerFrame::Sample {
-                    wheel,
-                    current_a,
-                    speed_mps: self.setup.drive.wheel_mps(vel_turns_per_s),
-                },
-                None => ControllerFrame::Status { wheel },
+            } => ControllerFrame::Speed {
+                wheel,
+                speed_mps: self.setup.drive.wheel_mps(vel_turns_per_s),
             },
             OdriveStatus::Heartbeat { .. } => ControllerFrame::Status { wheel },
         })
@@ -205,7 +212,7 @@ mod tests {
 
     #[test]
     fn a_vesc_status_is_a_sample_of_its_wheel() {
-        let mut link = ControllerLink::new(setup(MotorController::Vesc));
+        let link = ControllerLink::new(setup(MotorController::Vesc));
         // Controller 13 (right): 42 000 ERPM, 12.3 A.
         let mut data = [0; 8];
         data[..4].copy_from_slice(&42_000_i32.to_be_bytes());
@@ -238,33 +245,28 @@ mod tests {
     }
 
     #[test]
-    fn an_odrive_sample_pairs_the_speed_with_the_last_current() {
-        let mut link = ControllerLink::new(setup(MotorController::Odrive));
+    fn an_odrive_speaks_speed_and_current_apart() {
+        let link = ControllerLink::new(setup(MotorController::Odrive));
         let mut encoder = [0; 8];
         encoder[4..].copy_from_slice(&100.0_f32.to_le_bytes());
-        let encoder_id = 0x189;
-        assert_eq!(
-            link.receive(&frame(false, encoder_id, &encoder)),
-            Ok(ControllerFrame::Status { wheel: 0 }),
-            "no current yet"
-        );
-        let mut iq = [0; 8];
-        iq[4..].copy_from_slice(&(-3.5_f32).to_le_bytes());
-        assert_eq!(
-            link.receive(&frame(false, 0x194, &iq)),
-            Ok(ControllerFrame::Status { wheel: 0 })
-        );
-        let got = link.receive(&frame(false, encoder_id, &encoder));
-        let Ok(ControllerFrame::Sample {
+        let got = link.receive(&frame(false, 0x189, &encoder));
+        let Ok(ControllerFrame::Speed {
             wheel: 0,
-            current_a,
             speed_mps,
         }) = got
         else {
             panic!("{got:?}")
         };
-        assert!((current_a + 3.5).abs() < 1e-6);
         assert!((speed_mps - std::f32::consts::PI).abs() < 1e-4);
+        let mut iq = [0; 8];
+        iq[4..].copy_from_slice(&(-3.5_f32).to_le_bytes());
+        assert_eq!(
+            link.receive(&frame(false, 0x194, &iq)),
+            Ok(ControllerFrame::Current {
+                wheel: 0,
+                current_a: -3.5
+            })
+        );
         // 2 A at 0.05 N m/A is 0.1 N m to node 13: id 13 << 5 | 0x0E.
         let command = link.command(1, 2.0);
         assert_eq!(command.id(), 0x1AE);
@@ -273,7 +275,7 @@ mod tests {
 
     #[test]
     fn foreign_frames_are_refused_with_the_reason() {
-        let mut vesc = ControllerLink::new(setup(MotorController::Vesc));
+        let vesc = ControllerLink::new(setup(MotorController::Vesc));
         assert_eq!(
             vesc.receive(&frame(true, 0x905, &[0; 8])),
             Err(ControllerFrameError::UnknownController {
@@ -292,7 +294,7 @@ mod tests {
             vesc.receive(&frame(true, 0x90C, &[0; 3])),
             Err(ControllerFrameError::WrongLength { got: 3, .. })
         ));
-        let mut odrive = ControllerLink::new(setup(MotorController::Odrive));
+        let odrive = ControllerLink::new(setup(MotorController::Odrive));
         assert!(matches!(
             odrive.receive(&frame(true, 0x189, &[0; 8])),
             Err(ControllerFrameError::WrongIdWidth { extended: true, .. })

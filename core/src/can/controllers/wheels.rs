@@ -3,6 +3,10 @@
 //!
 //! Each status sample (see [`ControllerLink`]) goes through the same
 //! [`WheelPipeline`] a DATCOS node runs, at the status rate:
+//! - **Pairing** (`ODrive`): a speed and a current received within half a
+//!   status period of each other are one sample, at the later receipt; one
+//!   left waiting longer is replaced by the next of its kind (its partner
+//!   was lost), so a lost frame never shifts the pairing.
 //! - **Sample period**: the [`SampleClock`] of the frames' receipt times,
 //!   so jitter averages out and a missing frame makes one longer step
 //!   (counted in [`ControllerCounters::missed_samples`]).
@@ -97,6 +101,9 @@ pub struct ControllerWheels {
     encoders: [SpeedEncoder; 2],
     robot: RobotEventBank,
     unpaired: [Option<DetectorInput>; 2],
+    waiting_speed: [Option<(f32, i64)>; 2],
+    waiting_current: [Option<(f32, i64)>; 2],
+    pair_window_us: i64,
     refs_mps: [f32; 2],
     outputs: [Option<WheelOutput>; 2],
     counters: ControllerCounters,
@@ -126,6 +133,9 @@ impl ControllerWheels {
             encoders: [SpeedEncoder::default(); 2],
             robot: RobotEventBank::new(robot),
             unpaired: [None; 2],
+            waiting_speed: [None; 2],
+            waiting_current: [None; 2],
+            pair_window_us: (5e5 / status_rate_hz.max(1.0)) as i64,
             refs_mps: [0.0; 2],
             outputs: [None; 2],
             counters: ControllerCounters::default(),
@@ -182,12 +192,33 @@ impl ControllerWheels {
         let read = self.link.receive(frame).inspect_err(|_| {
             self.counters.bad_frames += 1;
         })?;
+        let window = self.pair_window_us;
+        let partner = |waiting: &mut Option<(f32, i64)>| {
+            waiting
+                .take()
+                .filter(|(_, at)| (t_us - at).abs() <= window)
+                .map(|(value, _)| value)
+        };
         let (wheel, current_a, speed_mps) = match read {
             ControllerFrame::Sample {
                 wheel,
                 current_a,
                 speed_mps,
             } => (wheel, current_a, speed_mps),
+            ControllerFrame::Speed { wheel, speed_mps } => {
+                let Some(current_a) = partner(&mut self.waiting_current[wheel]) else {
+                    self.waiting_speed[wheel] = Some((speed_mps, t_us));
+                    return Ok(Heard::Other);
+                };
+                (wheel, current_a, speed_mps)
+            }
+            ControllerFrame::Current { wheel, current_a } => {
+                let Some(speed_mps) = partner(&mut self.waiting_speed[wheel]) else {
+                    self.waiting_current[wheel] = Some((current_a, t_us));
+                    return Ok(Heard::Other);
+                };
+                (wheel, current_a, speed_mps)
+            }
             ControllerFrame::Command { .. } => {
                 self.counters.commands_seen += 1;
                 return Ok(Heard::Other);
@@ -238,6 +269,8 @@ impl ControllerWheels {
         let wheel = wheel.min(1);
         self.clocks[wheel] = SampleClock::new(self.pipelines[wheel].wheel().sample_period_s());
         self.unpaired[wheel] = None;
+        self.waiting_speed[wheel] = None;
+        self.waiting_current[wheel] = None;
     }
 }
 
@@ -246,6 +279,7 @@ mod tests {
     use super::*;
     use crate::can::bus_load::MotorController;
     use crate::can::controllers::WheelDrive;
+    use crate::can::controllers::odrive::{self, OdriveStatus};
     use crate::can::controllers::vesc::{self, VescStatus};
 
     fn wheels(rate_hz: f32) -> ControllerWheels {
@@ -325,6 +359,52 @@ mod tests {
         assert!((out.speed_mps - 1.0).abs() < 0.01, "{}", out.speed_mps);
         // The command goes to the right wheel's controller.
         assert_eq!(last_command.map(|c| c.id()), Some(0x102));
+    }
+
+    #[test]
+    fn an_odrive_speed_and_current_pair_by_their_receipt_times() {
+        let setup = ControllerSetup {
+            controller: MotorController::Odrive,
+            ..*wheels(500.0).setup()
+        };
+        let mut w = ControllerWheels::new(
+            setup,
+            &WheelConfig::default(),
+            RobotConfig::default(),
+            &Thresholds::default(),
+            500.0,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let frame = |status: OdriveStatus| {
+            let (id, data) = odrive::encode_status(1, &status);
+            RawFrame::standard(id, &data).unwrap_or_else(|e| panic!("{e}"))
+        };
+        let speed = |v: f32| {
+            frame(OdriveStatus::EncoderEstimates {
+                pos_turns: 0.0,
+                vel_turns_per_s: v,
+            })
+        };
+        let current = |a: f32| {
+            frame(OdriveStatus::Iq {
+                setpoint_a: a,
+                measured_a: a,
+            })
+        };
+        let sampled = |heard: Result<Heard, ControllerFrameError>| match heard {
+            Ok(Heard::Sample { output, .. }) => Some(output.current_a),
+            _ => None,
+        };
+        // Period 1: speed then current, 135 us apart: one sample.
+        assert_eq!(sampled(w.receive(&speed(10.0), 0)), None);
+        assert!(sampled(w.receive(&current(1.0), 135)).is_some());
+        // Period 2 loses its current; period 3's speed replaces the lone
+        // one, and pairs with period 3's current, not period 2's.
+        assert_eq!(sampled(w.receive(&speed(10.0), 2000)), None);
+        assert_eq!(sampled(w.receive(&speed(10.0), 4000)), None);
+        assert!(sampled(w.receive(&current(3.0), 4135)).is_some());
+        assert_eq!(w.counters().samples, 2);
+        assert_eq!(w.counters().missed_samples, 1);
     }
 
     #[test]
