@@ -220,6 +220,7 @@ impl Alerts {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use datcos_core::telemetry::HealthMsg;
 
     fn robot(score: f64) -> RobotHealth {
         RobotHealth {
@@ -268,6 +269,34 @@ mod tests {
         assert!(!cleared.active);
         assert_eq!(cleared.reason.as_deref(), Some("Zenoh router back"));
         assert!(alerts.active().is_empty());
+    }
+
+    #[test]
+    fn a_silent_wheel_raises_a_node_alert_while_the_robot_is_online() {
+        let mut alerts = Alerts::new(Limits::default());
+        let mut r = robot(90.0);
+        r.online = true;
+        r.last_health = Some(HealthMsg {
+            silent_wheels: vec!["right".into()],
+            ..HealthMsg::default()
+        });
+        let raised = alerts.check(&r, 1);
+        assert_eq!(raised.len(), 1);
+        assert_eq!((raised[0].kind, raised[0].value), ("node", 1.0));
+        let reason = raised[0].reason.clone().unwrap();
+        assert!(
+            reason.contains("right wheel's node or controller"),
+            "{reason}"
+        );
+        // Heard again: cleared; gone offline with it silent: not an alert of its own.
+        r.last_health = Some(HealthMsg::default());
+        assert!(!alerts.check(&r, 2)[0].active);
+        r.last_health = Some(HealthMsg {
+            silent_wheels: vec!["left".into()],
+            ..HealthMsg::default()
+        });
+        r.online = false;
+        assert!(alerts.check(&r, 3).is_empty());
     }
 
     #[test]

@@ -290,6 +290,18 @@ fn bad_runs_say_what_is_wrong() {
     assert!(stderr.contains("/no/such/scenario.toml"), "{stderr}");
     let stderr = failing(&mut robot_run(state, &["--source", "can:datcos-none0"]));
     assert!(stderr.contains("CAN interface 'datcos-none0'"), "{stderr}");
+    for source in ["vesc:datcos-none0", "odrive:datcos-none0"] {
+        let stderr = failing(&mut robot_run(state, &["--source", source]));
+        assert!(stderr.contains("CAN interface 'datcos-none0'"), "{stderr}");
+    }
+    let stderr = failing(&mut robot_run(
+        state,
+        &["--source", "vesc:can0", "--controller", "odrive"],
+    ));
+    assert!(
+        stderr.contains("controller: 'odrive' against the source's 'vesc'"),
+        "{stderr}"
+    );
     let stderr = failing(&mut robot_run(state, &["--connect", "pigeon://loft"]));
     assert!(stderr.contains("connect: 'pigeon://loft'"), "{stderr}");
 }
@@ -324,6 +336,54 @@ fn a_candump_log_replays_to_its_end_and_damaged_lines_are_named() {
         stderr.contains("events=8"),
         "the braking log's events: {stderr}"
     );
+}
+
+#[test]
+fn a_controller_log_replays_through_the_main_computers_pipelines() {
+    let state = datcos_testkit::temp_dir("cli-controllers");
+    for controller in ["vesc", "odrive"] {
+        let source = format!(
+            "candump:{}",
+            fixture(&format!("braking-{controller}.candump"))
+        );
+        let out = robot_run(
+            state.path(),
+            &[
+                "--source",
+                &source,
+                "--controller",
+                controller,
+                "--status-rate-hz",
+                "500",
+                "--pace",
+                "fastest",
+            ],
+        )
+        .output()
+        .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{stderr}");
+        assert!(stderr.contains("source ended"), "{stderr}");
+        assert!(!stderr.contains("counting such frames"), "{stderr}");
+        let events: u64 = stderr
+            .split("events=")
+            .nth(1)
+            .and_then(|rest| rest.split_whitespace().next())
+            .and_then(|n| n.parse().ok())
+            .unwrap();
+        assert!(
+            events >= 2,
+            "{controller}: the stop's braking slip: {stderr}"
+        );
+    }
+    // Read as DATCOS frames, the VESC log is all 29-bit: counted, not read.
+    let source = format!("candump:{}", fixture("braking-vesc.candump"));
+    let out = robot_run(state.path(), &["--source", &source, "--pace", "fastest"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("events=0"), "{stderr}");
 }
 
 #[test]

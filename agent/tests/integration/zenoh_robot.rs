@@ -7,14 +7,20 @@ use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
 use datcos_agent::net::runtime::{self, RunSummary, RuntimeConfig, RuntimeError};
+use datcos_agent::realtime::controller_computer::{ControllerComputer, DEFAULT_SILENCE_MS};
 use datcos_agent::realtime::rt_loop::LoopPace;
+use datcos_agent::sources::replay_robot::ReplayRobot;
+use datcos_agent::sources::sim_controller_robot::SimControllerRobot;
 use datcos_agent::sources::sim_robot::SimRobot;
+use datcos_core::can::bus_load::MotorController;
+use datcos_core::can::controllers::{ControllerSetup, WheelDrive};
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_core::telemetry::{
     ConfigReply, ConfigResult, EventMsg, HealthMsg, SnapshotMsg, WheelStateMsg, decode, schemas,
 };
 use datcos_core::thresholds::Thresholds;
 use datcos_net::session::SessionOptions;
+use datcos_sim::controller_rig::ControllerOptions;
 use datcos_sim::scenario::builtin;
 use tokio::task::JoinHandle;
 use tokio_util::sync::CancellationToken;
@@ -556,4 +562,126 @@ async fn the_load_generator_sends_every_robots_traffic() {
     assert!(health.try_recv().unwrap().is_some());
     assert!(report.kbit_per_s_per_robot > 10.0, "{report:?}");
     router.close().await.unwrap();
+}
+
+/// A robot on simulated VESCs at 1 kHz, and a replayed log of `ODrive`s at
+/// 500 Hz: both publish the whole contract from the main computer's
+/// pipelines, and say what drives their wheels.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn robots_on_motor_controllers_publish_the_whole_contract() {
+    let port = free_port();
+    let router = datcos_testkit::router(port).await;
+    let states = subscribe(&router, "datcos/@v1/t/*/wheel/*/state").await;
+    let events = subscribe(&router, "datcos/@v1/t/*/event").await;
+    let snapshots = subscribe(&router, "datcos/@v1/t/*/snapshot").await;
+    let health = subscribe(&router, "datcos/@v1/t/*/health").await;
+    let tmp = datcos_testkit::temp_dir("agent-it-controllers");
+    let scenario = builtin("braking").unwrap();
+    let vesc_token = CancellationToken::new();
+    let vesc = tokio::spawn(runtime::run(
+        config("vesc1", port, tmp.path()),
+        move |t| {
+            let options = ControllerOptions::new(MotorController::Vesc, 1000.0);
+            SimControllerRobot::new(&scenario, options, t, 1, 1_767_225_600_000_000)
+        },
+        vesc_token.clone(),
+    ));
+    let log = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/data/braking-odrive.candump");
+    let log = std::fs::read(log).unwrap();
+    let odrive_token = CancellationToken::new();
+    let odrive = tokio::spawn(runtime::run(
+        config("odrive1", port, tmp.path()),
+        move |t| {
+            let main = odrive_computer(t);
+            Ok::<_, std::io::Error>(ReplayRobot::with_controllers(
+                std::io::Cursor::new(log),
+                main,
+            ))
+        },
+        odrive_token.clone(),
+    ));
+
+    let (state_v, event_v, snapshot_v, health_v) = (
+        validator("datcos.WheelState"),
+        validator("datcos.Event"),
+        validator("datcos.Snapshot"),
+        validator("datcos.Health"),
+    );
+    let mut seen: BTreeSet<(String, &str)> = BTreeSet::new();
+    let mut snapshot_dt = BTreeSet::new();
+    let mut controllers = BTreeSet::new();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < deadline && seen.len() < 8 {
+        tokio::select! {
+            Ok(s) = states.recv_async() => {
+                let payload = s.payload().to_bytes();
+                conforms(&state_v, &payload);
+                let m: WheelStateMsg = decode(&payload).unwrap();
+                assert!(m.mu_est.is_some(), "the pipeline runs here: {m:?}");
+                seen.insert((m.robot, "state"));
+            }
+            Ok(s) = events.recv_async() => {
+                let payload = s.payload().to_bytes();
+                conforms(&event_v, &payload);
+                let m: EventMsg = decode(&payload).unwrap();
+                seen.insert((m.robot, "event"));
+            }
+            Ok(s) = snapshots.recv_async() => {
+                let payload = s.payload().to_bytes();
+                conforms(&snapshot_v, &payload);
+                let m: SnapshotMsg = decode(&payload).unwrap();
+                snapshot_dt.insert((m.robot.clone(), m.dt_us));
+                seen.insert((m.robot, "snapshot"));
+            }
+            Ok(s) = health.recv_async() => {
+                let payload = s.payload().to_bytes();
+                conforms(&health_v, &payload);
+                let m: HealthMsg = decode(&payload).unwrap();
+                assert!(m.silent_wheels.is_empty(), "{m:?}");
+                controllers.insert((m.robot.clone(), m.wheel_controller.clone()));
+                seen.insert((m.robot, "health"));
+            }
+            () = tokio::time::sleep(Duration::from_millis(100)) => {}
+        }
+    }
+    assert_eq!(seen.len(), 8, "{seen:?}");
+    assert!(
+        snapshot_dt.contains(&("vesc1".to_owned(), 1000)),
+        "{snapshot_dt:?}"
+    );
+    assert!(
+        snapshot_dt.contains(&("odrive1".to_owned(), 2000)),
+        "{snapshot_dt:?}"
+    );
+    assert!(controllers.contains(&("vesc1".to_owned(), Some("vesc".to_owned()))));
+    assert!(controllers.contains(&("odrive1".to_owned(), Some("odrive".to_owned()))));
+    stop(vesc_token, vesc).await;
+    odrive_token.cancel();
+    let _ = tokio::time::timeout(Duration::from_secs(10), odrive).await;
+    router.close().await.unwrap();
+}
+
+/// The main computer of the `ODrive` fixture's robot.
+fn odrive_computer(thresholds: &Thresholds) -> ControllerComputer {
+    let wheel = datcos_core::config::WheelConfig::default();
+    let setup = ControllerSetup {
+        controller: MotorController::Odrive,
+        ids: [1, 2],
+        drive: WheelDrive {
+            pole_pairs: 7.0,
+            gear_ratio: wheel.gear_ratio,
+            wheel_radius_m: wheel.wheel_radius_m,
+        },
+        torque_constant_nm_per_a: wheel.torque_constant_nm_per_a,
+    };
+    ControllerComputer::new(
+        setup,
+        &wheel,
+        datcos_core::config::RobotConfig::default(),
+        0.4,
+        thresholds,
+        (500.0, DEFAULT_SILENCE_MS),
+    )
+    .unwrap()
 }

@@ -40,6 +40,8 @@ export function robotView(store, stats) {
       ['Reaction', health.reaction ?? '–'],
       ['Traction mode', health.traction_mode ?? '–'],
       ['Traction-limited', health.traction_limited ? 'yes' : 'no'],
+      ['Wheels driven by', health.wheel_controller ?? '–'],
+      ['Silent wheels', (health.silent_wheels ?? []).join(', ') || 'none'],
       ['Loop jitter p99', health.loop_jitter_p99_us === undefined ? '–' : `${health.loop_jitter_p99_us} µs`],
       ['Thresholds version', health.thresholds_version ?? '–'],
     ];

@@ -17,7 +17,16 @@ function card(store, r) {
     h('div', { class: 'wheels' }, wheelChip('left', r.wheels.left), wheelChip('right', r.wheels.right)),
     h('div', { class: 'small' }, 'Last event: ',
       r.lastEvent ? `${r.lastEvent.kind} (${r.lastEvent.wheel}) ${clock(r.lastEvent.t_unix_us)}` : 'none'),
-    alerts.map((a) => h('div', { class: 'alert small' }, `⚠ ${a.kind.replace('_', ' ')} ${fixed(a.value, 2)} (limit ${a.limit})`)));
+    alerts.map((a) => h('div', { class: 'alert small' }, cardAlertText(r, a))));
+}
+
+// A card's alert in a few words: a silent node says which wheel.
+function cardAlertText(r, a) {
+  if (a.kind === 'node') {
+    const wheels = r.lastHealth?.silent_wheels ?? [];
+    return `⚠ ${wheels.length ? wheels.join(' and ') : 'a'} wheel silent`;
+  }
+  return `⚠ ${a.kind.replace('_', ' ')} ${fixed(a.value, 2)} (limit ${a.limit})`;
 }
 
 // What the value of each of the server's own alerts counts.
