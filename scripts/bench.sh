@@ -2,7 +2,7 @@
 # Every figure of BENCHMARKS.md, measured again, in one run:
 #
 #   ./scripts/bench.sh                 # everything (about 80 minutes: the memory run is an hour)
-#   ./scripts/bench.sh core server     # some parts: core agent server web review memory eval
+#   ./scripts/bench.sh core server     # some parts: core agent server web review memory eval status-rate
 #   DATCOS_BENCH_MINUTES=10 ./scripts/bench.sh memory
 #
 # The output (also kept in $CARGO_TARGET_DIR/bench-latest.txt) holds each
@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/target-dir.sh
 parts=("$@")
-[ ${#parts[@]} -gt 0 ] || parts=(core agent server web review memory eval)
+[ ${#parts[@]} -gt 0 ] || parts=(core agent server web review memory eval status-rate)
 out="$CARGO_TARGET_DIR/bench-latest.txt"
 exec > >(tee "$out") 2>&1
 
@@ -60,7 +60,17 @@ for part in "${parts[@]}"; do
         cargo run --release --locked -q -p datcos-agent -- eval $args
       done
       ;;
-    *) echo "unknown part '$part': core agent server web review memory eval"; exit 2 ;;
+    status-rate)
+      heading "detection quality by the motor controllers' status rate (held-out split)"
+      for args in "" "--controller vesc --status-rate 1000" "--controller vesc --status-rate 500" \
+        "--controller vesc --status-rate 200" "--controller odrive --status-rate 1000" \
+        "--controller odrive --status-rate 500" "--controller odrive --status-rate 200"; do
+        echo "### eval --random 300 --split test $args"
+        # shellcheck disable=SC2086 # the flags are words
+        cargo run --release --locked -q -p datcos-agent -- eval --random 300 --split test $args
+      done
+      ;;
+    *) echo "unknown part '$part': core agent server web review memory eval status-rate"; exit 2 ;;
   esac
 done
 echo; echo "kept in $out"

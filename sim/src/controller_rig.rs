@@ -207,6 +207,9 @@ impl ControllerDrive {
         now_us: u64,
     ) -> WheelsStep {
         self.main.set_references(refs_mps);
+        // The main computer reads the free wheel, where the robot has one.
+        self.main
+            .set_ground_speeds(readings.each_ref().map(|r| r.ground_speed_mps));
         let mut robot_events = RobotEvents::default();
         let (main, held, refused) = (&mut self.main, &mut self.held, &mut self.refused);
         self.rig

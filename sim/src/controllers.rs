@@ -7,6 +7,8 @@
 //! scaling and rounding, and drives the last current it was commanded. What
 //! each firmware does, modelled:
 //!
+//! - **Current**: the simulator's ADC reading with its sign, as phase-current
+//!   sensing gives it even where the DATCOS node's sensor reads magnitudes.
 //! - **Speed estimate**: the VESC's observer PLL and the `ODrive`'s encoder
 //!   PLL (`encoder.config.bandwidth`, 1000 rad/s by default) as a
 //!   first-order filter of [`SPEED_BANDWIDTH_RAD_S`] on the position's
@@ -198,7 +200,7 @@ impl ControllerFirmware {
                 let status = VescStatus::Status {
                     // C's `(int32_t)` of the float ERPM.
                     erpm: self.drive.erpm_of_wheel_mps(speed_mps) as i32,
-                    current_a: reading.current_a,
+                    current_a: reading.signed_current_a,
                     duty: voltage_v / self.wheel.supply_voltage_v,
                 };
                 let (id, data) = vesc::encode_status(self.id, &status);
@@ -213,7 +215,7 @@ impl ControllerFirmware {
                 };
                 let iq = OdriveStatus::Iq {
                     setpoint_a: self.command_a,
-                    measured_a: reading.current_a,
+                    measured_a: reading.signed_current_a,
                 };
                 // Both each period; the bus orders them by id, and the
                 // main computer pairs them by their receipt times.
@@ -267,6 +269,7 @@ mod tests {
         for k in 0..ms {
             let reading = NodeReading {
                 current_a: 2.0,
+                signed_current_a: 2.0,
                 encoder_ticks: (k as f64 * ticks_per_ms).round() as i32,
                 ground_speed_mps: None,
             };

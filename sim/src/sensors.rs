@@ -16,8 +16,11 @@ use crate::world::Side;
 /// One sample of one node's sensors.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NodeReading {
-    /// Current from the ADC, A.
+    /// Current from the ADC, A (its magnitude on a magnitude-only sensor).
     pub current_a: f32,
+    /// The same reading with its sign: what a motor controller's own
+    /// phase-current sensing gives, whatever the node's sensor, A.
+    pub signed_current_a: f32,
     /// Encoder counter; it wraps like the hardware's.
     pub encoder_ticks: i32,
     /// Ground speed from a free measuring wheel, where fitted, m/s.
@@ -108,8 +111,13 @@ impl Sensors {
             0.5 * ripple_pp * (s.adc_phase_spread * self.noise.symmetric()).clamp(-1.0, 1.0);
         let analog = wheel.current_a + ripple + self.noise.gaussian(s.adc_noise_a);
         let lsb = 2.0 * s.adc_range_a / f64::from(1_u32 << s.adc_bits);
-        let analog = if s.current_abs { analog.abs() } else { analog };
-        let code = (analog.clamp(-s.adc_range_a, s.adc_range_a - lsb) / lsb).round();
+        let code = |analog: f64| (analog.clamp(-s.adc_range_a, s.adc_range_a - lsb) / lsb).round();
+        let signed = code(analog);
+        let code = if s.current_abs {
+            code(analog.abs())
+        } else {
+            signed
+        };
         let ticks_per_rad = f64::from(s.encoder_ticks_per_rev) / std::f64::consts::TAU;
         let count = (wheel.angle_rad * ticks_per_rad).floor();
         // The hardware counter is 32 bits and wraps.
@@ -123,6 +131,7 @@ impl Sensors {
         };
         NodeReading {
             current_a: (code * lsb) as f32,
+            signed_current_a: (signed * lsb) as f32,
             encoder_ticks,
             ground_speed_mps,
         }

@@ -86,6 +86,11 @@ impl ControllerComputer {
         self.wheels.thresholds()
     }
 
+    /// The ground speed at each wheel where the robot has a free wheel, m/s.
+    pub fn set_ground_speeds(&mut self, ground_speeds_mps: [Option<f32>; 2]) {
+        self.wheels.set_ground_speeds(ground_speeds_mps);
+    }
+
     /// Which wheels are silent now.
     pub fn silent(&self) -> [bool; 2] {
         self.silent

@@ -101,6 +101,8 @@ impl SimControllerRobot {
             yaw_rate_rad_s: (right - left) / track,
         });
         let step = self.sim.step();
+        self.main
+            .set_ground_speeds(step.nodes.each_ref().map(|r| r.ground_speed_mps));
         let main = &mut self.main;
         self.rig
             .step(&mut self.sim, &step.nodes, now_us, &mut |t_us, frame| {

@@ -24,8 +24,10 @@
 //!   seen, on the latest of each; the two controllers' timers are not in
 //!   step, so the pair is at most one status period apart.
 //!
-//! The optimal-slip loop's low select is not run here: it needs a ground
-//! speed, which the controllers' frames do not carry.
+//! A ground speed, where the main computer reads one (a free wheel), comes
+//! in beside the frames. The optimal-slip loop's low select is not run
+//! here: it takes both wheels' commands of one instant, which two
+//! controllers' streams do not give.
 
 use super::{ControllerFrame, ControllerFrameError, ControllerLink, ControllerSetup, SampleClock};
 use crate::can::RawFrame;
@@ -105,6 +107,7 @@ pub struct ControllerWheels {
     waiting_current: [Option<(f32, i64)>; 2],
     pair_window_us: i64,
     refs_mps: [f32; 2],
+    ground_speeds_mps: [Option<f32>; 2],
     outputs: [Option<WheelOutput>; 2],
     counters: ControllerCounters,
 }
@@ -137,6 +140,7 @@ impl ControllerWheels {
             waiting_current: [None; 2],
             pair_window_us: (5e5 / status_rate_hz.max(1.0)) as i64,
             refs_mps: [0.0; 2],
+            ground_speeds_mps: [None; 2],
             outputs: [None; 2],
             counters: ControllerCounters::default(),
         })
@@ -164,6 +168,13 @@ impl ControllerWheels {
     /// The speed references motion control asks of each wheel, m/s.
     pub fn set_references(&mut self, refs_mps: [f32; 2]) {
         self.refs_mps = refs_mps;
+    }
+
+    /// The ground speed at each wheel where the main computer reads one (a
+    /// free wheel's encoder), m/s: the slip ratio and the optimal-slip
+    /// estimate follow from it.
+    pub fn set_ground_speeds(&mut self, ground_speeds_mps: [Option<f32>; 2]) {
+        self.ground_speeds_mps = ground_speeds_mps;
     }
 
     /// The robot level.
@@ -233,7 +244,7 @@ impl ControllerWheels {
             current_a,
             encoder_ticks: self.encoders[wheel].advance(speed_mps, step.dt_s, meters_per_tick),
             ref_mps: self.refs_mps[wheel],
-            ground_speed_mps: None,
+            ground_speed_mps: self.ground_speeds_mps[wheel],
         };
         let output = self.pipelines[wheel].step(&sample, step.dt_s);
         self.outputs[wheel] = Some(output);
