@@ -1,5 +1,8 @@
 //! datcos-sim end to end: determinism per seed, every built-in scenario
-//! producing the events it stands for, and the evaluation's figures.
+//! producing the events it stands for, the evaluation's figures, and the
+//! pipeline's golden traces (`golden`).
+
+mod golden;
 
 use datcos_core::events::EventKind;
 use datcos_sim::closed_loop::run_scenario;
