@@ -35,6 +35,12 @@ pub type DefaultSlopeEstimator = SlopeEstimator<DERIVATIVE_WINDOW>;
 /// weights `c_k = k - (N-1)/2` over the window, normalised by
 /// `sum c_k^2 = N (N^2 - 1) / 12`. It is exact on ramps and its output refers
 /// to the centre of the window, [`Self::delay_samples`] samples back.
+///
+/// The fit's moment `sum c_k x_k` and the window's sum are kept as running
+/// sums in `f64` (a new sample changes the moment by
+/// `(N-1)/2 x_oldest + (N+1)/2 x_new - sum`), so a sample costs a few
+/// operations whatever `N`; every [`RESYNC_SAMPLES`] samples both are summed
+/// afresh, so rounding cannot build up over a long run.
 #[derive(Debug, Clone)]
 pub struct SlopeEstimator<const N: usize> {
     history: [f32; N],
@@ -44,7 +50,16 @@ pub struct SlopeEstimator<const N: usize> {
     dt_s: f32,
     /// False until the first finite sample has filled the window.
     primed: bool,
+    /// `sum c_k x_k` over the window.
+    moment: f64,
+    /// `sum x_k` over the window.
+    sum: f64,
+    /// Samples until the sums are taken afresh.
+    until_resync: u32,
 }
+
+/// Samples between two fresh summations of a slope's running sums.
+pub const RESYNC_SAMPLES: u32 = 1024;
 
 /// Centred sample offsets `k - (N-1)/2`, oldest first; half-integers, so
 /// exact in `f32`.
@@ -73,6 +88,9 @@ impl<const N: usize> SlopeEstimator<N> {
             next: 0,
             dt_s: 0.0,
             primed: false,
+            moment: 0.0,
+            sum: 0.0,
+            until_resync: RESYNC_SAMPLES,
         }
     }
 
@@ -80,13 +98,12 @@ impl<const N: usize> SlopeEstimator<N> {
     /// `value` returns the estimator to its unprimed state.
     pub fn reset(&mut self, value: f32) {
         self.next = 0;
-        if value.is_finite() {
-            self.history = [value; N];
-            self.primed = true;
-        } else {
-            self.history = [0.0; N];
-            self.primed = false;
-        }
+        self.primed = value.is_finite();
+        let value = if self.primed { value } else { 0.0 };
+        self.history = [value; N];
+        self.moment = 0.0;
+        self.sum = f64::from(value) * N as f64;
+        self.until_resync = RESYNC_SAMPLES;
     }
 
     /// Pushes sample `x`, taken `dt_s` seconds after the previous one, and
@@ -109,21 +126,33 @@ impl<const N: usize> SlopeEstimator<N> {
         if !self.primed {
             self.reset(x);
         }
+        let oldest = f64::from(self.history[self.next]);
         self.history[self.next] = x;
         self.next = (self.next + 1) % N;
+        let half = (N - 1) as f64 / 2.0;
+        self.sum += f64::from(x) - oldest;
+        self.moment += half * oldest + (half + 1.0) * f64::from(x) - self.sum;
+        self.until_resync -= 1;
+        if self.until_resync == 0 {
+            self.resync();
+        }
         if self.dt_s <= 0.0 {
             return 0.0;
         }
-        // The offsets sum to zero, so measuring samples from the newest one
-        // changes nothing but the size of the numbers (and their rounding).
+        (self.moment / (f64::from(Self::SUM_SQUARED_OFFSETS) * f64::from(self.dt_s))) as f32
+    }
+
+    /// Sums the window afresh.
+    fn resync(&mut self) {
         let (newer, older) = self.history.split_at(self.next);
-        let moment: f32 = older
-            .iter()
-            .chain(newer)
+        let window = older.iter().chain(newer);
+        self.moment = window
+            .clone()
             .zip(Self::OFFSETS.iter())
-            .map(|(&sample, &offset)| offset * (sample - x))
+            .map(|(&sample, &offset)| f64::from(offset) * f64::from(sample))
             .sum();
-        moment / (Self::SUM_SQUARED_OFFSETS * self.dt_s)
+        self.sum = window.map(|&sample| f64::from(sample)).sum();
+        self.until_resync = RESYNC_SAMPLES;
     }
 
     /// How far back (in samples) the estimated slope refers to: the centre
