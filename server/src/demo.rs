@@ -1,18 +1,23 @@
 //! `datcos-server demo`: the server and N simulated robots, each a real
 //! agent runtime with its own Zenoh session over loopback, playing the match
 //! scenario in a loop with its own seeds. The last robot has a free
-//! measuring wheel and runs the optimal-slip loop.
+//! measuring wheel and runs the optimal-slip loop; the second drives its
+//! wheels through simulated VESCs at 1 kHz, its pipelines on its main
+//! computer.
 
 use std::path::Path;
 use std::time::Duration;
 
 use datcos_agent::net::runtime::{self, RuntimeConfig};
 use datcos_agent::realtime::rt_loop::LoopPace;
+use datcos_agent::sources::sim_controller_robot::SimControllerRobot;
 use datcos_agent::sources::sim_robot::SimRobot;
+use datcos_core::can::bus_load::MotorController;
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_core::traction::TractionMode;
 use datcos_net::clock::unix_now_us;
 use datcos_net::session::SessionOptions;
+use datcos_sim::controller_rig::ControllerOptions;
 use datcos_sim::params::GroundSpeedSource;
 use datcos_sim::scenario::builtin;
 use tokio::task::JoinSet;
@@ -36,6 +41,12 @@ pub fn loopback_endpoint(listen: &str) -> String {
 /// the last one, when there are two or more (the others run datcos).
 pub fn optimal_slip_robot(robots: usize) -> Option<String> {
     (robots >= 2).then(|| format!("r{robots}"))
+}
+
+/// The demo robot whose wheels are on simulated VESC controllers: the
+/// second, when there are three or more.
+pub fn vesc_robot(robots: usize) -> Option<String> {
+    (robots >= 3).then(|| "r2".to_owned())
 }
 
 /// Gives the optimal-slip robot its own thresholds in the book (the team's
@@ -91,10 +102,19 @@ pub fn spawn_robots(
         let stop = shutdown.clone();
         // Each robot plays its own seeds: robot i starts at 1000 i.
         let seed = 1000 * i as u64;
+        let on_vesc = vesc_robot(robots) == Some(format!("r{i}"));
         set.spawn(async move {
             // The robot's clock starts with its loop, after the boot.
-            let build = |t: &_| SimRobot::new(&scenario, t, seed, unix_now_us());
-            if let Err(e) = runtime::run(config, build, stop).await {
+            let ran = if on_vesc {
+                let options = ControllerOptions::new(MotorController::Vesc, 1000.0);
+                let build =
+                    |t: &_| SimControllerRobot::new(&scenario, options, t, seed, unix_now_us());
+                runtime::run(config, build, stop).await
+            } else {
+                let build = |t: &_| SimRobot::new(&scenario, t, seed, unix_now_us());
+                runtime::run(config, build, stop).await
+            };
+            if let Err(e) = ran {
                 warn!("simulated robot r{i}: {e}");
             }
         });

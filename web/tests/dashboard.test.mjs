@@ -60,14 +60,17 @@ test('the robot view charts advance, and it reports its frame rate', async () =>
   // (a free measuring wheel, the optimal-slip loop) charts it.
   assert.equal(await page.evaluate(() => window.datcosStats.road?.points), 0);
   assert.equal(await page.isVisible('#road-note-left'), true);
-  // The robot's health says how its traction control runs.
+  // The robot's health says how its traction control runs, and r2's wheels
+  // are on the demo's simulated VESCs.
   await page.waitForFunction(() => /Traction modedatcosTraction-limitedno/
+    .test(document.getElementById('robot-facts').textContent), null, { timeout: 10_000 });
+  await page.waitForFunction(() => /Wheels driven byvescSilent wheelsnone/
     .test(document.getElementById('robot-facts').textContent), null, { timeout: 10_000 });
   const lastRobot = `r${ROBOTS}`;
   await page.selectOption('#robot-select', lastRobot);
   await page.waitForFunction((name) => window.datcosStats.road?.robot === name && window.datcosStats.road.points > 10, lastRobot, { timeout: 20_000 });
   assert.equal(await page.isVisible('#road-note-left'), false);
-  await page.waitForFunction(() => /Traction modeoptimal_slip/.test(document.getElementById('robot-facts').textContent), null, { timeout: 10_000 });
+  await page.waitForFunction(() => /Traction modeoptimal_slip.*Wheels driven bydatcos/.test(document.getElementById('robot-facts').textContent), null, { timeout: 10_000 });
   const roadCanvases = await page.$$eval('#road-left canvas, #road-right canvas', (c) => c.length);
   assert.ok(roadCanvases >= 2, 'both wheels chart their road condition');
 });
