@@ -11,6 +11,7 @@
 
 use crate::config::WheelConfig;
 use crate::events::{ActiveKinds, EventBatch, EventKind, Phase};
+use crate::signal::Memo;
 use crate::thresholds::TractionGains;
 
 /// Time in ms a stopped lifted wheel is driven again to probe for ground.
@@ -163,6 +164,7 @@ pub struct TractionController {
     grip_ramp_mps2: Option<f32>,
     lifted_ms: f32,
     accel_limit: AdaptiveAccelLimit,
+    grip_relax: Memo,
 }
 
 /// Inputs of [`TractionController::step`] besides the gains.
@@ -196,6 +198,7 @@ impl TractionController {
             grip_ramp_mps2: None,
             lifted_ms: 0.0,
             accel_limit: AdaptiveAccelLimit::new(gains),
+            grip_relax: Memo::default(),
         }
     }
 
@@ -301,7 +304,7 @@ impl TractionController {
         if let Some(grip) = self.grip_ramp_mps2.as_mut()
             && !active.traction_lost()
         {
-            *grip *= (dt_s / GRIP_RELAX_S).exp();
+            *grip *= self.grip_relax.get(dt_s / GRIP_RELAX_S, f32::exp);
             if *grip >= accel_limit {
                 self.grip_ramp_mps2 = None;
             }

@@ -8,6 +8,7 @@
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, Tuning};
 use crate::observer::RefCondition;
+use crate::signal::Memo;
 use crate::thresholds::{DetectorDetail, EventThresholds};
 
 /// The grip fades: the contact force's magnitude falls faster than the threshold.
@@ -49,19 +50,24 @@ pub struct GripMemory {
     driving_n: f32,
     braking_n: f32,
     recent_n: f32,
+    grip_decay: Memo,
+    recent_decay: Memo,
 }
 
 impl GripMemory {
     /// Remembers this sample's contact force unless the wheel is slipping.
     pub fn step(&mut self, input: &DetectorInput, slipping: bool, d: &DetectorDetail) {
-        let decay = (-input.dt_s / d.grip_memory_s).exp();
+        let decay = self.grip_decay.get(-input.dt_s / d.grip_memory_s, f32::exp);
         self.driving_n *= decay;
         self.braking_n *= decay;
         let along = input.direction() * input.contact_force_n;
         if !along.is_finite() {
             return;
         }
-        self.recent_n = (self.recent_n * (-input.dt_s / d.recent_peak_s).exp()).max(along.abs());
+        let recent_decay = self
+            .recent_decay
+            .get(-input.dt_s / d.recent_peak_s, f32::exp);
+        self.recent_n = (self.recent_n * recent_decay).max(along.abs());
         if slipping {
             return;
         }

@@ -4,6 +4,7 @@ use crate::config::{
     DEFAULT_GEAR_EFFICIENCY, DEFAULT_GEAR_RATIO, DEFAULT_ROBOT_MASS_KG,
     DEFAULT_ROTOR_INERTIA_KG_M2, DEFAULT_TORQUE_CONSTANT_NM_PER_A, DEFAULT_WHEEL_RADIUS_M,
 };
+use crate::signal::Memo;
 
 /// Default force per amp at the tyre, N/A: `K_t * gear * efficiency / r` = 8.154 N/A.
 pub const DEFAULT_FORCE_PER_AMP_N: f32 =
@@ -69,6 +70,7 @@ pub struct DisturbanceObserver {
     previous_speed_mps: f32,
     started: bool,
     output: DisturbanceOutput,
+    gain: Memo,
 }
 
 impl DisturbanceObserver {
@@ -77,6 +79,7 @@ impl DisturbanceObserver {
         Self {
             params,
             previous_speed_mps: 0.0,
+            gain: Memo::default(),
             started: false,
             output: DisturbanceOutput::default(),
         }
@@ -111,7 +114,7 @@ impl DisturbanceObserver {
             self.started = true;
         }
         let cutoff_rad_s = self.params.cutoff_rad_s.max(0.0);
-        let gain = -(-cutoff_rad_s * dt_s).exp_m1();
+        let gain = -self.gain.get(-cutoff_rad_s * dt_s, f32::exp_m1);
         let motor_force_n = self.params.force_per_amp_n * current_a;
         let inertial_force_n =
             self.params.nominal_mass_kg * (speed_mps - self.previous_speed_mps) / dt_s;

@@ -1,5 +1,7 @@
 //! Progressive optimal-slip rule (eq. 19, Table 1) and its smoothed, clamped estimator.
 
+use crate::signal::Memo;
+
 /// Default `|A|` below which the rule holds the present slip (Table 1: 0.5).
 pub const DEFAULT_SMALL_GRADIENT: f32 = 0.5;
 /// Default `|A|` above which only the slip term acts (Table 1: 10000).
@@ -166,6 +168,7 @@ pub struct OptimalSlipOutput {
 pub struct OptimalSlipEstimator {
     params: OptimalSlipParams,
     optimal_slip: f32,
+    gain: Memo,
 }
 
 impl OptimalSlipEstimator {
@@ -174,6 +177,7 @@ impl OptimalSlipEstimator {
         let mut estimator = Self {
             params,
             optimal_slip: 0.0,
+            gain: Memo::default(),
         };
         estimator.reset();
         estimator
@@ -209,7 +213,7 @@ impl OptimalSlipEstimator {
             let tau_s = self.params.time_constant_s;
             // tau NaN or not positive: pass through.
             let gain = if tau_s > 0.0 {
-                -(-dt_s / tau_s).exp_m1()
+                -self.gain.get(-dt_s / tau_s, f32::exp_m1)
             } else {
                 1.0
             };

@@ -5,6 +5,7 @@
 
 mod derivative;
 mod fir;
+mod memo;
 
 pub use derivative::{DERIVATIVE_WINDOW, DefaultSlopeEstimator, SlopeEstimator};
 pub use fir::{
@@ -12,3 +13,4 @@ pub use fir::{
     DEFAULT_STOPBAND_EDGE_HZ, DEFAULT_STOPBAND_WEIGHT, FIR_ORDER, FIR_TAPS, FilterDesignError,
     FirDesign, FirFilter, LowpassSpec, design_lowpass,
 };
+pub use memo::Memo;
