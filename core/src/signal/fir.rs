@@ -271,9 +271,8 @@ pub fn design_lowpass(spec: &LowpassSpec) -> Result<FirDesign, FilterDesignError
 #[derive(Debug, Clone)]
 pub struct FirFilter {
     taps: [f32; FIR_TAPS],
+    /// The last samples, newest first: `history[k]` meets `taps[k]`.
     history: [f32; FIR_TAPS],
-    /// Slot the next sample goes into; also the oldest sample.
-    next: usize,
 }
 
 impl FirFilter {
@@ -283,7 +282,6 @@ impl FirFilter {
         Self {
             taps,
             history: [0.0; FIR_TAPS],
-            next: 0,
         }
     }
 
@@ -293,28 +291,21 @@ impl FirFilter {
     pub fn reset(&mut self, value: f32) {
         let value = if value.is_finite() { value } else { 0.0 };
         self.history = [value; FIR_TAPS];
-        self.next = 0;
     }
 
     /// Pushes sample `x` and returns the filtered output. A non-finite `x` is
     /// replaced by the previous sample, so one bad ADC read cannot poison the
     /// output for more than the window.
     pub fn step(&mut self, x: f32) -> f32 {
-        let newest = (self.next + FIR_TAPS - 1) % FIR_TAPS;
-        let x = if x.is_finite() {
-            x
-        } else {
-            self.history[newest]
-        };
-        self.history[self.next] = x;
-        self.next = (self.next + 1) % FIR_TAPS;
-        // history[next..] then history[..next] runs oldest to newest, so it
-        // meets the taps from h[N-1] down to h[0].
-        let (newer, older) = self.history.split_at(self.next);
-        older
+        let x = if x.is_finite() { x } else { self.history[0] };
+        // A five-sample shift costs less than a ring's index arithmetic.
+        self.history.copy_within(..FIR_TAPS - 1, 1);
+        self.history[0] = x;
+        // Summed oldest first, from h[N-1] down to h[0].
+        self.history
             .iter()
-            .chain(newer)
-            .zip(self.taps.iter().rev())
+            .zip(&self.taps)
+            .rev()
             .map(|(x, h)| x * h)
             .sum()
     }
