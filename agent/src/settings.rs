@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use datcos_core::can::NodeId;
 use datcos_core::can::bus_load::MotorController;
-use datcos_core::can::controllers::{ControllerSetup, WheelDrive};
+use datcos_core::can::controllers::ControllerSetup;
 use datcos_core::config::WheelConfig;
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_net::session::SessionOptions;
@@ -185,16 +185,7 @@ pub struct ControllerSettings {
 impl ControllerSettings {
     /// The setup the main computer reads a real robot's controllers by.
     pub fn setup(&self) -> ControllerSetup {
-        ControllerSetup {
-            controller: self.controller,
-            ids: self.ids,
-            drive: WheelDrive {
-                pole_pairs: self.pole_pairs,
-                gear_ratio: self.wheel.gear_ratio,
-                wheel_radius_m: self.wheel.wheel_radius_m,
-            },
-            torque_constant_nm_per_a: self.wheel.torque_constant_nm_per_a,
-        }
+        ControllerSetup::for_wheel(self.controller, self.ids, self.pole_pairs, &self.wheel)
     }
 
     /// The simulated controllers these settings describe.

@@ -8,9 +8,7 @@
 
 use datcos_core::can::RawFrame;
 use datcos_core::can::bus_load::MotorController;
-use datcos_core::can::controllers::{
-    ControllerCounters, ControllerSetup, ControllerWheels, Heard, WheelDrive,
-};
+use datcos_core::can::controllers::{ControllerCounters, ControllerSetup, ControllerWheels, Heard};
 use datcos_core::config::RobotConfig;
 use datcos_core::events::robot::RobotEvents;
 use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline, WheelSample};
@@ -54,17 +52,12 @@ impl ControllerOptions {
 
     /// The setup the main computer needs for the simulated robot `sim`.
     pub fn setup(&self, sim: &Simulation) -> ControllerSetup {
-        let wheel = sim.node_config();
-        ControllerSetup {
-            controller: self.controller,
-            ids: self.ids,
-            drive: WheelDrive {
-                pole_pairs: self.pole_pairs,
-                gear_ratio: wheel.gear_ratio,
-                wheel_radius_m: wheel.wheel_radius_m,
-            },
-            torque_constant_nm_per_a: wheel.torque_constant_nm_per_a,
-        }
+        ControllerSetup::for_wheel(
+            self.controller,
+            self.ids,
+            self.pole_pairs,
+            &sim.node_config(),
+        )
     }
 }
 

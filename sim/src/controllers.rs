@@ -243,16 +243,7 @@ mod tests {
     use datcos_core::can::controllers::{ControllerFrame, ControllerLink};
 
     fn setup(controller: MotorController) -> ControllerSetup {
-        ControllerSetup {
-            controller,
-            ids: [1, 2],
-            drive: WheelDrive {
-                pole_pairs: 7.0,
-                gear_ratio: 15.0,
-                wheel_radius_m: 0.05,
-            },
-            torque_constant_nm_per_a: 0.0302,
-        }
+        ControllerSetup::for_wheel(controller, [1, 2], 7.0, &WheelConfig::default())
     }
 
     /// Runs one controller `ms` milliseconds at a steady 1 m/s and 2 A;

@@ -220,20 +220,11 @@ impl ControllerComputer {
 mod tests {
     use super::*;
     use datcos_core::can::bus_load::MotorController;
-    use datcos_core::can::controllers::WheelDrive;
     use datcos_core::can::controllers::vesc::{self, VescStatus};
 
     fn computer() -> ControllerComputer {
-        let setup = ControllerSetup {
-            controller: MotorController::Vesc,
-            ids: [1, 2],
-            drive: WheelDrive {
-                pole_pairs: 7.0,
-                gear_ratio: 15.0,
-                wheel_radius_m: 0.05,
-            },
-            torque_constant_nm_per_a: 0.0302,
-        };
+        let setup =
+            ControllerSetup::for_wheel(MotorController::Vesc, [1, 2], 7.0, &WheelConfig::default());
         ControllerComputer::new(
             setup,
             &WheelConfig::default(),

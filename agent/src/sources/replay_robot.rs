@@ -179,7 +179,7 @@ mod tests {
     use super::*;
     use crate::realtime::controller_computer::DEFAULT_SILENCE_MS;
     use datcos_core::can::bus_load::MotorController;
-    use datcos_core::can::controllers::{ControllerSetup, WheelDrive};
+    use datcos_core::can::controllers::ControllerSetup;
     use datcos_core::config::{RobotConfig, WheelConfig};
     use datcos_core::events::{EventKind, Phase};
     use datcos_core::thresholds::Thresholds;
@@ -231,16 +231,7 @@ mod tests {
     }
 
     fn controller_computer(controller: MotorController) -> ControllerComputer {
-        let setup = ControllerSetup {
-            controller,
-            ids: [1, 2],
-            drive: WheelDrive {
-                pole_pairs: 7.0,
-                gear_ratio: datcos_core::config::DEFAULT_GEAR_RATIO,
-                wheel_radius_m: datcos_core::config::DEFAULT_WHEEL_RADIUS_M,
-            },
-            torque_constant_nm_per_a: datcos_core::config::DEFAULT_TORQUE_CONSTANT_NM_PER_A,
-        };
+        let setup = ControllerSetup::for_wheel(controller, [1, 2], 7.0, &WheelConfig::default());
         ControllerComputer::new(
             setup,
             &WheelConfig::default(),

@@ -115,8 +115,16 @@ impl SocketCanPort {
     /// The next frame, `Ok(None)` when the timeout passed; a frame that is not
     /// DATCOS's comes back as `Ok(Some(Err(..)))` for the caller to count.
     pub fn recv(&self) -> std::io::Result<Option<Result<CanFrame, ForeignFrame>>> {
+        self.read(from_socketcan)
+    }
+
+    /// The next frame as `convert` reads it, `Ok(None)` when the timeout passed.
+    fn read<T>(
+        &self,
+        convert: fn(&socketcan::CanFrame) -> Result<T, ForeignFrame>,
+    ) -> std::io::Result<Option<Result<T, ForeignFrame>>> {
         match self.socket.read_frame() {
-            Ok(frame) => Ok(Some(from_socketcan(&frame))),
+            Ok(frame) => Ok(Some(convert(&frame))),
             Err(e)
                 if matches!(
                     e.kind(),
@@ -137,18 +145,7 @@ impl SocketCanPort {
     /// The next frame of any id width, `Ok(None)` when the timeout passed;
     /// a remote or error frame comes back as `Ok(Some(Err(..)))`.
     pub fn recv_raw(&self) -> std::io::Result<Option<Result<RawFrame, ForeignFrame>>> {
-        match self.socket.read_frame() {
-            Ok(frame) => Ok(Some(raw_from_socketcan(&frame))),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                Ok(None)
-            }
-            Err(e) => Err(e),
-        }
+        self.read(raw_from_socketcan)
     }
 
     /// Sends a frame of any id width.

@@ -13,7 +13,7 @@ use datcos_agent::sources::replay_robot::ReplayRobot;
 use datcos_agent::sources::sim_controller_robot::SimControllerRobot;
 use datcos_agent::sources::sim_robot::SimRobot;
 use datcos_core::can::bus_load::MotorController;
-use datcos_core::can::controllers::{ControllerSetup, WheelDrive};
+use datcos_core::can::controllers::ControllerSetup;
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_core::telemetry::{
     ConfigReply, ConfigResult, EventMsg, HealthMsg, SnapshotMsg, WheelStateMsg, decode, schemas,
@@ -665,16 +665,7 @@ async fn robots_on_motor_controllers_publish_the_whole_contract() {
 /// The main computer of the `ODrive` fixture's robot.
 fn odrive_computer(thresholds: &Thresholds) -> ControllerComputer {
     let wheel = datcos_core::config::WheelConfig::default();
-    let setup = ControllerSetup {
-        controller: MotorController::Odrive,
-        ids: [1, 2],
-        drive: WheelDrive {
-            pole_pairs: 7.0,
-            gear_ratio: wheel.gear_ratio,
-            wheel_radius_m: wheel.wheel_radius_m,
-        },
-        torque_constant_nm_per_a: wheel.torque_constant_nm_per_a,
-    };
+    let setup = ControllerSetup::for_wheel(MotorController::Odrive, [1, 2], 7.0, &wheel);
     ControllerComputer::new(
         setup,
         &wheel,

@@ -19,6 +19,7 @@ use super::vesc::{self, VescCommand, VescStatus};
 use super::{ControllerFrameError, WheelDrive};
 use crate::can::RawFrame;
 use crate::can::bus_load::MotorController;
+use crate::config::WheelConfig;
 
 /// The controllers of a robot's left and right wheels.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,6 +33,29 @@ pub struct ControllerSetup {
     pub drive: WheelDrive,
     /// Motor torque per amp, N m/A: an `ODrive` is commanded in torque.
     pub torque_constant_nm_per_a: f32,
+}
+
+impl ControllerSetup {
+    /// Controllers `ids` (left, right) speaking `controller`, on motors of
+    /// `pole_pairs` driving wheels like `wheel` (its gear, radius and torque
+    /// constant).
+    pub fn for_wheel(
+        controller: MotorController,
+        ids: [u8; 2],
+        pole_pairs: f32,
+        wheel: &WheelConfig,
+    ) -> Self {
+        Self {
+            controller,
+            ids,
+            drive: WheelDrive {
+                pole_pairs,
+                gear_ratio: wheel.gear_ratio,
+                wheel_radius_m: wheel.wheel_radius_m,
+            },
+            torque_constant_nm_per_a: wheel.torque_constant_nm_per_a,
+        }
+    }
 }
 
 /// What a frame from the bus is, once read.

@@ -294,16 +294,8 @@ mod tests {
     use crate::can::controllers::vesc::{self, VescStatus};
 
     fn wheels(rate_hz: f32) -> ControllerWheels {
-        let setup = ControllerSetup {
-            controller: MotorController::Vesc,
-            ids: [1, 2],
-            drive: WheelDrive {
-                pole_pairs: 7.0,
-                gear_ratio: 15.0,
-                wheel_radius_m: 0.05,
-            },
-            torque_constant_nm_per_a: 0.0302,
-        };
+        let setup =
+            ControllerSetup::for_wheel(MotorController::Vesc, [1, 2], 7.0, &WheelConfig::default());
         let built = ControllerWheels::new(
             setup,
             &WheelConfig::default(),
