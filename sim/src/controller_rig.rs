@@ -1,10 +1,9 @@
 //! A simulated robot whose wheels are driven by VESCs or `ODrive`s: the two
 //! controllers' firmware ([`crate::controllers`]) on a simulated 1 Mbit/s
 //! bus ([`ControllerRig`]), and with the main computer's pipelines
-//! ([`ControllerWheels`](datcos_core::can::controllers::ControllerWheels))
-//! on the other side ([`ControllerDrive`]), which take the status frames
-//! as they complete on the wire and send each wheel's current command back
-//! over the same bus.
+//! ([`ControllerWheels`]) on the other side ([`ControllerDrive`]), which
+//! take the status frames as they complete on the wire and send each
+//! wheel's current command back over the same bus.
 
 use datcos_core::can::RawFrame;
 use datcos_core::can::bus_load::MotorController;

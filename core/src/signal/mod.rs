@@ -7,7 +7,7 @@ mod derivative;
 mod fir;
 mod memo;
 
-pub use derivative::{DERIVATIVE_WINDOW, DefaultSlopeEstimator, SlopeEstimator};
+pub use derivative::{DERIVATIVE_WINDOW, DefaultSlopeEstimator, RESYNC_SAMPLES, SlopeEstimator};
 pub use fir::{
     DEFAULT_PASSBAND_EDGE_HZ, DEFAULT_PASSBAND_WEIGHT, DEFAULT_SAMPLE_RATE_HZ,
     DEFAULT_STOPBAND_EDGE_HZ, DEFAULT_STOPBAND_WEIGHT, FIR_ORDER, FIR_TAPS, FilterDesignError,
