@@ -29,6 +29,22 @@ impl Episode {
         self.peak_severity
     }
 
+    /// The start and end conditions of this sample, each evaluated only
+    /// where [`Self::update`] reads it: the start while idle, the end while
+    /// active (the other is false). The conditions are pure, so this only
+    /// saves their work.
+    pub fn conditions(
+        &self,
+        start: impl FnOnce() -> bool,
+        end: impl FnOnce() -> bool,
+    ) -> (bool, bool) {
+        if self.active {
+            (false, end())
+        } else {
+            (start(), false)
+        }
+    }
+
     /// Advances one sample. While idle, `start` must hold for `start_after_ms`;
     /// while active, `end` must hold for `end_after_ms`. Returns the phase
     /// that this sample begins, if any.

@@ -183,9 +183,9 @@ impl SlipDetector {
             EventKind::Slip,
             Level::Local,
             Action::ReduceReference,
-            (
-                slip_onset(input, tuning) && !ground_changed,
-                slip_over(input, tuning),
+            self.episode.conditions(
+                || !ground_changed && slip_onset(input, tuning),
+                || slip_over(input, tuning),
             ),
             input.observer.tcs_index,
             (t.slip_min_ms, t.slip_end_ms),
@@ -219,9 +219,9 @@ impl BrakingSlipDetector {
             EventKind::BrakingSlip,
             Level::Local,
             Action::ReduceReference,
-            (
-                slide_onset(input, tuning) && !ground_changed,
-                slide_over(input, tuning),
+            self.episode.conditions(
+                || !ground_changed && slide_onset(input, tuning),
+                || slide_over(input, tuning),
             ),
             severity,
             (t.slip_min_ms, t.slip_end_ms),
@@ -247,13 +247,16 @@ impl LineCrossingDetector {
     ) {
         let (t, _) = tuning;
         let index = input.observer.tcs_index;
-        let onset = ground_changed && (slip_onset(input, tuning) || slide_onset(input, tuning));
+        let conditions = self.episode.conditions(
+            || ground_changed && (slip_onset(input, tuning) || slide_onset(input, tuning)),
+            || slip_over(input, tuning) && slide_over(input, tuning),
+        );
         let phase = self.episode.update_into(
             out,
             EventKind::LineCrossing,
             Level::Local,
             Action::ReduceReference,
-            (onset, slip_over(input, tuning) && slide_over(input, tuning)),
+            conditions,
             index,
             (t.slip_min_ms, t.slip_end_ms * 0.5),
             input.dt_ms(),

@@ -115,20 +115,20 @@ impl<const N: usize> SlopeEstimator<N> {
         if dt_s.is_finite() && dt_s > 0.0 {
             self.dt_s = dt_s;
         }
-        let newest = (self.next + N - 1) % N;
+        let slot = self.next;
         let x = if x.is_finite() {
             x
         } else if self.primed {
-            self.history[newest]
+            self.history[if slot == 0 { N - 1 } else { slot - 1 }]
         } else {
             return 0.0;
         };
         if !self.primed {
             self.reset(x);
         }
-        let oldest = f64::from(self.history[self.next]);
-        self.history[self.next] = x;
-        self.next = (self.next + 1) % N;
+        let oldest = f64::from(self.history[slot]);
+        self.history[slot] = x;
+        self.next = if slot + 1 == N { 0 } else { slot + 1 };
         let half = (N - 1) as f64 / 2.0;
         self.sum += f64::from(x) - oldest;
         self.moment += half * oldest + (half + 1.0) * f64::from(x) - self.sum;
