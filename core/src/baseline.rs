@@ -86,7 +86,7 @@ mod tests {
         // One pole pair, 15:1, 0.05 m: 1 m/s is 1 / (2 pi 0.05) = 3.183 wheel
         // turns/s, 47.75 motor turns/s, 2864.8 ERPM.
         let tc = VescTractionControl::default();
-        let per_mps = 60.0 * 15.0 / (std::f32::consts::TAU * 0.05);
+        let per_mps = 60.0 * 15.0 / (core::f32::consts::TAU * 0.05);
         assert!((tc.drive.erpm_of_wheel_mps(1.0) - per_mps).abs() < 0.1);
         // 0.5 m/s faster than the partner: 1432 ERPM of 3000, scale 0.523.
         let scale = tc.current_scale(1.5, 1.0, 1.0);

@@ -179,7 +179,7 @@ impl WheelConfig {
 
     /// Wheel travel per encoder tick, m.
     pub fn meters_per_tick(&self) -> f32 {
-        std::f32::consts::TAU * self.wheel_radius_m / self.encoder_ticks_per_rev as f32
+        core::f32::consts::TAU * self.wheel_radius_m / self.encoder_ticks_per_rev as f32
     }
 
     /// Sample period, s.

@@ -43,6 +43,8 @@
 //! # Ok::<(), datcos_core::pipeline::PipelineError>(())
 //! ```
 
+#![cfg_attr(not(feature = "std"), no_std)]
+
 pub mod baseline;
 pub mod can;
 pub mod config;
@@ -51,6 +53,7 @@ pub mod observer;
 pub mod optimal_slip;
 pub mod pipeline;
 pub mod signal;
+#[cfg(feature = "std")]
 pub mod telemetry;
 pub mod thresholds;
 pub mod traction;

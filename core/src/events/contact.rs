@@ -115,7 +115,7 @@ mod tests {
         let mut raised = 0;
         for ms in 0..2000u16 {
             let mut input = sample(1.0, 1.0, 20.0);
-            let phase = std::f32::consts::TAU * hz * f32::from(ms) / 1000.0;
+            let phase = core::f32::consts::TAU * hz * f32::from(ms) / 1000.0;
             input.disturbance_n = amplitude_n * phase.sin();
             let mut out = EventBatch::default();
             detector.step(&input, false, (&t, &d), &mut out);

@@ -171,7 +171,7 @@ impl<const N: usize> Default for SlopeEstimator<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::f64::consts::TAU;
+    use core::f64::consts::TAU;
 
     const DT_S: f32 = 0.001;
     const N: usize = DERIVATIVE_WINDOW;

@@ -251,7 +251,7 @@ mod tests {
             panic!("{got:?}")
         };
         assert!((current_a - 12.3).abs() < 1e-5);
-        assert!((speed_mps - std::f32::consts::PI).abs() < 1e-4);
+        assert!((speed_mps - core::f32::consts::PI).abs() < 1e-4);
         assert_eq!(
             link.receive(&frame(true, 0x1B0C, &[0; 8])),
             Ok(ControllerFrame::Status { wheel: 0 })
@@ -281,7 +281,7 @@ mod tests {
         else {
             panic!("{got:?}")
         };
-        assert!((speed_mps - std::f32::consts::PI).abs() < 1e-4);
+        assert!((speed_mps - core::f32::consts::PI).abs() < 1e-4);
         let mut iq = [0; 8];
         iq[4..].copy_from_slice(&(-3.5_f32).to_le_bytes());
         assert_eq!(

@@ -88,12 +88,12 @@ pub struct WheelDrive {
 impl WheelDrive {
     /// Wheel surface speed of a motor at `motor_turns_per_s`, m/s.
     pub fn wheel_mps(&self, motor_turns_per_s: f32) -> f32 {
-        motor_turns_per_s / self.gear_ratio * std::f32::consts::TAU * self.wheel_radius_m
+        motor_turns_per_s / self.gear_ratio * core::f32::consts::TAU * self.wheel_radius_m
     }
 
     /// Motor speed for a wheel surface speed, turns/s.
     pub fn motor_turns_per_s(&self, wheel_mps: f32) -> f32 {
-        wheel_mps / (std::f32::consts::TAU * self.wheel_radius_m) * self.gear_ratio
+        wheel_mps / (core::f32::consts::TAU * self.wheel_radius_m) * self.gear_ratio
     }
 
     /// Wheel surface speed of a VESC's electrical RPM, m/s.
@@ -120,8 +120,8 @@ mod tests {
             gear_ratio: 10.0,
             wheel_radius_m: 0.05,
         };
-        assert!((drive.wheel_mps_of_erpm(42_000.0) - std::f32::consts::PI).abs() < 1e-4);
-        assert!((drive.erpm_of_wheel_mps(std::f32::consts::PI) - 42_000.0).abs() < 0.1);
-        assert!((drive.wheel_mps(-100.0) + std::f32::consts::PI).abs() < 1e-4);
+        assert!((drive.wheel_mps_of_erpm(42_000.0) - core::f32::consts::PI).abs() < 1e-4);
+        assert!((drive.erpm_of_wheel_mps(core::f32::consts::PI) - 42_000.0).abs() < 0.1);
+        assert!((drive.wheel_mps(-100.0) + core::f32::consts::PI).abs() < 1e-4);
     }
 }
