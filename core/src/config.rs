@@ -2,6 +2,8 @@
 //! sensors and filter design. Set once at start; everything tuned live is in
 //! [`crate::thresholds`].
 
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use serde::{Deserialize, Serialize};
 
 use crate::signal::LowpassSpec;

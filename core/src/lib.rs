@@ -49,9 +49,11 @@ pub mod baseline;
 pub mod can;
 pub mod config;
 pub mod events;
+pub mod math;
 pub mod observer;
 pub mod optimal_slip;
 pub mod pipeline;
+pub mod schema_version;
 pub mod signal;
 #[cfg(feature = "std")]
 pub mod telemetry;

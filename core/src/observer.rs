@@ -38,15 +38,15 @@
 //! slips, and decays with
 //! time constant `index_tau_ms` once the evidence stops.
 
-use schemars::JsonSchema;
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use serde::{Deserialize, Serialize};
 
 use crate::thresholds::{DetectorDetail, ObserverThresholds};
 
 /// Friction state of one wheel.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum WheelState {
     /// Current rises while speed falls: the wheel regains grip.
@@ -102,7 +102,8 @@ impl WheelState {
 }
 
 /// What the reference asks of the wheel (paper Table 1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum RefCondition {
     /// Speed magnitude must grow quickly (rows 1a, 4b).

@@ -10,7 +10,7 @@ use crate::optimal_slip::{
     DisturbanceObserver, DisturbanceParams, FixedTraceRls, OptimalSlipEstimator, OptimalSlipParams,
     ProtectiveInput, RlsParams, mu_estimate, slip_ratio,
 };
-use crate::signal::{DefaultSlopeEstimator, FilterDesignError, FirFilter, design_lowpass};
+use crate::signal::{DefaultSlopeEstimator, FIR_TAPS, FilterDesignError, FirFilter};
 use crate::thresholds::{ThresholdError, Thresholds};
 use crate::traction::{TractionController, TractionInput, TractionOutput};
 
@@ -141,12 +141,24 @@ pub struct WheelPipeline {
 }
 
 impl WheelPipeline {
-    /// Designs the filter and builds every stage.
+    /// Designs the filter (Parks-McClellan, `std` only) and builds every stage.
+    #[cfg(feature = "std")]
     pub fn new(wheel: &WheelConfig, thresholds: &Thresholds) -> Result<Self, PipelineError> {
         wheel.validate()?;
+        let design = crate::signal::design_lowpass(&wheel.filter)?;
+        Self::with_taps(wheel, thresholds, design.unit_dc_taps())
+    }
+
+    /// Builds every stage around a filter of `taps` designed beforehand (a
+    /// node's build holds the taps its configuration designed).
+    pub fn with_taps(
+        wheel: &WheelConfig,
+        thresholds: &Thresholds,
+        taps: [f32; FIR_TAPS],
+    ) -> Result<Self, PipelineError> {
+        wheel.validate()?;
         thresholds.validate()?;
-        let design = design_lowpass(&wheel.filter)?;
-        let filter = FirFilter::from(&design);
+        let filter = FirFilter::new(taps);
         Ok(Self {
             wheel: *wheel,
             thresholds: *thresholds,

@@ -6,33 +6,96 @@
 //! their defaults, validation, and a flat field index that the CAN threshold
 //! transfer uses, so the JSON, the range checks and the wire cannot drift apart.
 
-use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::telemetry::{SchemaVersion, decode};
+use crate::schema_version::SchemaVersion;
+#[cfg(feature = "std")]
+use crate::telemetry::decode;
 
-/// A thresholds object was rejected; `field` names the offending field by its
-/// dotted JSON path (`events.blocking_current_a`).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {reason}")]
-pub struct ThresholdError {
-    /// Dotted path of the field at fault, or the JSON path serde reported.
-    pub field: String,
-    /// What is wrong with it.
-    pub reason: String,
+/// A thresholds object was rejected, the field at fault named by its dotted
+/// JSON path (`events.blocking_current_a`). Its text is `field: reason`.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ThresholdError {
+    /// A field is not a finite number.
+    NotFinite {
+        /// The field's path.
+        field: &'static str,
+    },
+    /// A field is outside its range.
+    OutOfRange {
+        /// The field's path.
+        field: &'static str,
+        /// The value given.
+        value: f32,
+        /// Smallest accepted.
+        min: f32,
+        /// Largest accepted.
+        max: f32,
+    },
+    /// Two fields in the wrong order.
+    Order {
+        /// The field's path.
+        field: &'static str,
+        /// The rule it breaks.
+        reason: &'static str,
+    },
+    /// The JSON did not read as thresholds: the JSON path serde reported.
+    #[cfg(feature = "std")]
+    Json {
+        /// The JSON path at fault.
+        field: String,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 impl ThresholdError {
-    fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
-        Self {
-            field: field.into(),
-            reason: reason.into(),
+    /// The path of the field at fault.
+    pub fn field(&self) -> &str {
+        match self {
+            Self::NotFinite { field }
+            | Self::OutOfRange { field, .. }
+            | Self::Order { field, .. } => field,
+            #[cfg(feature = "std")]
+            Self::Json { field, .. } => field,
+        }
+    }
+
+    /// What is wrong with it, in words.
+    pub fn reason(&self) -> impl core::fmt::Display + '_ {
+        Reason(self)
+    }
+}
+
+/// The reason part of a [`ThresholdError`]'s text.
+struct Reason<'a>(&'a ThresholdError);
+
+impl core::fmt::Display for Reason<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.0 {
+            ThresholdError::NotFinite { .. } => f.write_str("must be a finite number"),
+            ThresholdError::OutOfRange {
+                value, min, max, ..
+            } => write!(f, "{value} is out of range [{min}, {max}]"),
+            ThresholdError::Order { reason, .. } => f.write_str(reason),
+            #[cfg(feature = "std")]
+            ThresholdError::Json { reason, .. } => f.write_str(reason),
         }
     }
 }
 
+impl core::fmt::Display for ThresholdError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{}: {}", self.field(), self.reason())
+    }
+}
+
+impl core::error::Error for ThresholdError {}
+
 /// One tunable as the flat index sees it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 pub struct FieldSpec {
     /// Dotted JSON path, `section.field`.
     pub path: &'static str,
@@ -49,20 +112,23 @@ pub struct FieldSpec {
 impl FieldSpec {
     fn check(&self, value: f32) -> Result<(), ThresholdError> {
         if !value.is_finite() {
-            return Err(ThresholdError::new(self.path, "must be a finite number"));
+            return Err(ThresholdError::NotFinite { field: self.path });
         }
         if value < self.min || value > self.max {
-            return Err(ThresholdError::new(
-                self.path,
-                format!("{value} is out of range [{}, {}]", self.min, self.max),
-            ));
+            return Err(ThresholdError::OutOfRange {
+                field: self.path,
+                value,
+                min: self.min,
+                max: self.max,
+            });
         }
         Ok(())
     }
 }
 
 /// Two tunables of which the first must not exceed the second.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 pub struct OrderRule {
     /// The field that must be the smaller (or equal), dotted path.
     pub low: &'static str,
@@ -118,7 +184,8 @@ macro_rules! thresholds {
     )+) => {
         $(
             $(#[doc = $sdoc])+
-            #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+            #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+            #[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
             #[serde(deny_unknown_fields)]
             pub struct $Section {
                 $(
@@ -155,7 +222,8 @@ macro_rules! thresholds {
         /// existed still reads); a section given must be whole. Sets saved by
         /// an older version are read with [`Thresholds::over_defaults`], so a
         /// field added since takes its default.
-        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+        #[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
         #[serde(deny_unknown_fields)]
         pub struct Thresholds {
             /// Message format version, always 1.
@@ -622,6 +690,7 @@ thresholds! {
 }
 
 /// Lays `overrides` over `base`, object by object.
+#[cfg(feature = "std")]
 fn merge(base: &mut serde_json::Value, overrides: serde_json::Value) {
     match (base, overrides) {
         (serde_json::Value::Object(base), serde_json::Value::Object(overrides)) => {
@@ -650,16 +719,32 @@ impl Thresholds {
             if let (Some(low), Some(high)) = (value(rule.low), value(rule.high))
                 && low > high
             {
-                return Err(ThresholdError::new(rule.low, rule.reason));
+                return Err(ThresholdError::Order {
+                    field: rule.low,
+                    reason: rule.reason,
+                });
             }
         }
         Ok(())
     }
 
+    /// The spec of a field by its dotted path.
+    pub fn field(path: &str) -> Option<(usize, &'static FieldSpec)> {
+        FIELDS
+            .iter()
+            .enumerate()
+            .find(|(_, spec)| spec.path == path)
+    }
+}
+
+/// Thresholds read from JSON (the contract's object, a partial set, a set
+/// an earlier release saved).
+#[cfg(feature = "std")]
+impl Thresholds {
     /// Parses and validates a JSON thresholds object. Unknown, missing or
     /// mistyped fields are reported by their JSON path.
     pub fn from_json(json: &str) -> Result<Self, ThresholdError> {
-        let thresholds: Self = decode(json.as_bytes()).map_err(|err| ThresholdError {
+        let thresholds: Self = decode(json.as_bytes()).map_err(|err| ThresholdError::Json {
             field: err.field,
             reason: err.reason,
         })?;
@@ -671,12 +756,14 @@ impl Thresholds {
     /// partial set: `{"robot": {"field_grip_mu": 0.7}}`), validated.
     pub fn with_overrides(&self, json: &str) -> Result<Self, ThresholdError> {
         let overrides: serde_json::Value =
-            decode(json.as_bytes()).map_err(|err| ThresholdError {
+            decode(json.as_bytes()).map_err(|err| ThresholdError::Json {
                 field: err.field,
                 reason: err.reason,
             })?;
-        let mut value =
-            serde_json::to_value(self).map_err(|e| ThresholdError::new("", e.to_string()))?;
+        let mut value = serde_json::to_value(self).map_err(|e| ThresholdError::Json {
+            field: String::new(),
+            reason: e.to_string(),
+        })?;
         merge(&mut value, overrides);
         Self::from_json(&value.to_string())
     }
@@ -696,14 +783,6 @@ impl Thresholds {
     {
         let value = serde_json::Value::deserialize(deserializer)?;
         Self::over_defaults(&value.to_string()).map_err(serde::de::Error::custom)
-    }
-
-    /// The spec of a field by its dotted path.
-    pub fn field(path: &str) -> Option<(usize, &'static FieldSpec)> {
-        FIELDS
-            .iter()
-            .enumerate()
-            .find(|(_, spec)| spec.path == path)
     }
 }
 
@@ -738,11 +817,11 @@ mod tests {
         let err = defaults
             .with_overrides(r#"{"robot": {"field_grip_mu": -1}}"#)
             .expect_err("out of range");
-        assert_eq!(err.field, "robot.field_grip_mu");
+        assert_eq!(err.field(), "robot.field_grip_mu");
         let err = defaults
             .with_overrides(r#"{"robot": {"field_grip": 0.7}}"#)
             .expect_err("no such field");
-        assert!(err.reason.contains("field_grip"), "{err:?}");
+        assert!(err.to_string().contains("field_grip"), "{err:?}");
         assert!(defaults.with_overrides("{robot").is_err(), "not JSON");
     }
 
@@ -792,15 +871,16 @@ mod tests {
         let mut json = default_json();
         json["events"]["slip_treshold"] = 0.5.into();
         let err = Thresholds::from_json(&json.to_string()).expect_err("unknown field");
-        assert_eq!(err.field, "events.slip_treshold");
-        assert!(err.reason.contains("unknown field"), "{err}");
+        assert_eq!(err.field(), "events.slip_treshold");
+        assert!(err.to_string().contains("unknown field"), "{err}");
 
         let mut json = default_json();
         json["colour"] = "red".into();
         assert_eq!(
             Thresholds::from_json(&json.to_string())
                 .expect_err("unknown")
-                .field,
+                .field()
+                .to_owned(),
             "colour"
         );
     }
@@ -813,12 +893,12 @@ mod tests {
             .expect("object")
             .remove("speed_kp_a_per_mps");
         let err = Thresholds::from_json(&json.to_string()).expect_err("missing");
-        assert_eq!(err.field, "traction.speed_kp_a_per_mps");
+        assert_eq!(err.field(), "traction.speed_kp_a_per_mps");
 
         let mut json = default_json();
         json["observer"]["min_dwell_ms"] = "five".into();
         let err = Thresholds::from_json(&json.to_string()).expect_err("mistyped");
-        assert_eq!(err.field, "observer.min_dwell_ms");
+        assert_eq!(err.field(), "observer.min_dwell_ms");
     }
 
     #[test]
@@ -826,15 +906,16 @@ mod tests {
         let mut json = default_json();
         json["events"]["blocking_current_a"] = (-1.0).into();
         let err = Thresholds::from_json(&json.to_string()).expect_err("negative");
-        assert_eq!(err.field, "events.blocking_current_a");
-        assert!(err.reason.contains("out of range"), "{err}");
+        assert_eq!(err.field(), "events.blocking_current_a");
+        assert!(err.to_string().contains("out of range"), "{err}");
 
         let mut json = default_json();
         json["observer"]["slow_gate_weight"] = 1.5.into();
         assert_eq!(
             Thresholds::from_json(&json.to_string())
                 .expect_err("range")
-                .field,
+                .field()
+                .to_owned(),
             "observer.slow_gate_weight"
         );
     }
@@ -845,19 +926,19 @@ mod tests {
         let mut thresholds = Thresholds::default();
         thresholds.observer.dv_deadband_mps2 = f32::NAN;
         assert_eq!(
-            thresholds.validate().expect_err("nan").field,
+            thresholds.validate().expect_err("nan").field().to_owned(),
             "observer.dv_deadband_mps2"
         );
         thresholds.observer.dv_deadband_mps2 = f32::INFINITY;
         assert_eq!(
-            thresholds.validate().expect_err("inf").field,
+            thresholds.validate().expect_err("inf").field().to_owned(),
             "observer.dv_deadband_mps2"
         );
         // A number too large for f32 arrives as infinity.
         let mut json = default_json();
         json["reporting"]["state_rate_hz"] = serde_json::Value::from(1e300);
         let err = Thresholds::from_json(&json.to_string()).expect_err("overflow");
-        assert_eq!(err.field, "reporting.state_rate_hz");
+        assert_eq!(err.field(), "reporting.state_rate_hz");
         assert!(Thresholds::from_json("{\"version\": NaN}").is_err());
     }
 
@@ -866,14 +947,14 @@ mod tests {
         let mut thresholds = Thresholds::default();
         thresholds.events.slip_index_off = 0.9;
         assert_eq!(
-            thresholds.validate().expect_err("order").field,
+            thresholds.validate().expect_err("order").field().to_owned(),
             "events.slip_index_off"
         );
         let mut thresholds = Thresholds::default();
         thresholds.traction.accel_limit_min_mps2 = 20.0;
         thresholds.traction.accel_limit_max_mps2 = 10.0;
         assert_eq!(
-            thresholds.validate().expect_err("order").field,
+            thresholds.validate().expect_err("order").field().to_owned(),
             "traction.accel_limit_min_mps2"
         );
     }
@@ -883,7 +964,7 @@ mod tests {
         let mut json = default_json();
         json["v"] = 2.into();
         let err = Thresholds::from_json(&json.to_string()).expect_err("v2");
-        assert_eq!(err.field, "v");
+        assert_eq!(err.field(), "v");
     }
 
     #[test]

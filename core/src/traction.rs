@@ -11,6 +11,8 @@
 
 use crate::config::WheelConfig;
 use crate::events::{ActiveKinds, EventBatch, EventKind, Phase};
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use crate::signal::Memo;
 use crate::thresholds::TractionGains;
 

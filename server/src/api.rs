@@ -225,7 +225,8 @@ async fn events(
 fn parse_thresholds(body: &Bytes) -> Result<Thresholds, ApiError> {
     let text =
         std::str::from_utf8(body).map_err(|_| ApiError::bad_request("the body is not UTF-8"))?;
-    Thresholds::from_json(text).map_err(|e| ApiError::bad_request(e.reason).field(e.field))
+    Thresholds::from_json(text)
+        .map_err(|e| ApiError::bad_request(e.reason().to_string()).field(e.field().to_owned()))
 }
 
 /// What a thresholds editor checks before sending: each field's range and
@@ -381,8 +382,9 @@ async fn put_robot_thresholds(
     known_robot(&state, &robot)?;
     let wrapper: RobotThresholds = datcos_core::telemetry::decode(&body)
         .map_err(|e| ApiError::bad_request(e.reason).field(e.field))?;
-    let set = Thresholds::from_json(&wrapper.thresholds.to_string())
-        .map_err(|e| ApiError::bad_request(e.reason).field(format!("thresholds.{}", e.field)))?;
+    let set = Thresholds::from_json(&wrapper.thresholds.to_string()).map_err(|e| {
+        ApiError::bad_request(e.reason().to_string()).field(format!("thresholds.{}", e.field()))
+    })?;
     let set = lock(&state.book)
         .set_robot(&robot, set)
         .map_err(|e| ApiError::internal(&e))?;

@@ -108,7 +108,7 @@ pub enum ScenarioError {
 
 impl From<ThresholdError> for ScenarioError {
     fn from(e: ThresholdError) -> Self {
-        Self::invalid(format!("thresholds.{}", e.field), e.reason)
+        Self::invalid(format!("thresholds.{}", e.field()), e.reason().to_string())
     }
 }
 

@@ -5,6 +5,8 @@
 //! at the field's range (Rust's float-to-int `as` saturates and maps NaN to 0),
 //! so a wild value reads as the extreme, never as a wrapped opposite sign.
 
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use serde::{Deserialize, Serialize};
 
 use super::{CanError, CanFrame};

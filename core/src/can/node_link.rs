@@ -7,6 +7,8 @@ use super::{
     CanFrame, CanMessage, EventStatusFrame, Heartbeat, NodeId, ThresholdAck, ThresholdAssembler,
     ThresholdRejection, WheelStateFrame,
 };
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath64 as _;
 use crate::pipeline::WheelOutput;
 use crate::thresholds::{ReportingRates, Thresholds};
 
@@ -80,13 +82,13 @@ impl NodeLink {
         rates: &ReportingRates,
         thresholds_version: u32,
         dt_s: f64,
-        out: &mut Vec<CanFrame>,
+        out: &mut impl Extend<CanFrame>,
     ) {
         self.uptime_ms = self.uptime_ms.wrapping_add((dt_s * 1000.0).round() as u32);
         for event in output.events.iter() {
             let frame = EventStatusFrame::from_event(event, self.event_seq);
             self.event_seq = self.event_seq.wrapping_add(1);
-            out.push(CanMessage::EventStatus(frame).encode(self.node));
+            out.extend([CanMessage::EventStatus(frame).encode(self.node)]);
         }
         self.state_phase_s += dt_s * f64::from(rates.can_state_rate_hz);
         if self.state_phase_s >= 1.0 {
@@ -102,13 +104,13 @@ impl NodeLink {
                 state.flags |= WheelStateFrame::FLAG_MOTOR_STOPPED;
             }
             self.state_seq = self.state_seq.wrapping_add(1);
-            out.push(CanMessage::WheelState(state).encode(self.node));
+            out.extend([CanMessage::WheelState(state).encode(self.node)]);
         }
         self.heartbeat_phase_s += dt_s * HEARTBEAT_HZ;
         if self.heartbeat_phase_s >= 1.0 {
             self.heartbeat_phase_s -= 1.0;
             let heartbeat = Heartbeat::new(self.uptime_ms, 0, thresholds_version);
-            out.push(CanMessage::Heartbeat(heartbeat).encode(self.node));
+            out.extend([CanMessage::Heartbeat(heartbeat).encode(self.node)]);
         }
     }
 }

@@ -9,7 +9,7 @@
 //! transfer always gets exactly one ack carrying its version; a new Begin
 //! throws away whatever was collected before.
 
-use std::fmt;
+use core::fmt;
 
 use super::crc32::Crc32;
 use super::{CanError, CanFrame, CanMessage, NodeId};
@@ -324,9 +324,9 @@ pub fn threshold_frames(
     let value_frames = (0..FIELD_COUNT as u16)
         .zip(values)
         .map(|(index, value)| ThresholdTransfer::Value(ThresholdValue { index, value }));
-    std::iter::once(begin)
+    core::iter::once(begin)
         .chain(value_frames)
-        .chain(std::iter::once(commit))
+        .chain(core::iter::once(commit))
         .map(move |transfer| CanMessage::ThresholdTransfer(transfer).encode(node_id))
 }
 
@@ -422,7 +422,7 @@ impl OpenTransfer {
         }
         Thresholds::from_values(self.version, &self.values).map_err(|err| {
             let field_index =
-                Thresholds::field(&err.field).map_or(NO_FIELD, |(index, _)| index as u16);
+                Thresholds::field(err.field()).map_or(NO_FIELD, |(index, _)| index as u16);
             reject(RejectReason::InvalidValue, field_index)
         })
     }

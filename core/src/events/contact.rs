@@ -4,6 +4,8 @@
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Tuning};
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use crate::observer::RefCondition;
 
 /// The wheel accelerates with no contact force: only its own inertia resists.

@@ -22,16 +22,14 @@ pub mod reversal;
 pub mod robot;
 pub mod traction_loss;
 
-use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::observer::{ObserverOutput, RefCondition, WheelState};
 use crate::thresholds::{DetectorDetail, EventThresholds};
 
 /// What happened to the wheel (the contract's `kind`).
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {
     /// Traction lost while accelerating (paper 4.1).
@@ -109,7 +107,8 @@ impl EventKind {
 }
 
 /// Start or end of an event.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// The event began.
@@ -119,7 +118,8 @@ pub enum Phase {
 }
 
 /// Where the event is handled (paper sec. 4.11).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Level {
     /// Transient: the wheel's own control handles it.
@@ -129,7 +129,8 @@ pub enum Level {
 }
 
 /// What the control does about an event.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Action {
     /// Nothing beyond reporting.

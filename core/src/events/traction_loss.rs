@@ -7,6 +7,8 @@
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, Tuning};
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use crate::observer::RefCondition;
 use crate::signal::Memo;
 use crate::thresholds::{DetectorDetail, EventThresholds};

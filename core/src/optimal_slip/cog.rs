@@ -1,5 +1,7 @@
 //! Centre-of-gravity shift: eq. 15-16 normal forces and the arm's PD slip-balancing law (Fig. 6).
 
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 /// Default mass of the robot without the moving arm, kg.
 pub const DEFAULT_BODY_MASS_KG: f32 = 26.0;
 /// Default mass of the moving arm, kg.

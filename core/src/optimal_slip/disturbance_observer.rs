@@ -4,6 +4,8 @@ use crate::config::{
     DEFAULT_GEAR_EFFICIENCY, DEFAULT_GEAR_RATIO, DEFAULT_ROBOT_MASS_KG,
     DEFAULT_ROTOR_INERTIA_KG_M2, DEFAULT_TORQUE_CONSTANT_NM_PER_A, DEFAULT_WHEEL_RADIUS_M,
 };
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use crate::signal::Memo;
 
 /// Default force per amp at the tyre, N/A: `K_t * gear * efficiency / r` = 8.154 N/A.

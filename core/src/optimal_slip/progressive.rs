@@ -1,5 +1,7 @@
 //! Progressive optimal-slip rule (eq. 19, Table 1) and its smoothed, clamped estimator.
 
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use crate::signal::Memo;
 
 /// Default `|A|` below which the rule holds the present slip (Table 1: 0.5).

@@ -73,7 +73,7 @@ proptest! {
             }
             Err(e) => {
                 prop_assert!(!in_range || !ordered);
-                prop_assert!(FIELDS.iter().any(|f| f.path == e.field), "{e:?}");
+                prop_assert!(FIELDS.iter().any(|f| f.path == e.field()), "{e:?}");
             }
         }
     }

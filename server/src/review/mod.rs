@@ -174,7 +174,7 @@ fn read_proposed(path: &Path) -> Result<Thresholds, ReviewError> {
         reason,
     };
     let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
-    Thresholds::from_json(&text).map_err(|e| fail(format!("{}: {}", e.field, e.reason)))
+    Thresholds::from_json(&text).map_err(|e| fail(e.to_string()))
 }
 
 /// The review of `matches` (see [`group`]), with a what-if comparison for

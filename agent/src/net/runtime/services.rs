@@ -87,8 +87,8 @@ async fn apply(shared: &Shared, body: &[u8]) -> ConfigReply {
     let set = match Thresholds::from_json(text) {
         Ok(set) => set,
         Err(e) => {
-            info!(field = %e.field, "thresholds rejected: {}", e.reason);
-            return rejected(running, e.reason, Some(e.field));
+            info!(field = %e.field(), "thresholds rejected: {}", e.reason());
+            return rejected(running, e.reason().to_string(), Some(e.field().to_owned()));
         }
     };
     let (reply, outcome) = oneshot::channel();

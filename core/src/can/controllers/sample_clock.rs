@@ -13,6 +13,8 @@
 //! twice. A gap longer than [`MAX_GAP_PERIODS`] periods, or time going
 //! back, starts the clock again.
 
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath64 as _;
 /// Share of the phase error taken per frame.
 pub const PHASE_GAIN: f32 = 0.1;
 /// Share of the phase error taken into the period per frame.

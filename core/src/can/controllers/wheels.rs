@@ -31,10 +31,15 @@
 
 use super::{ControllerFrame, ControllerFrameError, ControllerLink, ControllerSetup, SampleClock};
 use crate::can::RawFrame;
+#[cfg(feature = "std")]
 use crate::config::{RobotConfig, WheelConfig};
 use crate::events::DetectorInput;
 use crate::events::robot::{RobotEventBank, RobotEvents};
-use crate::pipeline::{PipelineError, WheelOutput, WheelPipeline, WheelSample};
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath64 as _;
+#[cfg(feature = "std")]
+use crate::pipeline::PipelineError;
+use crate::pipeline::{WheelOutput, WheelPipeline, WheelSample};
 use crate::thresholds::{ThresholdError, Thresholds};
 
 /// Counts per wheel turn of the position the reported speeds integrate to.
@@ -113,10 +118,11 @@ pub struct ControllerWheels {
 }
 
 impl ControllerWheels {
-    /// The pipelines of `setup`'s controllers sending status
+    /// The pipelines (their filter designed here, `std` only) of `setup`'s controllers sending status
     /// `status_rate_hz` times a second, for wheels described by `wheel`
     /// (its encoder and sample rate are replaced by the controllers') on a
     /// robot described by `robot`.
+    #[cfg(feature = "std")]
     pub fn new(
         setup: ControllerSetup,
         wheel: &WheelConfig,

@@ -22,6 +22,8 @@
 
 use crate::config::{GRAVITY_MPS2, ROLLING_SIGN_MPS, RobotConfig};
 use crate::events::DetectorInput;
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use crate::thresholds::{DetectorDetail, RobotThresholds};
 
 /// What the chassis balance shows this sample.

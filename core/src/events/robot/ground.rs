@@ -10,6 +10,8 @@
 
 use crate::config::{GRAVITY_MPS2, ROLLING_SIGN_MPS, RobotConfig};
 use crate::events::DetectorInput;
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 
 /// The ground speed under each wheel, and the chassis acceleration at it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -17,6 +17,8 @@ use super::super::episode::Episode;
 use super::super::{Action, EventKind, Level, Phase, WheelEvent};
 use super::ExternalFilter;
 use crate::config::RobotConfig;
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use crate::thresholds::RobotThresholds;
 
 /// Samples of moment, force and trust kept for the rise.

@@ -19,6 +19,8 @@
 use super::super::episode::Episode;
 use super::super::{Action, DetectorInput, EventKind, Level, Phase, WheelEvent};
 use crate::config::{GRAVITY_MPS2, ROLLING_SIGN_MPS, RobotConfig};
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use crate::thresholds::{EventThresholds, RobotThresholds};
 
 /// Samples of external force kept for the impact rise.

@@ -8,6 +8,8 @@
 //! `line_crossing` when both wheels meet it.
 
 use super::RobotTuning;
+#[cfg(not(feature = "std"))]
+use crate::math::FloatMath32 as _;
 use crate::thresholds::RobotThresholds;
 
 /// Where a wheel stands.
