@@ -2,12 +2,13 @@
 # The host pieces the test stages need, each installed once and only when
 # missing:
 #
-#   scripts/setup.sh chromium openssl zenohd venv
+#   scripts/setup.sh chromium openssl zenohd venv thumbv7em
 #
 # chromium and openssl come from Debian; zenohd is the stock router of the
 # version Cargo.lock pins, built into $CARGO_TARGET_DIR/tools/bin; venv is
 # the Python virtualenv of tests/python/requirements.txt in
-# $CARGO_TARGET_DIR/python-venv.
+# $CARGO_TARGET_DIR/python-venv; thumbv7em is the Cortex-M4F core library
+# (rustup target thumbv7em-none-eabihf) the node code is built for.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/target-dir.sh
@@ -36,12 +37,20 @@ venv() {
   "$venv/bin/pip" install --quiet --disable-pip-version-check -r tests/python/requirements.txt
 }
 
-[ $# -gt 0 ] || { echo "usage: scripts/setup.sh chromium|openssl|zenohd|venv ..." >&2; exit 2; }
+thumbv7em() {
+  rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf && return
+  # Without rustup's server in reach the stage says so and builds for the host only.
+  rustup target add thumbv7em-none-eabihf >/dev/null 2>&1 ||
+    echo "setup.sh: rustup could not add thumbv7em-none-eabihf" >&2
+}
+
+[ $# -gt 0 ] || { echo "usage: scripts/setup.sh chromium|openssl|zenohd|venv|thumbv7em ..." >&2; exit 2; }
 for piece in "$@"; do
   case $piece in
     chromium | openssl) debian "$piece" ;;
     zenohd) zenohd ;;
     venv) venv ;;
-    *) echo "setup.sh: unknown piece '$piece': chromium openssl zenohd venv" >&2; exit 2 ;;
+    thumbv7em) thumbv7em ;;
+    *) echo "setup.sh: unknown piece '$piece': chromium openssl zenohd venv thumbv7em" >&2; exit 2 ;;
   esac
 done

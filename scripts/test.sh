@@ -7,8 +7,9 @@
 #   fmt      formatting of the workspace and the fuzz targets
 #   clippy   lints, warnings denied (clippy's incompatible_msrv holds the
 #            standard library to the declared rust-version)
-#   purity   datcos-core and datcos-sim link no I/O crate; crates depend on
-#            each other along the flow only; the coach binary
+#   purity   datcos-core and datcos-sim link no I/O crate; datcos-core builds
+#            no_std (host, and thumbv7em-none-eabihf when rustup can add it);
+#            crates depend on each other along the flow only; the coach binary
 #            without its demo links neither the agent nor SocketCAN; the
 #            deploy examples are the scripts' output
 #   rust     the dashboard build the server embeds, then every Rust test
@@ -56,6 +57,17 @@ stage_purity() {
     fi
     echo "$crate: no I/O crate in its tree"
   done
+
+  step "no_std: the node code of datcos-core without std, for the host and the Cortex-M4F"
+  cargo clippy --locked -q -p datcos-core --no-default-features -- -D warnings
+  echo "datcos-core --no-default-features: builds no_std, lints clean"
+  scripts/setup.sh thumbv7em
+  if rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
+    cargo build --locked -q --release -p datcos-core --no-default-features --target thumbv7em-none-eabihf
+    echo "datcos-core --no-default-features --target thumbv7em-none-eabihf: builds"
+  else
+    echo "thumbv7em-none-eabihf is not installed and rustup could not add it: the host no_std build stands alone"
+  fi
 
   step "layers: every crate depends on ours only along the data flow"
   python3 scripts/checks/layers.py
