@@ -1,0 +1,62 @@
+#!/usr/bin/env python3
+"""The per-sample code as the Cortex-M4F runs it: builds datcos-core no_std
+for thumbv7em-none-eabihf to assembly and counts, per step function, its
+instructions, its single-precision FPU instructions (one cycle each but
+VDIV and VSQRT, 14) and its calls into the soft-float routines that f64
+arithmetic becomes on a single-precision FPU (__aeabi_dadd and the like,
+tens to hundreds of cycles each). Static counts, from the code; what a
+sample executes is in BENCHMARKS.md.
+
+    scripts/bench/m4f_ops.py
+"""
+
+import collections
+import glob
+import os
+import re
+import subprocess
+import sys
+
+TARGET = "thumbv7em-none-eabihf"
+STEPS = ["WheelPipeline4step", "SlopeEstimator", "FirFilter4step", "SlipObserver4step",
+         "EventBank4step", "TractionController4step", "FixedTraceRls4step",
+         "OptimalSlipEstimator4step", "DisturbanceObserver4step"]
+FPU = re.compile(r"v(add|sub|mul|div|sqrt|fma|fms|mla|mls|neg|abs|cmp|cmpe|cvt|sel|maxnm|minnm)\.")
+
+
+def main() -> None:
+    target_dir = os.environ.get("CARGO_TARGET_DIR", "target")
+    env = dict(os.environ, CARGO_PROFILE_RELEASE_LTO="off")
+    subprocess.run(["cargo", "rustc", "-q", "--locked", "-p", "datcos-core", "--no-default-features",
+                    "--target", TARGET, "--release", "--lib", "--", "--emit=asm",
+                    "-C", "codegen-units=1"], check=True, env=env)
+    paths = sorted(glob.glob(f"{target_dir}/{TARGET}/release/deps/datcos_core-*.s"),
+                   key=os.path.getmtime)
+    if not paths:
+        sys.exit("no assembly was written")
+    functions: dict[str, list[str]] = collections.OrderedDict()
+    current = None
+    for line in open(paths[-1], encoding="utf-8"):
+        label = re.match(r"^(_\S+):\s*$", line)
+        if label:
+            current = label.group(1)
+            functions[current] = []
+        elif current and line.startswith("\t") and not line.strip().startswith((".", "@")):
+            functions[current].append(line.strip())
+    print("| function | instructions | FPU (f32) | of them VDIV/VSQRT | soft-float (f64) calls |")
+    print("|---|---|---|---|---|")
+    for step in STEPS:
+        name = next((k for k in functions if step in k and "step" in k), None)
+        if name is None:
+            continue
+        body = functions[name]
+        fpu = [i for i in body if FPU.match(i)]
+        slow = [i for i in fpu if i.startswith(("vdiv", "vsqrt"))]
+        soft = collections.Counter(i.split()[1] for i in body
+                                   if i.startswith("bl") and "__aeabi_" in i and ("d" in i.split("_")[-1] or "2d" in i))
+        soft_text = ", ".join(f"{k.replace('__aeabi_', '')} {v}" for k, v in sorted(soft.items())) or "none"
+        print(f"| {step.replace('4step', '::step')} | {len(body)} | {len(fpu)} | {len(slow)} | {soft_text} |")
+
+
+if __name__ == "__main__":
+    main()
