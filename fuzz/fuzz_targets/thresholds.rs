@@ -33,7 +33,7 @@ fuzz_target!(|bytes: &[u8]| {
         }
         Err(e) => {
             assert!(!in_range || !ordered);
-            assert!(FIELDS.iter().any(|f| f.path == e.field), "{e:?}");
+            assert!(FIELDS.iter().any(|f| f.path == e.field()), "{e:?}");
         }
     }
 });
