@@ -48,6 +48,9 @@ pub struct SlopeEstimator<const N: usize> {
     next: usize,
     /// Last valid sample period, 0 until one has been seen.
     dt_s: f32,
+    /// `1 / (sum c_k^2 dt)` for that period: a node's FPU has no `f64`
+    /// division, so it is taken once a period, not once a sample.
+    scale: f64,
     /// False until the first finite sample has filled the window.
     primed: bool,
     /// `sum c_k x_k` over the window.
@@ -87,6 +90,7 @@ impl<const N: usize> SlopeEstimator<N> {
             history: [0.0; N],
             next: 0,
             dt_s: 0.0,
+            scale: 0.0,
             primed: false,
             moment: 0.0,
             sum: 0.0,
@@ -112,8 +116,9 @@ impl<const N: usize> SlopeEstimator<N> {
     /// non-finite or non-positive `dt_s` reuses the last valid period (slope
     /// 0 until there is one).
     pub fn step(&mut self, x: f32, dt_s: f32) -> f32 {
-        if dt_s.is_finite() && dt_s > 0.0 {
+        if dt_s.is_finite() && dt_s > 0.0 && dt_s.to_bits() != self.dt_s.to_bits() {
             self.dt_s = dt_s;
+            self.scale = 1.0 / (f64::from(Self::SUM_SQUARED_OFFSETS) * f64::from(dt_s));
         }
         let slot = self.next;
         let x = if x.is_finite() {
@@ -139,7 +144,7 @@ impl<const N: usize> SlopeEstimator<N> {
         if self.dt_s <= 0.0 {
             return 0.0;
         }
-        (self.moment / (f64::from(Self::SUM_SQUARED_OFFSETS) * f64::from(self.dt_s))) as f32
+        (self.moment * self.scale) as f32
     }
 
     /// Sums the window afresh.
