@@ -29,6 +29,8 @@ use crate::sources::socketcan_io::{ForeignFrame, SocketCanPort};
 const READ_QUEUE: usize = 256;
 /// How often the reader looks up from a quiet bus to see if it should stop.
 const READ_TIMEOUT: Duration = Duration::from_millis(50);
+/// How long the reader waits after a failed read before the next.
+const READ_RETRY: Duration = Duration::from_millis(10);
 
 /// What the reader hands the loop.
 enum Read {
@@ -63,7 +65,11 @@ impl StampedReader {
                             Read::Frame(t_us, frame)
                         }
                         Ok(Some(Err(foreign))) => Read::Foreign(foreign),
-                        Err(e) => Read::Failed(e),
+                        Err(e) => {
+                            // An interface that is down fails at once: do not spin on it.
+                            std::thread::sleep(READ_RETRY);
+                            Read::Failed(e)
+                        }
                     };
                     match tx.try_send(read) {
                         Ok(()) => {}
