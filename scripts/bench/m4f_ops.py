@@ -12,6 +12,7 @@ sample executes is in BENCHMARKS.md.
 
 import collections
 import glob
+import json
 import os
 import re
 import subprocess
@@ -25,8 +26,11 @@ FPU = re.compile(r"v(add|sub|mul|div|sqrt|fma|fms|mla|mls|neg|abs|cmp|cmpe|cvt|s
 
 
 def main() -> None:
-    target_dir = os.environ.get("CARGO_TARGET_DIR", "target")
     env = dict(os.environ, CARGO_PROFILE_RELEASE_LTO="off")
+    # Wherever cargo builds (CARGO_TARGET_DIR, scripts/target-dir.sh, or ./target).
+    metadata = subprocess.run(["cargo", "metadata", "--format-version", "1", "--no-deps"],
+                              check=True, capture_output=True, text=True, env=env).stdout
+    target_dir = json.loads(metadata)["target_directory"]
     subprocess.run(["cargo", "rustc", "-q", "--locked", "-p", "datcos-core", "--no-default-features",
                     "--target", TARGET, "--release", "--lib", "--", "--emit=asm",
                     "-C", "codegen-units=1"], check=True, env=env)
