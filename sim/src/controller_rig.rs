@@ -80,11 +80,6 @@ impl ControllerRig {
         }
     }
 
-    /// A wheel's controller.
-    pub fn firmware_mut(&mut self, side: Side) -> &mut ControllerFirmware {
-        &mut self.firmware[side.index()]
-    }
-
     /// Bits put on the bus so far.
     pub fn bus_bits(&self) -> u64 {
         self.bus.bits_sent()

@@ -62,7 +62,6 @@ pub struct ControllerFirmware {
     command_a: f32,
     commanded_at_us: Option<u64>,
     next_heartbeat_us: u64,
-    silent: bool,
 }
 
 impl ControllerFirmware {
@@ -90,13 +89,7 @@ impl ControllerFirmware {
             command_a: 0.0,
             commanded_at_us: None,
             next_heartbeat_us: phase_us,
-            silent: false,
         }
-    }
-
-    /// Stops sending (a cable pulled): the controller goes on driving.
-    pub fn set_silent(&mut self, silent: bool) {
-        self.silent = silent;
     }
 
     /// The current the controller drives now, A.
@@ -163,24 +156,20 @@ impl ControllerFirmware {
         let window_end_us = now_us + 1000;
         while self.next_status_us < window_end_us {
             let at = self.next_status_us.max(now_us);
-            if !self.silent {
-                self.send_status(reading, voltage_v, at, send);
-            }
+            self.send_status(reading, voltage_v, at, send);
             self.next_status_us += self.status_period_us;
         }
         if self.controller == MotorController::Odrive {
             while self.next_heartbeat_us < window_end_us {
                 let at = self.next_heartbeat_us.max(now_us);
-                if !self.silent {
-                    let (id, data) = odrive::encode_status(
-                        self.id,
-                        &OdriveStatus::Heartbeat {
-                            axis_error: 0,
-                            axis_state: ODRIVE_CLOSED_LOOP,
-                        },
-                    );
-                    send(at, standard(id, &data));
-                }
+                let (id, data) = odrive::encode_status(
+                    self.id,
+                    &OdriveStatus::Heartbeat {
+                        axis_error: 0,
+                        axis_state: ODRIVE_CLOSED_LOOP,
+                    },
+                );
+                send(at, standard(id, &data));
                 self.next_heartbeat_us += ODRIVE_HEARTBEAT_MS * 1000;
             }
         }
@@ -332,8 +321,5 @@ mod tests {
             .filter(|(_, f)| matches!(link.receive(f), Ok(ControllerFrame::Speed { wheel: 0, .. })))
             .count();
         assert_eq!(speeds, 200);
-        firmware.set_silent(true);
-        let (frames, _) = run(&mut firmware, 50, 200_000);
-        assert!(frames.is_empty());
     }
 }

@@ -76,11 +76,6 @@ impl ControllerComputer {
         })
     }
 
-    /// The pipelines.
-    pub fn wheels(&self) -> &ControllerWheels {
-        &self.wheels
-    }
-
     /// The thresholds both pipelines run.
     pub fn running(&self) -> &Thresholds {
         self.wheels.thresholds()
@@ -89,11 +84,6 @@ impl ControllerComputer {
     /// The ground speed at each wheel where the robot has a free wheel, m/s.
     pub fn set_ground_speeds(&mut self, ground_speeds_mps: [Option<f32>; 2]) {
         self.wheels.set_ground_speeds(ground_speeds_mps);
-    }
-
-    /// Which wheels are silent now.
-    pub fn silent(&self) -> [bool; 2] {
-        self.silent
     }
 
     /// The last refused frame's reason, once: for the source to say.

@@ -69,11 +69,6 @@ impl SimControllerRobot {
         &self.sim
     }
 
-    /// The main computer.
-    pub fn main_computer(&self) -> &ControllerComputer {
-        &self.main
-    }
-
     fn restart(&mut self) -> Result<(), SimRobotError> {
         let sim = Simulation::new(&self.scenario, self.seed + 1)?;
         self.seed += 1;

@@ -36,8 +36,6 @@ pub const PACKET_STATUS: u8 = 9;
 pub const PACKET_STATUS_4: u8 = 16;
 /// `CAN_PACKET_STATUS_5`.
 pub const PACKET_STATUS_5: u8 = 27;
-/// Tachometer steps per electrical turn.
-pub const TACHO_STEPS_PER_ELECTRICAL_TURN: i32 = 6;
 
 /// A status frame a VESC sends.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -230,11 +228,6 @@ pub fn decode_command(id: u32, data: &[u8]) -> Result<(u8, VescCommand), Control
     Ok((controller, command))
 }
 
-/// Motor turns of a tachometer count, for a motor of `pole_pairs`.
-pub fn tachometer_motor_turns(tachometer: i32, pole_pairs: f32) -> f32 {
-    tachometer as f32 / (TACHO_STEPS_PER_ELECTRICAL_TURN as f32 * pole_pairs)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -271,8 +264,6 @@ mod tests {
                 input_voltage_v: 24.8
             }
         );
-        // 7 pole pairs: 42 steps a motor turn, so 420 steps are 10 turns.
-        assert!((tachometer_motor_turns(420, 7.0) - 10.0).abs() < 1e-6);
     }
 
     #[test]

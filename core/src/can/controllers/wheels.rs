@@ -54,8 +54,6 @@ pub struct ControllerCounters {
     pub samples: u64,
     /// Status frames missing from a controller's stream.
     pub missed_samples: u64,
-    /// Commands seen on the bus (a main computer's, in a log).
-    pub commands_seen: u64,
     /// Frames refused.
     pub bad_frames: u64,
 }
@@ -236,11 +234,9 @@ impl ControllerWheels {
                 };
                 (wheel, current_a, speed_mps)
             }
-            ControllerFrame::Command { .. } => {
-                self.counters.commands_seen += 1;
+            ControllerFrame::Command { .. } | ControllerFrame::Status { .. } => {
                 return Ok(Heard::Other);
             }
-            ControllerFrame::Status { .. } => return Ok(Heard::Other),
         };
         let step = self.clocks[wheel].on_frame(t_us);
         self.counters.samples += 1;
