@@ -26,8 +26,8 @@ for part in "${parts[@]}"; do
       heading "datcos-core: per wheel sample (criterion)"
       cargo bench --locked -q -p datcos-core --bench pipeline 2>&1 | grep -E "^per_wheel_sample|time:|thrpt:"
       heading "datcos-core: instructions per wheel sample (callgrind)"
-      cargo build --release --locked -q -p datcos-core --example per_sample
-      scripts/bench/callgrind.sh "$CARGO_TARGET_DIR/release/examples/per_sample"
+      cargo build --profile node --locked -q -p datcos-core --example per_sample
+      scripts/bench/callgrind.sh "$CARGO_TARGET_DIR/node/examples/per_sample"
       ;;
     agent)
       heading "datcos-agent: wire, loop jitter, CPU and memory over the match"

@@ -334,8 +334,12 @@ impl SlipObserver {
 pub fn slip_depth_evidence(di_dir: f32, dv_dir: f32, t: &ObserverThresholds) -> f32 {
     let current_fall = (-di_dir - t.di_deadband_a_per_s).max(0.0) / t.di_scale_a_per_s;
     let speed_rise = (dv_dir - t.dv_deadband_mps2).max(0.0) / t.dv_scale_mps2;
-    let depth = (current_fall * speed_rise).sqrt();
-    1.0 - (-depth).exp()
+    let product = current_fall * speed_rise;
+    if product == 0.0 {
+        // Outside the quadrant, as most samples are: 1 - exp(-0) is 0.
+        return 0.0;
+    }
+    1.0 - (-product.sqrt()).exp()
 }
 
 fn finite_or_zero(x: f32) -> f32 {

@@ -146,7 +146,14 @@ impl AdaptiveAccelLimit {
         self.rate_per_min += slips as f32 * 60.0 / window_s - self.rate_per_min * dt_s / window_s;
         let target = gains.target_slip_rate_per_min;
         let error = (target - self.rate_per_min) / target.max(1.0);
-        self.limit_mps2 *= (gains.accel_adapt_gain_per_s * error.clamp(-1.0, 1.0) * dt_s).exp();
+        let exponent = gains.accel_adapt_gain_per_s * error.clamp(-1.0, 1.0) * dt_s;
+        // At a bound and pushed further out, the clamp below holds the limit
+        // whatever the factor: no `expf` then.
+        let pinned = (self.limit_mps2 >= gains.accel_limit_max_mps2 && exponent >= 0.0)
+            || (self.limit_mps2 <= gains.accel_limit_min_mps2 && exponent <= 0.0);
+        if !pinned {
+            self.limit_mps2 *= exponent.exp();
+        }
         self.limit_mps2 = self
             .limit_mps2
             .clamp(gains.accel_limit_min_mps2, gains.accel_limit_max_mps2);

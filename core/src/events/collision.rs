@@ -116,16 +116,19 @@ impl LandmarkCollisionDetector {
         if let Some(v) = verdict.filter(|_| stuck) {
             self.severity = impact_severity(&v, t);
         }
-        let standing_free = input.current_a.abs() < 0.5 * t.landmark_current_a
-            || input.speed_mps.abs() > 2.0 * t.landmark_speed_mps;
-        let released = (standing_free && !blocked) || input.ref_mps.abs() < t.landmark_speed_mps;
+        let released = || {
+            let standing_free = input.current_a.abs() < 0.5 * t.landmark_current_a
+                || input.speed_mps.abs() > 2.0 * t.landmark_speed_mps;
+            (standing_free && !blocked) || input.ref_mps.abs() < t.landmark_speed_mps
+        };
+        let severity = self.severity;
         self.episode.update_into(
             out,
             EventKind::CollisionLandmark,
             Level::Global,
             Action::BackOff,
-            (stuck, released),
-            self.severity,
+            (|| stuck, released),
+            || severity,
             (0.0, d.collision_release_ms),
             input.dt_ms(),
         );
@@ -159,16 +162,19 @@ impl RobotCollisionDetector {
         if let Some(v) = verdict.filter(|_| pushing) {
             self.severity = impact_severity(&v, t);
         }
-        let error = (input.speed_mps - input.ref_mps).abs();
-        let released = (error < 0.15 * input.ref_mps.abs() + 0.05 && !blocked)
-            || input.ref_mps.abs() < t.landmark_speed_mps;
+        let released = || {
+            let error = (input.speed_mps - input.ref_mps).abs();
+            (error < 0.15 * input.ref_mps.abs() + 0.05 && !blocked)
+                || input.ref_mps.abs() < t.landmark_speed_mps
+        };
+        let severity = self.severity;
         self.episode.update_into(
             out,
             EventKind::CollisionRobot,
             Level::Local,
             Action::LimitCurrent,
-            (pushing, released),
-            self.severity,
+            (|| pushing, released),
+            || severity,
             (0.0, d.collision_release_ms),
             input.dt_ms(),
         );

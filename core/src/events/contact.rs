@@ -18,16 +18,16 @@ impl WheelLiftedDetector {
     /// Advances one sample.
     pub fn step(&mut self, input: &DetectorInput, (t, d): Tuning<'_>, out: &mut EventBatch) {
         let mu = input.mu_est.abs();
-        let speeding_up = input.direction() * input.dv_mps2 > t.lifted_accel_mps2;
-        let lifted = mu < t.lifted_mu_max && speeding_up;
-        let severity = 1.0 - mu / t.lifted_mu_max.max(f32::EPSILON);
         self.episode.update_into(
             out,
             EventKind::WheelLifted,
             Level::Global,
             Action::StopMotor,
-            (lifted, mu > t.lifted_contact_mu),
-            severity,
+            (
+                || mu < t.lifted_mu_max && input.direction() * input.dv_mps2 > t.lifted_accel_mps2,
+                || mu > t.lifted_contact_mu,
+            ),
+            || 1.0 - mu / t.lifted_mu_max.max(f32::EPSILON),
             (t.lifted_min_ms, d.lift_contact_ms),
             input.dt_ms(),
         );
@@ -88,10 +88,10 @@ impl UnevenGroundDetector {
             Level::Local,
             Action::None,
             (
-                cruising && spread_n > t.uneven_force_std_n,
-                spread_n < d.uneven_release_share * t.uneven_force_std_n,
+                || cruising && spread_n > t.uneven_force_std_n,
+                || spread_n < d.uneven_release_share * t.uneven_force_std_n,
             ),
-            spread_n / (3.0 * t.uneven_force_std_n.max(f32::EPSILON)),
+            || spread_n / (3.0 * t.uneven_force_std_n.max(f32::EPSILON)),
             (d.uneven_hold_ms, d.uneven_release_ms),
             input.dt_ms(),
         );

@@ -29,22 +29,6 @@ impl Episode {
         self.peak_severity
     }
 
-    /// The start and end conditions of this sample, each evaluated only
-    /// where [`Self::update`] reads it: the start while idle, the end while
-    /// active (the other is false). The conditions are pure, so this only
-    /// saves their work.
-    pub fn conditions(
-        &self,
-        start: impl FnOnce() -> bool,
-        end: impl FnOnce() -> bool,
-    ) -> (bool, bool) {
-        if self.active {
-            (false, end())
-        } else {
-            (start(), false)
-        }
-    }
-
     /// Advances one sample. While idle, `start` must hold for `start_after_ms`;
     /// while active, `end` must hold for `end_after_ms`. Returns the phase
     /// that this sample begins, if any.
@@ -57,27 +41,46 @@ impl Episode {
         end_after_ms: f32,
         dt_ms: f32,
     ) -> Option<Phase> {
-        let severity = if severity.is_finite() {
-            severity.clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        self.advance(
+            (|| start, || end),
+            || severity,
+            (start_after_ms, end_after_ms),
+            dt_ms,
+        )
+        .map(|(phase, _)| phase)
+    }
+
+    /// [`Self::update`] on conditions evaluated only where their answer is
+    /// read: the start while idle, the end while active, the severity
+    /// while active or starting. Idle with the start false, as most
+    /// samples are, a detector then costs a test. Returns the phase begun
+    /// and this sample's severity within 0 to 1.
+    fn advance(
+        &mut self,
+        (start, end): (impl FnOnce() -> bool, impl FnOnce() -> bool),
+        severity: impl FnOnce() -> f32,
+        (start_after_ms, end_after_ms): (f32, f32),
+        dt_ms: f32,
+    ) -> Option<(Phase, f32)> {
         if self.active {
+            let end = end();
+            let severity = unit_severity(severity());
             self.duration_ms += dt_ms;
             self.peak_severity = self.peak_severity.max(severity);
             self.pending_ms = if end { self.pending_ms + dt_ms } else { 0.0 };
             if end && self.pending_ms >= end_after_ms {
                 self.active = false;
                 self.pending_ms = 0.0;
-                return Some(Phase::End);
+                return Some((Phase::End, severity));
             }
             return None;
         }
-        if !start {
+        if !start() {
             self.pending_ms = 0.0;
             self.peak_severity = 0.0;
             return None;
         }
+        let severity = unit_severity(severity());
         self.pending_ms += dt_ms;
         self.peak_severity = self.peak_severity.max(severity);
         if self.pending_ms >= start_after_ms {
@@ -85,7 +88,7 @@ impl Episode {
             // The event began when its condition first held.
             self.duration_ms = self.pending_ms;
             self.pending_ms = 0.0;
-            return Some(Phase::Start);
+            return Some((Phase::Start, severity));
         }
         None
     }
@@ -122,7 +125,8 @@ impl Episode {
         }
     }
 
-    /// Updates and pushes the resulting event, if any, into `out`.
+    /// Advances on conditions evaluated only where they are read (see
+    /// [`Self::advance`]) and pushes the resulting event, if any, into `out`.
     #[allow(clippy::too_many_arguments)]
     pub fn update_into(
         &mut self,
@@ -130,19 +134,12 @@ impl Episode {
         kind: EventKind,
         level: Level,
         action: Action,
-        conditions: (bool, bool),
-        severity: f32,
+        conditions: (impl FnOnce() -> bool, impl FnOnce() -> bool),
+        severity: impl FnOnce() -> f32,
         timing_ms: (f32, f32),
         dt_ms: f32,
     ) -> Option<Phase> {
-        let phase = self.update(
-            conditions.0,
-            conditions.1,
-            severity,
-            timing_ms.0,
-            timing_ms.1,
-            dt_ms,
-        )?;
+        let (phase, severity) = self.advance(conditions, severity, timing_ms, dt_ms)?;
         out.push(self.event(kind, phase, level, action, severity));
         Some(phase)
     }

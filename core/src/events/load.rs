@@ -33,23 +33,29 @@ impl BlockingDetector {
         (t, d): Tuning<'_>,
         out: &mut EventBatch,
     ) {
-        let along = input.ref_mps.signum();
-        let stalled = input.current_a.abs() >= t.blocking_current_a
-            && input.speed_mps.abs() < t.blocking_speed_ratio * input.ref_mps.abs()
-            && along * input.dv_mps2 < d.blocked_max_accel_mps2;
-        // At steady speed the load itself shows: the wheel may spin on a held obstacle.
-        let loaded = along * input.disturbance_n >= t.blocking_force_n
-            && steady_on_reference(input, d)
-            && !spinning_explained;
-        let blocked = input.ref_mps.abs() >= d.min_ref_mps && (stalled || loaded);
-        let severity = input.current_a.abs() / (2.0 * t.blocking_current_a.max(f32::EPSILON));
+        let blocked = || {
+            let along = input.ref_mps.signum();
+            let stalled = || {
+                input.current_a.abs() >= t.blocking_current_a
+                    && input.speed_mps.abs() < t.blocking_speed_ratio * input.ref_mps.abs()
+                    && along * input.dv_mps2 < d.blocked_max_accel_mps2
+            };
+            // At steady speed the load itself shows: the wheel may spin on a held obstacle.
+            let loaded = || {
+                along * input.disturbance_n >= t.blocking_force_n
+                    && steady_on_reference(input, d)
+                    && !spinning_explained
+            };
+            input.ref_mps.abs() >= d.min_ref_mps && (stalled() || loaded())
+        };
+        let severity = || input.current_a.abs() / (2.0 * t.blocking_current_a.max(f32::EPSILON));
         let (level, action) = self.level_action();
         let phase = self.episode.update_into(
             out,
             EventKind::Blocking,
             level,
             action,
-            (blocked, !blocked),
+            (blocked, || !blocked()),
             severity,
             (t.blocking_min_ms, d.load_release_ms),
             input.dt_ms(),
@@ -66,7 +72,7 @@ impl BlockingDetector {
                 Phase::End,
                 Level::Local,
                 Action::LimitCurrent,
-                severity,
+                severity(),
             ));
             self.persistent = true;
             let (level, action) = self.level_action();
@@ -75,7 +81,7 @@ impl BlockingDetector {
                 Phase::Start,
                 level,
                 action,
-                severity,
+                severity(),
             ));
         }
     }
@@ -108,17 +114,19 @@ impl PushedDetector {
     pub fn step(&mut self, input: &DetectorInput, (t, d): Tuning<'_>, out: &mut EventBatch) {
         let direction = input.direction();
         let helping_n = -direction * input.disturbance_n;
-        let pushed = direction != 0.0
-            && input.speed_mps.abs() > d.min_ref_mps
-            && helping_n >= t.pushed_force_n
-            && steady_on_reference(input, d);
+        let pushed = || {
+            direction != 0.0
+                && input.speed_mps.abs() > d.min_ref_mps
+                && helping_n >= t.pushed_force_n
+                && steady_on_reference(input, d)
+        };
         self.episode.update_into(
             out,
             EventKind::Pushed,
             Level::Global,
             Action::Yield,
-            (pushed, !pushed),
-            helping_n / (4.0 * t.pushed_force_n.max(f32::EPSILON)),
+            (pushed, || !pushed()),
+            || helping_n / (4.0 * t.pushed_force_n.max(f32::EPSILON)),
             (t.pushed_min_ms, d.load_release_ms),
             input.dt_ms(),
         );

@@ -24,18 +24,20 @@ impl ReversalDetector {
                 && (reference - self.last_ref_mps).abs() >= t.reversal_min_delta_mps;
             self.last_ref_mps = reference;
         }
-        let recovered = reference.abs() >= d.min_ref_mps
-            && input.speed_mps.signum() == reference.signum()
-            && (input.speed_mps - reference).abs() < t.reversal_tolerance_mps
-            && input.state() != WheelState::Slipping;
-        let severity = (self.episode.duration_ms() / d.reversal_worst_ms).max(0.0);
+        let recovered = || {
+            reference.abs() >= d.min_ref_mps
+                && input.speed_mps.signum() == reference.signum()
+                && (input.speed_mps - reference).abs() < t.reversal_tolerance_mps
+                && input.state() != WheelState::Slipping
+        };
+        let duration_ms = self.episode.duration_ms();
         self.episode.update_into(
             out,
             EventKind::Reversal,
             Level::Local,
             Action::RampReference,
-            (reversed, recovered),
-            severity,
+            (|| reversed, recovered),
+            || (duration_ms / d.reversal_worst_ms).max(0.0),
             (0.0, d.reversal_settle_ms),
             input.dt_ms(),
         );

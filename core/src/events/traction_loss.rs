@@ -185,11 +185,11 @@ impl SlipDetector {
             EventKind::Slip,
             Level::Local,
             Action::ReduceReference,
-            self.episode.conditions(
+            (
                 || !ground_changed && slip_onset(input, tuning),
                 || slip_over(input, tuning),
             ),
-            input.observer.tcs_index,
+            || input.observer.tcs_index,
             (t.slip_min_ms, t.slip_end_ms),
             input.dt_ms(),
         );
@@ -213,15 +213,17 @@ impl BrakingSlipDetector {
         out: &mut EventBatch,
     ) {
         let (t, _) = tuning;
-        let decel = -input.direction() * input.dv_mps2;
-        let index = input.observer.tcs_index;
-        let severity = index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)));
+        let severity = || {
+            let decel = -input.direction() * input.dv_mps2;
+            let index = input.observer.tcs_index;
+            index.max(decel / (4.0 * t.braking_decel_mps2.max(f32::EPSILON)))
+        };
         self.episode.update_into(
             out,
             EventKind::BrakingSlip,
             Level::Local,
             Action::ReduceReference,
-            self.episode.conditions(
+            (
                 || !ground_changed && slide_onset(input, tuning),
                 || slide_over(input, tuning),
             ),
@@ -249,17 +251,16 @@ impl LineCrossingDetector {
     ) {
         let (t, _) = tuning;
         let index = input.observer.tcs_index;
-        let conditions = self.episode.conditions(
-            || ground_changed && (slip_onset(input, tuning) || slide_onset(input, tuning)),
-            || slip_over(input, tuning) && slide_over(input, tuning),
-        );
         let phase = self.episode.update_into(
             out,
             EventKind::LineCrossing,
             Level::Local,
             Action::ReduceReference,
-            conditions,
-            index,
+            (
+                || ground_changed && (slip_onset(input, tuning) || slide_onset(input, tuning)),
+                || slip_over(input, tuning) && slide_over(input, tuning),
+            ),
+            || index,
             (t.slip_min_ms, t.slip_end_ms * 0.5),
             input.dt_ms(),
         );

@@ -112,6 +112,9 @@ pub struct FixedTraceRls {
     covariance: Covariance,
     mean_slip: f32,
     started: bool,
+    /// Whether the trace lets it adapt at all: fixed with the parameters,
+    /// so tested once, not once a sample.
+    adapting: bool,
 }
 
 impl FixedTraceRls {
@@ -124,6 +127,7 @@ impl FixedTraceRls {
             covariance: Covariance::initial(params.trace),
             mean_slip: 0.0,
             started: false,
+            adapting: params.trace.is_finite() && params.trace > 0.0,
         }
     }
 
@@ -156,8 +160,7 @@ impl FixedTraceRls {
             intercept: self.intercept,
             ..RlsOutput::default()
         };
-        let adapting = self.params.trace.is_finite() && self.params.trace > 0.0;
-        if !(adapting && slip_ratio.is_finite() && mu.is_finite()) {
+        if !(self.adapting && slip_ratio.is_finite() && mu.is_finite()) {
             return output;
         }
         if !self.started {

@@ -115,6 +115,7 @@ impl<const N: usize> SlopeEstimator<N> {
     /// sampling at `dt_s`. A non-finite `x` repeats the previous sample; a
     /// non-finite or non-positive `dt_s` reuses the last valid period (slope
     /// 0 until there is one).
+    #[inline]
     pub fn step(&mut self, x: f32, dt_s: f32) -> f32 {
         if dt_s.is_finite() && dt_s > 0.0 && dt_s.to_bits() != self.dt_s.to_bits() {
             self.dt_s = dt_s;
@@ -147,7 +148,10 @@ impl<const N: usize> SlopeEstimator<N> {
         (self.moment * self.scale) as f32
     }
 
-    /// Sums the window afresh.
+    /// Sums the window afresh: once in [`RESYNC_SAMPLES`], so kept out of
+    /// line to let the per-sample path inline.
+    #[cold]
+    #[inline(never)]
     fn resync(&mut self) {
         let (newer, older) = self.history.split_at(self.next);
         let window = older.iter().chain(newer);
