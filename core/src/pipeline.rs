@@ -34,30 +34,15 @@ pub struct WheelSample {
 /// Everything one sample produced, with its diagnostics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WheelOutput {
-    /// Filtered current, A.
-    pub current_a: f32,
-    /// Filtered wheel surface speed, m/s.
-    pub speed_mps: f32,
     /// Unfiltered speed from this sample's encoder ticks, m/s.
     pub raw_speed_mps: f32,
-    /// Commanded reference, m/s.
-    pub ref_mps: f32,
     /// Current derivative, A/s.
     pub di_a_per_s: f32,
-    /// Speed derivative, m/s^2.
-    pub dv_mps2: f32,
-    /// The observer's verdict.
-    pub observer: ObserverOutput,
-    /// Estimated contact force, N.
-    pub contact_force_n: f32,
-    /// Estimated contact friction coefficient.
-    pub mu_est: f32,
-    /// Disturbance force of paper eq. 4, N (see [`DetectorInput::disturbance_n`]).
-    pub disturbance_n: f32,
-    /// What the detectors saw this sample; the robot level combines both wheels'.
+    /// What the detectors saw this sample (filtered current and speed, the
+    /// reference, the contact force, the observer...), the one copy of each
+    /// in the output: the accessors below read it. The robot level combines
+    /// both wheels'.
     pub detector_input: DetectorInput,
-    /// Slip ratio, where a ground speed was given.
-    pub slip_ratio: Option<f32>,
     /// Identified dmu/dlambda, where a ground speed was given.
     pub mu_gradient: Option<f32>,
     /// Whether this sample moved the slip enough to update the gradient
@@ -76,10 +61,57 @@ pub struct WheelOutput {
     pub command: TractionOutput,
 }
 
+/// The measurements the detectors saw, read from [`WheelOutput::detector_input`],
+/// their one copy in the output.
 impl WheelOutput {
     /// The friction index of this sample.
     pub fn tcs_index(&self) -> f32 {
-        self.observer.tcs_index
+        self.detector_input.observer.tcs_index
+    }
+
+    /// Filtered current, A.
+    pub fn current_a(&self) -> f32 {
+        self.detector_input.current_a
+    }
+
+    /// Filtered wheel surface speed, m/s.
+    pub fn speed_mps(&self) -> f32 {
+        self.detector_input.speed_mps
+    }
+
+    /// Commanded reference, m/s.
+    pub fn ref_mps(&self) -> f32 {
+        self.detector_input.ref_mps
+    }
+
+    /// Speed derivative, m/s^2.
+    pub fn dv_mps2(&self) -> f32 {
+        self.detector_input.dv_mps2
+    }
+
+    /// The observer's verdict.
+    pub fn observer(&self) -> ObserverOutput {
+        self.detector_input.observer
+    }
+
+    /// Estimated contact force, N.
+    pub fn contact_force_n(&self) -> f32 {
+        self.detector_input.contact_force_n
+    }
+
+    /// Estimated contact friction coefficient.
+    pub fn mu_est(&self) -> f32 {
+        self.detector_input.mu_est
+    }
+
+    /// Disturbance force of paper eq. 4, N (see [`DetectorInput::disturbance_n`]).
+    pub fn disturbance_n(&self) -> f32 {
+        self.detector_input.disturbance_n
+    }
+
+    /// Slip ratio, where a ground speed was given.
+    pub fn slip_ratio(&self) -> Option<f32> {
+        self.detector_input.slip_ratio
     }
 }
 
@@ -222,9 +254,12 @@ impl WheelPipeline {
     /// computer's low select limited it: the voltage follows, and the speed
     /// loop goes on from the limited command.
     pub fn limit_current(&mut self, output: &mut WheelOutput, current_a: f32) {
-        output.command =
-            self.traction
-                .limit_current(&output.command, current_a, output.speed_mps, &self.wheel);
+        output.command = self.traction.limit_current(
+            &output.command,
+            current_a,
+            output.speed_mps(),
+            &self.wheel,
+        );
         self.last_voltage_v = output.command.voltage_cmd_v;
     }
 
@@ -336,18 +371,9 @@ impl WheelPipeline {
         let command = self.control(&detector_input, &events, active, dt_s);
         self.last_voltage_v = command.voltage_cmd_v;
         WheelOutput {
-            current_a: c.current_a,
-            speed_mps: c.speed_mps,
             raw_speed_mps: c.raw_speed_mps,
-            ref_mps,
             di_a_per_s: c.di_a_per_s,
-            dv_mps2: c.dv_mps2,
-            observer,
-            contact_force_n: contact.force_n,
-            mu_est: contact.mu_est,
-            disturbance_n,
             detector_input,
-            slip_ratio: slip,
             mu_gradient,
             gradient_updated,
             optimal_slip,

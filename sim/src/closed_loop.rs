@@ -185,9 +185,9 @@ impl ClosedLoop {
         let [left, right] = &step.outputs;
         step.baseline_slip = [
             self.baseline
-                .step(left.speed_mps, right.speed_mps, left.ref_mps),
+                .step(left.speed_mps(), right.speed_mps(), left.ref_mps()),
             self.baseline
-                .step(right.speed_mps, left.speed_mps, right.ref_mps),
+                .step(right.speed_mps(), left.speed_mps(), right.ref_mps()),
         ];
         let tick = &step.tick;
         self.labeller
@@ -396,21 +396,21 @@ impl Trace {
             let contact = &step.tick.truth.contacts[i];
             let w = &mut self.wheels[i];
             w.raw_current_a.push(step.tick.nodes[i].current_a);
-            w.current_a.push(out.current_a);
-            w.speed_mps.push(out.speed_mps);
-            w.ref_mps.push(out.ref_mps);
+            w.current_a.push(out.current_a());
+            w.speed_mps.push(out.speed_mps());
+            w.ref_mps.push(out.ref_mps());
             w.ref_eff_mps.push(out.command.ref_eff_mps);
             w.di_a_per_s.push(out.di_a_per_s);
-            w.dv_mps2.push(out.dv_mps2);
+            w.dv_mps2.push(out.dv_mps2());
             w.accel_mps2.push(out.detector_input.accel_mps2);
             w.slip_est.push(step.slip_est[i]);
             w.traction_phase.push(step.traction_phase[i]);
             w.normal_est_n.push(step.chassis.normal_n[i]);
-            w.state.push(out.observer.state);
-            w.tcs_index.push(out.observer.tcs_index);
-            w.mu_est.push(out.mu_est);
-            w.disturbance_n.push(out.disturbance_n);
-            w.contact_force_n.push(out.contact_force_n);
+            w.state.push(out.observer().state);
+            w.tcs_index.push(out.observer().tcs_index);
+            w.mu_est.push(out.mu_est());
+            w.disturbance_n.push(out.disturbance_n());
+            w.contact_force_n.push(out.contact_force_n());
             w.true_force_n.push(contact.force_n as f32);
             w.true_slip.push(contact.slip_ratio as f32);
             w.ground_mps.push(contact.ground_mps as f32);

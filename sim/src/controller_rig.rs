@@ -261,9 +261,9 @@ mod tests {
         assert_eq!(counters.missed_samples, 0);
         for (output, reference) in s.outputs.iter().zip(refs) {
             assert!(
-                (output.speed_mps - reference).abs() < 0.15,
+                (output.speed_mps() - reference).abs() < 0.15,
                 "{} m/s for {reference} m/s",
-                output.speed_mps
+                output.speed_mps()
             );
         }
         let chassis = sim.plant().chassis().speed_mps;

@@ -155,7 +155,7 @@ impl ControllerComputer {
         };
         self.last_heard_us[wheel] = Some(t_us);
         self.silent[wheel] = false;
-        self.measured_mps[wheel] = f64::from(output.speed_mps);
+        self.measured_mps[wheel] = f64::from(output.speed_mps());
         tick.rows[wheel] = Some(WheelRow::from_output(&output));
         tick.row_period_us = (self.wheels.sample_period_s(wheel) * 1e6).round() as u32;
         for (site, event) in robot_events.iter().flat_map(RobotEvents::iter) {

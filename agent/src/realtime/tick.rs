@@ -66,15 +66,15 @@ impl WheelRow {
     /// know everything the wire would quantise or leave out).
     pub fn from_output(output: &WheelOutput) -> Self {
         Self {
-            current_a: output.current_a,
-            speed_mps: output.speed_mps,
-            ref_mps: output.ref_mps,
-            state: output.observer.state,
-            tcs_index: output.observer.tcs_index,
-            slip_ratio: output.slip_ratio,
-            mu_est: Some(output.mu_est),
+            current_a: output.current_a(),
+            speed_mps: output.speed_mps(),
+            ref_mps: output.ref_mps(),
+            state: output.observer().state,
+            tcs_index: output.observer().tcs_index,
+            slip_ratio: output.slip_ratio(),
+            mu_est: Some(output.mu_est()),
             optimal_slip: output.optimal_slip,
-            contact_force_n: Some(output.contact_force_n),
+            contact_force_n: Some(output.contact_force_n()),
             mu_gradient: output.mu_gradient,
         }
     }

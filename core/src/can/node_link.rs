@@ -94,10 +94,10 @@ impl NodeLink {
         if self.state_phase_s >= 1.0 {
             self.state_phase_s -= 1.0;
             let mut state = WheelStateFrame::from_physical(
-                output.speed_mps,
-                output.current_a,
-                output.observer.state,
-                output.observer.tcs_index,
+                output.speed_mps(),
+                output.current_a(),
+                output.observer().state,
+                output.observer().tcs_index,
                 self.state_seq,
             );
             if output.command.motor_stopped {

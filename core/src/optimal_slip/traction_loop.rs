@@ -47,7 +47,7 @@ impl LoopWheel {
         Self {
             command_a: output.command.current_cmd_a,
             protective: output.protective,
-            slip_ratio: output.slip_ratio,
+            slip_ratio: output.slip_ratio(),
         }
     }
 }

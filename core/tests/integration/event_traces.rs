@@ -267,7 +267,7 @@ fn acceleration_slip_is_a_local_slip_caught_within_30_ms() {
     // Traction control reacted: the reference it follows dropped below the command.
     let reacted = outputs[350..500]
         .iter()
-        .any(|o| o.command.ref_eff_mps < o.ref_mps - 0.1);
+        .any(|o| o.command.ref_eff_mps < o.ref_mps() - 0.1);
     assert!(reacted, "traction control reduced the reference");
 }
 

@@ -70,7 +70,7 @@ impl OptimalSlipSamples {
         let samples = self.entry(row_of(contact.surface));
         samples
             .mu_errors
-            .push((f64::from(output.mu_est.abs()) - contact.mu).abs() as f32);
+            .push((f64::from(output.mu_est().abs()) - contact.mu).abs() as f32);
         if let (Some(gradient), true) = (output.mu_gradient, output.gradient_updated) {
             samples.gated += 1;
             if (gradient >= 0.0) == (contact.mu_gradient >= 0.0) {

@@ -361,7 +361,7 @@ mod tests {
         let Some(out) = w.outputs()[1] else {
             panic!("no output")
         };
-        assert!((out.speed_mps - 1.0).abs() < 0.01, "{}", out.speed_mps);
+        assert!((out.speed_mps() - 1.0).abs() < 0.01, "{}", out.speed_mps());
         // The command goes to the right wheel's controller.
         assert_eq!(last_command.map(|c| c.id()), Some(0x102));
     }
@@ -397,7 +397,7 @@ mod tests {
             })
         };
         let sampled = |heard: Result<Heard, ControllerFrameError>| match heard {
-            Ok(Heard::Sample { output, .. }) => Some(output.current_a),
+            Ok(Heard::Sample { output, .. }) => Some(output.current_a()),
             _ => None,
         };
         // Period 1: speed then current, 135 us apart: one sample.
