@@ -55,6 +55,15 @@ pub struct Alert {
     pub reason: Option<String>,
 }
 
+/// Every alert kind, as [`Alert::kind`] names it (`/metrics` lists each).
+pub const KINDS: [&str; 5] = [
+    "slip_share",
+    "health_score",
+    "node",
+    "recording",
+    "zenoh_router",
+];
+
 /// The robot name of the server's own alerts.
 pub const SERVER: &str = "server";
 /// Seconds without a Zenoh router before the server says so: a router
@@ -311,5 +320,32 @@ mod tests {
         let cleared = alerts.check(&robot(80.0), 3);
         assert_eq!((cleared[0].active, cleared[0].since_unix_us), (false, 1));
         assert!(alerts.active().is_empty());
+    }
+
+    #[test]
+    fn every_kind_raised_is_one_of_the_listed_kinds() {
+        let mut alerts = Alerts::new(Limits::default());
+        let mut r = robot(10.0);
+        r.online = true;
+        r.wheels
+            .insert("left".into(), crate::health::WheelHealth::default());
+        if let Some(wheel) = r.wheels.get_mut("left") {
+            wheel.slip_share_window = 0.9;
+        }
+        r.last_health = Some(HealthMsg {
+            silent_wheels: vec!["left".into()],
+            ..HealthMsg::default()
+        });
+        let mut raised: Vec<&str> = alerts.check(&r, 1).iter().map(|a| a.kind).collect();
+        let stalled = RecorderStatus {
+            stalled: Some("disk full".into()),
+            ..RecorderStatus::default()
+        };
+        raised.extend(alerts.recording(&stalled, 2).map(|a| a.kind));
+        raised.extend(alerts.router(Some(60.0), 3).map(|a| a.kind));
+        raised.sort_unstable();
+        let mut kinds = KINDS.to_vec();
+        kinds.sort_unstable();
+        assert_eq!(raised, kinds);
     }
 }

@@ -1,6 +1,7 @@
 //! `GET /metrics`: the server's counters and gauges in the Prometheus text
-//! format (messages, bytes and decode errors by robot and key, recording,
-//! drops by stage, recovered events, live clients, robots online).
+//! format (messages, bytes and decode errors by robot and key, recording
+//! and its stalls, drops by stage, recovered events, live clients, robots
+//! online, active alerts by kind). `deploy/grafana/` charts them.
 
 use std::fmt::Write as _;
 use std::sync::Arc;
@@ -88,6 +89,12 @@ fn write_pipeline(out: &mut String, state: &AppState, status: &RecorderStatus) {
     );
     counter(
         out,
+        "datcos_recording_lost_total",
+        "Messages dropped from the full backlog of a stalled recording.",
+        &[(String::new(), status.lost)],
+    );
+    counter(
+        out,
         "datcos_events_recovered_total",
         "Event seqs recovered from agents' buffers.",
         &[(String::new(), c.events_recovered.load(Ordering::Relaxed))],
@@ -100,13 +107,24 @@ fn write_pipeline(out: &mut String, state: &AppState, status: &RecorderStatus) {
     );
 }
 
-/// The recording's size, live clients and robots online.
+/// The recording's size and stall, live clients, robots online and the
+/// alerts that hold.
 fn write_gauges(out: &mut String, state: &AppState, status: &RecorderStatus) {
     let gauges = [
         (
             "datcos_recording_bytes",
             "Size of the current recording.",
             status.current_bytes,
+        ),
+        (
+            "datcos_recording_stalled",
+            "1 while recording is stalled (a write failed), else 0.",
+            u64::from(status.stalled.is_some()),
+        ),
+        (
+            "datcos_recording_waiting_messages",
+            "Messages held in memory until a file takes them.",
+            status.waiting,
         ),
         (
             "datcos_live_clients",
@@ -124,6 +142,22 @@ fn write_gauges(out: &mut String, state: &AppState, status: &RecorderStatus) {
             out,
             "# HELP {name} {help}\n# TYPE {name} gauge\n{name} {value}"
         );
+    }
+    write_alerts(out, state);
+}
+
+/// Alerts that hold now, by kind; every kind is listed, 0 where none holds,
+/// so a chart of each has a line from the start.
+fn write_alerts(out: &mut String, state: &AppState) {
+    let active = lock(&state.alerts).active();
+    let name = "datcos_alerts_active";
+    let _ = writeln!(
+        out,
+        "# HELP {name} Alerts that hold now, by kind.\n# TYPE {name} gauge"
+    );
+    for kind in crate::alerts::KINDS {
+        let count = active.iter().filter(|a| a.kind == kind).count();
+        let _ = writeln!(out, "{name}{{kind=\"{kind}\"}} {count}");
     }
 }
 

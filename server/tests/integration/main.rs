@@ -4,6 +4,7 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod grafana;
 mod process;
 mod review;
 mod server_loop;

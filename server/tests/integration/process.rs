@@ -11,7 +11,7 @@ use datcos_core::telemetry::EventMsg;
 
 /// The server with `args`, recording into `dir/recordings`; and the base
 /// address of its API, which its first line names.
-fn spawn_server(args: &[&str], dir: &std::path::Path) -> (Running, String) {
+pub fn spawn_server(args: &[&str], dir: &std::path::Path) -> (Running, String) {
     let mut server = Running::spawn(
         Command::new(env!("CARGO_BIN_EXE_datcos-server"))
             .args(args)
