@@ -163,6 +163,8 @@ async fn start_server(
         token_file: dir.join("state/token"),
         state_dir: dir.join("state"),
         limits: datcos_server::alerts::Limits::default(),
+        foxglove: datcos_server::settings::FoxgloveSetting::Off,
+        foxglove_writes: false,
     };
     let (shutdown, finished) = (CancellationToken::new(), CancellationToken::new());
     let started = serve::start(&settings, shutdown.clone(), finished.clone())

@@ -76,6 +76,15 @@ pub(crate) struct ErrorBody<'a> {
     field: Option<&'a str>,
 }
 
+impl std::fmt::Display for ApiError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.field {
+            Some(field) => write!(f, "{field}: {}", self.error),
+            None => f.write_str(&self.error),
+        }
+    }
+}
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let body = ErrorBody {
@@ -251,8 +260,55 @@ async fn team_thresholds(State(state): State<Arc<AppState>>) -> Json<Thresholds>
 /// A PUT's answer: the new version and each robot's result.
 #[derive(Debug, Serialize, schemars::JsonSchema)]
 pub(crate) struct PutAnswer {
-    version: u32,
-    robots: BTreeMap<String, RobotResult>,
+    pub(crate) version: u32,
+    pub(crate) robots: BTreeMap<String, RobotResult>,
+}
+
+/// Whose thresholds a change sets.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum Scope {
+    /// The team's set: every robot without an override of its own.
+    Team,
+    /// One robot's override.
+    Robot(String),
+}
+
+/// Books a validated `set` for `scope`, writes it to the audit log and the
+/// recording, and pushes it to the robots it is for: the one path of the
+/// REST `PUT`s and the Foxglove parameters. Returns the version and each
+/// robot's answer (`applied`, `rejected` or `pending`).
+pub(crate) async fn change_thresholds(
+    state: &Arc<AppState>,
+    scope: &Scope,
+    set: &Thresholds,
+) -> Result<PutAnswer, ApiError> {
+    let (set, robots) = match scope {
+        Scope::Team => {
+            let set = lock(&state.book)
+                .set_team(*set)
+                .map_err(|e| ApiError::internal(&e))?;
+            audit(state, "team", &set).await?;
+            let book = lock(&state.book);
+            let robots = lock(&state.robots)
+                .keys()
+                .filter(|r| !book.has_override(r))
+                .cloned()
+                .collect();
+            (set, robots)
+        }
+        Scope::Robot(robot) => {
+            let set = lock(&state.book)
+                .set_robot(robot, *set)
+                .map_err(|e| ApiError::internal(&e))?;
+            audit(state, robot, &set).await?;
+            (set, vec![robot.clone()])
+        }
+    };
+    let results = push_all(state, robots).await;
+    Ok(PutAnswer {
+        version: set.version,
+        robots: results,
+    })
 }
 
 async fn put_team_thresholds(
@@ -262,23 +318,7 @@ async fn put_team_thresholds(
 ) -> Result<Json<PutAnswer>, ApiError> {
     authorize(&state, &headers)?;
     let set = parse_thresholds(&body)?;
-    let set = lock(&state.book)
-        .set_team(set)
-        .map_err(|e| ApiError::internal(&e))?;
-    audit(&state, "team", &set).await?;
-    let robots: Vec<String> = {
-        let book = lock(&state.book);
-        lock(&state.robots)
-            .keys()
-            .filter(|r| !book.has_override(r))
-            .cloned()
-            .collect()
-    };
-    let results = push_all(&state, robots).await;
-    Ok(Json(PutAnswer {
-        version: set.version,
-        robots: results,
-    }))
+    Ok(Json(change_thresholds(&state, &Scope::Team, &set).await?))
 }
 
 async fn push_all(state: &Arc<AppState>, robots: Vec<String>) -> BTreeMap<String, RobotResult> {
@@ -385,15 +425,9 @@ async fn put_robot_thresholds(
     let set = Thresholds::from_json(&wrapper.thresholds.to_string()).map_err(|e| {
         ApiError::bad_request(e.reason().to_string()).field(format!("thresholds.{}", e.field()))
     })?;
-    let set = lock(&state.book)
-        .set_robot(&robot, set)
-        .map_err(|e| ApiError::internal(&e))?;
-    audit(&state, &robot, &set).await?;
-    let results = push_all(&state, vec![robot]).await;
-    Ok(Json(PutAnswer {
-        version: set.version,
-        robots: results,
-    }))
+    Ok(Json(
+        change_thresholds(&state, &Scope::Robot(robot), &set).await?,
+    ))
 }
 
 async fn recordings(State(state): State<Arc<AppState>>) -> Json<Vec<recorder::RecordingInfo>> {

@@ -313,6 +313,9 @@ fn on_sample(
     // A repeat is recorded once; what does not decode is not recorded, nor
     // what is stamped before the epoch.
     let t_us = publish_us.filter(|t| *t >= 0)?;
+    if let Some(live) = state.foxglove.get() {
+        live.log(kind, key, &payload, t_us);
+    }
     if state.live.has_clients()
         && let Ok(text) = std::str::from_utf8(&payload)
     {
@@ -385,6 +388,9 @@ fn on_health(
         );
         if let Ok(data) = serde_json::to_string(&alert) {
             state.live.publish("alert", robot, "", &data);
+        }
+        if let Some(live) = state.foxglove.get() {
+            live.alert(&alert);
         }
     }
 }

@@ -9,6 +9,7 @@
 //! - [`ingest`]: Zenoh router or client, subscriptions, presence, decoding, seq recovery, thresholds push.
 //! - [`health`]: team traction health and its score.
 //! - [`live`]: the WebSocket live stream with per-client filters and downsampling.
+//! - [`foxglove_live`]: the Foxglove WebSocket endpoint: channels, thresholds as parameters, alerts as statuses.
 //! - [`recorder`]: MCAP recording with schemas, flushes, rotation.
 //! - [`thresholds_book`]: team and per-robot thresholds, persisted, with each robot's answer.
 //! - [`state`]: what the tasks share, and the counters.
@@ -29,6 +30,7 @@ pub mod api;
 pub mod dashboard;
 #[cfg(feature = "demo")]
 pub mod demo;
+pub mod foxglove_live;
 pub mod health;
 pub mod ingest;
 pub mod live;

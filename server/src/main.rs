@@ -139,7 +139,14 @@ async fn run(cli: Cli) -> Result<()> {
     {
         return review(files, out, thresholds.as_deref());
     }
-    let settings = settings::resolve(&cli.server)?;
+    let mut settings = settings::resolve(&cli.server)?;
+    #[cfg(feature = "demo")]
+    if matches!(cli.command, Some(Command::Demo { .. }))
+        && settings.foxglove == settings::FoxgloveSetting::Unset
+        && let Ok(address) = datcos_server::foxglove_live::DEMO_ADDRESS.parse()
+    {
+        settings.foxglove = settings::FoxgloveSetting::Preferred(address);
+    }
     // A signal stops the robots first, then the server, so that nothing
     // arrives at a closing session.
     let stop = CancellationToken::new();
@@ -153,6 +160,12 @@ async fn run(cli: Cli) -> Result<()> {
         "datcos-server: dashboard and API at http://{}/\n",
         started.http
     );
+    if let Some(address) = started.foxglove {
+        let _ = writeln!(
+            banner,
+            "Foxglove live endpoint at ws://{address} (Foxglove app: Open connection, Foxglove WebSocket)"
+        );
+    }
     if started.token_is_new {
         let _ = writeln!(
             banner,

@@ -45,6 +45,8 @@ pub struct Started {
     pub token_is_new: bool,
     /// The shared state, for tests and the demo.
     pub state: Arc<AppState>,
+    /// Where the Foxglove live endpoint listens, if it runs.
+    pub foxglove: Option<SocketAddr>,
     /// The ingest task's queue, where the subscriptions put what arrives:
     /// benchmarks feed it directly to measure the server without Zenoh.
     pub ingest: mpsc::Sender<ingest::Incoming>,
@@ -102,6 +104,7 @@ pub async fn start(
     if let Ok(json) = serde_json::to_vec(&crate::state::lock(&state.book).team()) {
         state.record(crate::recorder::RecordCommand::Thresholds(json));
     }
+    let foxglove = start_foxglove(&state, settings).await?;
     let (queue_tx, queue_rx) = mpsc::channel(INGEST_QUEUE);
     ingest::subscribe(&session, &settings.team, &queue_tx, &state)
         .await
@@ -129,8 +132,36 @@ pub async fn start(
         token,
         token_is_new,
         state,
+        foxglove,
         ingest: queue_tx,
     })
+}
+
+/// The Foxglove endpoint where the settings ask for one; its address.
+async fn start_foxglove(
+    state: &Arc<AppState>,
+    settings: &Settings,
+) -> Result<Option<SocketAddr>, ServeError> {
+    use crate::foxglove_live::FoxgloveLive;
+    use crate::settings::FoxgloveSetting;
+    let (address, required) = match settings.foxglove {
+        FoxgloveSetting::Unset | FoxgloveSetting::Off => return Ok(None),
+        FoxgloveSetting::At(address) => (address, true),
+        FoxgloveSetting::Preferred(address) => (address, false),
+    };
+    match FoxgloveLive::start(state, address, settings.foxglove_writes).await {
+        Ok(live) => {
+            let address = live.address();
+            info!(%address, writes = settings.foxglove_writes, "foxglove endpoint");
+            let _ = state.foxglove.set(live);
+            Ok(Some(address))
+        }
+        Err(e) if !required => {
+            tracing::warn!("{e}: running without the Foxglove endpoint");
+            Ok(None)
+        }
+        Err(e) => Err(ServeError::Io(e.to_string())),
+    }
 }
 
 /// The recorder's side of the state: its queue and its status.
@@ -182,6 +213,7 @@ fn app_state(
         counters: Counters::new(),
         live: Arc::default(),
         alerts: Mutex::new(crate::alerts::Alerts::new(settings.limits)),
+        foxglove: std::sync::OnceLock::new(),
         review_slot: Arc::new(tokio::sync::Semaphore::new(1)),
     }
 }
@@ -244,6 +276,9 @@ async fn serve_until(
     } = running;
     ingest_stop.cancel();
     let _ = ingest_task.await;
+    if let Some(live) = state.foxglove.get() {
+        live.stop().await;
+    }
     let session = state.session.clone();
     // Behind whatever is queued: the recorder finishes its file.
     let recorder = state.recorder.clone();
@@ -295,6 +330,9 @@ fn announce(state: &AppState, change: Option<crate::alerts::Alert>) {
         state
             .live
             .publish("alert", crate::alerts::SERVER, "", &data);
+    }
+    if let Some(live) = state.foxglove.get() {
+        live.alert(&alert);
     }
 }
 

@@ -74,6 +74,34 @@ pub struct ServerArgs {
     /// deploy/zenoh/). The endpoints above override what it says of them.
     #[arg(long, env = "DATCOS_ZENOH_CONFIG", global = true)]
     pub zenoh_config: Option<PathBuf>,
+    /// Serve the Foxglove WebSocket protocol at HOST:PORT for the Foxglove
+    /// app, or `off` [default: off; 127.0.0.1:8765 in the demo].
+    #[arg(long, env = "DATCOS_FOXGLOVE", global = true)]
+    pub foxglove: Option<String>,
+    /// Let Foxglove clients set threshold parameters (the protocol has no
+    /// authentication: anyone who reaches the port could) [default: false].
+    #[arg(
+        long,
+        env = "DATCOS_FOXGLOVE_WRITES",
+        global = true,
+        num_args = 0..=1,
+        default_missing_value = "true"
+    )]
+    pub foxglove_writes: Option<bool>,
+}
+
+/// Whether and where the Foxglove endpoint listens.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FoxgloveSetting {
+    /// Nothing said: off, but the demo serves it at its own address.
+    Unset,
+    /// Off.
+    Off,
+    /// At this address.
+    At(SocketAddr),
+    /// At this address if it is free, else off with a warning (the demo's
+    /// own address, which another demo may hold).
+    Preferred(SocketAddr),
 }
 
 /// The validated settings.
@@ -93,6 +121,10 @@ pub struct Settings {
     pub state_dir: PathBuf,
     /// Alert limits.
     pub limits: crate::alerts::Limits,
+    /// The Foxglove live endpoint.
+    pub foxglove: FoxgloveSetting,
+    /// Whether Foxglove clients may set parameters.
+    pub foxglove_writes: bool,
 }
 
 /// Flags (and environment) over the file over the defaults.
@@ -108,6 +140,16 @@ pub fn resolve(args: &ServerArgs) -> Result<Settings, SettingsError> {
             format!("'{http}' is not an address like 127.0.0.1:8080"),
         )
     })?;
+    let foxglove = match s.foxglove.as_deref() {
+        None => FoxgloveSetting::Unset,
+        Some("off") => FoxgloveSetting::Off,
+        Some(address) => FoxgloveSetting::At(address.parse().map_err(|_| {
+            SettingsError::invalid(
+                "foxglove",
+                format!("'{address}' is neither an address like 127.0.0.1:8765 nor 'off'"),
+            )
+        })?),
+    };
     let state_dir = s
         .state_dir
         .unwrap_or_else(|| PathBuf::from(DEFAULT_STATE_DIR));
@@ -127,6 +169,8 @@ pub fn resolve(args: &ServerArgs) -> Result<Settings, SettingsError> {
             )?,
         },
         http,
+        foxglove,
+        foxglove_writes: s.foxglove_writes.unwrap_or(false),
         zenoh: ZenohOptions {
             listen: layers::endpoints(
                 "zenoh_listen",
@@ -235,6 +279,13 @@ mod tests {
                 ..ServerArgs::default()
             }),
             "alert_slip_share: 1.5 is outside 0 to 1"
+        );
+        assert!(
+            err(ServerArgs {
+                foxglove: Some("8765".into()),
+                ..ServerArgs::default()
+            })
+            .starts_with("foxglove: '8765' is neither an address")
         );
         let dir = datcos_testkit::temp_dir("server-settings");
         let not_json5 = dir.path().join("zenoh.json5");

@@ -109,6 +109,8 @@ pub struct AppState {
     pub live: Arc<crate::live::LiveHub>,
     /// Robots over the coach's limits.
     pub alerts: Mutex<crate::alerts::Alerts>,
+    /// The Foxglove live endpoint, where the server runs one.
+    pub foxglove: std::sync::OnceLock<crate::foxglove_live::FoxgloveLive>,
     /// One review at a time: it is open to every reader and costs seconds
     /// of CPU per match, so a second is turned away (429) instead of
     /// piling up. The review holds it until it ends, even if its client

@@ -29,7 +29,8 @@ export function freePort() {
 
 /** A demo server; `restart()` starts it again on the same ports and state. */
 export class Demo {
-  static async start({ robots = 5 } = {}) {
+  /** `foxgloveWrites` lets Foxglove clients set parameters; `args` are more flags. */
+  static async start({ robots = 5, foxgloveWrites = false, args = [] } = {}) {
     const demo = new Demo();
     demo.dir = mkdtempSync(join(tmpdir(), 'datcos-browser-'));
     demo.token = 'browser-test-token-0123456789abcdef';
@@ -37,6 +38,10 @@ export class Demo {
     demo.robots = robots;
     demo.httpPort = await freePort();
     demo.zenohPort = await freePort();
+    demo.foxglovePort = await freePort();
+    demo.foxgloveUrl = `ws://127.0.0.1:${demo.foxglovePort}`;
+    demo.foxgloveWrites = foxgloveWrites;
+    demo.args = args;
     demo.url = `http://127.0.0.1:${demo.httpPort}/`;
     await demo.launch();
     return demo;
@@ -53,6 +58,9 @@ export class Demo {
       '--token-file', join(this.dir, 'token'),
       '--state-dir', join(this.dir, 'state'),
       '--record-dir', join(this.dir, 'recordings'),
+      '--foxglove', `127.0.0.1:${this.foxglovePort}`,
+      ...(this.foxgloveWrites ? ['--foxglove-writes'] : []),
+      ...this.args,
     ], { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, RUST_LOG: 'warn' } });
     for (const stream of [this.process.stdout, this.process.stderr]) {
       stream.on('data', (chunk) => { this.log += chunk; });

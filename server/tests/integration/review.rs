@@ -368,10 +368,20 @@ fn a_match_over_several_files_counts_each_event_once() {
 }
 
 #[test]
-fn every_topic_of_the_foxglove_layout_is_in_a_recording_of_the_demo() {
+fn every_topic_of_the_foxglove_layouts_is_in_a_recording_of_the_demo() {
+    // The live layout's topics are the live endpoint's channels, which are
+    // the recording's (web/tests/foxglove.test.mjs compares them).
+    for file in ["datcos-layout.json", "datcos-live-layout.json"] {
+        check_layout(file);
+    }
+}
+
+fn check_layout(file: &str) {
     let layout: Value = serde_json::from_slice(
         &std::fs::read(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/foxglove/datcos-layout.json"),
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../deploy/foxglove")
+                .join(file),
         )
         .unwrap(),
     )

@@ -25,6 +25,8 @@ fn settings(dir: &std::path::Path, zenoh_port: u16) -> Settings {
         token_file: dir.join("state/token"),
         state_dir: dir.join("state"),
         limits: datcos_server::alerts::Limits::default(),
+        foxglove: datcos_server::settings::FoxgloveSetting::Off,
+        foxglove_writes: false,
     }
 }
 
