@@ -7,7 +7,7 @@
 //!   the recording's topic (the key), schema (the same JSON Schema) and
 //!   encoding `json`, each message logged at its own timestamp. Robots stay
 //!   for the server's run, as in the team view, and so do their channels.
-//! - Wheel state goes to each client at most [`live::DEFAULT_STATE_HZ`] per
+//! - Wheel state goes to each client at most [`DEFAULT_STATE_HZ`] per
 //!   wheel, paced per client; every other kind goes whole. A client that
 //!   falls behind loses its oldest messages in the crate's bounded queue:
 //!   nothing waits for it.

@@ -125,8 +125,9 @@ impl Episode {
         }
     }
 
-    /// Advances on conditions evaluated only where they are read (see
-    /// [`Self::advance`]) and pushes the resulting event, if any, into `out`.
+    /// Advances on conditions evaluated only where they are read (the start
+    /// while idle, the end while active, the severity while active or
+    /// starting) and pushes the resulting event, if any, into `out`.
     #[allow(clippy::too_many_arguments)]
     pub fn update_into(
         &mut self,

@@ -1,0 +1,123 @@
+"""The server joined to a stock router beside its embedded one, and beside a
+plain Python recorder, in one run: `datcos-agent load` (default 100 robots,
+two wheels, 1 kHz state: 200k msg/s) sends through
+1. the server's embedded router (`datcos-server`, no `--zenoh-connect`);
+2. a stock `zenohd`, to which `datcos-server --zenoh-connect` and
+   `scripts/bench/python_recorder.py` are both joined.
+Each process's CPU time over the run is read from /proc; the table gives
+what each recorded, its share of what was sent, and its CPU per recorded
+message.
+
+    python3 scripts/bench/joined.py --bin $CARGO_TARGET_DIR/release --zenohd $CARGO_TARGET_DIR/tools/bin/zenohd \\
+        --python $CARGO_TARGET_DIR/python-venv/bin/python [--robots 100] [--rate 1000] [--seconds 20]
+"""
+
+import argparse
+import json
+import signal
+import subprocess
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+from processes import cpu_s, free_port, stop, wait_http
+
+HERE = Path(__file__).resolve().parent
+
+
+def metric(http, name):
+    text = urllib.request.urlopen(f"http://{http}/metrics", timeout=5).read().decode()
+    return sum(float(line.rsplit(" ", 1)[1]) for line in text.splitlines()
+               if line.split("{")[0].split(" ")[0] == name and not line.startswith("#"))
+
+
+def load(args, endpoint):
+    return subprocess.Popen(
+        [f"{args.bin}/datcos-agent", "load", "--robots", str(args.robots), "--rate", str(args.rate),
+         "--team", "bench", "--seconds", str(args.seconds), "--connect", endpoint, "--json"],
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+
+
+def sent_of(process):
+    """What a finished `load` says it sent, every kind."""
+    out, _ = process.communicate(timeout=600)
+    report = json.loads(out)
+    return report["states"] + report["events"] + report["snapshots"] + report["health"]
+
+
+def server(args, work, extra):
+    http = f"127.0.0.1:{free_port()}"
+    process = subprocess.Popen(
+        [f"{args.bin}/datcos-server", "--team", "bench", "--http", http,
+         "--record-dir", str(work / "recordings"), "--state-dir", str(work / "state"), *extra],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    wait_http(http)
+    return process, http
+
+
+def embedded(args, work):
+    zenoh = f"tcp/127.0.0.1:{free_port()}"
+    srv, http = server(args, work / "embedded", ["--zenoh-listen", zenoh])
+    time.sleep(1)
+    cpu0 = cpu_s(srv.pid)
+    sent = sent_of(load(args, zenoh))
+    time.sleep(3)
+    recorded = metric(http, "datcos_recorded_messages_total")
+    cpu = cpu_s(srv.pid) - cpu0
+    stop(srv)
+    return [("datcos-server, embedded router (routing included)", sent, recorded, cpu)]
+
+
+def joined(args, work):
+    zenoh = f"tcp/127.0.0.1:{free_port()}"
+    router = subprocess.Popen([args.zenohd, "--no-multicast-scouting", "-l", zenoh],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(1)
+    srv, http = server(args, work / "joined", ["--zenoh-connect", zenoh])
+    recorder = subprocess.Popen(
+        [args.python, str(HERE / "python_recorder.py"), "--connect", zenoh, "--team", "bench",
+         "--out", str(work / "python.mcap")], stdout=subprocess.PIPE, text=True)
+    assert recorder.stdout.readline().strip() == "ready"
+    time.sleep(1)
+    cpus0 = [cpu_s(p.pid) for p in (srv, recorder, router)]
+    sent = sent_of(load(args, zenoh))
+    time.sleep(3)
+    recorded = metric(http, "datcos_recorded_messages_total")
+    cpus = [cpu_s(p.pid) - c for p, c in zip((srv, recorder, router), cpus0)]
+    stop(srv)
+    recorder.send_signal(signal.SIGTERM)
+    out, _ = recorder.communicate(timeout=120)
+    python_recorded = int(out.split()[-1])
+    stop(router)
+    return [
+        ("datcos-server joined to zenohd", sent, recorded, cpus[0]),
+        ("Python recorder joined to the same zenohd", sent, python_recorded, cpus[1]),
+        ("zenohd (routing for both)", sent, None, cpus[2]),
+    ]
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--bin", required=True)
+    parser.add_argument("--zenohd", required=True)
+    parser.add_argument("--python", required=True)
+    parser.add_argument("--robots", type=int, default=100)
+    parser.add_argument("--rate", type=float, default=1000)
+    parser.add_argument("--seconds", type=float, default=20)
+    args = parser.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="datcos-joined-"))
+    rows = embedded(args, work) + joined(args, work)
+    print(f"{args.robots} robots x 2 wheels x {args.rate:.0f} Hz for {args.seconds:.0f} s\n")
+    print("| process | sent | recorded | share | CPU s | CPU us per recorded message |")
+    print("|---|---|---|---|---|---|")
+    for name, sent, recorded, cpu in rows:
+        if recorded is None:
+            print(f"| {name} | {sent} | | | {cpu:.1f} | |")
+            continue
+        per = 1e6 * cpu / recorded if recorded else float("nan")
+        print(f"| {name} | {sent} | {recorded:.0f} | {100 * recorded / sent:.1f} % | {cpu:.1f} | {per:.1f} |")
+
+
+if __name__ == "__main__":
+    main()
