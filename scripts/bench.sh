@@ -2,7 +2,7 @@
 # Every figure of BENCHMARKS.md, measured again, in one run:
 #
 #   ./scripts/bench.sh                 # everything (about 80 minutes: the memory run is an hour)
-#   ./scripts/bench.sh core server     # some parts: core agent server web review memory eval status-rate
+#   ./scripts/bench.sh core server     # some parts: core agent server league web review memory eval status-rate
 #   DATCOS_BENCH_MINUTES=10 ./scripts/bench.sh memory
 #
 # The output (also kept in $CARGO_TARGET_DIR/bench-latest.txt) holds each
@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/target-dir.sh
 parts=("$@")
-[ ${#parts[@]} -gt 0 ] || parts=(core agent server web review memory eval status-rate)
+[ ${#parts[@]} -gt 0 ] || parts=(core agent server league web review memory eval status-rate)
 out="$CARGO_TARGET_DIR/bench-latest.txt"
 exec > >(tee "$out") 2>&1
 
@@ -42,6 +42,15 @@ for part in "${parts[@]}"; do
       cargo build --locked -q -p datcos-server
       (cd web && CHROMIUM="$(command -v chromium)" npm test --silent 2>&1 | grep -E "^\| " || true)
       ;;
+    league)
+      ./scripts/setup.sh zenohd venv >/dev/null
+      heading "a league on one coach machine: 5, 20 and 50 robots, dashboard and Foxglove connected"
+      "$CARGO_TARGET_DIR/python-venv/bin/python" scripts/bench/league.py \
+        --bin "$CARGO_TARGET_DIR/release" --robots 5,20,50 --seconds 45
+      heading "the server joined to a stock zenohd, beside its embedded router and a Python recorder"
+      "$CARGO_TARGET_DIR/python-venv/bin/python" scripts/bench/joined.py --bin "$CARGO_TARGET_DIR/release" \
+        --zenohd "$CARGO_TARGET_DIR/tools/bin/zenohd" --python "$CARGO_TARGET_DIR/python-venv/bin/python"
+      ;;
     review)
       heading "datcos-server review: one hour of a 5-robot match"
       cargo bench --locked -q -p datcos-server --bench review
@@ -70,7 +79,7 @@ for part in "${parts[@]}"; do
         cargo run --release --locked -q -p datcos-agent -- eval --random 300 --split test $args
       done
       ;;
-    *) echo "unknown part '$part': core agent server web review memory eval status-rate"; exit 2 ;;
+    *) echo "unknown part '$part': core agent server league web review memory eval status-rate"; exit 2 ;;
   esac
 done
 echo; echo "kept in $out"

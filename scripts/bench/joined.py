@@ -1,9 +1,10 @@
 """The server joined to a stock router beside its embedded one, and beside a
-plain Python recorder, in one run: `datcos-agent load` (default 100 robots,
-two wheels, 1 kHz state: 200k msg/s) sends through
+plain Python recorder, one after the other in one run (the machine's cores
+are the load's and the recorder's alone each time): `datcos-agent load`
+(default 100 robots, two wheels, 1 kHz state: 200k msg/s) sends through
 1. the server's embedded router (`datcos-server`, no `--zenoh-connect`);
-2. a stock `zenohd`, to which `datcos-server --zenoh-connect` and
-   `scripts/bench/python_recorder.py` are both joined.
+2. a stock `zenohd`, with `datcos-server --zenoh-connect` joined to it;
+3. a stock `zenohd`, with `scripts/bench/python_recorder.py` joined to it.
 Each process's CPU time over the run is read from /proc; the table gives
 what each recorded, its share of what was sent, and its CPU per recorded
 message.
@@ -69,31 +70,48 @@ def embedded(args, work):
     return [("datcos-server, embedded router (routing included)", sent, recorded, cpu)]
 
 
-def joined(args, work):
+def router(args):
     zenoh = f"tcp/127.0.0.1:{free_port()}"
-    router = subprocess.Popen([args.zenohd, "--no-multicast-scouting", "-l", zenoh],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    process = subprocess.Popen([args.zenohd, "--no-multicast-scouting", "-l", zenoh],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(1)
+    return process, zenoh
+
+
+def joined(args, work):
+    zenohd, zenoh = router(args)
     srv, http = server(args, work / "joined", ["--zenoh-connect", zenoh])
+    time.sleep(1)
+    cpus0 = [cpu_s(p.pid) for p in (srv, zenohd)]
+    sent = sent_of(load(args, zenoh))
+    time.sleep(3)
+    recorded = metric(http, "datcos_recorded_messages_total")
+    cpus = [cpu_s(p.pid) - c for p, c in zip((srv, zenohd), cpus0)]
+    stop(srv)
+    stop(zenohd)
+    return [
+        ("datcos-server joined to zenohd", sent, recorded, cpus[0]),
+        ("zenohd, routing for it", sent, None, cpus[1]),
+    ]
+
+
+def python_recorder(args, work):
+    zenohd, zenoh = router(args)
     recorder = subprocess.Popen(
         [args.python, str(HERE / "python_recorder.py"), "--connect", zenoh, "--team", "bench",
          "--out", str(work / "python.mcap")], stdout=subprocess.PIPE, text=True)
     assert recorder.stdout.readline().strip() == "ready"
     time.sleep(1)
-    cpus0 = [cpu_s(p.pid) for p in (srv, recorder, router)]
+    cpus0 = [cpu_s(p.pid) for p in (recorder, zenohd)]
     sent = sent_of(load(args, zenoh))
     time.sleep(3)
-    recorded = metric(http, "datcos_recorded_messages_total")
-    cpus = [cpu_s(p.pid) - c for p, c in zip((srv, recorder, router), cpus0)]
-    stop(srv)
+    cpus = [cpu_s(p.pid) - c for p, c in zip((recorder, zenohd), cpus0)]
     recorder.send_signal(signal.SIGTERM)
     out, _ = recorder.communicate(timeout=120)
-    python_recorded = int(out.split()[-1])
-    stop(router)
+    stop(zenohd)
     return [
-        ("datcos-server joined to zenohd", sent, recorded, cpus[0]),
-        ("Python recorder joined to the same zenohd", sent, python_recorded, cpus[1]),
-        ("zenohd (routing for both)", sent, None, cpus[2]),
+        ("Python recorder joined to zenohd", sent, int(out.split()[-1]), cpus[0]),
+        ("zenohd, routing for it", sent, None, cpus[1]),
     ]
 
 
@@ -107,7 +125,7 @@ def main():
     parser.add_argument("--seconds", type=float, default=20)
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="datcos-joined-"))
-    rows = embedded(args, work) + joined(args, work)
+    rows = embedded(args, work) + joined(args, work) + python_recorder(args, work)
     print(f"{args.robots} robots x 2 wheels x {args.rate:.0f} Hz for {args.seconds:.0f} s\n")
     print("| process | sent | recorded | share | CPU s | CPU us per recorded message |")
     print("|---|---|---|---|---|---|")

@@ -31,10 +31,10 @@ def received_total(http):
                if line.startswith("datcos_messages_received_total{"))
 
 
-async def dashboard(http, counts, stop):
+async def dashboard(http, counts, done):
     """The dashboard's stream: every type, wheel state at its default rate."""
     async with websockets.connect(f"ws://{http}/api/v1/live", max_size=None) as ws:
-        while not stop.is_set():
+        while not done.is_set():
             try:
                 await asyncio.wait_for(ws.recv(), 0.5)
                 counts["dashboard"] += 1
@@ -42,12 +42,12 @@ async def dashboard(http, counts, stop):
                 pass
 
 
-async def foxglove(address, counts, stop):
+async def foxglove(address, counts, done):
     """A Foxglove client subscribed to every channel as it is advertised."""
     async with websockets.connect(f"ws://{address}", subprotocols=["foxglove.sdk.v1"],
                                   max_size=None) as ws:
         next_id = 0
-        while not stop.is_set():
+        while not done.is_set():
             try:
                 frame = await asyncio.wait_for(ws.recv(), 0.5)
             except asyncio.TimeoutError:
@@ -80,15 +80,15 @@ async def measure(args, robots, work):
              "--seconds", str(args.warmup + args.seconds + 30), "--connect", f"tcp/{zenoh}"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         counts = {"dashboard": 0, "foxglove": 0}
-        stop = asyncio.Event()
-        clients = [asyncio.create_task(dashboard(http, counts, stop)),
-                   asyncio.create_task(foxglove(fox, counts, stop))]
+        done = asyncio.Event()
+        clients = [asyncio.create_task(dashboard(http, counts, done)),
+                   asyncio.create_task(foxglove(fox, counts, done))]
         await asyncio.sleep(args.warmup)
         start = (time.monotonic(), cpu_s(server.pid), dict(counts), received_total(http))
         await asyncio.sleep(args.seconds)
         end = (time.monotonic(), cpu_s(server.pid), dict(counts), received_total(http))
         rss = rss_mib(server.pid)
-        stop.set()
+        done.set()
         await asyncio.gather(*clients, return_exceptions=True)
         wall = end[0] - start[0]
         return {

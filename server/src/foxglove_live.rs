@@ -205,32 +205,46 @@ impl FoxgloveLive {
     }
 }
 
-/// The time of the last wheel state each client got from each wheel, µs
-/// since the epoch: a client subscribed to a state channel is sent a state
-/// once [`DEFAULT_STATE_HZ`]'s period has passed in the robot's own time
-/// since its last (states arrive in bursts, so the time they arrive at
-/// would pace unevenly).
+/// When each client is next due a wheel state from each wheel, µs since
+/// the epoch in the robot's own time: [`DEFAULT_STATE_HZ`] per wheel on
+/// average whatever the robot's rate. States arrive in bursts, so the time
+/// they arrive at would pace unevenly; and their stamps jitter, so a state a
+/// quarter period early still counts as on time (a strict period would skip
+/// to the one after, 17 Hz from a 50 Hz robot).
 #[derive(Debug, Default)]
 struct StatePacing {
-    last_sent: Mutex<HashMap<ChannelId, HashMap<SinkId, Option<i64>>>>,
+    next_due: Mutex<HashMap<ChannelId, HashMap<SinkId, Option<i64>>>>,
 }
 
 impl StatePacing {
     const PERIOD_US: i64 = (1e6 / DEFAULT_STATE_HZ) as i64;
+    const SLACK_US: i64 = Self::PERIOD_US / 4;
 
     fn log_paced(&self, channel: &RawChannel, payload: &[u8], meta: PartialMetadata, t_us: i64) {
-        let mut last_sent = lock(&self.last_sent);
-        let Some(sinks) = last_sent.get_mut(&channel.id()) else {
+        let mut next_due = lock(&self.next_due);
+        let Some(sinks) = next_due.get_mut(&channel.id()) else {
             return;
         };
-        for (sink, last) in sinks.iter_mut() {
-            // A robot whose clock stepped back starts afresh.
-            let due = last.is_none_or(|t| t_us - t >= Self::PERIOD_US || t_us < t);
-            if due {
-                *last = Some(t_us);
+        for (sink, next) in sinks.iter_mut() {
+            if Self::due(next, t_us) {
                 channel.log_with_meta_to_sink(payload, meta, Some(*sink));
             }
         }
+    }
+
+    /// Whether a state stamped `t_us` is due, given when the next one is;
+    /// moves the schedule on when it is.
+    fn due(next: &mut Option<i64>, t_us: i64) -> bool {
+        // A robot whose clock stepped back is due at once.
+        let due = next.is_none_or(|n| t_us >= n - Self::SLACK_US || t_us + 2 * Self::PERIOD_US < n);
+        if due {
+            *next = Some(match *next {
+                Some(n) if (t_us - n).abs() < Self::PERIOD_US => n + Self::PERIOD_US,
+                // The first, or after a gap: the schedule starts here.
+                _ => t_us + Self::PERIOD_US,
+            });
+        }
+        due
     }
 }
 
@@ -239,7 +253,7 @@ impl ServerListener for StatePacing {
         if channel.topic().ends_with("/state")
             && let Some(sink) = client.sink_id()
         {
-            lock(&self.last_sent)
+            lock(&self.next_due)
                 .entry(channel.id())
                 .or_default()
                 .insert(sink, None);
@@ -249,7 +263,7 @@ impl ServerListener for StatePacing {
     fn on_unsubscribe(&self, client: Client, channel: ChannelView) {
         if let (Some(sink), Some(sinks)) = (
             client.sink_id(),
-            lock(&self.last_sent).get_mut(&channel.id()),
+            lock(&self.next_due).get_mut(&channel.id()),
         ) {
             sinks.remove(&sink);
         }
@@ -508,6 +522,41 @@ mod tests {
         assert!(set_field(&mut json, "observer.no_such_field", 1.0).is_none());
         let every = set_parameters(TEAM, &set);
         assert_eq!(every.len(), FIELDS.len() + 1, "each field and the version");
+    }
+
+    /// States sent out of `seconds` of a robot's at `hz`, stamps jittered
+    /// by up to `jitter_us`.
+    fn paced(hz: f64, seconds: f64, jitter_us: i64) -> usize {
+        let mut next = None;
+        let n = (hz * seconds) as i64;
+        (0..n)
+            .filter(|k| {
+                let jitter = match k % 4 {
+                    0 => jitter_us,
+                    2 => -jitter_us,
+                    _ => 0,
+                };
+                let t = 1_700_000_000_000_000 + (*k as f64 * 1e6 / hz) as i64 + jitter;
+                StatePacing::due(&mut next, t)
+            })
+            .count()
+    }
+
+    #[test]
+    fn wheel_state_is_paced_to_its_rate_in_the_robots_time() {
+        let want = (DEFAULT_STATE_HZ * 10.0) as usize;
+        // 50 Hz with stamps a few hundred microseconds off: every other one,
+        // not every third.
+        assert!(paced(50.0, 10.0, 400).abs_diff(want) <= 1);
+        assert!(paced(1000.0, 10.0, 0).abs_diff(want) <= 1);
+        // Slower than the pace: every state.
+        assert_eq!(paced(10.0, 10.0, 0), 100);
+        // After a gap, and after the clock stepped back, the next is due.
+        let mut next = None;
+        assert!(StatePacing::due(&mut next, 10_000_000));
+        assert!(!StatePacing::due(&mut next, 10_010_000));
+        assert!(StatePacing::due(&mut next, 50_000_000));
+        assert!(StatePacing::due(&mut next, 1_000_000));
     }
 
     #[test]

@@ -170,7 +170,7 @@ test('wheel state is paced for this client: at most 25 a second per wheel', asyn
   const seconds = (end - start) / 1000;
   // The robots publish 50 a second per wheel; this client gets about half.
   assert.ok(count <= 25 * seconds * 1.15 + 2, `${count} in ${seconds} s`);
-  assert.ok(count >= 25 * seconds * 0.6, `${count} in ${seconds} s`);
+  assert.ok(count >= 25 * seconds * 0.8, `${count} in ${seconds} s`);
 });
 
 test('a threshold set as a Foxglove parameter reaches the robots and their health says so', async () => {
