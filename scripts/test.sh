@@ -120,6 +120,8 @@ stage_python() {
   cargo build --locked -p datcos-agent -p datcos-server
   step "third-party clients: eclipse-zenoh for Python reads the agent"
   "$venv/bin/python" tests/python/agent_payloads.py "$CARGO_TARGET_DIR/debug/datcos-agent"
+  step "the README's Python client, as written, against a demo"
+  "$venv/bin/python" tests/python/readme_client.py "$CARGO_TARGET_DIR/debug/datcos-server"
   step "third-party clients: the Python mcap library reads a recording of the demo"
   "$venv/bin/python" tests/python/mcap_channels.py
   step "third-party clients: python-can reads the VESC and ODrive fixtures, decoded by its own layouts"

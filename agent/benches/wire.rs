@@ -2,8 +2,10 @@
 //! match scenario in real time: two `datcos-agent` processes side by side,
 //! one offering link compression and one not, each reaching a router
 //! through its own byte-counting TCP proxy on loopback. Reports wire and
-//! payload kbit/s per robot, the loop's jitter from the agent's own health
-//! messages, and each agent's CPU share and peak memory from `/proc`.
+//! payload kbit/s per robot, the worst 60 s window of the wire up (the
+//! first minute, with its session start and burst of early events,
+//! included), the loop's jitter from the agent's own health messages, and
+//! each agent's CPU share and peak memory from `/proc`.
 //!
 //! `cargo bench -p datcos-agent --bench wire -- [SECONDS]` (default 120, one match).
 
@@ -16,29 +18,63 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use datcos_core::telemetry::{HealthMsg, decode};
+use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
 use tokio::net::{TcpListener, TcpStream};
 
 /// Forwards every connection on `listen` to `upstream`, counting the bytes
-/// the agent sends (`up`) and receives (`down`).
+/// the agent sends (`up`) and receives (`down`) as they pass.
 async fn proxy(listen: u16, upstream: u16, up: Arc<AtomicU64>, down: Arc<AtomicU64>) {
     let listener = TcpListener::bind(("127.0.0.1", listen)).await.unwrap();
     loop {
-        let Ok((mut agent, _)) = listener.accept().await else {
+        let Ok((agent, _)) = listener.accept().await else {
             return;
         };
         let (up, down) = (Arc::clone(&up), Arc::clone(&down));
         tokio::spawn(async move {
-            let Ok(mut router) = TcpStream::connect(("127.0.0.1", upstream)).await else {
+            let Ok(router) = TcpStream::connect(("127.0.0.1", upstream)).await else {
                 return;
             };
-            if let Ok((to_router, to_agent)) =
-                tokio::io::copy_bidirectional(&mut agent, &mut router).await
-            {
-                up.fetch_add(to_router, Ordering::Relaxed);
-                down.fetch_add(to_agent, Ordering::Relaxed);
-            }
+            let (agent_rx, agent_tx) = agent.into_split();
+            let (router_rx, router_tx) = router.into_split();
+            tokio::join!(
+                pump(agent_rx, router_tx, up),
+                pump(router_rx, agent_tx, down)
+            );
         });
     }
+}
+
+/// Copies `from` to `to` until either closes, adding each read to `count`.
+async fn pump(
+    mut from: tokio::net::tcp::OwnedReadHalf,
+    mut to: tokio::net::tcp::OwnedWriteHalf,
+    count: Arc<AtomicU64>,
+) {
+    let mut buffer = vec![0_u8; 64 * 1024];
+    loop {
+        match from.read(&mut buffer).await {
+            Ok(0) | Err(_) => break,
+            Ok(n) => {
+                count.fetch_add(n as u64, Ordering::Relaxed);
+                if to.write_all(&buffer[..n]).await.is_err() {
+                    break;
+                }
+            }
+        }
+    }
+    let _ = to.shutdown().await;
+}
+
+/// The most bytes in any `window` consecutive one-second steps of the
+/// running totals `totals` (one a second from 0), as kbit/s.
+fn worst_window_kbit(totals: &[u64], window: usize) -> f64 {
+    let worst = totals
+        .windows(window + 1)
+        .map(|w| w[window] - w[0])
+        .max()
+        .or_else(|| totals.last().copied())
+        .unwrap_or(0);
+    worst as f64 * 8.0 / 1000.0 / window as f64
 }
 
 /// CPU seconds (user + system) of a process, from `/proc/<pid>/stat`.
@@ -124,7 +160,16 @@ async fn main() {
     println!("measuring {seconds} s of the match scenario in real time ...");
     let start = Instant::now();
     let mut healths: Vec<HealthMsg> = Vec::new();
+    // Each agent's bytes up, once a second from the start.
+    let mut totals: Vec<Vec<u64>> = vec![vec![0]; agents.len()];
+    let mut next_second = Duration::from_secs(1);
     while start.elapsed() < Duration::from_secs(seconds) {
+        if start.elapsed() >= next_second {
+            next_second += Duration::from_secs(1);
+            for (agent, totals) in agents.iter().zip(&mut totals) {
+                totals.push(agent.up.load(Ordering::Relaxed));
+            }
+        }
         if let Ok(Ok(sample)) =
             tokio::time::timeout(Duration::from_millis(200), health.recv_async()).await
             && let Ok(h) = decode::<HealthMsg>(&sample.payload().to_bytes())
@@ -134,10 +179,13 @@ async fn main() {
     }
     let wall_s = start.elapsed().as_secs_f64();
     println!(
-        "| agent | wire up kbit/s | wire down kbit/s | payload kbit/s | loop Hz | jitter p50 / p99 µs (median of 1 s windows) | jitter max µs | CPU % of one core | peak RSS MiB |"
+        "| agent | wire up kbit/s | worst 60 s window up kbit/s | first 60 s up kbit/s | wire down kbit/s | payload kbit/s | loop Hz | jitter p50 / p99 µs (median of 1 s windows) | jitter max µs | CPU % of one core | peak RSS MiB |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for agent in &mut agents {
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for (agent, totals) in agents.iter_mut().zip(&totals) {
+        let window = 60.min(totals.len().saturating_sub(1)).max(1);
+        let worst = worst_window_kbit(totals, window);
+        let first = worst_window_kbit(&totals[..totals.len().min(window + 1)], window);
         let pid = agent.child.id();
         let cpu = cpu_s(pid) / wall_s * 100.0;
         let rss = peak_rss_mib(pid);
@@ -146,8 +194,6 @@ async fn main() {
             .status()
             .unwrap();
         agent.child.wait().unwrap();
-        // The proxy counts a connection when it closes.
-        tokio::time::sleep(Duration::from_millis(300)).await;
         let mine: Vec<&HealthMsg> = healths
             .iter()
             .filter(|h| h.robot == agent.name)
@@ -163,9 +209,11 @@ async fn main() {
             .fold(0.0_f32, f32::max);
         let kbit = |bytes: u64| bytes as f64 * 8.0 / 1000.0 / wall_s;
         println!(
-            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} / {:.0} | {:.0} | {:.1} | {:.1} |",
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} / {:.0} | {:.0} | {:.1} | {:.1} |",
             agent.name,
             kbit(agent.up.load(Ordering::Relaxed)),
+            worst,
+            first,
             kbit(agent.down.load(Ordering::Relaxed)),
             kbit(last.bytes_sent),
             median(&mut hz),

@@ -4,8 +4,16 @@
 //! each virtual robot replays in real time from its own offset, with its
 //! own name, a gapless `seq`, the current clock, its own Zenoh session,
 //! liveliness token and 1 Hz health.
+//!
+//! The sessions open [`OPENING_AT_ONCE`] at a time, with a progress bar on
+//! a terminal; each robot plays from the moment its session is up. A robot
+//! stops sending at its end (or at Ctrl-C) and has [`FLUSH_S`] more to get
+//! out what was due and close: what it could not is counted as `unsent`,
+//! so the load always ends within that time and its report says what was
+//! lost. Rates are over the time the robots actually played.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use datcos_core::pipeline::PipelineError;
@@ -85,6 +93,11 @@ impl From<SimRobotError> for LoadError {
     }
 }
 
+/// Sessions opened at the same time.
+pub const OPENING_AT_ONCE: usize = 16;
+/// Seconds a robot has after its end to send what was due and close.
+pub const FLUSH_S: f64 = 3.0;
+
 /// One timed message of the script.
 #[derive(Debug, Clone)]
 struct Timed {
@@ -95,10 +108,16 @@ struct Timed {
 /// What the load sent.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct LoadReport {
-    /// Virtual robots.
+    /// Virtual robots that played (their session opened).
     pub robots: usize,
-    /// Seconds it ran.
+    /// Seconds from the first robot's start to the last one's end.
     pub seconds: f64,
+    /// Seconds played, summed over the robots.
+    pub robot_seconds: f64,
+    /// Whether it was stopped before `--seconds` (Ctrl-C).
+    pub stopped_early: bool,
+    /// Messages due that could not be sent within the flush time.
+    pub unsent: u64,
     /// Wheel-state messages sent.
     pub states: u64,
     /// Events sent.
@@ -109,9 +128,9 @@ pub struct LoadReport {
     pub health: u64,
     /// Payload bytes sent.
     pub bytes: u64,
-    /// Messages per second, all robots.
+    /// Messages per second, all robots (0 when nothing played).
     pub messages_per_s: f64,
-    /// Payload bits per second per robot.
+    /// Payload kbit per second per robot, over the time it played.
     pub kbit_per_s_per_robot: f64,
 }
 
@@ -144,6 +163,10 @@ struct Sent {
     events: u64,
     snapshots: u64,
     health: u64,
+    unsent: u64,
+    bytes: u64,
+    started: Option<Instant>,
+    ended: Option<Instant>,
 }
 
 /// One virtual robot: the script's messages under its own name, with a
@@ -228,48 +251,96 @@ impl Player {
         let _ = self.publisher.health(&health).await;
     }
 
-    /// What it sent, and its payload bytes; its publishers are undeclared.
-    async fn finish(self) -> (Sent, u64) {
-        let bytes = self.publisher.bytes_sent();
+    /// What it sent; its publishers are undeclared.
+    async fn finish(mut self) -> Sent {
+        self.sent.bytes = self.publisher.bytes_sent();
         let _ = self.publisher.undeclare().await;
-        (self.sent, bytes)
+        self.sent
     }
 }
 
-/// Plays `script` as one virtual robot from `offset_ms` into it, in a loop
-/// of `span_ms`, for `seconds` or until `stop`.
-async fn play(
-    publisher: RobotPublisher,
-    script: std::sync::Arc<Vec<Timed>>,
+/// How a virtual robot plays: its share of the script and its time.
+#[derive(Debug, Clone)]
+struct Part {
+    script: Arc<Vec<Timed>>,
     span_ms: u64,
     offset_ms: u64,
     seconds: f64,
-    stop: CancellationToken,
-) -> (Sent, u64) {
+}
+
+/// Plays `part` as one virtual robot, from now for its seconds or until
+/// `stop`, then flushes for at most [`FLUSH_S`].
+async fn play(publisher: RobotPublisher, part: Part, stop: CancellationToken) -> Sent {
     let start = Instant::now();
+    let end = start + Duration::from_secs_f64(part.seconds);
+    let flushed_by = tokio::time::Instant::from_std(end + Duration::from_secs_f64(FLUSH_S));
+    let script = &part.script;
     let mut player = Player::new(publisher);
+    player.sent.started = Some(start);
     // Position in the script, in virtual ms since its start.
-    let mut index = script.partition_point(|m| m.t_ms < offset_ms);
+    let mut index = script.partition_point(|m| m.t_ms < part.offset_ms);
     let mut lap_ms = 0_u64;
     let mut every = tokio::time::interval(Duration::from_millis(20));
     let mut next_health = Duration::ZERO;
-    while start.elapsed().as_secs_f64() < seconds && !stop.is_cancelled() {
-        every.tick().await;
-        let now_ms = offset_ms + start.elapsed().as_millis() as u64;
-        while index < script.len() && script[index].t_ms + lap_ms <= now_ms {
-            player.send(script[index].message.clone()).await;
-            index += 1;
-            if index == script.len() {
-                index = 0;
-                lap_ms += span_ms;
+    let stopped = stop.clone();
+    let sending = async {
+        while Instant::now() < end && !stopped.is_cancelled() {
+            tokio::select! {
+                _ = every.tick() => {}
+                () = stopped.cancelled() => break,
+            }
+            let now_ms = part.offset_ms + start.elapsed().as_millis() as u64;
+            while index < script.len() && script[index].t_ms + lap_ms <= now_ms {
+                player.send(script[index].message.clone()).await;
+                index += 1;
+                if index == script.len() {
+                    index = 0;
+                    lap_ms += part.span_ms;
+                }
+            }
+            if start.elapsed() >= next_health {
+                next_health += Duration::from_secs(1);
+                player.send_health().await;
             }
         }
-        if start.elapsed() >= next_health {
-            next_health += Duration::from_secs(1);
-            player.send_health().await;
-        }
+    };
+    // A send that blocks (a congested router) cannot hold the load past
+    // its flush time: what was still due is counted.
+    let on_time = tokio::time::timeout_at(flushed_by, sending).await.is_ok();
+    let played_until = Instant::now().min(end);
+    if !on_time {
+        let now_ms = part.offset_ms + (played_until - start).as_millis() as u64;
+        player.sent.unsent = script[index..]
+            .iter()
+            .take_while(|m| m.t_ms + lap_ms <= now_ms)
+            .count() as u64
+            + 1;
     }
-    player.finish().await
+    let keys = player.keys.clone();
+    let Ok(mut sent) = tokio::time::timeout_at(flushed_by, player.finish()).await else {
+        tracing::warn!(robot = keys.robot(), "did not close within the flush time");
+        return Sent {
+            unsent: 1,
+            started: Some(start),
+            ended: Some(played_until),
+            ..Sent::default()
+        };
+    };
+    sent.started = Some(start);
+    sent.ended = Some(played_until);
+    sent
+}
+
+/// Opens a robot's session and declares its publishers.
+async fn open_robot(
+    options: &SessionOptions,
+    keys: RobotKeys,
+) -> Result<(zenoh::Session, RobotPublisher), LoadError> {
+    let session = zenoh::open(session::config(Mode::Peer, options).map_err(ZenohError::from)?)
+        .await
+        .map_err(|e| ZenohError::from_display(&e))?;
+    let publisher = RobotPublisher::declare(&session, keys, &WHEELS).await?;
+    Ok((session, publisher))
 }
 
 /// Runs the load until `seconds` pass or `stop`.
@@ -282,67 +353,134 @@ pub async fn run(args: &LoadArgs, stop: CancellationToken) -> Result<LoadReport,
     }
     // Up to one match of script, played in a loop when the run is longer.
     let span_ms = ((args.seconds * 1000.0) as u64).clamp(10_000, 120_000);
-    let script = std::sync::Arc::new(script(&args.scenario, args.rate, span_ms)?);
+    let script = Arc::new(script(&args.scenario, args.rate, span_ms)?);
     let options = SessionOptions {
         connect: args.connect.clone(),
         lease_ms: Some(crate::settings::DEFAULT_LEASE_MS),
         compression: true,
         ..SessionOptions::default()
     };
-    let mut sessions = Vec::new();
-    let mut tasks = Vec::new();
+    let bar = connecting_bar(args.robots);
+    let opening = Arc::new(tokio::sync::Semaphore::new(OPENING_AT_ONCE));
+    let mut robots = tokio::task::JoinSet::new();
     for i in 0..args.robots {
-        let session = zenoh::open(session::config(Mode::Peer, &options).map_err(ZenohError::from)?)
-            .await
-            .map_err(|e| ZenohError::from_display(&e))?;
         let keys = RobotKeys::new(&args.team, &format!("{}{}", args.prefix, i + 1));
-        let publisher = RobotPublisher::declare(&session, keys, &WHEELS).await?;
-        let offset_ms = span_ms * i as u64 / args.robots as u64;
-        tasks.push(tokio::spawn(play(
-            publisher,
-            std::sync::Arc::clone(&script),
+        let part = Part {
+            script: Arc::clone(&script),
             span_ms,
-            offset_ms,
-            args.seconds,
+            offset_ms: span_ms * i as u64 / args.robots as u64,
+            seconds: args.seconds,
+        };
+        let (options, opening, stop, bar) = (
+            options.clone(),
+            Arc::clone(&opening),
             stop.clone(),
-        )));
-        sessions.push(session);
+            bar.clone(),
+        );
+        robots.spawn(async move {
+            let opened = {
+                let Ok(_permit) = opening.acquire().await else {
+                    return Ok(None);
+                };
+                tokio::select! {
+                    opened = open_robot(&options, keys) => opened?,
+                    () = stop.cancelled() => return Ok(None),
+                }
+            };
+            bar.inc(1);
+            let (session, publisher) = opened;
+            let sent = play(publisher, part, stop).await;
+            let closing = Duration::from_secs_f64(FLUSH_S);
+            if tokio::time::timeout(closing, session.close())
+                .await
+                .is_err()
+            {
+                tracing::warn!("a session did not close within {FLUSH_S} s");
+            }
+            Ok::<_, LoadError>(Some(sent))
+        });
     }
-    let start = Instant::now();
-    let mut report = LoadReport {
-        robots: args.robots,
-        ..LoadReport::default()
-    };
-    for task in tasks {
-        if let Ok((sent, bytes)) = task.await {
-            report.states += sent.states;
-            report.events += sent.events;
-            report.snapshots += sent.snapshots;
-            report.health += sent.health;
-            report.bytes += bytes;
+    let mut played = Vec::new();
+    let mut failed = None;
+    while let Some(joined) = robots.join_next().await {
+        match joined {
+            Ok(Ok(Some(sent))) => played.push(sent),
+            Ok(Ok(None)) => {}
+            Ok(Err(e)) => {
+                // One robot that cannot connect stops the others.
+                stop.cancel();
+                failed.get_or_insert(e);
+            }
+            Err(e) => tracing::warn!("a virtual robot failed: {e}"),
         }
     }
-    report.seconds = start.elapsed().as_secs_f64();
-    let messages = report.states + report.events + report.snapshots + report.health;
-    report.messages_per_s = messages as f64 / report.seconds.max(1e-9);
-    report.kbit_per_s_per_robot =
-        report.bytes as f64 * 8.0 / 1000.0 / report.seconds.max(1e-9) / args.robots as f64;
-    for session in sessions {
-        let _ = session.close().await;
+    bar.finish_and_clear();
+    if let Some(e) = failed {
+        return Err(e);
     }
-    Ok(report)
+    Ok(report(&played, args.seconds))
+}
+
+fn connecting_bar(robots: usize) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(robots as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("connecting robots [{bar:30}] {pos}/{len}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// The report over what the robots did; `seconds` is the run asked for.
+fn report(played: &[Sent], seconds: f64) -> LoadReport {
+    let mut report = LoadReport {
+        robots: played.len(),
+        ..LoadReport::default()
+    };
+    for sent in played {
+        report.states += sent.states;
+        report.events += sent.events;
+        report.snapshots += sent.snapshots;
+        report.health += sent.health;
+        report.bytes += sent.bytes;
+        report.unsent += sent.unsent;
+        if let (Some(start), Some(end)) = (sent.started, sent.ended) {
+            report.robot_seconds += (end - start).as_secs_f64();
+        }
+    }
+    let first = played.iter().filter_map(|s| s.started).min();
+    let last = played.iter().filter_map(|s| s.ended).max();
+    if let (Some(first), Some(last)) = (first, last) {
+        report.seconds = (last - first).as_secs_f64();
+    }
+    // Each robot plays its own `seconds`; one that stopped sooner was stopped.
+    report.stopped_early =
+        played.is_empty() || report.robot_seconds < played.len() as f64 * seconds * 0.999;
+    let messages = report.states + report.events + report.snapshots + report.health;
+    if report.seconds > 0.0 {
+        report.messages_per_s = messages as f64 / report.seconds;
+    }
+    if report.robot_seconds > 0.0 {
+        report.kbit_per_s_per_robot = report.bytes as f64 * 8.0 / 1000.0 / report.robot_seconds;
+    }
+    report
 }
 
 /// The report as a short table.
 pub fn render(report: &LoadReport) -> String {
     format!(
-        "robots {}  seconds {:.1}\nstates {}  events {}  snapshots {}  health {}\nmessages/s {:.0}  payload kbit/s per robot {:.1}",
+        "robots {}  seconds {:.1}{}\nstates {}  events {}  snapshots {}  health {}  unsent {}\nmessages/s {:.0}  payload kbit/s per robot {:.1}",
         report.robots,
         report.seconds,
+        if report.stopped_early {
+            "  (stopped early)"
+        } else {
+            ""
+        },
         report.states,
         report.events,
         report.snapshots,
         report.health,
+        report.unsent,
         report.messages_per_s,
         report.kbit_per_s_per_robot
     )
@@ -352,6 +490,52 @@ pub fn render(report: &LoadReport) -> String {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_load_stopped_at_once_reports_no_impossible_rate() {
+        let now = Instant::now();
+        let sent = Sent {
+            states: 2,
+            bytes: 400,
+            started: Some(now),
+            ended: Some(now),
+            ..Sent::default()
+        };
+        let report = report(&[sent, sent], 10.0);
+        assert_eq!((report.robots, report.states), (2, 4));
+        assert!(report.stopped_early);
+        assert_eq!(report.seconds, 0.0);
+        assert_eq!(report.messages_per_s, 0.0);
+        assert_eq!(report.kbit_per_s_per_robot, 0.0);
+        let none = super::report(&[], 10.0);
+        assert!(none.stopped_early && none.robots == 0 && none.messages_per_s == 0.0);
+        assert!(
+            render(&report).contains("(stopped early)"),
+            "{}",
+            render(&report)
+        );
+    }
+
+    #[test]
+    fn rates_are_over_the_time_each_robot_played() {
+        let start = Instant::now();
+        let played = |s: u64| Sent {
+            states: 100 * s,
+            bytes: 1000 * s,
+            started: Some(start),
+            ended: Some(start + Duration::from_secs(s)),
+            ..Sent::default()
+        };
+        let report = report(&[played(2), played(2)], 2.0);
+        assert!(!report.stopped_early);
+        assert!((report.seconds - 2.0).abs() < 1e-9);
+        assert!((report.messages_per_s - 200.0).abs() < 1e-6, "{report:?}");
+        // 2000 bytes a robot in 2 s: 8 kbit/s.
+        assert!(
+            (report.kbit_per_s_per_robot - 8.0).abs() < 1e-9,
+            "{report:?}"
+        );
+    }
 
     #[test]
     fn the_script_holds_the_scenarios_traffic_at_the_rate_asked() {

@@ -105,6 +105,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/api/v1/team", get(team))
         .route("/api/v1/robots/{robot}", get(robot))
         .route("/api/v1/robots/{robot}/events", get(events))
+        .route("/api/v1/robots/{robot}/snapshots/{seq}", get(snapshots))
         .route(
             "/api/v1/thresholds",
             get(team_thresholds).put(put_team_thresholds),
@@ -229,6 +230,28 @@ async fn events(
         .map(|r| r.events(q.since_seq.unwrap_or(0), kind, limit))
         .unwrap_or_default();
     Ok(Json(events))
+}
+
+async fn snapshots(
+    State(state): State<Arc<AppState>>,
+    Path((robot, seq)): Path<(String, String)>,
+) -> Result<Json<Vec<datcos_core::telemetry::SnapshotMsg>>, ApiError> {
+    let seq: u64 = seq.parse().map_err(|_| {
+        ApiError::bad_request(format!("seq '{seq}' is not a whole number")).field("seq")
+    })?;
+    known_robot(&state, &robot)?;
+    let kept = lock(&state.robots)
+        .get(&robot)
+        .map(|r| r.snapshots(seq))
+        .unwrap_or_default();
+    if kept.is_empty() {
+        return Err(ApiError::not_found(format!(
+            "no snapshot of event {seq} of '{robot}' is kept (the server keeps the newest {} a robot)",
+            crate::health::KEPT_SNAPSHOTS
+        ))
+        .field("seq"));
+    }
+    Ok(Json(kept))
 }
 
 fn parse_thresholds(body: &Bytes) -> Result<Thresholds, ApiError> {

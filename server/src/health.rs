@@ -23,13 +23,20 @@ use std::collections::{BTreeMap, VecDeque};
 
 use datcos_core::events::{EventKind, Phase};
 use datcos_core::observer::WheelState;
-use datcos_core::telemetry::{EventMsg, HealthMsg, WheelStateMsg};
+use datcos_core::telemetry::{EventMsg, HealthMsg, SnapshotMsg, WheelStateMsg};
 use serde::Serialize;
+
+use crate::match_series::MatchSeries;
+use crate::recorded_seqs::RecordedRun;
 
 /// The sliding window, µs.
 pub const WINDOW_US: i64 = 60_000_000;
 /// Events kept per robot for the API.
 pub const KEPT_EVENTS: usize = 5000;
+/// Snapshots kept per robot for the API (the newest; a few MiB for a team).
+pub const KEPT_SNAPSHOTS: usize = 100;
+/// Bins of `slip_share_last_minute`, one a second.
+pub const SLIP_BINS: usize = 60;
 
 /// One wheel's figures.
 #[derive(Debug, Clone, Default, Serialize, PartialEq, schemars::JsonSchema)]
@@ -100,6 +107,12 @@ pub struct RobotHealth {
     pub events_repeated: u64,
     /// `seq`s never received yet.
     pub missing_seqs: u64,
+    /// The score over the match: `[t_unix_us, score]`, oldest first, a
+    /// point every 5 s (coarser past 20 minutes, at most 240 points).
+    pub health_history: Vec<(i64, f64)>,
+    /// Share of the wheels' samples in `slipping` in each second of the
+    /// last minute, oldest first; null for a second without samples.
+    pub slip_share_last_minute: Vec<Option<f64>>,
 }
 
 /// Per-robot accumulation.
@@ -111,6 +124,7 @@ pub struct RobotAccumulator {
     events_by_kind: BTreeMap<EventKind, u64>,
     window: VecDeque<(i64, EventKind)>,
     events: VecDeque<EventMsg>,
+    snapshots: VecDeque<SnapshotMsg>,
     last_health: Option<HealthMsg>,
     boot_unix_us: Option<i64>,
     seen_seqs: std::collections::BTreeSet<u64>,
@@ -125,6 +139,7 @@ pub struct RobotAccumulator {
     events_repeated: u64,
     first_us: Option<i64>,
     now_us: i64,
+    score_history: MatchSeries,
 }
 
 /// Robot time between two asks for the same missing events: an answer has
@@ -149,6 +164,19 @@ impl RobotAccumulator {
             name: name.to_owned(),
             ..Self::default()
         }
+    }
+
+    /// A robot a restarted server knows from its recordings: the `seq`s of
+    /// its run `run` count as received, and so do those before the lowest
+    /// (in older recordings).
+    pub fn seeded(name: &str, run: &RecordedRun) -> Self {
+        let mut robot = Self::new(name);
+        robot.boot_unix_us = Some(run.boot_unix_us);
+        let first = run.seqs.first().copied().unwrap_or(1);
+        robot.seen_seqs = (1..first).chain(run.seqs.iter().copied()).collect();
+        robot.highest_seq = run.seqs.last().copied().unwrap_or(0);
+        robot.advance_contiguous();
+        robot
     }
 
     /// Marks the robot on- or offline.
@@ -187,6 +215,10 @@ impl RobotAccumulator {
             w.window.pop_front();
         }
         w.last = Some(state);
+        if self.score_history.due(self.now_us) {
+            let score = self.score(&self.health_per_min(), &self.wheel_healths());
+            self.score_history.push(self.now_us, score);
+        }
     }
 
     /// Takes one event; says whether it is new, after a gap, or a repeat.
@@ -260,9 +292,29 @@ impl RobotAccumulator {
         }
     }
 
-    // A new agent run counts seq from 1 again.
+    /// Keeps a snapshot of one of this run's events.
+    pub fn on_snapshot(&mut self, snapshot: SnapshotMsg) {
+        if self.snapshots.len() == KEPT_SNAPSHOTS {
+            self.snapshots.pop_front();
+        }
+        self.snapshots.push_back(snapshot);
+    }
+
+    /// The kept snapshots of the event `seq` of the robot's present run, a
+    /// wheel each.
+    pub fn snapshots(&self, seq: u64) -> Vec<SnapshotMsg> {
+        self.snapshots
+            .iter()
+            .filter(|s| s.event_seq == seq)
+            .cloned()
+            .collect()
+    }
+
+    // A new agent run counts seq from 1 again: an earlier run's snapshots
+    // would answer for the new run's events.
     fn start_run(&mut self, boot_unix_us: i64) {
         self.boot_unix_us = Some(boot_unix_us);
+        self.snapshots.clear();
         self.seen_seqs.clear();
         self.highest_seq = 0;
         self.contiguous_seq = 0;
@@ -328,6 +380,30 @@ impl RobotAccumulator {
 
     /// The figures now.
     pub fn health(&self) -> RobotHealth {
+        let per_min = self.health_per_min();
+        let wheels = self.wheel_healths();
+        let score = self.score(&per_min, &wheels);
+        RobotHealth {
+            robot: self.name.clone(),
+            online: self.online,
+            health_score: score,
+            odometry_degraded_m: self.degraded_m(),
+            events_per_min: per_min,
+            events_by_kind: self.events_by_kind.clone(),
+            wheels,
+            last_health: self.last_health.clone(),
+            events_received: self.events_received,
+            events_repeated: self.events_repeated,
+            missing_seqs: self
+                .highest_seq
+                .max(self.claimed_seq)
+                .saturating_sub(self.seen_seqs.len() as u64),
+            health_history: self.score_history.points().to_vec(),
+            slip_share_last_minute: self.slip_bins(),
+        }
+    }
+
+    fn health_per_min(&self) -> BTreeMap<EventKind, f64> {
         // Counts over the whole window, so the first seconds of a match do
         // not extrapolate a burst into a rate.
         let minutes = WINDOW_US as f64 / 60e6;
@@ -335,11 +411,28 @@ impl RobotAccumulator {
         for (_, kind) in &self.window {
             *per_min.entry(*kind).or_default() += 1.0 / minutes;
         }
-        let wheels: BTreeMap<String, WheelHealth> = self
-            .wheels
+        per_min
+    }
+
+    fn wheel_healths(&self) -> BTreeMap<String, WheelHealth> {
+        self.wheels
             .iter()
             .map(|(name, w)| (name.clone(), self.wheel_health(w)))
-            .collect();
+            .collect()
+    }
+
+    fn degraded_m(&self) -> f64 {
+        self.last_health
+            .as_ref()
+            .map_or(0.0, |h| f64::from(h.odometry_degraded_m))
+    }
+
+    // The module's formula, to one decimal.
+    fn score(
+        &self,
+        per_min: &BTreeMap<EventKind, f64>,
+        wheels: &BTreeMap<String, WheelHealth>,
+    ) -> f64 {
         let n = wheels.len().max(1) as f64;
         let slip_share = wheels.values().map(|w| w.slip_share_window).sum::<f64>() / n;
         let match_s = self.match_span_s().max(1.0);
@@ -354,32 +447,37 @@ impl RobotAccumulator {
         .filter_map(|k| per_min.get(k))
         .sum();
         let lifted = per_min.get(&EventKind::WheelLifted).copied().unwrap_or(0.0);
-        let degraded_m = self
-            .last_health
-            .as_ref()
-            .map_or(0.0, |h| f64::from(h.odometry_degraded_m));
         let score = 100.0
             - 40.0 * slip_share
             - 25.0 * (losses / 20.0).min(1.0)
             - 15.0 * blocked_share
             - 10.0 * (lifted / 2.0).min(1.0)
-            - 10.0 * (degraded_m / 5.0).min(1.0);
-        RobotHealth {
-            robot: self.name.clone(),
-            online: self.online,
-            health_score: (score.clamp(0.0, 100.0) * 10.0).round() / 10.0,
-            events_per_min: per_min,
-            events_by_kind: self.events_by_kind.clone(),
-            odometry_degraded_m: degraded_m,
-            wheels,
-            last_health: self.last_health.clone(),
-            events_received: self.events_received,
-            events_repeated: self.events_repeated,
-            missing_seqs: self
-                .highest_seq
-                .max(self.claimed_seq)
-                .saturating_sub(self.seen_seqs.len() as u64),
+            - 10.0 * (self.degraded_m() / 5.0).min(1.0);
+        (score.clamp(0.0, 100.0) * 10.0).round() / 10.0
+    }
+
+    // Second `i` of the last minute is [now - (60 - i) s, now - (59 - i) s).
+    fn slip_bins(&self) -> Vec<Option<f64>> {
+        let mut samples = [0_u32; SLIP_BINS];
+        let mut slipping = [0_u32; SLIP_BINS];
+        for w in self.wheels.values() {
+            for &(t, slip) in w.window.iter().rev() {
+                let Ok(back) = usize::try_from((self.now_us - t) / 1_000_000) else {
+                    continue;
+                };
+                if back >= SLIP_BINS {
+                    break;
+                }
+                let bin = SLIP_BINS - 1 - back;
+                samples[bin] += 1;
+                slipping[bin] += u32::from(slip);
+            }
         }
+        samples
+            .iter()
+            .zip(slipping)
+            .map(|(&n, s)| (n > 0).then(|| f64::from(s) / f64::from(n)))
+            .collect()
     }
 
     fn match_span_s(&self) -> f64 {
@@ -500,6 +598,103 @@ mod tests {
             duration_ms: None,
             boot_unix_us: Some(1),
         }
+    }
+
+    #[test]
+    fn the_score_is_kept_over_the_match_and_slip_binned_over_the_last_minute() {
+        let mut robot = RobotAccumulator::new("r1");
+        // Two minutes at 50 Hz: clean, then slipping all through the last 20 s.
+        for i in 0..6000 {
+            let t = i * 20_000;
+            let s = if t >= 100_000_000 {
+                WheelState::Slipping
+            } else {
+                WheelState::Adherence
+            };
+            robot.on_state(state("left", t, s));
+        }
+        let health = robot.health();
+        let times: Vec<i64> = health.health_history.iter().map(|p| p.0).collect();
+        assert_eq!(times.len(), 24, "{times:?}");
+        assert_eq!(times[0], 0);
+        assert_eq!(health.health_history[0].1, 100.0);
+        assert!(
+            health.health_history.last().unwrap().1 < 95.0,
+            "{:?}",
+            health.health_history
+        );
+        let bins = &health.slip_share_last_minute;
+        assert_eq!(bins.len(), SLIP_BINS);
+        assert_eq!(bins[0], Some(0.0));
+        assert_eq!(bins[38], Some(0.0));
+        assert!(bins[41..].iter().all(|b| *b == Some(1.0)), "{bins:?}");
+        // A robot heard of a moment ago has no seconds before that.
+        let mut fresh = RobotAccumulator::new("r2");
+        fresh.on_state(state("left", 5_000_000, WheelState::Adherence));
+        let bins = fresh.health().slip_share_last_minute;
+        assert_eq!(bins[SLIP_BINS - 1], Some(0.0));
+        assert!(bins[..SLIP_BINS - 1].iter().all(Option::is_none));
+    }
+
+    #[test]
+    fn snapshots_are_kept_by_event_seq_for_the_present_run_only() {
+        let snapshot = |seq: u64, wheel: &str| SnapshotMsg {
+            v: SchemaVersion,
+            team: "t".into(),
+            robot: "r1".into(),
+            wheel: wheel.into(),
+            event_seq: seq,
+            t0_unix_us: 0,
+            dt_us: 1000,
+            current_a: vec![1.0],
+            speed_mps: vec![0.5],
+            ref_mps: vec![0.5],
+            state: vec![WheelState::Adherence],
+        };
+        let mut robot = RobotAccumulator::new("r1");
+        robot.on_event(&event(1, 0, EventKind::Slip, Phase::Start));
+        robot.on_snapshot(snapshot(1, "left"));
+        robot.on_snapshot(snapshot(1, "right"));
+        for seq in 2..=KEPT_SNAPSHOTS as u64 {
+            robot.on_snapshot(snapshot(seq, "left"));
+        }
+        let wheels: Vec<String> = robot.snapshots(1).into_iter().map(|s| s.wheel).collect();
+        assert_eq!(wheels, ["right"], "the oldest went first");
+        assert_eq!(robot.snapshots(7).len(), 1);
+        assert!(robot.snapshots(KEPT_SNAPSHOTS as u64 + 1).is_empty());
+        let mut reboot = event(1, 10, EventKind::Slip, Phase::Start);
+        reboot.boot_unix_us = Some(2);
+        robot.on_event(&reboot);
+        assert!(robot.snapshots(7).is_empty());
+    }
+
+    #[test]
+    fn a_robot_seeded_from_the_recordings_is_asked_only_for_what_followed() {
+        let run = RecordedRun {
+            boot_unix_us: 1,
+            seqs: (40..=60).filter(|s| *s != 50).collect(),
+        };
+        let mut robot = RobotAccumulator::seeded("r1", &run);
+        // What the agent sends again is a repeat, not recorded anew.
+        assert_eq!(
+            robot.on_event(&event(45, 0, EventKind::Slip, Phase::Start)),
+            EventNews::Repeat
+        );
+        assert_eq!(
+            robot.on_event(&event(63, 0, EventKind::Slip, Phase::Start)),
+            EventNews::AfterGap(SeqGap { from: 61, to: 62 })
+        );
+        // The gap inside the recorded run is still missing; nothing before 40 is.
+        assert_eq!(robot.health().missing_seqs, 3);
+        assert_eq!(
+            robot.events(0, None, 10).len(),
+            1,
+            "only the new event is kept"
+        );
+        // Another run of the agent counts from 1 again.
+        let mut reboot = event(1, 10, EventKind::Slip, Phase::Start);
+        reboot.boot_unix_us = Some(2);
+        assert_eq!(robot.on_event(&reboot), EventNews::New);
     }
 
     #[test]

@@ -301,9 +301,11 @@ fn on_sample(
         }),
         MessageKind::Event => decoded::<EventMsg>(state, kind, key, &payload)
             .and_then(|m| on_event(state, requeue, &robot, &m)),
-        MessageKind::Snapshot => {
-            decoded::<SnapshotMsg>(state, kind, key, &payload).map(|m| m.t0_unix_us)
-        }
+        MessageKind::Snapshot => decoded::<SnapshotMsg>(state, kind, key, &payload).map(|m| {
+            let t_us = m.t0_unix_us;
+            with_robot(state, &robot, |r| r.on_snapshot(m));
+            t_us
+        }),
         MessageKind::Health => decoded::<HealthMsg>(state, kind, key, &payload).map(|m| {
             on_health(state, requeue, &robot, &m);
             m.t_unix_us

@@ -4,7 +4,7 @@
 //! table below, which the tests hold against the router.
 
 use datcos_core::events::EventKind;
-use datcos_core::telemetry::EventMsg;
+use datcos_core::telemetry::{EventMsg, SnapshotMsg};
 use datcos_core::thresholds::Thresholds;
 use schemars::generate::{SchemaGenerator, SchemaSettings};
 use schemars::{JsonSchema, Schema};
@@ -111,6 +111,18 @@ fn operations(g: &mut SchemaGenerator) -> Vec<Operation> {
                     { "name": "limit", "in": "query", "schema": { "type": "integer", "minimum": 1, "maximum": 5000 } }
                 ])
             },
+        },
+        Operation {
+            method: "get",
+            path: "/api/v1/robots/{robot}/snapshots/{seq}",
+            summary: "The kept snapshots of a robot's event, a wheel each",
+            write: false,
+            body: None,
+            answer: json_answer(g.subschema_for::<Vec<SnapshotMsg>>()),
+            parameters: json!([
+                { "name": "robot", "in": "path", "required": true, "schema": { "type": "string" } },
+                { "name": "seq", "in": "path", "required": true, "schema": { "type": "integer", "minimum": 0 } }
+            ]),
         },
         Operation {
             method: "get",

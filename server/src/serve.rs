@@ -12,6 +12,7 @@ use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 use tracing::info;
 
+use crate::health::RobotAccumulator;
 use crate::ingest::{self, INGEST_QUEUE};
 use crate::recorder::{
     DEFAULT_MAX_AGE, DEFAULT_MAX_BYTES, Recorder, RecorderConfig, RecorderStatus,
@@ -93,6 +94,8 @@ pub async fn start(
         .await
         .map_err(|e| ServeError::Zenoh(e.to_string()))?;
     crate::recover::recover_cut(&crate::recover::unfinished(&settings.record_dir, None));
+    // Read before the new file exists, which would be the newest.
+    let recorded = crate::recorded_seqs::latest_runs(&settings.record_dir, &settings.team);
     let (recorder, recorder_thread) = start_recorder(settings)?;
     let state = Arc::new(app_state(
         settings,
@@ -101,6 +104,17 @@ pub async fn start(
         token.clone(),
         session.clone(),
     ));
+    if !recorded.is_empty() {
+        info!(
+            robots = recorded.len(),
+            "event seqs already recorded are known: robots are asked only for what followed"
+        );
+    }
+    crate::state::lock(&state.robots).extend(
+        recorded
+            .iter()
+            .map(|(name, run)| (name.clone(), RobotAccumulator::seeded(name, run))),
+    );
     if let Ok(json) = serde_json::to_vec(&crate::state::lock(&state.book).team()) {
         state.record(crate::recorder::RecordCommand::Thresholds(json));
     }

@@ -9,6 +9,7 @@
 //! - [`plant`]: chassis, motors, gearboxes and wheels, integrated at 20 kHz.
 //! - [`sensors`]: 12-bit ADC with ripple and noise, encoder, tracker.
 //! - [`scenario`]: TOML scenarios and the built-in ones.
+//! - [`playlist`]: scenarios played one after another, as a demo robot plays its role.
 //! - [`simulation`]: a scenario sampled at 1 kHz with its ground truth.
 //! - [`truth`]: true event intervals from the physics.
 //! - [`generator`]: randomized scenarios with a train and a test split.
@@ -47,6 +48,7 @@ pub mod friction;
 pub mod generator;
 pub mod params;
 pub mod plant;
+pub mod playlist;
 pub mod scenario;
 pub mod sensors;
 pub mod simulation;

@@ -12,7 +12,8 @@ use crate::world::{Side, World, WorldError};
 
 /// The built-in scenarios: one per event of the DATCOS paper's sections
 /// 4.1-4.10, the vinyl-tape experiment of the optimal-slip paper, and a
-/// two-minute `match` that chains them.
+/// two-minute `match` that chains them, and a match of each demo role
+/// (`match_goalkeeper`, `match_defender`, `match_striker`).
 pub const BUILTIN: &[(&str, &str)] = &[
     (
         "acceleration",
@@ -67,6 +68,18 @@ pub const BUILTIN: &[(&str, &str)] = &[
     (
         "stop_on_tape",
         include_str!("../scenarios/stop_on_tape.toml"),
+    ),
+    (
+        "match_goalkeeper",
+        include_str!("../scenarios/match_goalkeeper.toml"),
+    ),
+    (
+        "match_defender",
+        include_str!("../scenarios/match_defender.toml"),
+    ),
+    (
+        "match_striker",
+        include_str!("../scenarios/match_striker.toml"),
     ),
 ];
 

@@ -23,3 +23,20 @@ export function clock(tUnixUs) {
 export function fixed(value, digits = 1) {
   return Number.isFinite(value) ? value.toFixed(digits) : '–';
 }
+
+const SVG_NS = 'http://www.w3.org/2000/svg';
+
+/** `svg('rect', {x: 1})`: an SVG element, as `h` builds HTML ones. */
+export function svg(tag, attributes = {}, ...children) {
+  const element = document.createElementNS(SVG_NS, tag);
+  for (const [name, value] of Object.entries(attributes)) {
+    if (value === undefined || value === null || value === false) continue;
+    if (name.startsWith('on')) element.addEventListener(name.slice(2), value);
+    else element.setAttribute(name, String(value));
+  }
+  for (const child of children.flat()) {
+    if (child === undefined || child === null) continue;
+    element.append(child instanceof Node ? child : String(child));
+  }
+  return element;
+}

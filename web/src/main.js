@@ -50,6 +50,7 @@ async function refreshTeam() {
   try {
     store.takeTeam(await get('/api/v1/team'));
     document.getElementById('team-name').textContent = store.team;
+    document.title = `${store.team} — datcos traction`;
   } catch {
     // The live stream's state says the server is away.
   }
@@ -58,11 +59,11 @@ async function refreshTeam() {
 /** After a (re)connect: what happened while the page was not listening. */
 async function catchUp() {
   await refreshTeam();
-  // The robots the server knows now (a restarted one may not know all yet).
+  // The robots the server knows now (a restarted one may not know all yet),
+  // with every event it keeps, for the match timeline.
   for (const name of store.ranking) {
     try {
-      const view = await get(`/api/v1/robots/${encodeURIComponent(name)}`);
-      store.takeEvents(view.last_events ?? []);
+      store.takeEvents(await get(`/api/v1/robots/${encodeURIComponent(name)}/events?limit=5000`));
     } catch {
       // Gone between the two requests: the live stream brings it back.
     }

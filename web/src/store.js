@@ -4,8 +4,8 @@
 
 /** Seconds of wheel state kept per wheel for the charts. */
 export const KEEP_S = 60;
-/** Events kept for the log and timeline. */
-export const KEEP_EVENTS = 2000;
+/** Events kept for the log and the timelines: a long match of a full team. */
+export const KEEP_EVENTS = 25000;
 /** Snapshots kept per robot. */
 export const KEEP_SNAPSHOTS = 12;
 

@@ -6,6 +6,9 @@
 // event's publication to its row on the page.
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
+import { mkdirSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
 import { Demo, browser, percentile } from './harness.mjs';
 
 const ROBOTS = 5;
@@ -228,6 +231,108 @@ test('a recording is reviewed in the page with a stricter set, which then goes t
   await page.waitForFunction(() => /version \d+ sent: .*applied/.test(document.getElementById('review-status').textContent), null, { timeout: 20_000 });
   const team = await (await fetch(`${demo.url}api/v1/thresholds`)).json();
   assert.equal(team.events.reversal_min_delta_mps, 0.2);
+});
+
+test('each card draws its robot\'s health over the match, its slip and its events of the last minute, and the robots differ', async () => {
+  await page.click('nav a[data-view="team"]');
+  await page.waitForFunction((n) => [...document.querySelectorAll('.card')].filter((c) =>
+    Number(c.querySelector('.sparkline[data-spark="health"]')?.dataset.points) >= 2
+    && Number(c.querySelector('.sparkline[data-spark="slip"]')?.dataset.points) >= 10
+    && c.querySelector('.kind-bar')).length === n, ROBOTS, { timeout: 60_000 });
+  const cards = await page.$$eval('.card', (all) => all.map((c) => ({
+    robot: c.dataset.robot,
+    health: c.querySelector('.sparkline[data-spark="health"]').getAttribute('aria-label'),
+    line: c.querySelector('.sparkline[data-spark="health"] polyline')?.getAttribute('points') ?? '',
+    events: c.querySelector('.kind-bar').getAttribute('aria-label'),
+    total: Number(c.querySelector('.kind-bar').dataset.total),
+    segments: [...c.querySelectorAll('.kind-bar rect[data-kind]')].map((r) => [r.dataset.kind, Number(r.dataset.count)]),
+  })));
+  for (const c of cards) {
+    assert.match(c.health, /^health score over the match: from \d+ to \d+, lowest \d+$/, c.robot);
+    assert.ok(c.line.split(' ').length >= 2, `${c.robot}: a line through the score`);
+    assert.equal(c.segments.reduce((sum, [, n]) => sum + n, 0), c.total, `${c.robot}: the bar adds up`);
+  }
+  // The team view is for telling robots apart: their minutes differ.
+  const deadline = Date.now() + 60_000;
+  let distinct = 0;
+  while (Date.now() < deadline) {
+    const labels = await page.$$eval('.card .kind-bar', (bars) => bars.map((b) => b.getAttribute('aria-label')));
+    distinct = new Set(labels).size;
+    if (distinct >= 3) break;
+    await page.waitForTimeout(2000);
+  }
+  assert.ok(distinct >= 3, `only ${distinct} different event mixes among ${ROBOTS} robots`);
+  // The bar's counts are the server's.
+  const team = await (await fetch(`${demo.url}api/v1/team`)).json();
+  assert.equal(team.robots.every((r) => r.health_history.length >= 2 && r.slip_share_last_minute.length === 60), true);
+});
+
+test('the match timeline has a lane per robot, names an event on hover and opens its snapshot on click', async () => {
+  await page.click('nav a[data-view="team"]');
+  await page.waitForFunction(() => document.querySelectorAll('#match-timeline .mark').length >= 10, null, { timeout: 60_000 });
+  const lanes = await page.$$eval('#match-timeline [data-lane]', (l) => l.map((x) => x.dataset.lane));
+  assert.deepEqual(lanes, Array.from({ length: ROBOTS }, (_, i) => `r${i + 1}`));
+  // Every mark sits in its robot's lane.
+  const misplaced = await page.$$eval('#match-timeline .mark', (marks) => marks.filter((m) => {
+    const lane = document.querySelector(`#match-timeline [data-lane="${m.dataset.robot}"] rect`).getBBox();
+    const y = Number(m.getAttribute('y'));
+    return y < lane.y || y > lane.y + lane.height;
+  }).length);
+  assert.equal(misplaced, 0);
+  await page.hover('#match-timeline .mark >> nth=-1', { force: true });
+  assert.match(await page.textContent('#match-timeline-detail'), /^r\d+: .+ \((left|right|both)\) at .+, severity \d\.\d\d.*, #\d+$/);
+  // An event the server kept a snapshot of, the newest first.
+  const marks = await page.$$eval('#match-timeline .mark', (all) => all.map((m) => [m.dataset.robot, Number(m.dataset.seq)]).reverse());
+  let chosen = null;
+  for (const [robot, seq] of marks.slice(0, 300)) {
+    const answer = await fetch(`${demo.url}api/v1/robots/${robot}/snapshots/${seq}`);
+    if (answer.status === 200) {
+      chosen = [robot, seq];
+      break;
+    }
+  }
+  assert.ok(chosen, 'some event on the timeline has a kept snapshot');
+  const [robot, seq] = chosen;
+  await page.dispatchEvent(`#match-timeline .mark[data-robot="${robot}"][data-seq="${seq}"]`, 'click');
+  await page.waitForFunction(() => !document.getElementById('view-robot').hidden);
+  assert.equal(await page.evaluate(() => location.hash), `#/robot/${robot}/snapshot/${seq}`);
+  await page.waitForFunction((n) => document.getElementById('snapshot-title').textContent.includes(`#${n},`), seq, { timeout: 10_000 });
+  assert.equal(await page.inputValue('#robot-select'), robot);
+  assert.ok(await page.$('#snapshot-chart canvas'), 'the snapshot is drawn');
+  // An event whose snapshot is gone says so.
+  await page.evaluate((r) => { location.hash = `#/robot/${r}/snapshot/99999999`; }, robot);
+  await page.waitForFunction(() => /No snapshot of event #99999999 is kept/.test(document.getElementById('snapshot-title').textContent), null, { timeout: 10_000 });
+  await page.click('nav a[data-view="team"]');
+});
+
+test('every view fits a 1280x720 laptop and a 1024-wide tablet without sideways scrolling', async () => {
+  const shots = process.env.DATCOS_SCREENSHOTS ?? join(tmpdir(), 'datcos-screenshots');
+  mkdirSync(shots, { recursive: true });
+  for (const [width, height] of [[1280, 720], [1024, 768]]) {
+    const sized = await chrome.newPage({ viewport: { width, height } });
+    for (const view of ['team', 'robot/r1', 'events', 'thresholds', 'recordings', 'review']) {
+      await sized.goto(`${demo.url}#/${view}`);
+      await sized.waitForTimeout(view === 'team' ? 2500 : 1000);
+      const problems = await sized.evaluate(() => {
+        const found = [];
+        if (document.documentElement.scrollWidth > window.innerWidth) {
+          found.push(`the page is ${document.documentElement.scrollWidth - window.innerWidth} px too wide`);
+        }
+        const visible = [...document.querySelectorAll('main .view:not([hidden]) *')].filter((e) => e.getClientRects().length);
+        for (const e of visible) {
+          const box = e.getBoundingClientRect();
+          if (box.right > window.innerWidth + 0.5) found.push(`${e.tagName.toLowerCase()}#${e.id}.${e.className?.baseVal ?? e.className} ends at ${Math.round(box.right)}`);
+          const scrolls = ['auto', 'scroll'].includes(getComputedStyle(e).overflowX);
+          if (scrolls && e.scrollWidth > e.clientWidth + 1) found.push(`${e.tagName.toLowerCase()}#${e.id}.${e.className} scrolls sideways by ${e.scrollWidth - e.clientWidth} px`);
+        }
+        return found.slice(0, 5);
+      });
+      assert.deepEqual(problems, [], `#/${view} at ${width}x${height}`);
+      await sized.screenshot({ path: join(shots, `${view.replace('/', '-')}-${width}x${height}.png`), fullPage: true });
+    }
+    await sized.close();
+  }
+  figures['screenshots at 1280x720 and 1024x768'] = shots;
 });
 
 test('the page shows the server lost, and recovers by itself when it is back', async () => {

@@ -3,11 +3,13 @@
 //! (`datcos_sim::controllers`) sends its status frames over a simulated
 //! bus, and the main computer runs the pipelines on them
 //! ([`ControllerComputer`]) exactly as on a real robot's `SocketCAN`
-//! interface. The scenario repeats with a new seed when it ends; the
-//! controllers start afresh with it, the main computer goes on.
+//! interface. The scenario repeats with a new seed when it ends (or a
+//! playlist goes on to its next); the controllers start afresh with it, the
+//! main computer goes on.
 
 use datcos_core::thresholds::Thresholds;
 use datcos_sim::controller_rig::{ControllerOptions, ControllerRig};
+use datcos_sim::playlist::Playlist;
 use datcos_sim::scenario::Scenario;
 use datcos_sim::simulation::Simulation;
 
@@ -19,9 +21,8 @@ use crate::sources::sim_robot::SimRobotError;
 
 /// The simulated robot on motor controllers.
 pub struct SimControllerRobot {
-    scenario: Scenario,
+    playlist: Playlist,
     options: ControllerOptions,
-    seed: u64,
     sim: Simulation,
     rig: ControllerRig,
     main: ControllerComputer,
@@ -41,7 +42,23 @@ impl SimControllerRobot {
         seed: u64,
         epoch_unix_us: i64,
     ) -> Result<Self, SimRobotError> {
-        let sim = Simulation::new(scenario, seed)?;
+        Self::playing(
+            Playlist::repeat(scenario, seed),
+            options,
+            thresholds,
+            epoch_unix_us,
+        )
+    }
+
+    /// Builds the robot that plays `playlist`, as [`Self::new`] otherwise.
+    pub fn playing(
+        playlist: Playlist,
+        options: ControllerOptions,
+        thresholds: &Thresholds,
+        epoch_unix_us: i64,
+    ) -> Result<Self, SimRobotError> {
+        let scenario = playlist.current();
+        let sim = Simulation::new(scenario, playlist.seed())?;
         let setup = options.setup(&sim);
         let main = ControllerComputer::new(
             setup,
@@ -53,9 +70,8 @@ impl SimControllerRobot {
         )?;
         Ok(Self {
             rig: ControllerRig::new(&setup, &sim, options.status_rate_hz),
-            scenario: scenario.clone(),
+            playlist,
             options,
-            seed,
             sim,
             main,
             bus_bits_before: 0,
@@ -70,8 +86,8 @@ impl SimControllerRobot {
     }
 
     fn restart(&mut self) -> Result<(), SimRobotError> {
-        let sim = Simulation::new(&self.scenario, self.seed + 1)?;
-        self.seed += 1;
+        self.playlist.advance();
+        let sim = Simulation::new(self.playlist.current(), self.playlist.seed())?;
         self.bus_bits_before += self.rig.bus_bits();
         self.rig = ControllerRig::new(&self.options.setup(&sim), &sim, self.options.status_rate_hz);
         self.sim = sim;
@@ -89,7 +105,7 @@ impl SimControllerRobot {
         let now_us = self.t_ms * 1000;
         let mut tick = Tick::new(self.t_ms, self.epoch_unix_us + now_us as i64);
         let t_s = self.sim.t_ms() as f64 / 1000.0;
-        let [left, right] = self.scenario.references(t_s);
+        let [left, right] = self.playlist.current().references(t_s);
         let track = self.sim.params().chassis.track_width_m;
         self.main.drive(BodyCommand {
             speed_mps: 0.5 * (left + right),
@@ -105,7 +121,7 @@ impl SimControllerRobot {
             });
         self.main.finish(now_us as i64 + 999, &mut tick);
         tick.bus_bits = self.bus_bits_before + self.rig.bus_bits();
-        tick.seed = Some(self.seed);
+        tick.seed = Some(self.playlist.seed());
         tick.pose = step.pose.map(|p| TrackerPose {
             x_m: p.x_m,
             y_m: p.y_m,

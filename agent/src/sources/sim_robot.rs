@@ -3,7 +3,7 @@
 //! core pipeline and talks DATCOS frames over a simulated 1 Mbit/s bus, and
 //! the main computer's side decodes them, runs motion control and sends the
 //! references back over the bus. The scenario repeats with a new seed when it
-//! ends, for as long as the agent runs.
+//! ends (or a playlist goes on to its next), for as long as the agent runs.
 
 use datcos_core::can::{
     CanFrame, CanMessage, NO_FIELD, NodeId, RejectReason, ThresholdAck, ThresholdRejection,
@@ -13,6 +13,7 @@ use datcos_core::events::robot::{RobotEventBank, Site};
 use datcos_core::optimal_slip::OptimalSlipLoop;
 use datcos_core::pipeline::{PipelineError, WheelOutput, WheelPipeline};
 use datcos_core::thresholds::Thresholds;
+use datcos_sim::playlist::Playlist;
 use datcos_sim::scenario::{Scenario, ScenarioError};
 use datcos_sim::sensors::NodeReading;
 use datcos_sim::simulation::Simulation;
@@ -41,8 +42,7 @@ const FRAMES_PER_MS: usize = 32;
 
 /// The simulated robot.
 pub struct SimRobot {
-    scenario: Scenario,
-    seed: u64,
+    playlist: Playlist,
     sim: Simulation,
     pipelines: [WheelPipeline; 2],
     node_refs_mps: [f32; 2],
@@ -67,7 +67,17 @@ impl SimRobot {
         seed: u64,
         epoch_unix_us: i64,
     ) -> Result<Self, SimRobotError> {
-        let sim = Simulation::new(scenario, seed)?;
+        Self::playing(Playlist::repeat(scenario, seed), thresholds, epoch_unix_us)
+    }
+
+    /// Builds the robot that plays `playlist`, its clock as for [`Self::new`].
+    pub fn playing(
+        playlist: Playlist,
+        thresholds: &Thresholds,
+        epoch_unix_us: i64,
+    ) -> Result<Self, SimRobotError> {
+        let scenario = playlist.current();
+        let sim = Simulation::new(scenario, playlist.seed())?;
         let wheel = sim.node_config();
         let pipeline = WheelPipeline::new(&wheel, thresholds)?;
         // Nodes 1 and 2 serve the left and right wheel.
@@ -78,8 +88,6 @@ impl SimRobot {
         let nodes = [left, right];
         Ok(Self {
             main: MainComputer::new(nodes, sim.params().chassis.track_width_m, thresholds),
-            scenario: scenario.clone(),
-            seed,
             sim,
             pipelines: [pipeline.clone(), pipeline],
             node_refs_mps: [0.0; 2],
@@ -87,6 +95,7 @@ impl SimRobot {
             bus: SimBus::new(),
             robot: RobotEventBank::new(scenario.robot.robot_config()),
             optimal_slip: OptimalSlipLoop::new(&scenario.robot.robot_config()),
+            playlist,
             traction_limited: false,
             epoch_unix_us,
             t_ms: 0,
@@ -111,14 +120,14 @@ impl SimRobot {
     }
 
     fn restart(&mut self) -> Result<(), SimRobotError> {
-        self.seed += 1;
-        self.sim = Simulation::new(&self.scenario, self.seed)?;
+        self.playlist.advance();
+        self.sim = Simulation::new(self.playlist.current(), self.playlist.seed())?;
         let wheel = self.sim.node_config();
         for pipeline in &mut self.pipelines {
             *pipeline = WheelPipeline::new(&wheel, pipeline.thresholds())?;
         }
         self.node_refs_mps = [0.0; 2];
-        self.optimal_slip = OptimalSlipLoop::new(&self.scenario.robot.robot_config());
+        self.optimal_slip = OptimalSlipLoop::new(&self.playlist.current().robot.robot_config());
         Ok(())
     }
 
@@ -145,7 +154,7 @@ impl SimRobot {
         tick.rows = outputs.map(|o| Some(WheelRow::from_output(&o)));
         tick.row_period_us = 1000;
         tick.bus_bits = self.bus.bits_sent();
-        tick.seed = Some(self.seed);
+        tick.seed = Some(self.playlist.seed());
         tick.pose = step.pose.map(|p| TrackerPose {
             x_m: p.x_m,
             y_m: p.y_m,
@@ -158,7 +167,7 @@ impl SimRobot {
     /// Main computer: the script's command through motion control, out on the bus.
     fn drive(&mut self, now_us: u64) {
         let t_s = self.sim.t_ms() as f64 / 1000.0;
-        let [left, right] = self.scenario.references(t_s);
+        let [left, right] = self.playlist.current().references(t_s);
         let track = self.sim.params().chassis.track_width_m;
         let script = BodyCommand {
             speed_mps: 0.5 * (left + right),

@@ -564,6 +564,47 @@ async fn the_load_generator_sends_every_robots_traffic() {
     router.close().await.unwrap();
 }
 
+/// Stopped early (Ctrl-C), the load ends within its flush time with a
+/// report of what it did, its rates over the time it played.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_load_stopped_early_ends_soon_and_reports_what_it_did() {
+    let port = free_port();
+    let router = datcos_testkit::router(port).await;
+    let states = subscribe(&router, "datcos/@v1/t/*/wheel/*/state").await;
+    let args = datcos_agent::load::LoadArgs {
+        robots: 4,
+        rate: 50.0,
+        seconds: 60.0,
+        connect: vec![endpoint(port)],
+        team: "t".into(),
+        prefix: "s".into(),
+        scenario: "match".into(),
+        json: false,
+    };
+    let stop = CancellationToken::new();
+    let cancel = stop.clone();
+    let drain = tokio::spawn(async move { while states.recv_async().await.is_ok() {} });
+    tokio::spawn(async move {
+        tokio::time::sleep(Duration::from_secs(3)).await;
+        cancel.cancel();
+    });
+    // 3 s of play, then at most the flush time and the sessions' closing.
+    let bound = Duration::from_secs_f64(3.0 + 2.0 * datcos_agent::load::FLUSH_S + 20.0);
+    let report = tokio::time::timeout(bound, datcos_agent::load::run(&args, stop))
+        .await
+        .expect("the load ends after its stop")
+        .unwrap();
+    assert!(report.stopped_early, "{report:?}");
+    assert_eq!(report.robots, 4);
+    assert!(report.seconds > 0.5 && report.seconds < 30.0, "{report:?}");
+    // About 4 robots x 100 states/s over the seconds played, not 1e10.
+    let per_s = report.states as f64 / report.robot_seconds * 4.0;
+    assert!((200.0..=600.0).contains(&per_s), "{report:?}");
+    assert!(report.messages_per_s < 2000.0, "{report:?}");
+    router.close().await.unwrap();
+    drain.abort();
+}
+
 /// A robot on simulated VESCs at 1 kHz, and a replayed log of `ODrive`s at
 /// 500 Hz: both publish the whole contract from the main computer's
 /// pipelines, and say what drives their wheels.

@@ -1,7 +1,8 @@
 //! The figures of one match: the server's own health figures per robot and
 //! wheel (the same accumulator, fed the recorded messages in time order),
-//! event starts by kind per minute, the worst moments with their snapshots,
-//! and the thresholds in force and changed.
+//! event starts by kind in bins whose width follows the recording's length,
+//! the worst moments (apart in time) with their snapshots, and the
+//! thresholds in force and changed.
 
 use std::collections::BTreeMap;
 
@@ -14,6 +15,14 @@ use crate::health::{RobotAccumulator, RobotHealth};
 
 /// How many worst moments a match report shows.
 pub const WORST_MOMENTS: usize = 6;
+/// Worst moments are this far apart at least, µs: one moment of a match
+/// is shown once, not once for every robot it touched.
+pub const WORST_APART_US: i64 = 5_000_000;
+/// Bin widths of the events chart, s: the narrowest that gives no more
+/// than [`MAX_EVENT_BINS`] bins over the recording.
+pub const EVENT_BIN_WIDTHS_S: [u32; 8] = [5, 10, 15, 30, 60, 120, 300, 600];
+/// Bins of the events chart at most (more only past 5 hours).
+pub const MAX_EVENT_BINS: i64 = 30;
 
 /// One of the worst moments: a high-severity event start.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
@@ -60,8 +69,9 @@ pub struct MatchFigures {
     pub messages: BTreeMap<&'static str, usize>,
     /// The server's health figures per robot, best score first.
     pub robots: Vec<RobotHealth>,
-    /// Width of the bins of `events_per_bin`, s: a minute, or 10 s for a
-    /// recording under five minutes.
+    /// Width of the bins of `events_per_bin`, s: the narrowest of
+    /// [`EVENT_BIN_WIDTHS_S`] that gives fewer than [`MAX_EVENT_BINS`] bins
+    /// over the recording.
     pub event_bin_s: u32,
     /// Event starts per bin since the first message, by kind.
     pub events_per_bin: BTreeMap<EventKind, Vec<u64>>,
@@ -183,7 +193,7 @@ pub fn match_figures(parts: &[Recording]) -> MatchFigures {
         .filter_map(Recording::span_unix_us)
         .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
         .unwrap_or((0, 0));
-    let event_bin_s: u32 = if last - first >= 300_000_000 { 60 } else { 10 };
+    let event_bin_s = event_bin_width_s(last - first);
     MatchFigures {
         name: parts.first().map(Recording::name).unwrap_or_default(),
         files: parts.iter().map(|r| r.path.display().to_string()).collect(),
@@ -203,6 +213,14 @@ pub fn match_figures(parts: &[Recording]) -> MatchFigures {
             .flat_map(|r| r.problems.iter().cloned())
             .collect(),
     }
+}
+
+/// The events chart's bin width for a recording `span_us` long, s.
+pub fn event_bin_width_s(span_us: i64) -> u32 {
+    EVENT_BIN_WIDTHS_S
+        .into_iter()
+        .find(|&w| span_us / (i64::from(w) * 1_000_000) < MAX_EVENT_BINS)
+        .unwrap_or(EVENT_BIN_WIDTHS_S[EVENT_BIN_WIDTHS_S.len() - 1])
 }
 
 /// Event starts by kind in bins of `bin_s` from the start of `span_unix_us`.
@@ -248,8 +266,25 @@ fn worst_moments(parts: &[Recording], events: &[EventMsg]) -> Vec<WorstMoment> {
             .then(b.severity.total_cmp(&a.severity))
             .then(a.t_unix_us.cmp(&b.t_unix_us))
     });
-    worst.truncate(WORST_MOMENTS);
-    worst
+    apart_in_time(worst)
+}
+
+/// The first [`WORST_MOMENTS`] of `ranked` that lie [`WORST_APART_US`] from
+/// every one taken before them.
+fn apart_in_time(ranked: Vec<WorstMoment>) -> Vec<WorstMoment> {
+    let mut apart: Vec<WorstMoment> = Vec::with_capacity(WORST_MOMENTS);
+    for moment in ranked {
+        if apart.len() == WORST_MOMENTS {
+            break;
+        }
+        if apart
+            .iter()
+            .all(|m| (m.t_unix_us - moment.t_unix_us).abs() >= WORST_APART_US)
+        {
+            apart.push(moment);
+        }
+    }
+    apart
 }
 
 /// Messages read by kind, all files.
@@ -263,4 +298,44 @@ fn message_counts(parts: &[Recording]) -> BTreeMap<&'static str, usize> {
         ("pose", count(|r| r.poses.len())),
         ("audit", count(|r| r.audit.len())),
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bin_width_follows_the_recordings_length() {
+        let width = |s: i64| event_bin_width_s(s * 1_000_000);
+        assert_eq!(width(25), 5);
+        assert_eq!(width(149), 5);
+        assert_eq!(width(150), 10);
+        assert_eq!(width(600), 30);
+        assert_eq!(width(3600), 300);
+        assert_eq!(width(24 * 3600), 600);
+    }
+
+    #[test]
+    fn one_moment_of_several_robots_is_shown_once() {
+        let moment = |robot: &str, t_s: i64, severity: f32| WorstMoment {
+            robot: robot.to_owned(),
+            wheel: "left".to_owned(),
+            kind: EventKind::Slip,
+            seq: 1,
+            t_unix_us: t_s * 1_000_000,
+            severity,
+            has_snapshot: true,
+        };
+        let ranked = vec![
+            moment("r1", 10, 0.9),
+            moment("r2", 11, 0.9),
+            moment("r3", 12, 0.8),
+            moment("r2", 40, 0.7),
+        ];
+        let shown: Vec<(String, i64)> = apart_in_time(ranked)
+            .into_iter()
+            .map(|m| (m.robot, m.t_unix_us / 1_000_000))
+            .collect();
+        assert_eq!(shown, [("r1".to_owned(), 10), ("r2".to_owned(), 40)]);
+    }
 }

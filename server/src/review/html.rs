@@ -240,11 +240,17 @@ fn one_match(out: &mut String, review: &MatchReview, parts: &[Recording]) {
     let _ = write!(out, "<p>Messages: {}</p>", counts.join(", "));
     robots_table(out, m);
 
-    let _ = write!(
-        out,
-        "<h3>Event starts per {} s, by kind</h3>",
-        m.event_bin_s
-    );
+    // The bin width is said once, in the heading; the plot counts per bin.
+    let (bin, unit, axis) = if m.event_bin_s >= 60 {
+        (
+            f64::from(m.event_bin_s) / 60.0,
+            "min",
+            "minutes into the recording",
+        )
+    } else {
+        (f64::from(m.event_bin_s), "s", "seconds into the recording")
+    };
+    let _ = write!(out, "<h3>Event starts per {bin} {unit}, by kind</h3>");
     let series: Vec<Series> = m
         .events_per_bin
         .iter()
@@ -257,12 +263,7 @@ fn one_match(out: &mut String, review: &MatchReview, parts: &[Recording]) {
                 .collect(),
         })
         .collect();
-    out.push_str(&svg::lines(
-        "Event starts per minute",
-        "minute of the match",
-        "events",
-        &series,
-    ));
+    out.push_str(&svg::stacked_bars(axis, "event starts", bin, &series));
 
     worst_moments(out, m, parts);
     out.push_str("<h3>dI/dt versus dV/dt</h3><div class=\"grid\">");

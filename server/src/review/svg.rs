@@ -1,5 +1,6 @@
-//! The report's plots as inline SVG (plotters): lines over time, a
-//! snapshot's current and speed around its event, the dI/dt-dV/dt plane.
+//! The report's plots as inline SVG (plotters): lines over time, counts
+//! per bin as stacked bars, a snapshot's current and speed around its
+//! event, the dI/dt-dV/dt plane.
 
 use plotters::prelude::*;
 
@@ -98,4 +99,85 @@ pub fn lines(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> St
 pub fn scatter(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
     draw(title, x_label, y_label, series, true)
         .unwrap_or_else(|e| format!("<p>plot failed: {e}</p>"))
+}
+
+/// Counts per bin as stacked bars: `series[k].points[i].1` is series `k`'s
+/// count in bin `i`, which spans `[i, i + 1) * bin_width` on the x axis.
+pub fn stacked_bars(x_label: &str, y_label: &str, bin_width: f64, series: &[Series]) -> String {
+    draw_bars(x_label, y_label, bin_width, series)
+        .unwrap_or_else(|e| format!("<p>plot failed: {e}</p>"))
+}
+
+fn draw_bars(
+    x_label: &str,
+    y_label: &str,
+    bin_width: f64,
+    series: &[Series],
+) -> Result<String, String> {
+    let bins = series.iter().map(|s| s.points.len()).max().unwrap_or(0);
+    let totals: Vec<f64> = (0..bins)
+        .map(|i| {
+            series
+                .iter()
+                .filter_map(|s| s.points.get(i))
+                .map(|p| p.1)
+                .sum()
+        })
+        .collect();
+    let top = totals.iter().copied().fold(1.0, f64::max) * 1.1;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let mut chart = ChartBuilder::on(&root)
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..(bins.max(1) as f64 * bin_width), 0.0..top)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let mut base = vec![0.0; bins];
+        for (k, s) in series.iter().enumerate() {
+            let colour = PALETTE[k % PALETTE.len()];
+            let bars: Vec<Rectangle<(f64, f64)>> = s
+                .points
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| p.1 > 0.0)
+                .map(|(i, p)| {
+                    let x0 = i as f64 * bin_width;
+                    let bar = Rectangle::new(
+                        [
+                            (x0 + bin_width * 0.08, base[i]),
+                            (x0 + bin_width * 0.92, base[i] + p.1),
+                        ],
+                        colour.filled(),
+                    );
+                    base[i] += p.1;
+                    bar
+                })
+                .collect();
+            chart
+                .draw_series(bars)
+                .map_err(|e| e.to_string())?
+                .label(s.name.clone())
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 4), (x + 12, y + 4)], colour.filled())
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
 }

@@ -170,6 +170,9 @@ async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_i
     })
     .await;
 
+    snapshots_are_served_by_event(&base).await;
+    team_view_keeps_the_match_in_sparklines(&base).await;
+
     // Stop the robots, then the server; what the agents sent is all recorded.
     robots_stop.cancel();
     while robots.join_next().await.is_some() {}
@@ -186,6 +189,83 @@ async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_i
         .await
         .unwrap();
     recording_holds_every_event(&dir, &highest);
+}
+
+/// An event's snapshots, a wheel each, come from the server's kept ones.
+async fn snapshots_are_served_by_event(base: &str) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let served = loop {
+        let (_, events) = get(&format!("{base}/api/v1/robots/r1/events?limit=5000")).await;
+        let mut found = None;
+        for event in events.as_array().unwrap() {
+            let seq = event["seq"].as_u64().unwrap();
+            let (status, body) = get(&format!("{base}/api/v1/robots/r1/snapshots/{seq}")).await;
+            if status == 200 {
+                found = Some((seq, body));
+                break;
+            }
+            assert_eq!(
+                (status, body["field"].as_str()),
+                (404, Some("seq")),
+                "{body}"
+            );
+        }
+        if let Some(found) = found {
+            break found;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no event of r1 has a snapshot: {events}"
+        );
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    };
+    let (seq, snapshots) = served;
+    for snapshot in snapshots.as_array().unwrap() {
+        assert_eq!(snapshot["event_seq"].as_u64(), Some(seq));
+        assert_eq!(snapshot["robot"], "r1");
+        let samples = snapshot["current_a"].as_array().unwrap().len();
+        assert!(samples > 10, "{snapshot}");
+        assert_eq!(snapshot["speed_mps"].as_array().unwrap().len(), samples);
+    }
+    let (status, body) = get(&format!("{base}/api/v1/robots/r1/snapshots/99999999")).await;
+    assert_eq!(
+        (status, body["field"].as_str()),
+        (404, Some("seq")),
+        "{body}"
+    );
+    let (status, body) = get(&format!("{base}/api/v1/robots/r1/snapshots/first")).await;
+    assert_eq!(
+        (status, body["field"].as_str()),
+        (400, Some("seq")),
+        "{body}"
+    );
+}
+
+/// The team view carries each robot's score over the match and its slip
+/// over the last minute, for the cards' sparklines.
+async fn team_view_keeps_the_match_in_sparklines(base: &str) {
+    let team = until(base, Duration::from_secs(30), |t| {
+        t["robots"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["health_history"].as_array().is_some_and(|h| h.len() >= 2))
+    })
+    .await;
+    for robot in team["robots"].as_array().unwrap() {
+        let history = robot["health_history"].as_array().unwrap();
+        let times: Vec<i64> = history.iter().map(|p| p[0].as_i64().unwrap()).collect();
+        assert!(times.windows(2).all(|w| w[1] > w[0]), "{robot}");
+        assert!(
+            history
+                .iter()
+                .all(|p| (0.0..=100.0).contains(&p[1].as_f64().unwrap()))
+        );
+        let bins = robot["slip_share_last_minute"].as_array().unwrap();
+        assert_eq!(bins.len(), 60);
+        let last = bins.last().unwrap().as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&last), "{robot}");
+    }
 }
 
 /// A PUT of team thresholds reaches both live agents, which apply it.
@@ -721,4 +801,71 @@ async fn reviews_run_one_at_a_time_and_need_no_token() {
     drop(held);
     assert_eq!(post().await.0, 200);
     server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_restarted_server_asks_only_for_the_events_it_has_not_recorded() {
+    let tmp = datcos_testkit::temp_dir("server-it-restart");
+    let dir = tmp.path().to_owned();
+    let settings = settings(&dir, free_port());
+    let endpoint = settings.zenoh.listen[0].clone();
+    let first = run_server(&settings).await;
+    let base = format!("http://{}", first.started.http);
+    let robots_stop = CancellationToken::new();
+    let mut robots = demo::spawn_robots("t", 1, &endpoint, &dir.join("state"), &robots_stop);
+    let received = |t: &Value| t["robots"][0]["events_received"].as_u64().unwrap_or(0);
+    let before = received(&until(&base, Duration::from_secs(60), |t| received(t) >= 8).await);
+    first.stop().await;
+
+    let second = run_server(&settings).await;
+    let base = format!("http://{}", second.started.http);
+    // Known at once from the recordings, before it is heard again.
+    let (_, team) = get(&format!("{base}/api/v1/team")).await;
+    assert_eq!(team["robots"][0]["robot"], "r1", "{team}");
+    until(&base, Duration::from_secs(60), |t| {
+        t["robots"][0]["online"] == true && received(t) >= 4
+    })
+    .await;
+    let metrics = reqwest::get(format!("{base}/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    let recovered: u64 = metrics
+        .lines()
+        .find_map(|l| l.strip_prefix("datcos_events_recovered_total "))
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap();
+    assert!(
+        recovered < before,
+        "asked again for what was recorded: {recovered} recovered, {before} recorded before"
+    );
+    robots_stop.cancel();
+    while robots.join_next().await.is_some() {}
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let (_, team) = get(&format!("{base}/api/v1/team")).await;
+    assert_eq!(team["robots"][0]["missing_seqs"], 0, "{team}");
+    second.stop().await;
+
+    // Every event is in the recordings once, none of them twice.
+    let mut copies: BTreeMap<(Option<i64>, u64), u32> = BTreeMap::new();
+    for entry in std::fs::read_dir(dir.join("recordings")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|x| x != "mcap") {
+            continue;
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        for message in mcap::MessageStream::new(&bytes).unwrap() {
+            let message = message.unwrap();
+            if message.channel.schema.as_ref().unwrap().name == "datcos.Event" {
+                let event: EventMsg = serde_json::from_slice(&message.data).unwrap();
+                *copies.entry((event.boot_unix_us, event.seq)).or_default() += 1;
+            }
+        }
+    }
+    let twice: Vec<_> = copies.iter().filter(|(_, n)| **n > 1).collect();
+    assert!(twice.is_empty(), "recorded more than once: {twice:?}");
+    let highest = copies.keys().map(|k| k.1).max().unwrap();
+    assert_eq!(copies.len() as u64, highest, "every seq from 1 is recorded");
 }

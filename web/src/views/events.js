@@ -1,10 +1,10 @@
 // Events view: a live log filtered by kind, robot, wheel, level and action,
 // and a timeline of the last five minutes, a row per robot.
 import { h, clock, fixed } from '../dom.js';
+import { kindColour } from '../kinds.js';
 
 const TIMELINE_S = 300;
 const LOG_ROWS = 300;
-const KIND_COLOURS = ['#c62828', '#1565c0', '#2e7d32', '#ef6c00', '#6a1b9a', '#00838f', '#5d4037', '#ad1457', '#283593', '#9e9d24'];
 
 export function eventsView(store, stats) {
   const form = document.getElementById('event-filter');
@@ -39,7 +39,6 @@ export function eventsView(store, stats) {
     const { width: w, height: hgt } = timeline;
     ctx.clearRect(0, 0, w, hgt);
     const robots = [...store.robots.keys()].sort();
-    const kinds = [...known.kind].sort();
     const now = Date.now() / 1000;
     const f = filter();
     const rowH = (hgt - 20) / Math.max(1, robots.length);
@@ -61,7 +60,7 @@ export function eventsView(store, stats) {
       if (age > TIMELINE_S || !matches(e, f) || e.phase === 'end') continue;
       const x = 60 + (1 - age / TIMELINE_S) * (w - 70);
       const y = 8 + robots.indexOf(e.robot) * rowH + rowH / 2;
-      ctx.fillStyle = KIND_COLOURS[kinds.indexOf(e.kind) % KIND_COLOURS.length];
+      ctx.fillStyle = kindColour(e.kind);
       ctx.fillRect(x - 2, y - 6, 4, 12);
     }
   }

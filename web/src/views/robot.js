@@ -1,7 +1,9 @@
 // Robot view: per-wheel strip charts at display rate with a pause and a time
 // window, the quadrant plot, odometry and health figures, and snapshots of
-// recent events opened as their own chart.
+// recent events opened as their own chart; `#/robot/NAME/snapshot/SEQ`
+// opens the server's kept snapshot of that event.
 import { h, clock, fixed } from '../dom.js';
+import { get } from '../api.js';
 import { RoadChart, StripChart, drawQuadrant, snapshotChart } from '../charts.js';
 
 export function robotView(store, stats) {
@@ -58,9 +60,32 @@ export function robotView(store, stats) {
       return h('li', {}, h('button', {
         type: 'button',
         'data-snapshot': s.event_seq,
-        onclick: () => snapshotChart(document.getElementById('snapshot-chart'), s, event),
+        onclick: () => showSnapshot(r.name, s),
       }, label));
     }));
+  }
+
+  function showSnapshot(r, s) {
+    const event = store.events.find((e) => e.robot === r && e.seq === s.event_seq);
+    snapshotChart(document.getElementById('snapshot-chart'), s, event);
+    const title = document.getElementById('snapshot-title');
+    title.textContent = `${event?.kind ?? 'event'} #${s.event_seq}, ${s.wheel} wheel, from ${clock(s.t0_unix_us)}`;
+  }
+
+  /** The server's snapshots of event `seq` of robot `r`, the first wheel's shown. */
+  async function openSnapshot(r, seq) {
+    const title = document.getElementById('snapshot-title');
+    title.textContent = `loading the snapshot of event #${seq}…`;
+    try {
+      const kept = await get(`/api/v1/robots/${encodeURIComponent(r)}/snapshots/${seq}`);
+      const wheels = document.getElementById('snapshot-wheels');
+      wheels.replaceChildren(...kept.map((s) => h('button', { type: 'button', 'data-wheel': s.wheel, onclick: () => showSnapshot(r, s) }, `${s.wheel} wheel`)));
+      showSnapshot(r, kept[0]);
+    } catch (e) {
+      document.getElementById('snapshot-chart').replaceChildren();
+      title.textContent = e.status === 404 ? `No snapshot of event #${seq} is kept.` : `The snapshot could not be loaded: ${e.message}`;
+    }
+    document.getElementById('snapshot-panel').scrollIntoView({ block: 'start' });
   }
 
   function frame() {
@@ -102,7 +127,8 @@ export function robotView(store, stats) {
   }
 
   return {
-    show(name) {
+    show(arg) {
+      const [name, sub, seq] = (arg ?? '').split('/');
       const names = [...store.robots.keys()].sort();
       robot = name && store.robots.has(name) ? name : (name || names[0] || null);
       select.replaceChildren(...names.map((n) => h('option', { value: n, selected: n === robot }, n)));
@@ -115,6 +141,7 @@ export function robotView(store, stats) {
         };
       }
       shownSnapshots = '';
+      if (sub === 'snapshot' && robot && /^\d+$/.test(seq ?? '')) openSnapshot(robot, Number(seq));
       if (!running) {
         running = true;
         frameWindowStart = performance.now();
