@@ -3,6 +3,8 @@
 #
 #   ./scripts/bench.sh                 # everything (about 80 minutes: the memory run is an hour)
 #   ./scripts/bench.sh core server     # some parts: core agent server league web review memory eval status-rate
+#   ./scripts/bench.sh soak            # a 4-hour tournament day, not part of the default run
+#   DATCOS_SOAK_HOURS=0.5 DATCOS_SOAK_MATCH_MIN=4 DATCOS_SOAK_BREAK_MIN=2 ./scripts/bench.sh soak
 #   DATCOS_BENCH_MINUTES=10 ./scripts/bench.sh memory
 #
 # The output (also kept in $CARGO_TARGET_DIR/bench-latest.txt) holds each
@@ -79,7 +81,13 @@ for part in "${parts[@]}"; do
         cargo run --release --locked -q -p datcos-agent -- eval --random 300 --split test $args
       done
       ;;
-    *) echo "unknown part '$part': core agent server league web review memory eval status-rate"; exit 2 ;;
+    soak)
+      ./scripts/setup.sh venv >/dev/null
+      heading "a tournament day (${DATCOS_SOAK_HOURS:-4} h): matches, breaks, rotations, thresholds changes, router restarts"
+      "$CARGO_TARGET_DIR/python-venv/bin/python" scripts/bench/soak.py --bin "$CARGO_TARGET_DIR/release" \
+        --hours "${DATCOS_SOAK_HOURS:-4}" --match-min "${DATCOS_SOAK_MATCH_MIN:-10}" --break-min "${DATCOS_SOAK_BREAK_MIN:-5}"
+      ;;
+    *) echo "unknown part '$part': core agent server league web review memory eval status-rate soak"; exit 2 ;;
   esac
 done
 echo; echo "kept in $out"

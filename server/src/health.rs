@@ -127,10 +127,14 @@ pub struct RobotAccumulator {
     snapshots: VecDeque<SnapshotMsg>,
     last_health: Option<HealthMsg>,
     boot_unix_us: Option<i64>,
+    // The seqs seen above `contiguous_seq` only, so a long run's book stays
+    // the size of its gaps.
     seen_seqs: std::collections::BTreeSet<u64>,
     highest_seq: u64,
     // Every seq up to here is seen, or gone from the agent's buffer.
     contiguous_seq: u64,
+    // How many of the seqs up to `contiguous_seq` were seen.
+    seen_through: u64,
     // The last `last_event_seq` the robot's health gave, this run.
     claimed_seq: u64,
     // When the robot was last asked for missing events, its clock.
@@ -173,7 +177,9 @@ impl RobotAccumulator {
         let mut robot = Self::new(name);
         robot.boot_unix_us = Some(run.boot_unix_us);
         let first = run.seqs.first().copied().unwrap_or(1);
-        robot.seen_seqs = (1..first).chain(run.seqs.iter().copied()).collect();
+        robot.contiguous_seq = first - 1;
+        robot.seen_through = first - 1;
+        robot.seen_seqs.clone_from(&run.seqs);
         robot.highest_seq = run.seqs.last().copied().unwrap_or(0);
         robot.advance_contiguous();
         robot
@@ -228,7 +234,7 @@ impl RobotAccumulator {
         {
             self.start_run(boot);
         }
-        if !self.seen_seqs.insert(event.seq) {
+        if event.seq <= self.contiguous_seq || !self.seen_seqs.insert(event.seq) {
             self.events_repeated += 1;
             return EventNews::Repeat;
         }
@@ -287,8 +293,9 @@ impl RobotAccumulator {
     }
 
     fn advance_contiguous(&mut self) {
-        while self.seen_seqs.contains(&(self.contiguous_seq + 1)) {
+        while self.seen_seqs.remove(&(self.contiguous_seq + 1)) {
             self.contiguous_seq += 1;
+            self.seen_through += 1;
         }
     }
 
@@ -316,6 +323,7 @@ impl RobotAccumulator {
         self.boot_unix_us = Some(boot_unix_us);
         self.snapshots.clear();
         self.seen_seqs.clear();
+        self.seen_through = 0;
         self.highest_seq = 0;
         self.contiguous_seq = 0;
         self.claimed_seq = 0;
@@ -358,6 +366,10 @@ impl RobotAccumulator {
         if let Some(first) = first
             && first > since_seq + 1
         {
+            // The seqs jumped over that were seen count as seen.
+            let above = self.seen_seqs.split_off(&first);
+            self.seen_through += self.seen_seqs.len() as u64;
+            self.seen_seqs = above;
             self.contiguous_seq = self.contiguous_seq.max(first - 1);
             self.advance_contiguous();
         }
@@ -397,7 +409,7 @@ impl RobotAccumulator {
             missing_seqs: self
                 .highest_seq
                 .max(self.claimed_seq)
-                .saturating_sub(self.seen_seqs.len() as u64),
+                .saturating_sub(self.seen_through + self.seen_seqs.len() as u64),
             health_history: self.score_history.points().to_vec(),
             slip_share_last_minute: self.slip_bins(),
         }
@@ -695,6 +707,25 @@ mod tests {
         let mut reboot = event(1, 10, EventKind::Slip, Phase::Start);
         reboot.boot_unix_us = Some(2);
         assert_eq!(robot.on_event(&reboot), EventNews::New);
+    }
+
+    #[test]
+    fn a_long_run_keeps_only_its_gaps_in_the_seq_book() {
+        let mut robot = RobotAccumulator::new("r1");
+        for seq in (1..=100_000).filter(|s| *s != 500) {
+            robot.on_event(&event(seq, 0, EventKind::Slip, Phase::End));
+        }
+        // Everything after the one gap waits above it; filled, the book empties.
+        assert_eq!(robot.seen_seqs.len(), 100_000 - 500);
+        assert_eq!(robot.health().missing_seqs, 1);
+        robot.on_event(&event(500, 0, EventKind::Slip, Phase::End));
+        assert!(robot.seen_seqs.is_empty());
+        assert_eq!(robot.contiguous_seq, 100_000);
+        assert_eq!(robot.health().missing_seqs, 0);
+        assert_eq!(
+            robot.on_event(&event(7, 0, EventKind::Slip, Phase::End)),
+            EventNews::Repeat
+        );
     }
 
     #[test]

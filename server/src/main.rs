@@ -49,7 +49,7 @@ enum Command {
         #[arg(long)]
         thresholds: Option<std::path::PathBuf>,
     },
-    /// The server plus simulated robots playing the match scenario, one command.
+    /// The server plus a simulated team (goalkeeper, defenders, strikers), one command.
     #[cfg(feature = "demo")]
     Demo {
         /// Simulated robots, each with its own Zenoh session.

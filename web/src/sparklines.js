@@ -13,7 +13,8 @@ const H = 28;
 export function sparkline(values, { min = 0, max = 1, label, kind }) {
   const n = values.length;
   const x = (i) => (n < 2 ? W : (i / (n - 1)) * W);
-  const y = (v) => H - 2 - ((Math.min(max, Math.max(min, v)) - min) / (max - min)) * (H - 4);
+  // 3 px inside the box, so a line at the top or the foot stays whole.
+  const y = (v) => H - 3 - ((Math.min(max, Math.max(min, v)) - min) / (max - min)) * (H - 6);
   const runs = [];
   let run = [];
   values.forEach((v, i) => {
@@ -31,6 +32,7 @@ export function sparkline(values, { min = 0, max = 1, label, kind }) {
     preserveAspectRatio: 'none', role: 'img', 'aria-label': label,
   },
   svg('title', {}, label),
+  svg('rect', { x: 0, y: 0, width: W, height: H, class: 'spark-box' }),
   runs.map((points) => (points.length === 1
     ? svg('circle', { cx: points[0].split(',')[0], cy: points[0].split(',')[1], r: 1.5 })
     : svg('polyline', { points: points.join(' '), 'vector-effect': 'non-scaling-stroke' }))));

@@ -299,9 +299,13 @@ test('the match timeline has a lane per robot, names an event on hover and opens
   await page.waitForFunction((n) => document.getElementById('snapshot-title').textContent.includes(`#${n},`), seq, { timeout: 10_000 });
   assert.equal(await page.inputValue('#robot-select'), robot);
   assert.ok(await page.$('#snapshot-chart canvas'), 'the snapshot is drawn');
-  // An event whose snapshot is gone says so.
+  // An event whose snapshot is gone says so (the browser logs the 404 it
+  // was answered: asked for here, so not an error of the page's).
+  const logged = pageErrors.length;
   await page.evaluate((r) => { location.hash = `#/robot/${r}/snapshot/99999999`; }, robot);
   await page.waitForFunction(() => /No snapshot of event #99999999 is kept/.test(document.getElementById('snapshot-title').textContent), null, { timeout: 10_000 });
+  const asked = pageErrors.splice(logged).filter((e) => !/status of 404/.test(e));
+  pageErrors.push(...asked);
   await page.click('nav a[data-view="team"]');
 });
 

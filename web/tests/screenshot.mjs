@@ -7,12 +7,13 @@ const OUT = resolve(import.meta.dirname, '../../docs');
 const demo = await Demo.start({ robots: 5 });
 const chrome = await browser();
 try {
-  const page = await chrome.newPage({ viewport: { width: 1400, height: 1000 } });
+  const page = await chrome.newPage({ viewport: { width: 1280, height: 900 } });
   await page.goto(demo.url);
   await page.waitForFunction(() => document.querySelectorAll('.card:not(.offline)').length === 5, null, { timeout: 30_000 });
-  // Let the match run so scores, events and charts have something to show.
-  await page.waitForTimeout(15_000);
-  await page.screenshot({ path: `${OUT}/dashboard-team.png` });
+  // Let the match run so scores, sparklines, events and the timeline have
+  // something to show.
+  await page.waitForTimeout(Number(process.env.DATCOS_SCREENSHOT_AFTER_S ?? 150) * 1000);
+  await page.screenshot({ path: `${OUT}/dashboard-team.png`, fullPage: true });
   await page.goto(`${demo.url}#/robot/r1`);
   await page.waitForTimeout(12_000);
   const snapshot = await page.$('#snapshots button');

@@ -193,6 +193,43 @@ mod tests {
     }
 
     #[test]
+    fn the_next_scenario_starts_its_controllers_afresh_without_flooding_the_bus() {
+        let mut first = builtin("braking").unwrap();
+        first.duration_s = 1.0;
+        let playlist = Playlist::new(vec![first.clone(), first], 1).unwrap();
+        for controller in [MotorController::Vesc, MotorController::Odrive] {
+            let options = ControllerOptions::new(controller, 1000.0);
+            let mut robot =
+                SimControllerRobot::playing(playlist.clone(), options, &Thresholds::default(), 0)
+                    .unwrap();
+            let ticks: Vec<Tick> = (0..3000).map(|_| robot.tick()).collect();
+            // The bus carries the same traffic in each second, the plays
+            // after the first too, and no wheel ever falls silent.
+            let per_second: Vec<u64> = [999, 1999, 2999]
+                .iter()
+                .map(|&ms| {
+                    ticks[ms].bus_bits
+                        - if ms < 1000 {
+                            0
+                        } else {
+                            ticks[ms - 1000].bus_bits
+                        }
+                })
+                .collect();
+            let spread = per_second.iter().max().unwrap() - per_second.iter().min().unwrap();
+            assert!(
+                spread * 20 < per_second[0],
+                "{controller:?}: bits a second {per_second:?}"
+            );
+            assert!(
+                ticks.iter().all(|t| t.silent_wheels == [false; 2]),
+                "{controller:?}"
+            );
+            assert_eq!(ticks.iter().filter_map(|t| t.seed).max(), Some(3));
+        }
+    }
+
+    #[test]
     fn an_odrive_robot_at_200_hz_reports_its_slower_rows() {
         let scenario = builtin("acceleration").unwrap();
         let options = ControllerOptions::new(MotorController::Odrive, 200.0);

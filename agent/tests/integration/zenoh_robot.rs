@@ -519,22 +519,27 @@ async fn teleop_drives_the_robot_and_bad_commands_are_ignored() {
     router.close().await.unwrap();
 }
 
+/// `datcos-agent load` of `robots` named PREFIX1.. at 50 Hz, team `t`.
+fn load_args(port: u16, robots: usize, seconds: f64, prefix: &str) -> datcos_agent::load::LoadArgs {
+    datcos_agent::load::LoadArgs {
+        robots,
+        rate: 50.0,
+        seconds,
+        connect: vec![endpoint(port)],
+        team: "t".into(),
+        prefix: prefix.into(),
+        scenario: "match".into(),
+        json: false,
+    }
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn the_load_generator_sends_every_robots_traffic() {
     let port = free_port();
     let router = datcos_testkit::router(port).await;
     let states = subscribe(&router, "datcos/@v1/t/*/wheel/*/state").await;
     let health = subscribe(&router, "datcos/@v1/t/*/health").await;
-    let args = datcos_agent::load::LoadArgs {
-        robots: 3,
-        rate: 50.0,
-        seconds: 3.0,
-        connect: vec![endpoint(port)],
-        team: "t".into(),
-        prefix: "v".into(),
-        scenario: "match".into(),
-        json: false,
-    };
+    let args = load_args(port, 3, 3.0, "v");
     // Read while it runs: a full subscriber queue would hold the router up.
     let reader = tokio::spawn(async move {
         let mut robots = BTreeSet::new();
@@ -571,16 +576,7 @@ async fn a_load_stopped_early_ends_soon_and_reports_what_it_did() {
     let port = free_port();
     let router = datcos_testkit::router(port).await;
     let states = subscribe(&router, "datcos/@v1/t/*/wheel/*/state").await;
-    let args = datcos_agent::load::LoadArgs {
-        robots: 4,
-        rate: 50.0,
-        seconds: 60.0,
-        connect: vec![endpoint(port)],
-        team: "t".into(),
-        prefix: "s".into(),
-        scenario: "match".into(),
-        json: false,
-    };
+    let args = load_args(port, 4, 60.0, "s");
     let stop = CancellationToken::new();
     let cancel = stop.clone();
     let drain = tokio::spawn(async move { while states.recv_async().await.is_ok() {} });

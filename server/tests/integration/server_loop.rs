@@ -77,6 +77,15 @@ async fn send(method: reqwest::Method, url: &str, token: &str, body: String) -> 
 }
 
 /// Waits until `check` holds of the team view, or panics after `within`.
+async fn metrics_text(base: &str) -> String {
+    reqwest::get(format!("{base}/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap()
+}
+
 async fn until(base: &str, within: Duration, check: impl Fn(&Value) -> bool) -> Value {
     until_at(&format!("{base}/api/v1/team"), within, check).await
 }
@@ -132,12 +141,7 @@ async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_i
     let entry: Value = serde_json::from_str(audit.lines().next().unwrap()).unwrap();
     assert_eq!(entry["scope"], "team");
     assert_eq!(entry["thresholds"]["events"]["slip_index_on"], 0.35);
-    let metrics = reqwest::get(format!("{base}/metrics"))
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let metrics = metrics_text(&base).await;
     assert!(
         metrics.contains("datcos_messages_received_total{robot=\"r1\",key=\"state\"}"),
         "{metrics}"
@@ -709,12 +713,7 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
     assert_eq!(next_ask(&mut asked).await, "since_seq=3");
     let view = until_at(&rz, Duration::from_secs(5), |v| v["events_received"] == 4).await;
     assert_eq!(view["missing_seqs"], 0, "{view}");
-    let metrics = reqwest::get(format!("{base}/metrics"))
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let metrics = metrics_text(&base).await;
     assert!(
         metrics.contains("datcos_events_recovered_total 2"),
         "{metrics}"
@@ -826,12 +825,7 @@ async fn a_restarted_server_asks_only_for_the_events_it_has_not_recorded() {
         t["robots"][0]["online"] == true && received(t) >= 4
     })
     .await;
-    let metrics = reqwest::get(format!("{base}/metrics"))
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let metrics = metrics_text(&base).await;
     let recovered: u64 = metrics
         .lines()
         .find_map(|l| l.strip_prefix("datcos_events_recovered_total "))
