@@ -137,10 +137,10 @@ impl ControllerFirmware {
     ) -> f32 {
         let dt_s = 1e-3;
         let meters_per_tick = f64::from(self.wheel.meters_per_tick());
-        if self.last_ticks.is_none() {
-            // Powered up now: a controller started on a running robot (a
-            // simulated robot's next scenario) begins its schedules here,
-            // or it would send every status since time zero at once.
+        if self.last_ticks.is_none() && now_us >= self.next_status_us + self.status_period_us {
+            // Powered up on a running robot (a simulated robot's next
+            // scenario): its schedules begin here, or it would send every
+            // status since time zero at once.
             self.next_status_us += now_us;
             self.next_heartbeat_us += now_us;
         }
