@@ -2,7 +2,8 @@
 //! decimated to `reporting.state_rate_hz`, every event with the robot's
 //! `seq` (those below `min_event_severity` counted, not sent), and a
 //! snapshot of the raw signals from `snapshot_pre_ms` before to
-//! `snapshot_post_ms` after each event start, at most `snapshots_per_min`.
+//! `snapshot_post_ms` after each event start, at most `snapshots_per_min`
+//! in any 60 s.
 //! It runs on the loop's own clock, so a replay at any pace reports the same.
 
 use std::collections::{BTreeMap, HashSet, VecDeque};
@@ -17,6 +18,14 @@ use datcos_core::thresholds::ReportingRates;
 
 use crate::realtime::rt_loop::LoopTiming;
 use crate::realtime::tick::{EventSite, Tick, WHEELS, WheelRow};
+
+/// The window `snapshots_per_min` counts over, µs.
+const SNAPSHOT_WINDOW_US: i64 = 60_000_000;
+
+/// Snapshots allowed in any minute: `snapshots_per_min`, rounded down.
+fn snapshots_per_minute(rates: &ReportingRates) -> usize {
+    rates.snapshots_per_min.max(0.0) as usize
+}
 
 /// Longest snapshot window either side of an event the thresholds allow, ms.
 const MAX_WINDOW_MS: u64 = 2000;
@@ -85,8 +94,8 @@ pub struct Reporter {
     state_seq: [u64; 2],
     history: [VecDeque<(i64, WheelRow)>; 2],
     pending: Vec<PendingSnapshot>,
-    snapshot_tokens: f64,
-    last_t_ms: Option<u64>,
+    // Start times of the snapshots of the last minute, µs, oldest first.
+    snapshot_starts: VecDeque<i64>,
     suppressed_open: HashSet<(usize, EventKind)>,
     counters: ReportCounters,
     poses: bool,
@@ -107,9 +116,7 @@ impl Reporter {
             state_seq: [0; 2],
             history: [VecDeque::with_capacity(rows), VecDeque::with_capacity(rows)],
             pending: Vec::new(),
-            // A full bucket: the budget is a rate, and a burst up to it is fine.
-            snapshot_tokens: f64::from(rates.snapshots_per_min),
-            last_t_ms: None,
+            snapshot_starts: VecDeque::with_capacity(snapshots_per_minute(rates)),
             suppressed_open: HashSet::new(),
             counters: ReportCounters::default(),
             poses: false,
@@ -127,6 +134,8 @@ impl Reporter {
     /// New reporting rates, from the next tick on.
     pub fn set_rates(&mut self, rates: &ReportingRates) {
         self.rates = *rates;
+        let more = snapshots_per_minute(rates).saturating_sub(self.snapshot_starts.len());
+        self.snapshot_starts.reserve(more);
     }
 
     /// The reporting rates in force.
@@ -141,13 +150,6 @@ impl Reporter {
 
     /// The messages one tick gives, into `out`.
     pub fn on_tick(&mut self, tick: &Tick, out: &mut Vec<Outgoing>) {
-        let elapsed_s = self
-            .last_t_ms
-            .map_or(0.0, |last| tick.t_ms.saturating_sub(last) as f64 / 1000.0);
-        self.last_t_ms = Some(tick.t_ms);
-        let per_min = f64::from(self.rates.snapshots_per_min);
-        self.snapshot_tokens = (self.snapshot_tokens + elapsed_s * per_min / 60.0).min(per_min);
-
         let period_us = 1e6 / f64::from(self.rates.state_rate_hz);
         for (wheel, row) in tick.rows.iter().enumerate() {
             let Some(row) = row else { continue };
@@ -251,11 +253,21 @@ impl Reporter {
     }
 
     fn start_snapshot(&mut self, site: EventSite, event_seq: u64, t_unix_us: i64) {
-        if self.snapshot_tokens < 1.0 {
+        // At most the budget in any minute, the first included: a bucket
+        // that starts full lets twice the budget through in a busy minute,
+        // which is what took the link past its 64 kbit/s.
+        while self
+            .snapshot_starts
+            .front()
+            .is_some_and(|&t| t <= t_unix_us - SNAPSHOT_WINDOW_US)
+        {
+            self.snapshot_starts.pop_front();
+        }
+        if self.snapshot_starts.len() >= snapshots_per_minute(&self.rates) {
             self.counters.snapshots_dropped += 1;
             return;
         }
-        self.snapshot_tokens -= 1.0;
+        self.snapshot_starts.push_back(t_unix_us);
         let pre_us = (f64::from(self.rates.snapshot_pre_ms) * 1000.0) as i64;
         let post_us = (f64::from(self.rates.snapshot_post_ms) * 1000.0) as i64;
         let wheels = match site {
@@ -395,6 +407,7 @@ mod tests {
     use super::*;
     use datcos_core::events::{Action, Level, WheelEvent};
     use datcos_core::thresholds::Thresholds;
+    use std::collections::HashMap;
 
     fn row(speed_mps: f32) -> WheelRow {
         WheelRow {
@@ -546,5 +559,49 @@ mod tests {
         // dropped (3 s earn no third).
         assert_eq!(c.snapshots_sent, 2);
         assert_eq!(c.snapshots_dropped, 13);
+    }
+
+    #[test]
+    fn no_minute_carries_more_snapshots_than_the_budget_the_first_neither() {
+        let mut rates = rates();
+        rates.snapshots_per_min = 6.0;
+        let mut reporter = Reporter::new("t", "r1", 0, &rates);
+        // An event start every 2 s for three minutes: 30 a minute asked for.
+        let out = run(&mut reporter, 180_000, |t, tick| {
+            if t % 2000 == 0 {
+                tick.push_event(EventSite::Wheel(0), event(Phase::Start, 0.9));
+            }
+            if t % 2000 == 1000 {
+                tick.push_event(EventSite::Wheel(0), event(Phase::End, 0.9));
+            }
+        });
+        // Each snapshot at its event's time.
+        let event_at: HashMap<u64, i64> = out
+            .iter()
+            .filter_map(|o| match o {
+                Outgoing::Event(e) => Some((e.seq, e.t_unix_us)),
+                _ => None,
+            })
+            .collect();
+        let starts: Vec<i64> = out
+            .iter()
+            .filter_map(|o| match o {
+                Outgoing::Snapshot(s) => Some(event_at[&s.event_seq]),
+                _ => None,
+            })
+            .collect();
+        // Every 60 s window from the start holds six at most.
+        for (i, &t) in starts.iter().enumerate() {
+            let in_window = starts[i..]
+                .iter()
+                .take_while(|&&u| u < t + 60_000_000)
+                .count();
+            assert!(
+                in_window <= 6,
+                "{in_window} snapshots in the minute from {t}"
+            );
+        }
+        // And the budget is used: six in each of the three minutes.
+        assert_eq!(starts.len(), 18, "{starts:?}");
     }
 }
