@@ -2,6 +2,7 @@
 //! per bin as stacked bars, a snapshot's current and speed around its
 //! event, the dI/dt-dV/dt plane.
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// Plot size, px.
@@ -34,6 +35,19 @@ fn range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     }
     let pad = ((hi - lo) * 0.05).max(1e-3);
     (lo - pad)..(hi + pad)
+}
+
+type Plot<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The grid and the axes' names.
+fn mesh(chart: &mut Plot<'_, '_>, x_label: &str, y_label: &str) -> Result<(), String> {
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())
 }
 
 /// A series' square in the legend.
@@ -73,13 +87,7 @@ fn draw(
             .y_label_area_size(56)
             .build_cartesian_2d(xs, ys)
             .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        mesh(&mut chart, x_label, y_label)?;
         for (i, s) in series.iter().enumerate() {
             let colour = PALETTE[i % PALETTE.len()];
             let drawn = if points_only {
@@ -145,13 +153,7 @@ fn draw_bars(
             .y_label_area_size(56)
             .build_cartesian_2d(0.0..(bins.max(1) as f64 * bin_width), 0.0..top)
             .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        mesh(&mut chart, x_label, y_label)?;
         let mut base = vec![0.0; bins];
         for (k, s) in series.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
