@@ -203,6 +203,7 @@ fn run(cli: &Cli) -> Result<()> {
             bytes = summary.bytes_sent,
             loop_hz = summary.timing.loop_hz,
             jitter_p99_us = summary.timing.jitter_p99_us,
+            publishers_declared_again = summary.publishers_declared_again,
             "stopped"
         );
         return Ok(());
@@ -240,7 +241,15 @@ fn run(cli: &Cli) -> Result<()> {
     }
 }
 
+/// Every allocation counted, for the memory benchmark's heap profile.
+#[cfg(feature = "dhat-heap")]
+#[global_allocator]
+static HEAP: dhat::Alloc = dhat::Alloc;
+
 fn main() -> ExitCode {
+    // Dropped last, after everything else has been freed: writes dhat-heap.json.
+    #[cfg(feature = "dhat-heap")]
+    let _heap_profile = dhat::Profiler::new_heap();
     let cli = Cli::parse();
     process::init_logging();
     match run(&cli) {

@@ -160,6 +160,7 @@ async fn start_server(
         },
         team: "bench".into(),
         record_dir: dir.join("recordings"),
+        rotation: datcos_server::settings::Rotation::default(),
         token_file: dir.join("state/token"),
         state_dir: dir.join("state"),
         limits: datcos_server::alerts::Limits::default(),

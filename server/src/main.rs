@@ -215,7 +215,15 @@ async fn run(cli: Cli) -> Result<()> {
     Ok(())
 }
 
+/// Every allocation counted, for the memory benchmark's heap profile.
+#[cfg(feature = "dhat-heap")]
+#[global_allocator]
+static HEAP: dhat::Alloc = dhat::Alloc;
+
 fn main() -> ExitCode {
+    // Dropped last, after everything else has been freed: writes dhat-heap.json.
+    #[cfg(feature = "dhat-heap")]
+    let _heap_profile = dhat::Profiler::new_heap();
     let cli = Cli::parse();
     process::init_logging();
     let runtime = match tokio::runtime::Builder::new_multi_thread()

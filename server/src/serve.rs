@@ -14,15 +14,16 @@ use tracing::info;
 
 use crate::health::RobotAccumulator;
 use crate::ingest::{self, INGEST_QUEUE};
-use crate::recorder::{
-    DEFAULT_MAX_AGE, DEFAULT_MAX_BYTES, Recorder, RecorderConfig, RecorderStatus,
-};
+use crate::recorder::{Recorder, RecorderConfig, RecorderStatus};
 use crate::settings::Settings;
 use crate::state::{AppState, Counters};
 use crate::thresholds_book::ThresholdsBook;
 
-/// Messages waiting for the recorder; more are dropped and counted.
-const RECORD_QUEUE: usize = 1 << 18;
+/// Commands (mostly batches of up to 256 messages) waiting for the
+/// recorder; more are dropped and counted: tens of seconds of a league's
+/// traffic while the disk is slow. The channel allocates and initialises
+/// every slot at its start (at 1 << 18 slots, 22 MiB of the server's memory).
+const RECORD_QUEUE: usize = 1 << 14;
 
 /// The server could not start.
 #[derive(Debug, thiserror::Error)]
@@ -120,7 +121,7 @@ pub async fn start(
     }
     let foxglove = start_foxglove(&state, settings).await?;
     let (queue_tx, queue_rx) = mpsc::channel(INGEST_QUEUE);
-    ingest::subscribe(&session, &settings.team, &queue_tx, &state)
+    let presence = ingest::subscribe(&session, &settings.team, &queue_tx, &state)
         .await
         .map_err(|e| ServeError::Zenoh(e.to_string()))?;
     let ingest_stop = CancellationToken::new();
@@ -133,6 +134,7 @@ pub async fn start(
         .map_err(|e| ServeError::Io(e.to_string()))?;
     let app = crate::api::app(Arc::clone(&state));
     let running = Running {
+        presence,
         state: Arc::clone(&state),
         ingest_stop,
         ingest_task,
@@ -194,8 +196,8 @@ fn start_recorder(
         RecorderConfig {
             dir: settings.record_dir.clone(),
             team: settings.team.clone(),
-            max_bytes: DEFAULT_MAX_BYTES,
-            max_age: DEFAULT_MAX_AGE,
+            max_bytes: settings.rotation.max_bytes,
+            max_age: settings.rotation.max_age,
         },
         Arc::clone(&status),
     );
@@ -260,6 +262,8 @@ fn spawn_ingest(
 
 /// What the server winds down once its API has stopped.
 struct Running {
+    /// The server's liveliness token, undeclared as it stops.
+    presence: zenoh::liveliness::LivelinessToken,
     state: Arc<AppState>,
     ingest_stop: CancellationToken,
     ingest_task: tokio::task::JoinHandle<()>,
@@ -282,6 +286,7 @@ async fn serve_until(
         tracing::error!("http: {e}");
     }
     let Running {
+        presence,
         state,
         ingest_stop,
         ingest_task,
@@ -290,6 +295,7 @@ async fn serve_until(
     } = running;
     ingest_stop.cancel();
     let _ = ingest_task.await;
+    let _ = presence.undeclare().await;
     if let Some(live) = state.foxglove.get() {
         live.stop().await;
     }

@@ -5,11 +5,13 @@
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::time::Duration;
 
 use datcos_net::settings::{self as layers, SettingsError};
 use serde::{Deserialize, Serialize};
 
 use crate::ingest::ZenohOptions;
+use crate::recorder::{DEFAULT_MAX_AGE, DEFAULT_MAX_BYTES};
 
 /// HTTP address when none is given.
 pub const DEFAULT_HTTP: &str = "127.0.0.1:8080";
@@ -56,6 +58,12 @@ pub struct ServerArgs {
     /// Directory of the MCAP recordings [default: recordings].
     #[arg(long, env = "DATCOS_RECORD_DIR", global = true)]
     pub record_dir: Option<PathBuf>,
+    /// Start a new recording file past this size, MiB [default: 1024].
+    #[arg(long, env = "DATCOS_RECORD_MAX_MIB", global = true)]
+    pub record_max_mib: Option<u64>,
+    /// Start a new recording file past this age, minutes [default: 60].
+    #[arg(long, env = "DATCOS_RECORD_MAX_MINUTES", global = true)]
+    pub record_max_minutes: Option<f64>,
     /// File holding the write token; made (0600) with a fresh token if missing
     /// [default: `STATE_DIR/token`].
     #[arg(long, env = "DATCOS_TOKEN_FILE", global = true)]
@@ -104,6 +112,24 @@ pub enum FoxgloveSetting {
     Preferred(SocketAddr),
 }
 
+/// When the recorder starts its next file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rotation {
+    /// Past this size, bytes.
+    pub max_bytes: u64,
+    /// Past this age.
+    pub max_age: Duration,
+}
+
+impl Default for Rotation {
+    fn default() -> Self {
+        Self {
+            max_bytes: DEFAULT_MAX_BYTES,
+            max_age: DEFAULT_MAX_AGE,
+        }
+    }
+}
+
 /// The validated settings.
 #[derive(Debug, Clone)]
 pub struct Settings {
@@ -115,6 +141,8 @@ pub struct Settings {
     pub team: String,
     /// Recordings.
     pub record_dir: PathBuf,
+    /// A recording file's size and age before the next file starts.
+    pub rotation: Rotation,
     /// The token's file.
     pub token_file: PathBuf,
     /// The server's state.
@@ -184,6 +212,21 @@ pub fn resolve(args: &ServerArgs) -> Result<Settings, SettingsError> {
         record_dir: s
             .record_dir
             .unwrap_or_else(|| PathBuf::from(DEFAULT_RECORD_DIR)),
+        rotation: Rotation {
+            max_bytes: layers::within(
+                "record_max_mib",
+                s.record_max_mib.unwrap_or(DEFAULT_MAX_BYTES >> 20),
+                1..=1 << 20,
+            )? << 20,
+            max_age: Duration::from_secs_f64(
+                layers::within(
+                    "record_max_minutes",
+                    s.record_max_minutes
+                        .unwrap_or(DEFAULT_MAX_AGE.as_secs_f64() / 60.0),
+                    0.1..=10_080.0,
+                )? * 60.0,
+            ),
+        },
         token_file: s.token_file.unwrap_or_else(|| state_dir.join("token")),
         state_dir,
     })
@@ -243,6 +286,12 @@ mod tests {
         let s = resolve(&args).unwrap();
         assert_eq!(s.team, "iseporto");
         assert!((s.limits.health_score - 30.0).abs() < 1e-12);
+        assert_eq!(s.rotation.max_age, Duration::from_secs(3600));
+        args.record_max_minutes = Some(10.0);
+        args.record_max_mib = Some(64);
+        let s = resolve(&args).unwrap();
+        assert_eq!(s.rotation.max_age, Duration::from_secs(600));
+        assert_eq!(s.rotation.max_bytes, 64 << 20);
         args.alert_health_score = Some(70.0);
         let s = resolve(&args).unwrap();
         assert!((s.limits.health_score - 70.0).abs() < 1e-12);
@@ -279,6 +328,13 @@ mod tests {
                 ..ServerArgs::default()
             }),
             "alert_slip_share: 1.5 is outside 0 to 1"
+        );
+        assert_eq!(
+            err(ServerArgs {
+                record_max_minutes: Some(0.0),
+                ..ServerArgs::default()
+            }),
+            "record_max_minutes: 0 is outside 0.1 to 10080"
         );
         assert!(
             err(ServerArgs {

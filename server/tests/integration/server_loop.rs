@@ -22,6 +22,7 @@ fn settings(dir: &std::path::Path, zenoh_port: u16) -> Settings {
         },
         team: "t".into(),
         record_dir: dir.join("recordings"),
+        rotation: datcos_server::settings::Rotation::default(),
         token_file: dir.join("state/token"),
         state_dir: dir.join("state"),
         limits: datcos_server::alerts::Limits::default(),
