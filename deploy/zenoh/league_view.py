@@ -38,8 +38,11 @@ class League:
             self.robot(str(sample.key_expr))["events"] += 1
 
     def on_alive(self, sample):
+        key = str(sample.key_expr)
+        if key.split("/")[3] == "server":
+            return  # a team's server token, not a robot
         with self.lock:
-            self.robot(str(sample.key_expr))["online"] = sample.kind == zenoh.SampleKind.PUT
+            self.robot(key)["online"] = sample.kind == zenoh.SampleKind.PUT
 
     def view(self):
         with self.lock:

@@ -76,6 +76,16 @@ def team_acl(team, robots):
         "id": "hear-interest", "permission": "allow", "flows": ["egress"],
         "messages": INTEREST, "key_exprs": ALL_TEAMS,
     })
+    # A robot watches the server's liveliness token (it declares its
+    # publishers again when the coach is there and nobody matches them); it
+    # may not declare that token itself.
+    coach_token = [f"datcos/@v1/{team}/server/@alive"]
+    rules += [
+        {"id": "coach-watch", "permission": "allow", "flows": ["ingress"],
+         "messages": ["declare_liveliness_subscriber", "liveliness_query"], "key_exprs": coach_token},
+        {"id": "coach-seen", "permission": "allow", "flows": ["egress"],
+         "messages": ["liveliness_token", "reply"], "key_exprs": coach_token},
+    ]
     for robot in robots:
         prefix = f"datcos/@v1/{team}/{robot}"
         rules += [
@@ -106,7 +116,7 @@ def team_acl(team, robots):
         subjects.append({"id": robot, "cert_common_names": [f"{team}.{robot}"]})
         policies.append({
             "rules": [f"{robot}-own", f"{robot}-queried", f"{robot}-boot",
-                      "hear-interest"],
+                      "hear-interest", "coach-watch", "coach-seen"],
             "subjects": [robot],
         })
     return {

@@ -22,6 +22,7 @@ use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 use tracing::{info, warn};
 use zenoh::Session;
+use zenoh::liveliness::LivelinessToken;
 use zenoh::sample::SampleKind;
 
 use crate::health::{EventNews, RobotAccumulator};
@@ -106,14 +107,15 @@ pub async fn open_session(options: &ZenohOptions) -> Result<Session, zenoh::Erro
     zenoh::open(session::config(mode, &session)?).await
 }
 
-/// Declares the subscriptions and the presence watch; they live as long as
-/// the session.
+/// Declares the subscriptions and the presence watch, which live as long as
+/// the session, and then the server's own liveliness token (the agents'
+/// sign that the coach is there), which lives as long as the caller keeps it.
 pub async fn subscribe(
     session: &Session,
     team: &str,
     queue: &mpsc::Sender<Incoming>,
     state: &Arc<AppState>,
-) -> Result<(), zenoh::Error> {
+) -> Result<LivelinessToken, zenoh::Error> {
     let team_keys = TeamKeys::new(team);
     for kind in MessageKind::ALL {
         let key = team_keys.every_robot(kind);
@@ -148,7 +150,10 @@ pub async fn subscribe(
         })
         .background()
         .await?;
-    Ok(())
+    session
+        .liveliness()
+        .declare_token(team_keys.server_alive())
+        .await
 }
 
 /// Queues `message` from a Zenoh callback without waiting; counts it if

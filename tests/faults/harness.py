@@ -301,6 +301,20 @@ def security(m):
         m.record("access control", "a robot cannot read another robot's data",
                  f"r1's health heard by r3: {len(overheard)}, by the server: {len(coach_heard)}",
                  not overheard and coach_heard)
+        # A robot sees the server's liveliness token (and so knows the
+        # coach is there); a token of its own under the server's key is
+        # not passed on.
+        coach_seen = len(list(r3.liveliness().get(f"{prefix}/server/@alive", timeout=2.0)))
+        forged_tokens = []
+        coach.liveliness().declare_subscriber(f"{prefix}/server/@alive",
+                                              lambda s: forged_tokens.append(1))
+        time.sleep(0.5)
+        fake = r3.liveliness().declare_token(f"{prefix}/server/@alive")
+        time.sleep(1.0)
+        fake.undeclare()
+        m.record("access control", "a robot sees the server's token and cannot forge one",
+                 f"server tokens seen by r3: {coach_seen}; forged ones heard by the server: "
+                 f"{len(forged_tokens)}", coach_seen == 1 and not forged_tokens)
         by_robot = len(list(r3.get(f"{prefix}/r1/config", timeout=2.0)))
         by_server = len(list(coach.get(f"{prefix}/r1/config", timeout=2.0)))
         m.record("access control", "only the server may query a robot's config",
@@ -516,6 +530,10 @@ def seq_check(m):
     m.record("end of the match", "the recordings are continuous across every fault",
              f"{len(times)} messages in {len(files)} files, longest silence {gap_s:.2f} s",
              gap_s < 5.0)
+    again = {r: (m.work / "logs" / f"{r}.log").read_text().count("declaring the publishers again")
+             for r in ROBOTS}
+    m.record("end of the match", "publishers declared again (the coach seen, nobody matching for 5 s)",
+             ", ".join(f"{r} {n}" for r, n in again.items()))
     for robot in ROBOTS:
         seqs = {seq for _, seq, _ in recorded[robot]}
         missing = sorted(set(range(1, sent[robot] + 1)) - seqs)

@@ -10,11 +10,17 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use datcos_core::telemetry::keys::RobotKeys;
 use datcos_core::telemetry::{EventMsg, HealthMsg, PoseMsg, SnapshotMsg, WheelStateMsg};
 use serde::Serialize;
+use tokio::sync::RwLock;
 use zenoh::Session;
 use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
+
+/// The listener to the event publisher's matching status.
+pub type EventMatching = zenoh::matching::MatchingListener<
+    zenoh::handlers::FifoChannelHandler<zenoh::matching::MatchingStatus>,
+>;
 
 /// A Zenoh operation failed.
 #[derive(Debug, thiserror::Error)]
@@ -40,28 +46,29 @@ impl ZenohError {
 
 /// The robot's publishers and its liveliness token.
 pub struct RobotPublisher {
+    session: Session,
     keys: RobotKeys,
+    wheels: Vec<String>,
+    declared: RwLock<Publishers>,
+    alive: LivelinessToken,
+    bytes_sent: AtomicU64,
+}
+
+/// One declaration of every publisher of the robot.
+struct Publishers {
     states: Vec<(String, Publisher<'static>)>,
     event: Publisher<'static>,
     snapshot: Publisher<'static>,
     health: Publisher<'static>,
     pose: Publisher<'static>,
-    alive: LivelinessToken,
-    bytes_sent: AtomicU64,
 }
 
-impl RobotPublisher {
-    /// Declares the token and the publishers for `wheels` on `session`.
-    pub async fn declare(
+impl Publishers {
+    async fn declare(
         session: &Session,
-        keys: RobotKeys,
-        wheels: &[&str],
+        keys: &RobotKeys,
+        wheels: &[String],
     ) -> Result<Self, ZenohError> {
-        let alive = session
-            .liveliness()
-            .declare_token(keys.alive())
-            .await
-            .map_err(ZenohError::from_any)?;
         let mut states = Vec::with_capacity(wheels.len());
         for wheel in wheels {
             let publisher = session
@@ -70,7 +77,7 @@ impl RobotPublisher {
                 .congestion_control(CongestionControl::Drop)
                 .await
                 .map_err(ZenohError::from_any)?;
-            states.push(((*wheel).to_owned(), publisher));
+            states.push((wheel.clone(), publisher));
         }
         let event = session
             .declare_publisher(keys.event())
@@ -101,34 +108,95 @@ impl RobotPublisher {
             .await
             .map_err(ZenohError::from_any)?;
         Ok(Self {
-            keys,
             states,
             event,
             snapshot,
             health,
             pose,
+        })
+    }
+
+    async fn undeclare(self) -> Result<(), ZenohError> {
+        let every = self.states.into_iter().map(|(_, p)| p);
+        for publisher in every.chain([self.event, self.snapshot, self.health, self.pose]) {
+            publisher.undeclare().await.map_err(ZenohError::from_any)?;
+        }
+        Ok(())
+    }
+}
+
+/// Which of the robot's publishers a message goes out on.
+#[derive(Clone, Copy)]
+enum Channel<'a> {
+    State(&'a str),
+    Event,
+    Snapshot,
+    Health,
+    Pose,
+}
+
+impl RobotPublisher {
+    /// Declares the token and the publishers for `wheels` on `session`.
+    pub async fn declare(
+        session: &Session,
+        keys: RobotKeys,
+        wheels: &[&str],
+    ) -> Result<Self, ZenohError> {
+        let alive = session
+            .liveliness()
+            .declare_token(keys.alive())
+            .await
+            .map_err(ZenohError::from_any)?;
+        let wheels: Vec<String> = wheels.iter().map(|w| (*w).to_owned()).collect();
+        let declared = Publishers::declare(session, &keys, &wheels).await?;
+        Ok(Self {
+            session: session.clone(),
+            keys,
+            wheels,
+            declared: RwLock::new(declared),
             alive,
             bytes_sent: AtomicU64::new(0),
         })
     }
 
-    /// The event publisher, whose matching status tells whether anyone
-    /// (the coach) listens.
-    pub fn event_publisher(&self) -> &Publisher<'static> {
-        &self.event
+    /// Declares every publisher afresh and then undeclares the old ones, so
+    /// the router hears of them again (and answers with the subscribers it
+    /// has now). Messages go out on the old ones until the new are in place.
+    pub async fn declare_again(&self) -> Result<(), ZenohError> {
+        let fresh = Publishers::declare(&self.session, &self.keys, &self.wheels).await?;
+        let old = std::mem::replace(&mut *self.declared.write().await, fresh);
+        old.undeclare().await
+    }
+
+    /// A listener to whether anyone (the coach) listens to the events, on
+    /// the event publisher declared now (it ends when that one is declared
+    /// again).
+    pub async fn event_matching(&self) -> Result<EventMatching, ZenohError> {
+        self.declared
+            .read()
+            .await
+            .event
+            .matching_listener()
+            .await
+            .map_err(ZenohError::from_any)
+    }
+
+    /// Whether anyone listens to the events now.
+    pub async fn event_matched(&self) -> Result<bool, ZenohError> {
+        let declared = self.declared.read().await;
+        let status = declared
+            .event
+            .matching_status()
+            .await
+            .map_err(ZenohError::from_any)?;
+        Ok(status.matching())
     }
 
     /// Undeclares the liveliness token and the publishers, so the coach
     /// sees the robot leave at once rather than at the lease's end.
     pub async fn undeclare(self) -> Result<(), ZenohError> {
         self.alive.undeclare().await.map_err(ZenohError::from_any)?;
-        for (_, publisher) in self.states {
-            publisher.undeclare().await.map_err(ZenohError::from_any)?;
-        }
-        for publisher in [self.event, self.snapshot, self.health, self.pose] {
-            publisher.undeclare().await.map_err(ZenohError::from_any)?;
-        }
-        Ok(())
+        self.declared.into_inner().undeclare().await
     }
 
     /// The robot's keys.
@@ -141,12 +209,21 @@ impl RobotPublisher {
         self.bytes_sent.load(Ordering::Relaxed)
     }
 
-    async fn put<T: Serialize>(
-        &self,
-        publisher: &Publisher<'static>,
-        message: &T,
-    ) -> Result<(), ZenohError> {
+    async fn put<T: Serialize>(&self, channel: Channel<'_>, message: &T) -> Result<(), ZenohError> {
         let payload = serde_json::to_vec(message).map_err(ZenohError::from_any)?;
+        let declared = self.declared.read().await;
+        let publisher = match channel {
+            Channel::State(wheel) => declared
+                .states
+                .iter()
+                .find(|(w, _)| w == wheel)
+                .map(|(_, p)| p)
+                .ok_or_else(|| ZenohError(format!("no publisher for wheel '{wheel}'")))?,
+            Channel::Event => &declared.event,
+            Channel::Snapshot => &declared.snapshot,
+            Channel::Health => &declared.health,
+            Channel::Pose => &declared.pose,
+        };
         self.bytes_sent
             .fetch_add(payload.len() as u64, Ordering::Relaxed);
         publisher.put(payload).await.map_err(ZenohError::from_any)
@@ -154,33 +231,27 @@ impl RobotPublisher {
 
     /// Publishes one wheel's state.
     pub async fn state(&self, message: &WheelStateMsg) -> Result<(), ZenohError> {
-        let publisher = self
-            .states
-            .iter()
-            .find(|(wheel, _)| *wheel == message.wheel)
-            .map(|(_, p)| p)
-            .ok_or_else(|| ZenohError(format!("no publisher for wheel '{}'", message.wheel)))?;
-        self.put(publisher, message).await
+        self.put(Channel::State(&message.wheel), message).await
     }
 
     /// Publishes an event, reliably.
     pub async fn event(&self, message: &EventMsg) -> Result<(), ZenohError> {
-        self.put(&self.event, message).await
+        self.put(Channel::Event, message).await
     }
 
     /// Publishes a snapshot; dropped rather than queued under congestion.
     pub async fn snapshot(&self, message: &SnapshotMsg) -> Result<(), ZenohError> {
-        self.put(&self.snapshot, message).await
+        self.put(Channel::Snapshot, message).await
     }
 
     /// Publishes a tracker's pose fix.
     pub async fn pose(&self, message: &PoseMsg) -> Result<(), ZenohError> {
-        self.put(&self.pose, message).await
+        self.put(Channel::Pose, message).await
     }
 
     /// Publishes health.
     pub async fn health(&self, message: &HealthMsg) -> Result<(), ZenohError> {
-        self.put(&self.health, message).await
+        self.put(Channel::Health, message).await
     }
 }
 

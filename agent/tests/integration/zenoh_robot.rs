@@ -14,7 +14,7 @@ use datcos_agent::sources::sim_controller_robot::SimControllerRobot;
 use datcos_agent::sources::sim_robot::SimRobot;
 use datcos_core::can::bus_load::MotorController;
 use datcos_core::can::controllers::ControllerSetup;
-use datcos_core::telemetry::keys::RobotKeys;
+use datcos_core::telemetry::keys::{RobotKeys, TeamKeys};
 use datcos_core::telemetry::{
     ConfigReply, ConfigResult, EventMsg, HealthMsg, SnapshotMsg, WheelStateMsg, decode, schemas,
 };
@@ -451,6 +451,43 @@ async fn the_coach_out_of_reach_for_ten_seconds_misses_no_event() {
         (1..=sent).collect(),
         "every event, no seq gap (last seen live {last_after})"
     );
+    assert_eq!(
+        summary.publishers_declared_again, 0,
+        "no coach token, nothing declared again"
+    );
+    router.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_robot_the_coach_sees_but_nobody_matches_declares_its_publishers_again() {
+    let port = free_port();
+    let router = datcos_testkit::router(port).await;
+    // The coach is there (its token), but nothing subscribes to the events:
+    // what a robot sees when its publishers stayed unmatched.
+    let coach = router
+        .liveliness()
+        .declare_token(TeamKeys::new("t").server_alive())
+        .await
+        .unwrap();
+    let tmp = datcos_testkit::temp_dir("agent-it-rematch");
+    let (token, task) = start_robot(config("r6", port, tmp.path()), "match");
+    tokio::time::sleep(Duration::from_secs(8)).await;
+    let events = subscribe(&router, "datcos/@v1/t/*/event").await;
+    let mut seqs = Vec::new();
+    collect_seqs(&events, Duration::from_secs(4), &mut seqs).await;
+    let summary = stop(token, task).await;
+    collect_seqs(&events, Duration::from_millis(500), &mut seqs).await;
+    assert!(
+        summary.publishers_declared_again >= 1,
+        "declared again once 5 s passed unmatched: {summary:?}"
+    );
+    assert!(summary.events_sent >= 5, "{summary:?}");
+    assert_eq!(
+        first_seen(&seqs),
+        (1..=summary.events_sent).collect::<Vec<_>>(),
+        "the events of the unmatched time come once the coach subscribes"
+    );
+    coach.undeclare().await.unwrap();
     router.close().await.unwrap();
 }
 

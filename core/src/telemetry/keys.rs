@@ -6,7 +6,7 @@
 //! datcos/@v1/<team>/<robot>/@alive
 //! datcos/@v1/<team>/<robot>/wheel/<wheel>/state
 //! datcos/@v1/<team>/<robot>/{event,event/history,snapshot,health,config,cmd,pose}
-//! datcos/@v1/<team>/server/{thresholds/<robot>,audit}
+//! datcos/@v1/<team>/server/{thresholds/<robot>,audit,@alive}
 //! ```
 
 use std::fmt;
@@ -215,6 +215,12 @@ impl TeamKeys {
     pub fn server_audit(&self) -> String {
         format!("{ROOT}/{}/server/audit", self.team)
     }
+
+    /// The server's liveliness token while it follows the team: with it
+    /// seen, an agent whose events nobody matches knows the coach is there.
+    pub fn server_alive(&self) -> String {
+        format!("{ROOT}/{}/server/@alive", self.team)
+    }
 }
 
 /// What a robot's message key names.
@@ -261,11 +267,11 @@ impl<'a> MessageKey<'a> {
 }
 
 /// The robot a liveliness token or any robot key is about:
-/// `datcos/@v1/<team>/<robot>/...`.
+/// `datcos/@v1/<team>/<robot>/...`; `None` for the server's own keys.
 pub fn robot_of(key: &str) -> Option<&str> {
     let rest = key.strip_prefix(ROOT)?.strip_prefix('/')?;
     let robot = rest.split('/').nth(1)?;
-    (!robot.is_empty()).then_some(robot)
+    (!robot.is_empty() && robot != "server").then_some(robot)
 }
 
 #[cfg(test)]
@@ -314,6 +320,7 @@ mod tests {
             "datcos/@v1/isep/server/thresholds/*"
         );
         assert_eq!(team.server_audit(), "datcos/@v1/isep/server/audit");
+        assert_eq!(team.server_alive(), "datcos/@v1/isep/server/@alive");
     }
 
     #[test]
@@ -351,6 +358,8 @@ mod tests {
         }
         assert_eq!(robot_of("datcos/@v1/isep/r3/@alive"), Some("r3"));
         assert_eq!(robot_of("datcos/@v1/isep"), None);
+        // The server's token falls under every robot's wildcard: not a robot.
+        assert_eq!(robot_of(&TeamKeys::new("isep").server_alive()), None);
         assert_eq!(robot_of("elsewhere/isep/r3"), None);
     }
 }

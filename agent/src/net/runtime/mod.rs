@@ -12,7 +12,9 @@
 //! - the `config` queryable validates a set, has the loop carry it to the
 //!   nodes and answers `applied` or `rejected`; `event/history` answers
 //!   from the log; `cmd` takes teleop commands;
-//! - a watcher says when no router is in reach (the session keeps trying).
+//! - a watcher says when no router is in reach (the session keeps trying);
+//!   the event task declares the publishers again when the coach's token is
+//!   seen and nobody has matched the events for [`events::REMATCH_AFTER`].
 //!
 //! Shutdown (the token) stops the loop, reports what it still held, flushes
 //! the events, undeclares the liveliness token and closes the session.
@@ -37,7 +39,7 @@ use crate::net::thresholds_store::ThresholdsStore;
 use crate::net::zenoh_io::{RobotPublisher, ZenohError};
 use crate::realtime::rt_loop::{self, LoopHandle, LoopPace, LoopTiming, Step};
 use crate::realtime::tick::{ApplyOutcome, LoopCommand, Tick, WHEELS};
-use datcos_core::telemetry::keys::RobotKeys;
+use datcos_core::telemetry::keys::{RobotKeys, TeamKeys};
 use datcos_net::clock::unix_now_us;
 use datcos_net::session::{self, Mode, SessionOptions};
 
@@ -98,6 +100,9 @@ pub struct RunSummary {
     pub events_sent: u64,
     /// Payload bytes put on the network.
     pub bytes_sent: u64,
+    /// Times the publishers were declared again because nobody matched
+    /// the events while the coach's token was seen.
+    pub publishers_declared_again: u64,
 }
 
 /// The runtime could not start or went wrong as a whole.
@@ -139,6 +144,9 @@ struct Shared {
     pending: Mutex<Option<PendingApply>>,
     store: ThresholdsStore,
     events_sent: AtomicU64,
+    /// Times the publishers were declared again (nobody matched while the
+    /// coach was there).
+    declared_again: AtomicU64,
 }
 
 impl Shared {
@@ -206,6 +214,7 @@ where
         pending: Mutex::new(None),
         store,
         events_sent: AtomicU64::new(0),
+        declared_again: AtomicU64::new(0),
     });
     let loop_handle = rt_loop::spawn(work, config.pace, tick_tx, command_rx)?;
     let reporter = Reporter::new(
@@ -228,6 +237,7 @@ where
         ticks,
         events_sent: shared.events_sent.load(Ordering::Relaxed),
         bytes_sent: shared.publisher.bytes_sent(),
+        publishers_declared_again: shared.declared_again.load(Ordering::Relaxed),
     };
     close(session, shared).await?;
     Ok(summary)
@@ -256,16 +266,18 @@ impl Tasks {
         let tracker = TaskTracker::new();
         let (event_tx, event_rx) = mpsc::unbounded_channel();
         let (snapshot_tx, snapshot_rx) = mpsc::channel(SNAPSHOT_QUEUE);
-        let matching = shared
-            .publisher
-            .event_publisher()
-            .matching_listener()
+        let matching = shared.publisher.event_matching().await?;
+        let coach = session
+            .liveliness()
+            .declare_subscriber(TeamKeys::new(config.keys.team()).server_alive())
+            .history(true)
             .await
             .map_err(|e| ZenohError::from_display(&e))?;
         let events = tracker.spawn(event_task(
             Arc::clone(shared),
             event_rx,
             matching,
+            coach,
             config.session.lease_ms.unwrap_or(10_000),
         ));
         tracker.spawn(snapshot_task(Arc::clone(shared), snapshot_rx));
