@@ -5,6 +5,7 @@
 #   ./scripts/bench.sh core server     # some parts: core agent server league web review memory eval status-rate
 #   ./scripts/bench.sh soak            # a 4-hour tournament day, not part of the default run
 #   DATCOS_SOAK_HOURS=0.5 DATCOS_SOAK_MATCH_MIN=4 DATCOS_SOAK_BREAK_MIN=2 ./scripts/bench.sh soak
+#   DATCOS_SOAK_JOINED=1 DATCOS_SOAK_RESTART_MIN=30 ./scripts/bench.sh soak   # joined to zenohd
 #   DATCOS_BENCH_MINUTES=10 ./scripts/bench.sh memory
 #
 # The output (also kept in $CARGO_TARGET_DIR/bench-latest.txt) holds each
@@ -82,10 +83,17 @@ for part in "${parts[@]}"; do
       done
       ;;
     soak)
+      # DATCOS_SOAK_JOINED=1: the server joined to a stock zenohd, which is the router restarted.
+      joined=()
+      if [ -n "${DATCOS_SOAK_JOINED:-}" ]; then
+        ./scripts/setup.sh zenohd >/dev/null
+        joined=(--zenohd "$CARGO_TARGET_DIR/tools/bin/zenohd")
+      fi
       ./scripts/setup.sh venv >/dev/null
       heading "a tournament day (${DATCOS_SOAK_HOURS:-4} h): matches, breaks, rotations, thresholds changes, router restarts"
       "$CARGO_TARGET_DIR/python-venv/bin/python" scripts/bench/soak.py --bin "$CARGO_TARGET_DIR/release" \
-        --hours "${DATCOS_SOAK_HOURS:-4}" --match-min "${DATCOS_SOAK_MATCH_MIN:-10}" --break-min "${DATCOS_SOAK_BREAK_MIN:-5}"
+        --hours "${DATCOS_SOAK_HOURS:-4}" --match-min "${DATCOS_SOAK_MATCH_MIN:-10}" \
+        --break-min "${DATCOS_SOAK_BREAK_MIN:-5}" --restart-min "${DATCOS_SOAK_RESTART_MIN:-60}" "${joined[@]}"
       ;;
     *) echo "unknown part '$part': core agent server league web review memory eval status-rate soak"; exit 2 ;;
   esac

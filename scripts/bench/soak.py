@@ -8,7 +8,7 @@ of every agent run is in the recordings, the review of every match's file
 succeeds, and each process's memory and CPU per hour.
 
     python3 scripts/bench/soak.py --bin $CARGO_TARGET_DIR/release [--hours 4] [--zenohd PATH]
-        [--match-min 10] [--break-min 5]
+        [--match-min 10] [--break-min 5] [--restart-min 60]
 
 Needs the `mcap` package (the test command's venv has it).
 """
@@ -39,6 +39,7 @@ class Day:
         self.procs = {}
         self.samples = defaultdict(list)  # name -> [(t, cpu_s, rss)]
         self.cpu_before = defaultdict(float)  # CPU of earlier lives of a restarted process
+        self.restarts = 0
 
     def start_router(self):
         if self.args.zenohd:
@@ -56,11 +57,13 @@ class Day:
         wait_http(self.http)
 
     def start_agents(self):
+        (self.work / "logs").mkdir(exist_ok=True)
         for i in range(1, self.args.robots + 1):
+            log = open(self.work / "logs" / f"r{i}.log", "a")
             self.procs[f"datcos-agent r{i}"] = subprocess.Popen(
                 [f"{self.args.bin}/datcos-agent", "--robot", f"r{i}", "--connect", self.endpoint,
                  "--state-dir", str(self.work / f"agent-r{i}"), "--seed", str(i)],
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                stdout=log, stderr=subprocess.STDOUT)
 
     def restart_router(self):
         name = "zenohd" if self.args.zenohd else "datcos-server"
@@ -94,7 +97,8 @@ class Day:
         start = time.monotonic()
         day_s = a.hours * 3600
         period_s = (a.match_min + a.break_min) * 60
-        next_sample, next_restart, match, in_break = 0.0, 3600.0, 0, True
+        restart_s = a.restart_min * 60
+        next_sample, next_restart, match, in_break = 0.0, restart_s, 0, True
         dwell = 5
         try:
             while (t := time.monotonic() - start) < day_s:
@@ -110,7 +114,8 @@ class Day:
                     team["observer"]["min_dwell_ms"] = dwell
                     self.call("PUT", "/api/v1/thresholds", team)
                 if t >= next_restart:
-                    next_restart += 3600
+                    next_restart += restart_s
+                    self.restarts += 1
                     self.restart_router()
                 if t >= next_sample:
                     next_sample += SAMPLE_S
@@ -160,6 +165,10 @@ class Day:
         for run, first in missing.items():
             print(f"  {run}: missing {first} ...")
         print(f"matches reviewed: {reviewed}; reviews failed: {len(failed)}")
+        again = {log.stem: log.read_text().count("declaring the publishers again")
+                 for log in sorted((self.work / "logs").glob("*.log"))}
+        print(f"router restarts: {self.restarts}; publishers declared again (the coach seen, nobody"
+              f" matching for 5 s): " + ", ".join(f"{r} {n}" for r, n in again.items()))
         for line in failed:
             print(f"  {line}")
         print("\n| process | hour | RSS at its end, MiB | CPU, % of one core |")
@@ -182,6 +191,7 @@ def main():
     parser.add_argument("--robots", type=int, default=5)
     parser.add_argument("--match-min", type=float, default=10)
     parser.add_argument("--break-min", type=float, default=5)
+    parser.add_argument("--restart-min", type=float, default=60, help="minutes between router restarts")
     parser.add_argument("--zenohd", help="a stock zenohd to join and restart (else the server's own router)")
     day = Day(parser.parse_args())
     matches = day.run()

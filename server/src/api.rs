@@ -162,7 +162,11 @@ pub(crate) struct TeamView {
 
 async fn team(State(state): State<Arc<AppState>>) -> Json<TeamView> {
     Json(TeamView {
-        health: team_health(&state.team, &lock(&state.robots)),
+        health: team_health(
+            &state.team,
+            &lock(&state.robots),
+            state.match_started_unix_us(),
+        ),
         alerts: lock(&state.alerts).active(),
     })
 }
@@ -504,6 +508,7 @@ async fn new_recording(
         .await
         .map_err(|e| ApiError::internal(&e))?
         .map_err(|e| ApiError::internal(&e))?;
+    state.start_match();
     Ok((
         StatusCode::CREATED,
         Json(serde_json::json!({ "name": name })),

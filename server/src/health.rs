@@ -185,6 +185,26 @@ impl RobotAccumulator {
         robot
     }
 
+    /// A new match (a coach's "New match"): the match's figures (slip
+    /// shares, friction index, blocked time, lifts, peak current, events by
+    /// kind, the score's history) start again; the `seq` book, the kept
+    /// events and snapshots, the last states and the last minute's window
+    /// go on.
+    pub fn start_match(&mut self) {
+        let now = self.now_us;
+        for w in self.wheels.values_mut() {
+            *w = WheelAccumulator {
+                blocked_since_us: w.blocked_since_us.map(|_| now),
+                window: std::mem::take(&mut w.window),
+                last: w.last.take(),
+                ..WheelAccumulator::default()
+            };
+        }
+        self.events_by_kind.clear();
+        self.first_us = None;
+        self.score_history = MatchSeries::default();
+    }
+
     /// Marks the robot on- or offline.
     pub fn set_online(&mut self, online: bool) {
         self.online = online;
@@ -540,10 +560,18 @@ pub struct TeamHealth {
     pub offline: usize,
     /// `robot/wheel`, the worst slip share over the window first.
     pub wheels_by_slip: Vec<(String, f64)>,
+    /// When the coach last started a new match (`POST
+    /// /api/v1/recordings`), µs since the Unix epoch; null before the
+    /// first, when the match is the server's run.
+    pub match_started_unix_us: Option<i64>,
 }
 
 /// Ranks `robots` into the team view.
-pub fn team_health(team: &str, robots: &BTreeMap<String, RobotAccumulator>) -> TeamHealth {
+pub fn team_health(
+    team: &str,
+    robots: &BTreeMap<String, RobotAccumulator>,
+    match_started_unix_us: Option<i64>,
+) -> TeamHealth {
     let mut ranked: Vec<RobotHealth> = robots.values().map(RobotAccumulator::health).collect();
     ranked.sort_by(|a, b| b.health_score.total_cmp(&a.health_score));
     let mut wheels: Vec<(String, f64)> = ranked
@@ -562,6 +590,7 @@ pub fn team_health(team: &str, robots: &BTreeMap<String, RobotAccumulator>) -> T
         online,
         robots: ranked,
         wheels_by_slip: wheels,
+        match_started_unix_us,
     }
 }
 
@@ -646,6 +675,45 @@ mod tests {
         let bins = fresh.health().slip_share_last_minute;
         assert_eq!(bins[SLIP_BINS - 1], Some(0.0));
         assert!(bins[..SLIP_BINS - 1].iter().all(Option::is_none));
+    }
+
+    #[test]
+    fn a_new_match_starts_the_match_figures_again_and_keeps_the_seq_book() {
+        let mut robot = RobotAccumulator::new("r1");
+        for i in 0..1500 {
+            robot.on_state(state("left", i * 20_000, WheelState::Slipping));
+        }
+        assert_eq!(
+            robot.on_event(&event(1, 29_000_000, EventKind::Slip, Phase::Start)),
+            EventNews::New
+        );
+        let before = robot.health();
+        assert!(before.wheels["left"].slip_share > 0.99);
+        assert_eq!(before.events_by_kind[&EventKind::Slip], 1);
+        assert!(before.health_history.len() >= 6);
+
+        robot.start_match();
+        for i in 1500..2000 {
+            robot.on_state(state("left", i * 20_000, WheelState::Adherence));
+        }
+        let after = robot.health();
+        assert_eq!(after.wheels["left"].slip_share, 0.0);
+        assert!(after.events_by_kind.is_empty());
+        assert!(
+            after.health_history.iter().all(|p| p.0 >= 30_000_000),
+            "{:?}",
+            after.health_history
+        );
+        // The same run's events: a repeat is still a repeat, the next is new.
+        assert_eq!(
+            robot.on_event(&event(1, 29_000_000, EventKind::Slip, Phase::Start)),
+            EventNews::Repeat
+        );
+        assert_eq!(
+            robot.on_event(&event(2, 39_000_000, EventKind::Slip, Phase::End)),
+            EventNews::New
+        );
+        assert_eq!(after.events_received, 1);
     }
 
     #[test]
@@ -752,7 +820,7 @@ mod tests {
         let mut robots = BTreeMap::new();
         robots.insert("slippy".to_owned(), slippy);
         robots.insert("clean".to_owned(), clean);
-        let team = team_health("t", &robots);
+        let team = team_health("t", &robots, None);
         assert_eq!(team.robots[0].robot, "clean");
         assert_eq!(team.wheels_by_slip[0].0.split('/').next(), Some("slippy"));
     }

@@ -231,6 +231,7 @@ fn app_state(
         alerts: Mutex::new(crate::alerts::Alerts::new(settings.limits)),
         foxglove: std::sync::OnceLock::new(),
         review_slot: Arc::new(tokio::sync::Semaphore::new(1)),
+        match_started_us: std::sync::atomic::AtomicI64::new(0),
     }
 }
 

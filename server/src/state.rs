@@ -5,7 +5,7 @@
 use datcos_core::telemetry::keys::MessageKind;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use zenoh::Session;
@@ -116,6 +116,8 @@ pub struct AppState {
     /// piling up. The review holds it until it ends, even if its client
     /// has gone.
     pub review_slot: Arc<tokio::sync::Semaphore>,
+    /// When the coach last started a new match, µs since the Unix epoch (0: not yet).
+    pub match_started_us: AtomicI64,
 }
 
 /// Locks `mutex`, carrying on with its data if a panicking holder poisoned it:
@@ -139,6 +141,20 @@ impl AppState {
         lock(&self.robots)
             .get(robot)
             .is_some_and(RobotAccumulator::online)
+    }
+
+    /// A new match from now: each robot's match figures start again.
+    pub fn start_match(&self) {
+        self.match_started_us
+            .store(datcos_net::clock::unix_now_us(), Ordering::Relaxed);
+        for robot in lock(&self.robots).values_mut() {
+            robot.start_match();
+        }
+    }
+
+    /// When the coach last started a new match, if ever.
+    pub fn match_started_unix_us(&self) -> Option<i64> {
+        Some(self.match_started_us.load(Ordering::Relaxed)).filter(|t| *t > 0)
     }
 
     /// Hands a message to the recorder without waiting; counts it if dropped.

@@ -66,6 +66,8 @@ export class Store {
     this.events = [];
     this.alerts = new Map();
     this.ranking = [];
+    /** The coach's last "New match", µs since the epoch, or null. */
+    this.matchStartedUs = null;
     this.eventListeners = [];
   }
 
@@ -123,6 +125,8 @@ export class Store {
   /** The REST team view (`GET /api/v1/team`). */
   takeTeam(view) {
     this.team = view.team;
+    // Set once the coach has started a new match; before, the match is the server's run.
+    this.matchStartedUs = view.match_started_unix_us ?? null;
     this.ranking = view.robots.map((r) => r.robot);
     for (const health of view.robots) {
       const r = this.robot(health.robot);

@@ -270,6 +270,11 @@ test('each card draws its robot\'s health over the match, its slip and its event
 test('the match timeline has a lane per robot, names an event on hover and opens its snapshot on click', async () => {
   await page.click('nav a[data-view="team"]');
   await page.waitForFunction(() => document.querySelectorAll('#match-timeline .mark').length >= 10, null, { timeout: 60_000 });
+  // The match is the one started in the recordings view: nothing from before it.
+  const { match_started_unix_us: started } = await (await fetch(`${demo.url}api/v1/team`)).json();
+  assert.ok(started > 0, 'the new match is known');
+  const early = await page.$$eval('#match-timeline .mark', (marks, t) => marks.filter((m) => Number(m.dataset.t) < t).length, started);
+  assert.equal(early, 0, 'marks from before the new match');
   const lanes = await page.$$eval('#match-timeline [data-lane]', (l) => l.map((x) => x.dataset.lane));
   assert.deepEqual(lanes, Array.from({ length: ROBOTS }, (_, i) => `r${i + 1}`));
   // Every mark sits in its robot's lane.

@@ -150,7 +150,16 @@ async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_i
     assert!(metrics.contains("datcos_robots_online 2"), "{metrics}");
     bad_input_is_refused(&base, &started.token).await;
 
-    // A new match: a labelled file.
+    // A new match: a labelled file, and the team's match figures start again.
+    let history_before = |t: &Value| {
+        t["robots"].as_array().unwrap().iter().all(|r| {
+            r["health_history"]
+                .as_array()
+                .is_some_and(|h| !h.is_empty())
+        })
+    };
+    let before = until(&base, Duration::from_secs(20), history_before).await;
+    assert!(before["match_started_unix_us"].is_null(), "{before}");
     let (status, created) = send(
         reqwest::Method::POST,
         &format!("{base}/api/v1/recordings"),
@@ -165,6 +174,19 @@ async fn agents_reach_the_team_view_thresholds_reach_the_agents_and_everything_i
             .unwrap()
             .ends_with("-vs-team-x.mcap")
     );
+    let (_, team) = get(&format!("{base}/api/v1/team")).await;
+    let started_us = team["match_started_unix_us"]
+        .as_i64()
+        .expect("a match start");
+    for robot in team["robots"].as_array().unwrap() {
+        let history = robot["health_history"].as_array().unwrap();
+        assert!(
+            history
+                .iter()
+                .all(|p| p[0].as_i64().unwrap() >= started_us - 1_000_000),
+            "the score's history starts with the match: {robot}"
+        );
+    }
     // The match goes on until both robots have had a few events.
     until(&base, Duration::from_secs(60), |t| {
         t["robots"]

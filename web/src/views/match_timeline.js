@@ -8,8 +8,10 @@ const LANE_H = 22;
 const LABEL_W = 44;
 const AXIS_H = 18;
 
-/** When the match began: the first point of any robot's score history. */
+/** When the match began: the coach's last "New match", else the first point
+ * of any robot's score history or the first event kept. */
 function matchStartUs(store) {
+  if (store.matchStartedUs) return store.matchStartedUs;
   let start = Infinity;
   for (const r of store.robots.values()) {
     const first = r.health?.health_history?.[0]?.[0];
@@ -41,7 +43,7 @@ export function matchTimeline(store) {
   function mark(e, x, y) {
     return svg('rect', {
       x: x - 1.5, y: y + 3, width: 3, height: LANE_H - 6, fill: kindColour(e.kind), class: 'mark',
-      'data-robot': e.robot, 'data-seq': e.seq, 'data-kind': e.kind, tabindex: 0, role: 'button',
+      'data-robot': e.robot, 'data-seq': e.seq, 'data-kind': e.kind, 'data-t': e.t_unix_us, tabindex: 0, role: 'button',
       'aria-label': describe(e),
       onmouseenter: () => { detail.textContent = describe(e); },
       onfocus: () => { detail.textContent = describe(e); },
