@@ -14,7 +14,7 @@
 //!   from the log; `cmd` takes teleop commands;
 //! - a watcher says when no router is in reach (the session keeps trying);
 //!   the event task declares the publishers again when the coach's token is
-//!   seen and nobody has matched the events for [`events::REMATCH_AFTER`].
+//!   seen and nobody has matched the events for 5 s (`events::REMATCH_AFTER`).
 //!
 //! Shutdown (the token) stops the loop, reports what it still held, flushes
 //! the events, undeclares the liveliness token and closes the session.
