@@ -262,9 +262,14 @@ test('each card draws its robot\'s health over the match, its slip and its event
     await page.waitForTimeout(2000);
   }
   assert.ok(distinct >= 3, `only ${distinct} different event mixes among ${ROBOTS} robots`);
-  // The bar's counts are the server's.
-  const team = await (await fetch(`${demo.url}api/v1/team`)).json();
-  assert.equal(team.robots.every((r) => r.health_history.length >= 2 && r.slip_share_last_minute.length === 60), true);
+  // The sparklines are the server's series (a point every 5 s from the new match on).
+  const drawn = (team) => team.robots.every((r) => r.health_history.length >= 2 && r.slip_share_last_minute.length === 60);
+  let team = await (await fetch(`${demo.url}api/v1/team`)).json();
+  for (const until = Date.now() + 30_000; !drawn(team) && Date.now() < until;) {
+    await page.waitForTimeout(1000);
+    team = await (await fetch(`${demo.url}api/v1/team`)).json();
+  }
+  assert.ok(drawn(team), JSON.stringify(team.robots.map((r) => [r.robot, r.health_history.length])));
 });
 
 test('the match timeline has a lane per robot, names an event on hover and opens its snapshot on click', async () => {
