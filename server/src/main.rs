@@ -215,6 +215,29 @@ async fn run(cli: Cli) -> Result<()> {
     Ok(())
 }
 
+/// The live heap once a minute into dhat-heap-minutes.csv (seconds, bytes,
+/// blocks): what the profile's peak alone cannot tell, whether it grows.
+#[cfg(feature = "dhat-heap")]
+fn log_heap_every_minute() {
+    let started = std::time::Instant::now();
+    std::thread::spawn(move || {
+        let Ok(mut file) = std::fs::File::create("dhat-heap-minutes.csv") else {
+            return;
+        };
+        loop {
+            let heap = dhat::HeapStats::get();
+            let _ = writeln!(
+                file,
+                "{},{},{}",
+                started.elapsed().as_secs(),
+                heap.curr_bytes,
+                heap.curr_blocks
+            );
+            std::thread::sleep(std::time::Duration::from_secs(60));
+        }
+    });
+}
+
 /// Every allocation counted, for the memory benchmark's heap profile.
 #[cfg(feature = "dhat-heap")]
 #[global_allocator]
@@ -224,6 +247,8 @@ fn main() -> ExitCode {
     // Dropped last, after everything else has been freed: writes dhat-heap.json.
     #[cfg(feature = "dhat-heap")]
     let _heap_profile = dhat::Profiler::new_heap();
+    #[cfg(feature = "dhat-heap")]
+    log_heap_every_minute();
     let cli = Cli::parse();
     process::init_logging();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
