@@ -166,6 +166,10 @@ impl RobotAccumulator {
     pub fn new(name: &str) -> Self {
         Self {
             name: name.to_owned(),
+            // All at once: a deque grown by doubling would hold 8,192 slots
+            // for 5,000 events, and its ring, turning through all of them,
+            // would touch more memory for most of an hour after it is full.
+            events: VecDeque::with_capacity(KEPT_EVENTS),
             ..Self::default()
         }
     }
@@ -794,6 +798,9 @@ mod tests {
             robot.on_event(&event(7, 0, EventKind::Slip, Phase::End)),
             EventNews::Repeat
         );
+        // The kept events never outgrow the room made for them at the start.
+        assert_eq!(robot.events.len(), KEPT_EVENTS);
+        assert!(robot.events.capacity() < KEPT_EVENTS + KEPT_EVENTS / 8);
     }
 
     #[test]
