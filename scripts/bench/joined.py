@@ -7,10 +7,12 @@ are the load's and the recorder's alone each time): `datcos-agent load`
 3. a stock `zenohd`, with `scripts/bench/python_recorder.py` joined to it.
 Each process's CPU time over the run is read from /proc; the table gives
 what each recorded, its share of what was sent, and its CPU per recorded
-message.
+message. With `--before`, an earlier build runs 1 and 2 as well, after the
+build under test, for a comparison on the same machine in the same hour.
 
     python3 scripts/bench/joined.py --bin $CARGO_TARGET_DIR/release --zenohd $CARGO_TARGET_DIR/tools/bin/zenohd \\
-        --python $CARGO_TARGET_DIR/python-venv/bin/python [--robots 100] [--rate 1000] [--seconds 20]
+        --python $CARGO_TARGET_DIR/python-venv/bin/python [--robots 100] [--rate 1000] [--seconds 20] \\
+        [--before AN_EARLIER_BUILDS_BIN]
 """
 
 import argparse
@@ -33,9 +35,9 @@ def metric(http, name):
                if line.split("{")[0].split(" ")[0] == name and not line.startswith("#"))
 
 
-def load(args, endpoint):
+def load(args, endpoint, binary):
     return subprocess.Popen(
-        [f"{args.bin}/datcos-agent", "load", "--robots", str(args.robots), "--rate", str(args.rate),
+        [f"{binary}/datcos-agent", "load", "--robots", str(args.robots), "--rate", str(args.rate),
          "--team", "bench", "--seconds", str(args.seconds), "--connect", endpoint, "--json"],
         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
 
@@ -47,27 +49,27 @@ def sent_of(process):
     return report["states"] + report["events"] + report["snapshots"] + report["health"]
 
 
-def server(args, work, extra):
+def server(binary, work, extra):
     http = f"127.0.0.1:{free_port()}"
     process = subprocess.Popen(
-        [f"{args.bin}/datcos-server", "--team", "bench", "--http", http,
+        [f"{binary}/datcos-server", "--team", "bench", "--http", http,
          "--record-dir", str(work / "recordings"), "--state-dir", str(work / "state"), *extra],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wait_http(http)
     return process, http
 
 
-def embedded(args, work):
+def embedded(args, work, binary, label):
     zenoh = f"tcp/127.0.0.1:{free_port()}"
-    srv, http = server(args, work / "embedded", ["--zenoh-listen", zenoh])
+    srv, http = server(binary, work / f"embedded{label}", ["--zenoh-listen", zenoh])
     time.sleep(1)
     cpu0 = cpu_s(srv.pid)
-    sent = sent_of(load(args, zenoh))
+    sent = sent_of(load(args, zenoh, binary))
     time.sleep(3)
     recorded = metric(http, "datcos_recorded_messages_total")
     cpu = cpu_s(srv.pid) - cpu0
     stop(srv)
-    return [("datcos-server, embedded router (routing included)", sent, recorded, cpu)]
+    return [(f"datcos-server{label}, embedded router (routing included)", sent, recorded, cpu)]
 
 
 def router(args):
@@ -78,19 +80,19 @@ def router(args):
     return process, zenoh
 
 
-def joined(args, work):
+def joined(args, work, binary, label):
     zenohd, zenoh = router(args)
-    srv, http = server(args, work / "joined", ["--zenoh-connect", zenoh])
+    srv, http = server(binary, work / f"joined{label}", ["--zenoh-connect", zenoh])
     time.sleep(1)
     cpus0 = [cpu_s(p.pid) for p in (srv, zenohd)]
-    sent = sent_of(load(args, zenoh))
+    sent = sent_of(load(args, zenoh, binary))
     time.sleep(3)
     recorded = metric(http, "datcos_recorded_messages_total")
     cpus = [cpu_s(p.pid) - c for p, c in zip((srv, zenohd), cpus0)]
     stop(srv)
     stop(zenohd)
     return [
-        ("datcos-server joined to zenohd", sent, recorded, cpus[0]),
+        (f"datcos-server{label} joined to zenohd", sent, recorded, cpus[0]),
         ("zenohd, routing for it", sent, None, cpus[1]),
     ]
 
@@ -103,7 +105,7 @@ def python_recorder(args, work):
     assert recorder.stdout.readline().strip() == "ready"
     time.sleep(1)
     cpus0 = [cpu_s(p.pid) for p in (recorder, zenohd)]
-    sent = sent_of(load(args, zenoh))
+    sent = sent_of(load(args, zenoh, args.bin))
     time.sleep(3)
     cpus = [cpu_s(p.pid) - c for p, c in zip((recorder, zenohd), cpus0)]
     recorder.send_signal(signal.SIGTERM)
@@ -123,9 +125,14 @@ def main():
     parser.add_argument("--robots", type=int, default=100)
     parser.add_argument("--rate", type=float, default=1000)
     parser.add_argument("--seconds", type=float, default=20)
+    parser.add_argument("--before", help="an earlier build's binaries, measured the same way in the same run")
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="datcos-joined-"))
-    rows = embedded(args, work) + joined(args, work) + python_recorder(args, work)
+    builds = [("", args.bin)] + ([(" (before)", args.before)] if args.before else [])
+    rows = []
+    for label, binary in builds:
+        rows += embedded(args, work, binary, label) + joined(args, work, binary, label)
+    rows += python_recorder(args, work)
     print(f"{args.robots} robots x 2 wheels x {args.rate:.0f} Hz for {args.seconds:.0f} s\n")
     print("| process | sent | recorded | share | CPU s | CPU us per recorded message |")
     print("|---|---|---|---|---|---|")

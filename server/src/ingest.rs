@@ -25,6 +25,7 @@ use zenoh::Session;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::sample::SampleKind;
 
+use crate::declared_keys::DeclaredKeys;
 use crate::health::{EventNews, RobotAccumulator};
 use crate::recorder::RecordCommand;
 use crate::state::{AppState, lock};
@@ -191,6 +192,7 @@ pub async fn run(
     stop: CancellationToken,
 ) {
     let mut batch = Vec::with_capacity(INGEST_BATCH);
+    let mut declared = DeclaredKeys::default();
     loop {
         let taken = tokio::select! {
             () = stop.cancelled() => return,
@@ -201,7 +203,7 @@ pub async fn run(
         }
         let mut records = Vec::with_capacity(taken);
         for message in batch.drain(..) {
-            take(&state, &requeue, message, &mut records);
+            take(&state, &requeue, message, &mut records, &mut declared);
         }
         if !records.is_empty() {
             state.record(RecordCommand::Batch(records));
@@ -215,11 +217,13 @@ fn take(
     requeue: &mpsc::Sender<Incoming>,
     message: Incoming,
     records: &mut Vec<RecordCommand>,
+    declared: &mut DeclaredKeys,
 ) {
     match message {
         Incoming::Sample { key, kind, payload } => {
             if let Some(record) = on_sample(state, requeue, &key, kind, payload) {
                 records.push(record);
+                declared.on_sample(&state.session, &key, &state.counters.keys_declared);
             }
         }
         Incoming::Presence { robot, online } => {

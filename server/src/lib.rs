@@ -28,6 +28,7 @@
 pub mod alerts;
 pub mod api;
 pub mod dashboard;
+pub mod declared_keys;
 #[cfg(feature = "demo")]
 pub mod demo;
 pub mod foxglove_live;

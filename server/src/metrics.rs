@@ -136,6 +136,11 @@ fn write_gauges(out: &mut String, state: &AppState, status: &RecorderStatus) {
             "Robots whose liveliness token is present.",
             state.online_robots().len() as u64,
         ),
+        (
+            "datcos_zenoh_declared_keys",
+            "Keys declared to Zenoh, routed by id rather than by name.",
+            state.counters.keys_declared.load(Ordering::Relaxed),
+        ),
     ];
     for (name, help, value) in gauges {
         let _ = writeln!(

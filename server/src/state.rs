@@ -36,6 +36,8 @@ pub struct Counters {
     pub record_dropped: AtomicU64,
     /// Event `seq`s recovered from an agent's buffer.
     pub events_recovered: AtomicU64,
+    /// Keys declared to Zenoh (`crate::declared_keys`).
+    pub keys_declared: AtomicU64,
     /// Messages and bytes received, by robot then key kind.
     pub by_robot: Mutex<BTreeMap<String, BTreeMap<MessageKind, Traffic>>>,
 }

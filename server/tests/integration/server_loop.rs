@@ -886,3 +886,110 @@ async fn a_restarted_server_asks_only_for_the_events_it_has_not_recorded() {
     let highest = copies.keys().map(|k| k.1).max().unwrap();
     assert_eq!(copies.len() as u64, highest, "every seq from 1 is recorded");
 }
+
+/// `datcos_messages_received_total` of `robot`'s states, or 0.
+fn states_received(metrics: &str, robot: &str) -> u64 {
+    let line = format!("datcos_messages_received_total{{robot=\"{robot}\",key=\"state\"}} ");
+    metrics
+        .lines()
+        .find_map(|l| l.strip_prefix(&line))
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or(0)
+}
+
+/// Puts `count` states of `robot`, alternating its two wheels.
+async fn put_states(publisher: &zenoh::Session, robot: &str, count: u64) {
+    use datcos_core::observer::WheelState;
+    use datcos_core::telemetry::{SchemaVersion, WheelStateMsg};
+    for seq in 0..count {
+        let wheel = if seq % 2 == 0 { "left" } else { "right" };
+        let message = WheelStateMsg {
+            v: SchemaVersion,
+            team: "t".into(),
+            robot: robot.into(),
+            wheel: wheel.into(),
+            seq,
+            t_unix_us: 1_700_000_000_000_000 + seq as i64,
+            current_a: 3.0,
+            speed_mps: 1.0,
+            ref_mps: 1.0,
+            state: WheelState::Adherence,
+            tcs_index: 0.5,
+            slip_ratio: None,
+            mu_est: None,
+            optimal_slip: None,
+            contact_force_n: None,
+            accel_limit_mps2: None,
+            mu_gradient: None,
+        };
+        let key = format!("datcos/@v1/t/{robot}/wheel/{wheel}/state");
+        publisher
+            .put(key, serde_json::to_vec(&message).unwrap())
+            .await
+            .unwrap();
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+}
+
+/// Waits until the server has counted `expected` states of `robot`, then a
+/// while longer to see that no more come: each sample arrives once.
+async fn states_arrive_once(base: &str, robot: &str, expected: u64) -> String {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while states_received(&metrics_text(base).await, robot) < expected && Instant::now() < deadline
+    {
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let metrics = metrics_text(base).await;
+    assert_eq!(states_received(&metrics, robot), expected, "{metrics}");
+    metrics
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_joined_server_declares_each_key_it_hears_once_and_hears_each_sample_once() {
+    let tmp = datcos_testkit::temp_dir("server-it-declared-keys");
+    let dir = tmp.path().to_owned();
+    let router_port = free_port();
+    let router = datcos_testkit::router(router_port).await;
+    let mut settings = settings(&dir, free_port());
+    settings.zenoh.listen.clear();
+    settings.zenoh.connect = vec![format!("tcp/127.0.0.1:{router_port}")];
+    let server = run_server(&settings).await;
+    let base = format!("http://{}", server.started.http);
+    let publisher = datcos_testkit::client(router_port).await;
+    tokio::time::sleep(Duration::from_secs(1)).await;
+
+    // The first samples of each wheel are routed by name, the rest by the
+    // key the server declared meanwhile: each one counted once.
+    put_states(&publisher, "rk", 200).await;
+    let metrics = states_arrive_once(&base, "rk", 200).await;
+    assert!(
+        metrics.contains("datcos_zenoh_declared_keys 2\n"),
+        "{metrics}"
+    );
+
+    // The router restarted: the declared keys still route every sample once.
+    router.close().await.unwrap();
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let router = datcos_testkit::router(router_port).await;
+    let key = "datcos/@v1/t/rk/wheel/left/state";
+    let matching = publisher.declare_publisher(key).await.unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !matching.matching_status().await.unwrap().matching() {
+        assert!(
+            Instant::now() < deadline,
+            "the server never subscribed again"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    matching.undeclare().await.unwrap();
+    put_states(&publisher, "rk", 100).await;
+    let metrics = states_arrive_once(&base, "rk", 300).await;
+    assert!(
+        metrics.contains("datcos_zenoh_declared_keys 2\n"),
+        "{metrics}"
+    );
+    publisher.close().await.unwrap();
+    server.stop().await;
+    router.close().await.unwrap();
+}
