@@ -39,6 +39,12 @@ for part in "${parts[@]}"; do
     server)
       heading "datcos-server: ingest beside the raw mcap writer, event to WebSocket"
       cargo bench --locked -q -p datcos-server --bench ingest
+      # Joined to a stock router: zenohd and the Python recorder's packages
+      # come from setup.sh, which cargo bench does not run.
+      ./scripts/setup.sh zenohd venv >/dev/null
+      heading "the server joined to a stock zenohd, beside its embedded router and a Python recorder"
+      "$CARGO_TARGET_DIR/python-venv/bin/python" scripts/bench/joined.py --bin "$CARGO_TARGET_DIR/release" \
+        --zenohd "$CARGO_TARGET_DIR/tools/bin/zenohd" --python "$CARGO_TARGET_DIR/python-venv/bin/python"
       ;;
     web)
       heading "the dashboard in headless Chromium: frame rate, event to page"
@@ -50,9 +56,6 @@ for part in "${parts[@]}"; do
       heading "a league on one coach machine: 5, 20 and 50 robots, dashboard and Foxglove connected"
       "$CARGO_TARGET_DIR/python-venv/bin/python" scripts/bench/league.py \
         --bin "$CARGO_TARGET_DIR/release" --robots 5,20,50 --seconds 45
-      heading "the server joined to a stock zenohd, beside its embedded router and a Python recorder"
-      "$CARGO_TARGET_DIR/python-venv/bin/python" scripts/bench/joined.py --bin "$CARGO_TARGET_DIR/release" \
-        --zenohd "$CARGO_TARGET_DIR/tools/bin/zenohd" --python "$CARGO_TARGET_DIR/python-venv/bin/python"
       ;;
     review)
       heading "datcos-server review: one hour of a 5-robot match"

@@ -2,13 +2,14 @@
 //!
 //! A sample on an undeclared key reaches the server as its name: the
 //! session's runtime matches that name against every resource it knows and
-//! then against every subscription (joined to a router, a third of the
-//! server's CPU went there). On a declared key the runtime finds the key's
-//! resource with its routes cached, and hands it to the session by id, whose
-//! subscribers are cached too. So the first good sample of each key declares
-//! it; a robot's keys are a handful (its wheels' states, events, snapshots,
-//! health, pose), and a cap keeps a sender of made-up keys from growing the
-//! set without bound: past it, keys are routed by name as before.
+//! then against every subscription (joined to a router, that was most of
+//! the server's CPU a message; BENCHMARKS.md). On a declared key the
+//! runtime finds the key's resource with its routes cached, and hands it to
+//! the session by id, whose subscribers are cached too. So the first good
+//! sample of each key declares it; a robot's keys are a handful (its
+//! wheels' states, events, snapshots, health, pose), and a cap keeps a
+//! sender of made-up keys from growing the set without bound: past it,
+//! keys are routed by name as before.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
