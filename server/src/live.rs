@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use axum::extract::ws::{Message, Utf8Bytes, WebSocket};
+use futures_util::SinkExt as _;
 use serde::Deserialize;
 use tokio::sync::broadcast;
 
@@ -155,46 +156,59 @@ impl Filter {
     }
 }
 
-/// Serves one client until it goes.
-pub async fn serve_client(mut socket: WebSocket, hub: Arc<LiveHub>, mut filter: Filter) {
+/// Frames one client is written at once before they are flushed.
+const FRAMES_PER_FLUSH: usize = 64;
+
+/// What of the stream one client gets: its filter and the wheel-state pace.
+struct ClientView {
+    filter: Filter,
+    last_state: HashMap<String, Instant>,
+}
+
+impl ClientView {
+    /// The frame `message` makes for this client, if it wants it now.
+    fn frame(&mut self, message: &LiveMessage) -> Option<Message> {
+        if !self.filter.wants(message) {
+            return None;
+        }
+        if message.kind == "state" {
+            let hz = self.filter.state_hz.unwrap_or(DEFAULT_STATE_HZ);
+            let gap = Duration::from_secs_f64(1.0 / hz);
+            let now = Instant::now();
+            // A little slack so 50 Hz asked of 50 Hz keeps every one.
+            match self.last_state.get(&message.key) {
+                Some(t) if now.duration_since(*t) < gap.mul_f64(0.8) => return None,
+                _ => {
+                    self.last_state.insert(message.key.clone(), now);
+                }
+            }
+        }
+        Some(Message::Text(message.json.clone()))
+    }
+}
+
+/// Serves one client until it goes. What the stream holds when the client
+/// is woken is written as one batch and flushed once: one write for a
+/// burst, not one per frame.
+pub async fn serve_client(mut socket: WebSocket, hub: Arc<LiveHub>, filter: Filter) {
     hub.clients.fetch_add(1, Ordering::Relaxed);
     let mut messages = hub.sender.subscribe();
-    let mut last_state: HashMap<String, Instant> = HashMap::new();
+    let mut view = ClientView {
+        filter,
+        last_state: HashMap::new(),
+    };
     loop {
         tokio::select! {
-            received = messages.recv() => match received {
-                Ok(message) => {
-                    if !filter.wants(&message) {
-                        continue;
-                    }
-                    if message.kind == "state" {
-                        let hz = filter.state_hz.unwrap_or(DEFAULT_STATE_HZ);
-                        let gap = Duration::from_secs_f64(1.0 / hz);
-                        let now = Instant::now();
-                        // A little slack so 50 Hz asked of 50 Hz keeps every one.
-                        match last_state.get(&message.key) {
-                            Some(t) if now.duration_since(*t) < gap.mul_f64(0.8) => continue,
-                            _ => { last_state.insert(message.key.clone(), now); }
-                        }
-                    }
-                    if socket.send(Message::Text(message.json.clone())).await.is_err() {
-                        break;
-                    }
+            received = messages.recv() => {
+                if write_batch(&mut socket, &hub, &mut messages, &mut view, received).await.is_err() {
+                    break;
                 }
-                Err(broadcast::error::RecvError::Lagged(lost)) => {
-                    hub.dropped.fetch_add(lost, Ordering::Relaxed);
-                    let notice = format!("{{\"type\":\"dropped\",\"count\":{lost}}}");
-                    if socket.send(Message::Text(notice.into())).await.is_err() {
-                        break;
-                    }
-                }
-                Err(broadcast::error::RecvError::Closed) => break,
-            },
+            }
             incoming = socket.recv() => match incoming {
                 Some(Ok(Message::Text(text))) => {
                     let update: Result<Filter, _> = serde_json::from_str(text.as_str());
                     let reply = match update.map_err(|e| (e.to_string(), "filter")).and_then(|f| f.check().map(|()| f)) {
-                        Ok(f) => { filter = f; "{\"type\":\"filter\",\"ok\":true}".to_owned() }
+                        Ok(f) => { view.filter = f; "{\"type\":\"filter\",\"ok\":true}".to_owned() }
                         Err((error, field)) => serde_json::json!({"type": "filter", "ok": false, "error": error, "field": field}).to_string(),
                     };
                     if socket.send(Message::Text(reply.into())).await.is_err() {
@@ -207,6 +221,46 @@ pub async fn serve_client(mut socket: WebSocket, hub: Arc<LiveHub>, mut filter: 
         }
     }
     hub.clients.fetch_sub(1, Ordering::Relaxed);
+}
+
+/// Writes `first` and whatever else the stream holds already (up to
+/// [`FRAMES_PER_FLUSH`] frames), then flushes. `Err` when the client is
+/// gone or the stream closed.
+async fn write_batch(
+    socket: &mut WebSocket,
+    hub: &LiveHub,
+    messages: &mut broadcast::Receiver<Arc<LiveMessage>>,
+    view: &mut ClientView,
+    first: Result<Arc<LiveMessage>, broadcast::error::RecvError>,
+) -> Result<(), ()> {
+    use broadcast::error::{RecvError, TryRecvError};
+    let mut next = Some(first);
+    let mut written = 0;
+    while let Some(received) = next.take() {
+        let frame = match received {
+            Ok(message) => view.frame(&message),
+            Err(RecvError::Lagged(lost)) => {
+                hub.dropped.fetch_add(lost, Ordering::Relaxed);
+                Some(Message::Text(
+                    format!("{{\"type\":\"dropped\",\"count\":{lost}}}").into(),
+                ))
+            }
+            Err(RecvError::Closed) => return Err(()),
+        };
+        if let Some(frame) = frame {
+            socket.feed(frame).await.map_err(|_| ())?;
+            written += 1;
+        }
+        if written < FRAMES_PER_FLUSH {
+            next = match messages.try_recv() {
+                Ok(message) => Some(Ok(message)),
+                Err(TryRecvError::Lagged(lost)) => Some(Err(RecvError::Lagged(lost))),
+                Err(TryRecvError::Closed) => Some(Err(RecvError::Closed)),
+                Err(TryRecvError::Empty) => None,
+            };
+        }
+    }
+    socket.flush().await.map_err(|_| ())
 }
 
 #[cfg(test)]
