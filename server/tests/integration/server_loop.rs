@@ -993,3 +993,82 @@ async fn a_joined_server_declares_each_key_it_hears_once_and_hears_each_sample_o
     server.stop().await;
     router.close().await.unwrap();
 }
+
+/// What a live client read of an event burst: events in order, lost ones.
+#[derive(Debug, Default, PartialEq)]
+struct BurstRead {
+    events: u64,
+    dropped: u64,
+    last_seq: Option<u64>,
+}
+
+/// Reads `ws` until `total` events are either read or reported lost; each
+/// event's `seq` must be above the last one read.
+async fn read_burst(
+    ws: &mut tokio_tungstenite::WebSocketStream<
+        tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>,
+    >,
+    seen: &mut BurstRead,
+    total: u64,
+) {
+    use futures_util::StreamExt as _;
+    while seen.events + seen.dropped < total {
+        let frame = tokio::time::timeout(Duration::from_secs(10), ws.next())
+            .await
+            .expect("a frame")
+            .unwrap()
+            .unwrap();
+        let message: Value = serde_json::from_str(frame.to_text().unwrap()).unwrap();
+        match message["type"].as_str() {
+            Some("event") => {
+                let seq = message["data"]["seq"].as_u64().unwrap();
+                assert!(
+                    seen.last_seq.is_none_or(|last| seq > last),
+                    "seq {seq} after {:?}",
+                    seen.last_seq
+                );
+                seen.last_seq = Some(seq);
+                seen.events += 1;
+            }
+            Some("dropped") => seen.dropped += message["count"].as_u64().unwrap(),
+            other => panic!("unexpected frame {other:?}"),
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_live_client_gets_every_frame_of_a_burst_in_order_and_is_told_what_it_lost() {
+    let tmp = datcos_testkit::temp_dir("server-it-live-burst");
+    let server = run_server(&settings(tmp.path(), free_port())).await;
+    let started = &server.started;
+    let url = format!("ws://{}/api/v1/live?types=event", started.http);
+    let (mut ws, _) = tokio_tungstenite::connect_async(url).await.unwrap();
+    while !started.state.live.has_clients() {
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let pad = "x".repeat(1000);
+    let publish = |from: u64, to: u64| {
+        for seq in from..to {
+            let data = format!("{{\"seq\":{seq},\"pad\":\"{pad}\"}}");
+            started.state.live.publish("event", "r1", "", &data);
+        }
+    };
+    // A burst the client keeps up with: every frame, in order.
+    let mut seen = BurstRead::default();
+    publish(0, 50);
+    read_burst(&mut ws, &mut seen, 50).await;
+    assert_eq!((seen.events, seen.dropped), (50, 0));
+    // The client reads nothing while some 64 MB are sent, far more than
+    // its backlog and the sockets' buffers: it loses the oldest, is told
+    // how many, and gets every other frame in order.
+    let total = 50 + 16 * datcos_server::live::CLIENT_BACKLOG as u64;
+    publish(50, total);
+    read_burst(&mut ws, &mut seen, total).await;
+    assert!(
+        seen.dropped > 0,
+        "nothing lost from a client that did not read"
+    );
+    assert_eq!(started.state.live.dropped(), seen.dropped);
+    assert_eq!(seen.last_seq, Some(total - 1), "the newest frame arrives");
+    server.stop().await;
+}
