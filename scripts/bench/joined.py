@@ -12,7 +12,7 @@ build under test, for a comparison on the same machine in the same hour.
 
     python3 scripts/bench/joined.py --bin $CARGO_TARGET_DIR/release --zenohd $CARGO_TARGET_DIR/tools/bin/zenohd \\
         --python $CARGO_TARGET_DIR/python-venv/bin/python [--robots 100] [--rate 1000] [--seconds 20] \\
-        [--before AN_EARLIER_BUILDS_BIN]
+        [--before AN_EARLIER_BUILDS_BIN] [--zenohd-cfg KEY:VALUE ...]
 """
 
 import argparse
@@ -67,14 +67,16 @@ def embedded(args, work, binary, label):
     sent = sent_of(load(args, zenoh, binary))
     time.sleep(3)
     recorded = metric(http, "datcos_recorded_messages_total")
+    dropped = metric(http, "datcos_dropped_total")
     cpu = cpu_s(srv.pid) - cpu0
     stop(srv)
-    return [(f"datcos-server{label}, embedded router (routing included)", sent, recorded, cpu)]
+    return [(f"datcos-server{label}, embedded router (routing included)", sent, recorded, cpu, dropped)]
 
 
 def router(args):
     zenoh = f"tcp/127.0.0.1:{free_port()}"
-    process = subprocess.Popen([args.zenohd, "--no-multicast-scouting", "-l", zenoh],
+    cfg = [f"--cfg={c}" for c in args.zenohd_cfg]
+    process = subprocess.Popen([args.zenohd, "--no-multicast-scouting", "-l", zenoh, *cfg],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(1)
     return process, zenoh
@@ -88,12 +90,13 @@ def joined(args, work, binary, label):
     sent = sent_of(load(args, zenoh, binary))
     time.sleep(3)
     recorded = metric(http, "datcos_recorded_messages_total")
+    dropped = metric(http, "datcos_dropped_total")
     cpus = [cpu_s(p.pid) - c for p, c in zip((srv, zenohd), cpus0)]
     stop(srv)
     stop(zenohd)
     return [
-        (f"datcos-server{label} joined to zenohd", sent, recorded, cpus[0]),
-        ("zenohd, routing for it", sent, None, cpus[1]),
+        (f"datcos-server{label} joined to zenohd", sent, recorded, cpus[0], dropped),
+        ("zenohd, routing for it", sent, None, cpus[1], None),
     ]
 
 
@@ -112,8 +115,8 @@ def python_recorder(args, work):
     out, _ = recorder.communicate(timeout=120)
     stop(zenohd)
     return [
-        ("Python recorder joined to zenohd", sent, int(out.split()[-1]), cpus[0]),
-        ("zenohd, routing for it", sent, None, cpus[1]),
+        ("Python recorder joined to zenohd", sent, int(out.split()[-1]), cpus[0], None),
+        ("zenohd, routing for it", sent, None, cpus[1], None),
     ]
 
 
@@ -126,6 +129,8 @@ def main():
     parser.add_argument("--rate", type=float, default=1000)
     parser.add_argument("--seconds", type=float, default=20)
     parser.add_argument("--before", help="an earlier build's binaries, measured the same way in the same run")
+    parser.add_argument("--zenohd-cfg", action="append", default=[],
+                        help="a KEY:VALUE for zenohd's --cfg (repeatable), e.g. 'transport/link/tx/queue/size/data:16'")
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="datcos-joined-"))
     builds = [("", args.bin)] + ([(" (before)", args.before)] if args.before else [])
@@ -134,14 +139,17 @@ def main():
         rows += embedded(args, work, binary, label) + joined(args, work, binary, label)
     rows += python_recorder(args, work)
     print(f"{args.robots} robots x 2 wheels x {args.rate:.0f} Hz for {args.seconds:.0f} s\n")
-    print("| process | sent | recorded | share | CPU s | CPU us per recorded message |")
-    print("|---|---|---|---|---|---|")
-    for name, sent, recorded, cpu in rows:
+    print("| process | sent | recorded | share | dropped by the server's own queues | CPU s"
+          " | CPU us per recorded message |")
+    print("|---|---|---|---|---|---|---|")
+    for name, sent, recorded, cpu, dropped in rows:
         if recorded is None:
-            print(f"| {name} | {sent} | | | {cpu:.1f} | |")
+            print(f"| {name} | | | | | {cpu:.1f} | |")
             continue
         per = 1e6 * cpu / recorded if recorded else float("nan")
-        print(f"| {name} | {sent} | {recorded:.0f} | {100 * recorded / sent:.1f} % | {cpu:.1f} | {per:.1f} |")
+        own = "" if dropped is None else f"{dropped:.0f}"
+        print(f"| {name} | {sent} | {recorded:.0f} | {100 * recorded / sent:.1f} % | {own} | {cpu:.1f}"
+              f" | {per:.1f} |")
 
 
 if __name__ == "__main__":

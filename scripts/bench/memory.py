@@ -85,15 +85,19 @@ def main():
           f" ({len(files)} files, {recorded / 2**20:.0f} MiB)"
           + (f", {args.event_buffer} events kept by each agent" if args.event_buffer else "") + "\n")
     rotated = (args.rotate_minutes + 1) * 60
+    # The kept events and an agent's buffer fill over the first half of a
+    # long enough run: the second half is where memory should be flat.
+    half = args.minutes * 30
     print("| process | RSS after 1 min, MiB | after the first rotation | at the end | peak"
-          " | growth after the first rotation, MiB per hour |")
-    print("|---|---|---|---|---|---|")
+          " | growth after the first rotation, MiB per hour | growth over the second half |")
+    print("|---|---|---|---|---|---|---|")
     for name, series in samples.items():
         at = lambda t0: next((m for t, m in series if t >= t0), series[-1][1])  # noqa: E731
         peak = max(m for _, m in series)
         after = [(t, m) for t, m in series if t >= rotated] or series
+        second_half = [(t, m) for t, m in series if t >= half] or series
         print(f"| {name} | {at(60):.1f} | {at(rotated):.1f} | {series[-1][1]:.1f} | {peak:.1f}"
-              f" | {slope_per_hour(after):+.1f} |")
+              f" | {slope_per_hour(after):+.1f} | {slope_per_hour(second_half):+.2f} |")
     with open(work / "rss.csv", "w") as f:
         f.write("process,seconds,rss_mib\n")
         for name, series in samples.items():

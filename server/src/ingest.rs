@@ -300,23 +300,23 @@ fn on_sample(
     kind: MessageKind,
     payload: Vec<u8>,
 ) -> Option<RecordCommand> {
-    let robot = robot_of(key)?.to_owned();
-    state.counters.received(&robot, kind, payload.len());
+    let robot = robot_of(key)?;
+    state.counters.received(robot, kind, payload.len());
     let publish_us = match kind {
         MessageKind::State => decoded::<WheelStateMsg>(state, kind, key, &payload).map(|m| {
             let t_us = m.t_unix_us;
-            with_robot(state, &robot, |r| r.on_state(m));
+            with_robot(state, robot, |r| r.on_state(m));
             t_us
         }),
         MessageKind::Event => decoded::<EventMsg>(state, kind, key, &payload)
-            .and_then(|m| on_event(state, requeue, &robot, &m)),
+            .and_then(|m| on_event(state, requeue, robot, &m)),
         MessageKind::Snapshot => decoded::<SnapshotMsg>(state, kind, key, &payload).map(|m| {
             let t_us = m.t0_unix_us;
-            with_robot(state, &robot, |r| r.on_snapshot(m));
+            with_robot(state, robot, |r| r.on_snapshot(m));
             t_us
         }),
         MessageKind::Health => decoded::<HealthMsg>(state, kind, key, &payload).map(|m| {
-            on_health(state, requeue, &robot, &m);
+            on_health(state, requeue, robot, &m);
             m.t_unix_us
         }),
         MessageKind::Pose => decoded::<PoseMsg>(state, kind, key, &payload).map(|m| m.t_unix_us),
@@ -330,7 +330,7 @@ fn on_sample(
     if state.live.has_clients()
         && let Ok(text) = std::str::from_utf8(&payload)
     {
-        state.live.publish(kind.name(), &robot, key, text);
+        state.live.publish(kind.name(), robot, key, text);
     }
     Some(RecordCommand::Message {
         key: key.to_owned(),
@@ -408,6 +408,10 @@ fn on_health(
 
 fn with_robot<T>(state: &AppState, robot: &str, f: impl FnOnce(&mut RobotAccumulator) -> T) -> T {
     let mut robots = lock(&state.robots);
+    // Looked up before inserting: a known robot costs no allocation.
+    if let Some(known) = robots.get_mut(robot) {
+        return f(known);
+    }
     f(robots
         .entry(robot.to_owned())
         .or_insert_with(|| RobotAccumulator::new(robot)))
