@@ -58,6 +58,14 @@ async fn run_server(settings: &Settings) -> Running {
     }
 }
 
+/// A server joined, as a client, to the router on loopback `router_port`.
+async fn run_joined_server(dir: &std::path::Path, router_port: u16) -> Running {
+    let mut settings = settings(dir, free_port());
+    settings.zenoh.listen.clear();
+    settings.zenoh.connect = vec![format!("tcp/127.0.0.1:{router_port}")];
+    run_server(&settings).await
+}
+
 async fn get(url: &str) -> (u16, Value) {
     let response = reqwest::get(url).await.unwrap();
     let status = response.status().as_u16();
@@ -748,13 +756,9 @@ async fn a_seq_gap_is_filled_from_the_agents_kept_events() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_server_that_loses_its_zenoh_router_says_so_until_it_is_back() {
     let tmp = datcos_testkit::temp_dir("server-it-no-router");
-    let dir = tmp.path().to_owned();
     let router_port = free_port();
     let router = datcos_testkit::router(router_port).await;
-    let mut settings = settings(&dir, free_port());
-    settings.zenoh.listen.clear();
-    settings.zenoh.connect = vec![format!("tcp/127.0.0.1:{router_port}")];
-    let server = run_server(&settings).await;
+    let server = run_joined_server(tmp.path(), router_port).await;
     let base = format!("http://{}", server.started.http);
     let router_alert = |team: &Value| {
         team["alerts"]
@@ -948,13 +952,9 @@ async fn states_arrive_once(base: &str, robot: &str, expected: u64) -> String {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_joined_server_declares_each_key_it_hears_once_and_hears_each_sample_once() {
     let tmp = datcos_testkit::temp_dir("server-it-declared-keys");
-    let dir = tmp.path().to_owned();
     let router_port = free_port();
     let router = datcos_testkit::router(router_port).await;
-    let mut settings = settings(&dir, free_port());
-    settings.zenoh.listen.clear();
-    settings.zenoh.connect = vec![format!("tcp/127.0.0.1:{router_port}")];
-    let server = run_server(&settings).await;
+    let server = run_joined_server(tmp.path(), router_port).await;
     let base = format!("http://{}", server.started.http);
     let publisher = datcos_testkit::client(router_port).await;
     tokio::time::sleep(Duration::from_secs(1)).await;
