@@ -158,6 +158,9 @@ impl Filter {
 
 /// Frames one client is written at once before they are flushed.
 const FRAMES_PER_FLUSH: usize = 64;
+/// Messages looked at in one batch, written or filtered out: a client that
+/// wants little of a busy stream still yields to the others.
+const MESSAGES_PER_BATCH: usize = 8 * FRAMES_PER_FLUSH;
 
 /// What of the stream one client gets: its filter and the wheel-state pace.
 struct ClientView {
@@ -224,8 +227,8 @@ pub async fn serve_client(mut socket: WebSocket, hub: Arc<LiveHub>, filter: Filt
 }
 
 /// Writes `first` and whatever else the stream holds already (up to
-/// [`FRAMES_PER_FLUSH`] frames), then flushes. `Err` when the client is
-/// gone or the stream closed.
+/// [`FRAMES_PER_FLUSH`] frames of [`MESSAGES_PER_BATCH`] messages), then
+/// flushes. `Err` when the client is gone or the stream closed.
 async fn write_batch(
     socket: &mut WebSocket,
     hub: &LiveHub,
@@ -235,8 +238,9 @@ async fn write_batch(
 ) -> Result<(), ()> {
     use broadcast::error::{RecvError, TryRecvError};
     let mut next = Some(first);
-    let mut written = 0;
+    let (mut written, mut examined) = (0, 0);
     while let Some(received) = next.take() {
+        examined += 1;
         let frame = match received {
             Ok(message) => view.frame(&message),
             Err(RecvError::Lagged(lost)) => {
@@ -251,7 +255,7 @@ async fn write_batch(
             socket.feed(frame).await.map_err(|_| ())?;
             written += 1;
         }
-        if written < FRAMES_PER_FLUSH {
+        if written < FRAMES_PER_FLUSH && examined < MESSAGES_PER_BATCH {
             next = match messages.try_recv() {
                 Ok(message) => Some(Ok(message)),
                 Err(TryRecvError::Lagged(lost)) => Some(Err(RecvError::Lagged(lost))),
