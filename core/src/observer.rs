@@ -38,6 +38,7 @@
 //! slips, and decays with
 //! time constant `index_tau_ms` once the evidence stops.
 
+use crate::math::Clamp as _;
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
 use serde::{Deserialize, Serialize};
@@ -45,7 +46,9 @@ use serde::{Deserialize, Serialize};
 use crate::thresholds::{DetectorDetail, ObserverThresholds};
 
 /// Friction state of one wheel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize,
+)]
 #[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum WheelState {
@@ -58,6 +61,7 @@ pub enum WheelState {
     /// Current and speed fall together.
     Braking,
     /// Either derivative lies inside its dead-band.
+    #[default]
     Steady,
 }
 
@@ -102,7 +106,7 @@ impl WheelState {
 }
 
 /// What the reference asks of the wheel (paper Table 1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "std", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum RefCondition {
@@ -115,6 +119,7 @@ pub enum RefCondition {
     /// Speed magnitude shrinks, nearly there (rows 2a, 3b).
     SlowDeceleration,
     /// The reference holds and the wheel follows it.
+    #[default]
     Constant,
 }
 
@@ -219,7 +224,7 @@ pub struct ObserverInput {
 }
 
 /// The observer's verdict with its diagnostics.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ObserverOutput {
     /// State after the minimum dwell.
     pub state: WheelState,
@@ -298,7 +303,7 @@ impl SlipObserver {
         let gate_weight = self.gate_condition.gate_weight(t);
         let evidence = gate_weight * depth_evidence;
         let alpha = dt_s / (t.index_tau_ms * 1e-3 + dt_s);
-        self.tcs_index += (evidence - self.tcs_index) * alpha.clamp(0.0, 1.0);
+        self.tcs_index += (evidence - self.tcs_index) * alpha.within(0.0, 1.0);
         ObserverOutput {
             state: self.state,
             raw_state,
@@ -332,8 +337,8 @@ impl SlipObserver {
 
 /// Ungated evidence in [0, 1] from the depth into the slipping quadrant.
 pub fn slip_depth_evidence(di_dir: f32, dv_dir: f32, t: &ObserverThresholds) -> f32 {
-    let current_fall = (-di_dir - t.di_deadband_a_per_s).max(0.0) / t.di_scale_a_per_s;
-    let speed_rise = (dv_dir - t.dv_deadband_mps2).max(0.0) / t.dv_scale_mps2;
+    let current_fall = (-di_dir - t.di_deadband_a_per_s).at_least(0.0) / t.di_scale_a_per_s;
+    let speed_rise = (dv_dir - t.dv_deadband_mps2).at_least(0.0) / t.dv_scale_mps2;
     let product = current_fall * speed_rise;
     if product == 0.0 {
         // Outside the quadrant, as most samples are: 1 - exp(-0) is 0.

@@ -5,12 +5,13 @@
 
 use crate::config::{WheelConfig, WheelConfigError};
 use crate::events::{ActiveKinds, DetectorInput, EventBank, EventBatch};
+use crate::math::Clamp as _;
 use crate::observer::{ObserverInput, ObserverOutput, SlipObserver};
 use crate::optimal_slip::{
-    DisturbanceObserver, DisturbanceParams, FixedTraceRls, OptimalSlipEstimator, OptimalSlipParams,
-    ProtectiveInput, RlsParams, mu_estimate, slip_ratio,
+    DisturbanceObserver, DisturbanceOutput, DisturbanceParams, FixedTraceRls, OptimalSlipEstimator,
+    OptimalSlipParams, ProtectiveInput, RlsParams, mu_estimate, slip_ratio,
 };
-use crate::signal::{DefaultSlopeEstimator, FIR_TAPS, FilterDesignError, FirFilter};
+use crate::signal::{DERIVATIVE_WINDOW, FIR_TAPS, FilterDesignError, FirFilter, SlopeEstimator};
 use crate::thresholds::{ThresholdError, Thresholds};
 use crate::traction::{TractionController, TractionInput, TractionOutput};
 
@@ -32,7 +33,7 @@ pub struct WheelSample {
 }
 
 /// Everything one sample produced, with its diagnostics.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct WheelOutput {
     /// Unfiltered speed from this sample's encoder ticks, m/s.
     pub raw_speed_mps: f32,
@@ -148,16 +149,39 @@ struct ContactReading {
     force_rate_n_per_s: f32,
 }
 
+/// The wheel's derived constants a sample uses, worked out once from its
+/// description.
+#[derive(Debug, Clone, Copy)]
+struct WheelScales {
+    force_per_amp_n: f32,
+    meters_per_tick: f32,
+    back_emf_v_per_mps: f32,
+    /// The driven mass with the rotating parts', kg.
+    driven_mass_kg: f32,
+}
+
+impl WheelScales {
+    fn of(wheel: &WheelConfig) -> Self {
+        Self {
+            force_per_amp_n: wheel.force_per_amp_n(),
+            meters_per_tick: wheel.meters_per_tick(),
+            back_emf_v_per_mps: wheel.back_emf_v_per_mps(),
+            driven_mass_kg: wheel.driven_mass_kg + wheel.rotating_mass_kg(),
+        }
+    }
+}
+
 /// The whole per-wheel chain of one axis node.
 #[derive(Debug, Clone)]
 pub struct WheelPipeline {
     wheel: WheelConfig,
+    scales: WheelScales,
     thresholds: Thresholds,
     current_filter: FirFilter,
     speed_filter: FirFilter,
-    current_slope: DefaultSlopeEstimator,
-    speed_slope: DefaultSlopeEstimator,
-    contact_slope: DefaultSlopeEstimator,
+    /// Slopes of the filtered current, the filtered speed and the contact
+    /// force, in that order.
+    slopes: SlopeEstimator<DERIVATIVE_WINDOW, 3>,
     last_ticks: Option<i32>,
     last_ref_mps: f32,
     last_voltage_v: f32,
@@ -193,12 +217,11 @@ impl WheelPipeline {
         let filter = FirFilter::new(taps);
         Ok(Self {
             wheel: *wheel,
+            scales: WheelScales::of(wheel),
             thresholds: *thresholds,
             current_filter: filter.clone(),
             speed_filter: filter,
-            current_slope: DefaultSlopeEstimator::new(),
-            speed_slope: DefaultSlopeEstimator::new(),
-            contact_slope: DefaultSlopeEstimator::new(),
+            slopes: SlopeEstimator::new(),
             last_ticks: None,
             last_ref_mps: 0.0,
             last_voltage_v: 0.0,
@@ -271,7 +294,7 @@ impl WheelPipeline {
         if !self.wheel.current_sensor_abs {
             return reading_a;
         }
-        let drive_v = self.last_voltage_v - self.wheel.back_emf_v_per_mps() * self.last_speed_mps;
+        let drive_v = self.last_voltage_v - self.scales.back_emf_v_per_mps * self.last_speed_mps;
         reading_a.abs() * if drive_v < 0.0 { -1.0 } else { 1.0 }
     }
 
@@ -315,12 +338,21 @@ impl WheelPipeline {
 
     /// Processes one sample taken `dt_s` after the previous one.
     pub fn step(&mut self, sample: &WheelSample, dt_s: f32) -> WheelOutput {
+        let mut output = WheelOutput::default();
+        self.step_into(sample, dt_s, &mut output);
+        output
+    }
+
+    /// [`Self::step`] into an output the caller keeps, every field
+    /// overwritten: a node's loop writes each sample where its CAN encoder
+    /// reads it, with no copy of the output between stages.
+    pub fn step_into(&mut self, sample: &WheelSample, dt_s: f32, output: &mut WheelOutput) {
         let dt_s = if dt_s.is_finite() && dt_s > 0.0 {
             dt_s
         } else {
             self.wheel.sample_period_s()
         };
-        let c = self.condition(sample, dt_s);
+        let (c, contact) = self.condition(sample, dt_s);
         let ref_mps = self.follow_reference(sample.ref_mps, dt_s);
         let observer = self.observer.step(
             &ObserverInput {
@@ -334,7 +366,6 @@ impl WheelPipeline {
             &self.thresholds.detectors,
             dt_s,
         );
-        let contact = self.read_contact(c.current_a, c.speed_mps, dt_s);
         let (slip, mu_gradient, optimal_slip, gradient_updated) =
             self.road_condition(sample.ground_speed_mps, c.speed_mps, contact.mu_est, dt_s);
         let protective =
@@ -344,14 +375,15 @@ impl WheelPipeline {
                 .map(|(ground_speed_mps, optimal_slip)| ProtectiveInput {
                     wheel_speed_mps: c.speed_mps,
                     ground_speed_mps,
-                    optimal_slip: optimal_slip.max(self.thresholds.traction.optimal_slip_floor),
+                    optimal_slip: optimal_slip
+                        .at_least(self.thresholds.traction.optimal_slip_floor),
                     contact_force_n: contact.force_n,
-                    force_per_amp_n: self.wheel.force_per_amp_n(),
+                    force_per_amp_n: self.scales.force_per_amp_n,
                     gain_a_per_mps: self.thresholds.traction.speed_kp_a_per_mps,
                     min_speed_mps: self.wheel.slip_min_speed_mps,
                 });
         let disturbance_n = self.disturbance_n(c.current_a, c.dv_mps2);
-        let detector_input = DetectorInput {
+        output.detector_input = DetectorInput {
             dt_s,
             speed_mps: c.speed_mps,
             ref_mps,
@@ -366,31 +398,33 @@ impl WheelPipeline {
             observer,
         };
         let t = &self.thresholds;
-        let events = self.events.step(&detector_input, &t.events, &t.detectors);
+        self.events.step_into(
+            &output.detector_input,
+            &t.events,
+            &t.detectors,
+            &mut output.events,
+        );
         let active = self.events.active();
-        let command = self.control(&detector_input, &events, active, dt_s);
+        let command = self.control(&output.detector_input, &output.events, active, dt_s);
         self.last_voltage_v = command.voltage_cmd_v;
-        WheelOutput {
-            raw_speed_mps: c.raw_speed_mps,
-            di_a_per_s: c.di_a_per_s,
-            detector_input,
-            mu_gradient,
-            gradient_updated,
-            optimal_slip,
-            protective,
-            events,
-            active,
-            command,
-        }
+        output.raw_speed_mps = c.raw_speed_mps;
+        output.di_a_per_s = c.di_a_per_s;
+        output.mu_gradient = mu_gradient;
+        output.gradient_updated = gradient_updated;
+        output.optimal_slip = optimal_slip;
+        output.protective = protective;
+        output.active = active;
+        output.command = command;
     }
 
-    /// Speed from the encoder, current with its sign, both filtered, and
-    /// their rates.
-    fn condition(&mut self, sample: &WheelSample, dt_s: f32) -> Conditioned {
+    /// Speed from the encoder, current with its sign, both filtered, the
+    /// contact the disturbance observer sees in them, and the three's
+    /// rates.
+    fn condition(&mut self, sample: &WheelSample, dt_s: f32) -> (Conditioned, ContactReading) {
         let ticks = self
             .last_ticks
             .map_or(0, |last| sample.encoder_ticks.wrapping_sub(last));
-        let raw_speed_mps = ticks as f32 * self.wheel.meters_per_tick() / dt_s;
+        let raw_speed_mps = ticks as f32 * self.scales.meters_per_tick / dt_s;
         let raw_current_a = self.signed_current_a(sample.current_a);
         if self.last_ticks.is_none() {
             // Start from the first reading, not from zero history.
@@ -400,26 +434,27 @@ impl WheelPipeline {
         let current_a = self.current_filter.step(raw_current_a);
         let speed_mps = self.speed_filter.step(raw_speed_mps);
         self.last_speed_mps = speed_mps;
-        let di_a_per_s = self.current_slope.step(current_a, dt_s);
-        let dv_mps2 = self.speed_slope.step(speed_mps, dt_s);
-        Conditioned {
+        let contact = self.contact.step(current_a, speed_mps, dt_s);
+        let [di_a_per_s, dv_mps2, force_rate_n_per_s] = self
+            .slopes
+            .step_all([current_a, speed_mps, contact.force_n], dt_s);
+        let conditioned = Conditioned {
             raw_speed_mps,
             current_a,
             speed_mps,
             di_a_per_s,
             dv_mps2,
-        }
+        };
+        (conditioned, self.read_contact(contact, force_rate_n_per_s))
     }
 
     /// The contact force from the disturbance observer, with the wheel's
     /// acceleration filtered alike, the friction it means and its rate.
-    fn read_contact(&mut self, current_a: f32, speed_mps: f32, dt_s: f32) -> ContactReading {
-        let contact = self.contact.step(current_a, speed_mps, dt_s);
+    fn read_contact(&self, contact: DisturbanceOutput, force_rate_n_per_s: f32) -> ContactReading {
         let force_n = contact.force_n;
         let rotating_mass_kg = self.contact.params().nominal_mass_kg;
-        let accel_mps2 = contact.inertial_force_n / rotating_mass_kg.max(f32::EPSILON);
+        let accel_mps2 = contact.inertial_force_n / rotating_mass_kg.at_least(f32::EPSILON);
         let mu_est = mu_estimate(force_n, self.normal_force_n);
-        let force_rate_n_per_s = self.contact_slope.step(force_n, dt_s);
         ContactReading {
             force_n,
             accel_mps2,
@@ -431,8 +466,7 @@ impl WheelPipeline {
     /// Disturbance force of paper eq. 4: the motor's force less what the
     /// whole driven mass takes to accelerate, N.
     fn disturbance_n(&self, current_a: f32, dv_mps2: f32) -> f32 {
-        let driven_mass_kg = self.wheel.driven_mass_kg + self.wheel.rotating_mass_kg();
-        self.wheel.force_per_amp_n() * current_a - driven_mass_kg * dv_mps2
+        self.scales.force_per_amp_n * current_a - self.scales.driven_mass_kg * dv_mps2
     }
 
     /// Local traction control on what the detectors saw.

@@ -13,6 +13,7 @@ use crate::config::WheelConfig;
 use crate::events::{ActiveKinds, EventBatch, EventKind, Phase};
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
+use crate::math::{Clamp as _, same_sign};
 use crate::signal::Memo;
 use crate::thresholds::TractionGains;
 
@@ -109,7 +110,7 @@ pub struct TractionOutput {
 /// `speed_mps`: resistive drop plus back-EMF, within the supply.
 pub fn drive_voltage_v(wheel: &WheelConfig, current_a: f32, speed_mps: f32) -> f32 {
     (wheel.winding_resistance_ohm * current_a + wheel.back_emf_v_per_mps() * speed_mps)
-        .clamp(-wheel.supply_voltage_v, wheel.supply_voltage_v)
+        .within(-wheel.supply_voltage_v, wheel.supply_voltage_v)
 }
 
 /// The adaptive acceleration limit: slip-event rate in, ramp limit out.
@@ -145,8 +146,8 @@ impl AdaptiveAccelLimit {
         let window_s = gains.slip_rate_window_s;
         self.rate_per_min += slips as f32 * 60.0 / window_s - self.rate_per_min * dt_s / window_s;
         let target = gains.target_slip_rate_per_min;
-        let error = (target - self.rate_per_min) / target.max(1.0);
-        let exponent = gains.accel_adapt_gain_per_s * error.clamp(-1.0, 1.0) * dt_s;
+        let error = (target - self.rate_per_min) / target.at_least(1.0);
+        let exponent = gains.accel_adapt_gain_per_s * error.within(-1.0, 1.0) * dt_s;
         // At a bound and pushed further out, the clamp below holds the limit
         // whatever the factor: no `expf` then.
         let pinned = (self.limit_mps2 >= gains.accel_limit_max_mps2 && exponent >= 0.0)
@@ -156,7 +157,7 @@ impl AdaptiveAccelLimit {
         }
         self.limit_mps2 = self
             .limit_mps2
-            .clamp(gains.accel_limit_min_mps2, gains.accel_limit_max_mps2);
+            .within(gains.accel_limit_min_mps2, gains.accel_limit_max_mps2);
         self.limit_mps2
     }
 }
@@ -270,9 +271,9 @@ impl TractionController {
             return *output;
         }
         let limit = output.current_limit_a;
-        let current_a = current_a.clamp(-limit, limit);
+        let current_a = current_a.within(-limit, limit);
         let held = current_a.abs();
-        self.integral_a = self.integral_before_a.clamp(-held, held);
+        self.integral_a = self.integral_before_a.within(-held, held);
         TractionOutput {
             current_cmd_a: current_a,
             voltage_cmd_v: drive_voltage_v(wheel, current_a, speed_mps),
@@ -326,10 +327,10 @@ impl TractionController {
         // ground just proved it carries.
         let ramp = self
             .grip_ramp_mps2
-            .map_or(accel_limit, |grip| grip.min(accel_limit));
+            .map_or(accel_limit, |grip| grip.at_most(accel_limit));
         self.ref_eff_mps = if enabled {
             let max_step = ramp * dt_s;
-            self.ref_eff_mps + (command_mps - self.ref_eff_mps).clamp(-max_step, max_step)
+            self.ref_eff_mps + (command_mps - self.ref_eff_mps).within(-max_step, max_step)
         } else {
             command_mps
         };
@@ -340,10 +341,10 @@ impl TractionController {
         let mut current_limit_a = gains.current_limit_a;
         if enabled {
             if active.contains(EventKind::Blocking) {
-                current_limit_a = current_limit_a.min(gains.blocking_current_limit_a);
+                current_limit_a = current_limit_a.at_most(gains.blocking_current_limit_a);
             }
             if let Some(cap) = self.slip_current_cap_a {
-                current_limit_a = current_limit_a.min(cap);
+                current_limit_a = current_limit_a.at_most(cap);
             }
         }
         current_limit_a
@@ -362,14 +363,13 @@ impl TractionController {
         let p_term_a = gains.speed_kp_a_per_mps * error_mps;
         self.integral_before_a = self.integral_a;
         let unclamped = p_term_a + self.integral_a;
-        let saturated =
-            unclamped.abs() >= current_limit_a && unclamped.signum() == error_mps.signum();
+        let saturated = unclamped.abs() >= current_limit_a && same_sign(unclamped, error_mps);
         if !saturated {
             // Conditional integration keeps the integral from winding up at the limit.
             self.integral_a += gains.speed_ki_a_per_m * error_mps * dt_s;
-            self.integral_a = self.integral_a.clamp(-current_limit_a, current_limit_a);
+            self.integral_a = self.integral_a.within(-current_limit_a, current_limit_a);
         }
-        let current_cmd_a = (p_term_a + self.integral_a).clamp(-current_limit_a, current_limit_a);
+        let current_cmd_a = (p_term_a + self.integral_a).within(-current_limit_a, current_limit_a);
         (current_cmd_a, p_term_a)
     }
 
@@ -404,15 +404,15 @@ impl TractionController {
                 }
             }
         };
-        let carried = input.contact_force_n.abs() / wheel.driven_mass_kg.max(f32::EPSILON);
+        let carried = input.contact_force_n.abs() / wheel.driven_mass_kg.at_least(f32::EPSILON);
         let grip = if carried.is_finite() {
-            (GRIP_RAMP_SHARE * carried).max(gains.recovery_ramp_mps2)
+            (GRIP_RAMP_SHARE * carried).at_least(gains.recovery_ramp_mps2)
         } else {
             gains.recovery_ramp_mps2
         };
-        self.grip_ramp_mps2 = Some(self.grip_ramp_mps2.map_or(grip, |g| g.min(grip)));
+        self.grip_ramp_mps2 = Some(self.grip_ramp_mps2.map_or(grip, |g| g.at_most(grip)));
         self.slip_current_cap_a =
-            Some((input.current_a.abs() * gains.slip_current_share).max(f32::EPSILON));
+            Some((input.current_a.abs() * gains.slip_current_share).at_least(f32::EPSILON));
         self.integral_a *= 0.5;
     }
 

@@ -6,7 +6,7 @@ use std::hint::black_box;
 
 use datcos_core::baseline::VescTractionControl;
 use datcos_core::config::WheelConfig;
-use datcos_core::pipeline::{WheelPipeline, WheelSample};
+use datcos_core::pipeline::{WheelOutput, WheelPipeline, WheelSample};
 
 /// Samples per benchmark iteration: one second of one wheel at 1 kHz.
 pub const SAMPLES: usize = 1000;
@@ -43,10 +43,13 @@ pub fn samples() -> Vec<WheelSample> {
         .collect()
 }
 
-/// The whole pipeline over `samples`.
+/// The whole pipeline over `samples`, each sample's output written where a
+/// node's CAN encoder would read it.
 pub fn run_pipeline(pipeline: &mut WheelPipeline, samples: &[WheelSample]) {
+    let mut output = WheelOutput::default();
     for sample in samples {
-        black_box(pipeline.step(black_box(sample), 1e-3));
+        pipeline.step_into(black_box(sample), 1e-3, &mut output);
+        black_box(&mut output);
     }
 }
 

@@ -7,6 +7,7 @@
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Tuning};
+use crate::math::Clamp as _;
 use crate::thresholds::EventThresholds;
 
 /// Watches for an impact and reports the speed and current at the end of the
@@ -60,8 +61,8 @@ impl ImpactWindow {
             }
             Some(elapsed) => {
                 *elapsed += input.dt_ms();
-                self.peak_decel_mps2 = self.peak_decel_mps2.max(decel);
-                self.min_speed_mps = self.min_speed_mps.min(input.speed_mps.abs());
+                self.peak_decel_mps2 = self.peak_decel_mps2.at_least(decel);
+                self.min_speed_mps = self.min_speed_mps.at_most(input.speed_mps.abs());
                 if *elapsed < t.collision_window_ms {
                     return None;
                 }
@@ -70,7 +71,7 @@ impl ImpactWindow {
                     peak_decel_mps2: self.peak_decel_mps2,
                     speed_mps: input.speed_mps.abs(),
                     current_a: input.current_a.abs(),
-                    dip_share: self.min_speed_mps / self.entry_speed_mps.max(f32::EPSILON),
+                    dip_share: self.min_speed_mps / self.entry_speed_mps.at_least(f32::EPSILON),
                 })
             }
         }
@@ -78,7 +79,7 @@ impl ImpactWindow {
 }
 
 fn impact_severity(verdict: &ImpactVerdict, t: &EventThresholds) -> f32 {
-    verdict.peak_decel_mps2 / (4.0 * t.impact_decel_mps2.max(f32::EPSILON))
+    verdict.peak_decel_mps2 / (4.0 * t.impact_decel_mps2.at_least(f32::EPSILON))
 }
 
 /// Collision with a fixed landmark: stuck at zero speed, current held high.

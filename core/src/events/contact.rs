@@ -4,6 +4,7 @@
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Tuning};
+use crate::math::Clamp as _;
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
 use crate::observer::RefCondition;
@@ -27,7 +28,7 @@ impl WheelLiftedDetector {
                 || mu < t.lifted_mu_max && input.direction() * input.dv_mps2 > t.lifted_accel_mps2,
                 || mu > t.lifted_contact_mu,
             ),
-            || 1.0 - mu / t.lifted_mu_max.max(f32::EPSILON),
+            || 1.0 - mu / t.lifted_mu_max.at_least(f32::EPSILON),
             (t.lifted_min_ms, d.lift_contact_ms),
             input.dt_ms(),
         );
@@ -55,7 +56,8 @@ impl UnevenGroundDetector {
         (t, d): Tuning<'_>,
         out: &mut EventBatch,
     ) {
-        let smoothing = |tau_ms: f32| (input.dt_ms() / (tau_ms + input.dt_ms())).clamp(0.0, 1.0);
+        // Within 0 to 1: a positive period, time constants validated positive.
+        let smoothing = |tau_ms: f32| input.dt_ms() / (tau_ms + input.dt_ms());
         // Bumps push on the axle, not on the tyre's grip: they show in the
         // disturbance force of the whole driven mass.
         let force = if input.disturbance_n.is_finite() {
@@ -71,17 +73,19 @@ impl UnevenGroundDetector {
         } else {
             0.0
         };
-        if self.cruise_ms < d.uneven_settle_ms {
+        let cruising = self.cruise_ms >= d.uneven_settle_ms;
+        let spread_n = if cruising {
+            let deviation = force - self.mean_force_n;
+            self.mean_force_n += smoothing(d.uneven_mean_ms) * deviation;
+            self.variance_n2 +=
+                smoothing(t.uneven_window_ms) * (deviation * deviation - self.variance_n2);
+            self.variance_n2.sqrt()
+        } else {
             // Forget the transient: the spread is measured from the settled force.
             self.mean_force_n = force;
             self.variance_n2 = 0.0;
-        }
-        let deviation = force - self.mean_force_n;
-        self.mean_force_n += smoothing(d.uneven_mean_ms) * deviation;
-        self.variance_n2 +=
-            smoothing(t.uneven_window_ms) * (deviation * deviation - self.variance_n2);
-        let spread_n = self.variance_n2.sqrt();
-        let cruising = self.cruise_ms >= d.uneven_settle_ms;
+            0.0
+        };
         self.episode.update_into(
             out,
             EventKind::UnevenGround,
@@ -91,7 +95,7 @@ impl UnevenGroundDetector {
                 || cruising && spread_n > t.uneven_force_std_n,
                 || spread_n < d.uneven_release_share * t.uneven_force_std_n,
             ),
-            || spread_n / (3.0 * t.uneven_force_std_n.max(f32::EPSILON)),
+            || spread_n / (3.0 * t.uneven_force_std_n.at_least(f32::EPSILON)),
             (d.uneven_hold_ms, d.uneven_release_ms),
             input.dt_ms(),
         );

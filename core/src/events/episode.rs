@@ -2,14 +2,17 @@
 //! hold for a while to start an event and its end condition for a while to
 //! end it; duration and peak severity are tracked in between.
 
+use crate::math::Clamp as _;
+
 use super::{Action, EventBatch, EventKind, Level, Phase, WheelEvent, unit_severity};
 
 /// One event's life cycle.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Episode {
     active: bool,
-    pending_ms: f32,
     duration_ms: f32,
+    // Side by side, so an idle sample clears both in one store.
+    pending_ms: f32,
     peak_severity: f32,
 }
 
@@ -66,7 +69,7 @@ impl Episode {
             let end = end();
             let severity = unit_severity(severity());
             self.duration_ms += dt_ms;
-            self.peak_severity = self.peak_severity.max(severity);
+            self.peak_severity = self.peak_severity.at_least(severity);
             self.pending_ms = if end { self.pending_ms + dt_ms } else { 0.0 };
             if end && self.pending_ms >= end_after_ms {
                 self.active = false;
@@ -82,7 +85,7 @@ impl Episode {
         }
         let severity = unit_severity(severity());
         self.pending_ms += dt_ms;
-        self.peak_severity = self.peak_severity.max(severity);
+        self.peak_severity = self.peak_severity.at_least(severity);
         if self.pending_ms >= start_after_ms {
             self.active = true;
             // The event began when its condition first held.

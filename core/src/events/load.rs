@@ -6,6 +6,7 @@
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, Tuning};
+use crate::math::Clamp as _;
 use crate::thresholds::DetectorDetail;
 
 /// The wheel holds its reference at a steady speed: a steady disturbance
@@ -48,7 +49,8 @@ impl BlockingDetector {
             };
             input.ref_mps.abs() >= d.min_ref_mps && (stalled() || loaded())
         };
-        let severity = || input.current_a.abs() / (2.0 * t.blocking_current_a.max(f32::EPSILON));
+        let severity =
+            || input.current_a.abs() / (2.0 * t.blocking_current_a.at_least(f32::EPSILON));
         let (level, action) = self.level_action();
         let phase = self.episode.update_into(
             out,
@@ -126,7 +128,7 @@ impl PushedDetector {
             Level::Global,
             Action::Yield,
             (pushed, || !pushed()),
-            || helping_n / (4.0 * t.pushed_force_n.max(f32::EPSILON)),
+            || helping_n / (4.0 * t.pushed_force_n.at_least(f32::EPSILON)),
             (t.pushed_min_ms, d.load_release_ms),
             input.dt_ms(),
         );

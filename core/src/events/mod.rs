@@ -24,6 +24,7 @@ pub mod traction_loss;
 
 use serde::{Deserialize, Serialize};
 
+use crate::math::Clamp as _;
 use crate::observer::{ObserverOutput, RefCondition, WheelState};
 use crate::thresholds::{DetectorDetail, EventThresholds};
 
@@ -73,7 +74,7 @@ impl EventKind {
     ];
 
     /// Wire code (CAN).
-    pub fn code(self) -> u8 {
+    pub const fn code(self) -> u8 {
         self as u8
     }
 
@@ -196,8 +197,9 @@ pub struct WheelEvent {
 pub const MAX_EVENTS_PER_STEP: usize = 8;
 
 /// A fixed-capacity list: what does not fit is counted, not kept, so a
-/// sample's events never allocate.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// sample's events never allocate. Slots past `len` may hold what a cleared
+/// list held before; nothing reads them.
+#[derive(Debug, Clone, Copy)]
 pub struct Bounded<T: Copy, const N: usize> {
     items: [Option<T>; N],
     len: usize,
@@ -214,7 +216,19 @@ impl<T: Copy, const N: usize> Default for Bounded<T, N> {
     }
 }
 
+impl<T: Copy + PartialEq, const N: usize> PartialEq for Bounded<T, N> {
+    fn eq(&self, other: &Self) -> bool {
+        self.dropped == other.dropped && self.iter().eq(other.iter())
+    }
+}
+
 impl<T: Copy, const N: usize> Bounded<T, N> {
+    /// Empties the list for the next sample, without rewriting its slots.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.dropped = 0;
+    }
+
     /// Adds an item, or counts it as dropped when full.
     pub fn push(&mut self, item: T) {
         if let Some(slot) = self.items.get_mut(self.len) {
@@ -249,17 +263,14 @@ impl<T: Copy, const N: usize> Bounded<T, N> {
 /// The events of one sample, in detection order.
 pub type EventBatch = Bounded<WheelEvent, MAX_EVENTS_PER_STEP>;
 
-/// A severity as reported: within 0 to 1, and 0 where it is not a number.
+/// A severity as reported: within 0 to 1, 0 where it is not a number (and
+/// 1 where it is infinitely large).
 pub(crate) fn unit_severity(severity: f32) -> f32 {
-    if severity.is_finite() {
-        severity.clamp(0.0, 1.0)
-    } else {
-        0.0
-    }
+    severity.at_least(0.0).at_most(1.0)
 }
 
 /// Everything a detector looks at for one sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DetectorInput {
     /// Sample period, s.
     pub dt_s: f32,
@@ -341,9 +352,10 @@ impl ActiveKinds {
 
     /// Whether any traction-loss kind is active.
     pub fn traction_lost(self) -> bool {
-        self.contains(EventKind::Slip)
-            || self.contains(EventKind::BrakingSlip)
-            || self.contains(EventKind::LineCrossing)
+        const LOSSES: u16 = 1 << EventKind::Slip.code()
+            | 1 << EventKind::BrakingSlip.code()
+            | 1 << EventKind::LineCrossing.code();
+        self.0 & LOSSES != 0
     }
 }
 
@@ -384,7 +396,7 @@ impl Holdoff {
         self.remaining_ms = if active {
             hold_ms
         } else {
-            (self.remaining_ms - dt_ms).max(0.0)
+            (self.remaining_ms - dt_ms).at_least(0.0)
         };
         active || self.remaining_ms > 0.0
     }
@@ -409,12 +421,25 @@ impl EventBank {
         d: &DetectorDetail,
     ) -> EventBatch {
         let mut batch = EventBatch::default();
+        self.step_into(input, t, d, &mut batch);
+        batch
+    }
+
+    /// [`Self::step`] into a batch the caller keeps, emptied first: a node
+    /// writes each sample's events where its output lives.
+    pub fn step_into(
+        &mut self,
+        input: &DetectorInput,
+        t: &EventThresholds,
+        d: &DetectorDetail,
+        batch: &mut EventBatch,
+    ) {
+        batch.clear();
         let ground_changed = self.grip.ground_changed(input, d);
-        self.slip.step(input, ground_changed, (t, d), &mut batch);
-        self.braking_slip
-            .step(input, ground_changed, (t, d), &mut batch);
+        self.slip.step(input, ground_changed, (t, d), batch);
+        self.braking_slip.step(input, ground_changed, (t, d), batch);
         self.line_crossing
-            .step(input, ground_changed, (t, d), &mut batch);
+            .step(input, ground_changed, (t, d), batch);
         let dt_ms = input.dt_ms();
         let reversing = self.active.contains(EventKind::Reversal);
         // Just after a reversal the body may still be catching up with a wheel
@@ -423,14 +448,13 @@ impl EventBank {
             .after_reversal
             .step(reversing, d.reversal_spin_holdoff_ms, dt_ms);
         let spinning_explained = self.active.traction_lost() || after_reversal;
-        self.blocking
-            .step(input, spinning_explained, (t, d), &mut batch);
-        self.pushed.step(input, (t, d), &mut batch);
-        self.lifted.step(input, (t, d), &mut batch);
+        self.blocking.step(input, spinning_explained, (t, d), batch);
+        self.pushed.step(input, (t, d), batch);
+        self.lifted.step(input, (t, d), batch);
         let disturbed = self.active.traction_lost()
             || self.active.contains(EventKind::WheelLifted)
             || self.active.contains(EventKind::Blocking);
-        self.uneven.step(input, disturbed, (t, d), &mut batch);
+        self.uneven.step(input, disturbed, (t, d), batch);
         // A wheel regaining grip decelerates too: no impact during a traction
         // loss or a reversal, or shortly after; and a collision explains its
         // own bumps, for a while after it too.
@@ -448,10 +472,9 @@ impl EventBank {
         let explained = regaining || colliding;
         let verdict = self.impact.step(input, explained, (t, d));
         let blocked = self.blocking.is_active();
-        self.landmark
-            .step(input, verdict, blocked, (t, d), &mut batch);
-        self.robot.step(input, verdict, blocked, (t, d), &mut batch);
-        self.reversal.step(input, (t, d), &mut batch);
+        self.landmark.step(input, verdict, blocked, (t, d), batch);
+        self.robot.step(input, verdict, blocked, (t, d), batch);
+        self.reversal.step(input, (t, d), batch);
         for event in batch.iter() {
             self.active.set(event.kind, event.phase == Phase::Start);
             if event.kind.is_traction_loss() && event.phase == Phase::Start {
@@ -459,7 +482,6 @@ impl EventBank {
             }
         }
         self.grip.step(input, self.active.traction_lost(), d);
-        batch
     }
 }
 

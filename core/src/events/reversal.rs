@@ -4,6 +4,7 @@
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Tuning};
+use crate::math::{Clamp as _, same_sign};
 use crate::observer::WheelState;
 
 /// Watches the reference's sign and the wheel's recovery after it flips.
@@ -20,13 +21,13 @@ impl ReversalDetector {
         let mut reversed = false;
         if reference.abs() >= d.min_ref_mps {
             reversed = self.last_ref_mps != 0.0
-                && reference.signum() != self.last_ref_mps.signum()
+                && !same_sign(reference, self.last_ref_mps)
                 && (reference - self.last_ref_mps).abs() >= t.reversal_min_delta_mps;
             self.last_ref_mps = reference;
         }
         let recovered = || {
             reference.abs() >= d.min_ref_mps
-                && input.speed_mps.signum() == reference.signum()
+                && same_sign(input.speed_mps, reference)
                 && (input.speed_mps - reference).abs() < t.reversal_tolerance_mps
                 && input.state() != WheelState::Slipping
         };
@@ -37,7 +38,7 @@ impl ReversalDetector {
             Level::Local,
             Action::RampReference,
             (|| reversed, recovered),
-            || (duration_ms / d.reversal_worst_ms).max(0.0),
+            || (duration_ms / d.reversal_worst_ms).at_least(0.0),
             (0.0, d.reversal_settle_ms),
             input.dt_ms(),
         );

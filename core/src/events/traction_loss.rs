@@ -7,6 +7,7 @@
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Phase, Tuning};
+use crate::math::Clamp as _;
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
 use crate::observer::RefCondition;
@@ -69,14 +70,14 @@ impl GripMemory {
         let recent_decay = self
             .recent_decay
             .get(-input.dt_s / d.recent_peak_s, f32::exp);
-        self.recent_n = (self.recent_n * recent_decay).max(along.abs());
+        self.recent_n = (self.recent_n * recent_decay).at_least(along.abs());
         if slipping {
             return;
         }
         if along >= 0.0 {
-            self.driving_n = self.driving_n.max(along);
+            self.driving_n = self.driving_n.at_least(along);
         } else {
-            self.braking_n = self.braking_n.max(-along);
+            self.braking_n = self.braking_n.at_least(-along);
         }
     }
 

@@ -4,6 +4,7 @@ use crate::config::{
     DEFAULT_GEAR_EFFICIENCY, DEFAULT_GEAR_RATIO, DEFAULT_ROBOT_MASS_KG,
     DEFAULT_ROTOR_INERTIA_KG_M2, DEFAULT_TORQUE_CONSTANT_NM_PER_A, DEFAULT_WHEEL_RADIUS_M,
 };
+use crate::math::Clamp as _;
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
 use crate::signal::Memo;
@@ -115,7 +116,7 @@ impl DisturbanceObserver {
             self.previous_speed_mps = speed_mps;
             self.started = true;
         }
-        let cutoff_rad_s = self.params.cutoff_rad_s.max(0.0);
+        let cutoff_rad_s = self.params.cutoff_rad_s.at_least(0.0);
         let gain = -self.gain.get(-cutoff_rad_s * dt_s, f32::exp_m1);
         let motor_force_n = self.params.force_per_amp_n * current_a;
         let inertial_force_n =

@@ -1,5 +1,6 @@
 //! Progressive optimal-slip rule (eq. 19, Table 1) and its smoothed, clamped estimator.
 
+use crate::math::Clamp as _;
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
 use crate::signal::Memo;
@@ -232,9 +233,9 @@ impl OptimalSlipEstimator {
     /// are ignored, and a NaN bound set gives 0.
     fn clamp(&self, slip: f32) -> (f32, bool) {
         let clamped = slip
-            .max(self.params.min_slip)
-            .min(self.params.max_slip)
-            .max(0.0);
+            .at_least(self.params.min_slip)
+            .at_most(self.params.max_slip)
+            .at_least(0.0);
         let clamped = if clamped.is_finite() { clamped } else { 0.0 };
         (clamped, clamped != slip)
     }

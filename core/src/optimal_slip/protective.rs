@@ -28,6 +28,8 @@
 //! `lambda*` is the progressive estimate, only as good as the gradient's
 //! identification, and never under `traction.optimal_slip_floor`.
 
+use crate::math::Clamp as _;
+
 /// What the protective torque of one wheel is computed from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProtectiveInput {
@@ -57,13 +59,13 @@ const MAX_HELD_SLIP: f32 = 0.9;
 /// (infinity along `direction`), so a fault upstream never stops a wheel.
 pub fn protective_current_a(input: &ProtectiveInput, direction: f32) -> f32 {
     let d = if direction < 0.0 { -1.0 } else { 1.0 };
-    let lambda = input.optimal_slip.abs().min(MAX_HELD_SLIP);
+    let lambda = input.optimal_slip.abs().at_most(MAX_HELD_SLIP);
     let v_ground = input.ground_speed_mps;
     let braking = v_ground * d < 0.0;
     let slip_speed_mps = if braking {
-        lambda * v_ground.abs().max(input.min_speed_mps)
+        lambda * v_ground.abs().at_least(input.min_speed_mps)
     } else {
-        (v_ground.abs() * lambda / (1.0 - lambda)).max(lambda * input.min_speed_mps)
+        (v_ground.abs() * lambda / (1.0 - lambda)).at_least(lambda * input.min_speed_mps)
     };
     let target_mps = v_ground + d * slip_speed_mps;
     let current_a = input.contact_force_n / input.force_per_amp_n
@@ -79,7 +81,7 @@ pub fn protective_current_a(input: &ProtectiveInput, direction: f32) -> f32 {
 /// through in the command's direction, A (never negative).
 pub fn protective_allowance_a(input: &ProtectiveInput, command_a: f32) -> f32 {
     let d = if command_a < 0.0 { -1.0 } else { 1.0 };
-    (d * protective_current_a(input, d)).max(0.0)
+    (d * protective_current_a(input, d)).at_least(0.0)
 }
 
 #[cfg(test)]

@@ -18,6 +18,8 @@
 //! 20 s in the tests). So updates wait until the slip has moved at least `min_excitation`
 //! away from its recent mean.
 
+use crate::math::Clamp as _;
+
 /// Default covariance trace.
 pub const DEFAULT_TRACE: f32 = 1000.0;
 /// Default initial gradient `A`: mildly positive, i.e. assume the stable (tractive) side.
@@ -167,7 +169,7 @@ impl FixedTraceRls {
             self.mean_slip = slip_ratio;
             self.started = true;
         }
-        let window = self.params.excitation_window_samples.max(1.0);
+        let window = self.params.excitation_window_samples.at_least(1.0);
         self.mean_slip += (slip_ratio - self.mean_slip) / window;
         let excitation = (slip_ratio - self.mean_slip).abs();
         output.excitation = excitation;

@@ -1,5 +1,7 @@
 //! Longitudinal slip ratio of one wheel (the paper's eq. 1), sign-aware and safe near standstill.
 
+use crate::math::Clamp as _;
+
 /// Slip ratio of a wheel from its circumferential speed and the ground speed.
 ///
 /// Eq. 1 of Abeykoon and Ohnishi, `lambda = (V_w - V) / V_w`, generalised so that it is
@@ -22,7 +24,7 @@ pub fn slip_ratio(wheel_speed_mps: f32, ground_speed_mps: f32, min_speed_mps: f3
     } else {
         ground_speed_mps
     };
-    let normaliser_mps = reference_mps.abs().max(min_speed_mps);
+    let normaliser_mps = reference_mps.abs().at_least(min_speed_mps);
     if normaliser_mps <= 0.0 {
         // Both speeds zero and no regularisation: no slip to speak of.
         return 0.0;
@@ -30,7 +32,7 @@ pub fn slip_ratio(wheel_speed_mps: f32, ground_speed_mps: f32, min_speed_mps: f3
     let direction = if reference_mps < 0.0 { -1.0 } else { 1.0 };
     let ratio = direction * (wheel_speed_mps - ground_speed_mps) / normaliser_mps;
     if ratio.is_finite() {
-        ratio.clamp(-1.0, 1.0)
+        ratio.within(-1.0, 1.0)
     } else {
         0.0
     }

@@ -29,7 +29,8 @@ pub const DERIVATIVE_WINDOW: usize = 24;
 /// The slope estimator with the [`DERIVATIVE_WINDOW`] window.
 pub type DefaultSlopeEstimator = SlopeEstimator<DERIVATIVE_WINDOW>;
 
-/// Least-squares slope (signal units per second) of the last `N` samples.
+/// Least-squares slope (signal units per second) of the last `N` samples of
+/// each of `C` signals sampled together.
 ///
 /// This is the Savitzky-Golay first-derivative FIR of a straight-line fit:
 /// weights `c_k = k - (N-1)/2` over the window, normalised by
@@ -40,10 +41,13 @@ pub type DefaultSlopeEstimator = SlopeEstimator<DERIVATIVE_WINDOW>;
 /// sums in `f64` (a new sample changes the moment by
 /// `(N-1)/2 x_oldest + (N+1)/2 x_new - sum`), so a sample costs a few
 /// operations whatever `N`; every [`RESYNC_SAMPLES`] samples both are summed
-/// afresh, so rounding cannot build up over a long run.
+/// afresh, so rounding cannot build up over a long run. Signals taken in
+/// the same sample share the window's index, the period and the resync, so
+/// a pipeline's three slopes cost one bookkeeping.
 #[derive(Debug, Clone)]
-pub struct SlopeEstimator<const N: usize> {
-    history: [f32; N],
+pub struct SlopeEstimator<const N: usize, const C: usize = 1> {
+    /// Each slot holds one sample of every signal.
+    history: [[f32; C]; N],
     /// Slot the next sample goes into; also the oldest sample.
     next: usize,
     /// Last valid sample period, 0 until one has been seen.
@@ -51,12 +55,12 @@ pub struct SlopeEstimator<const N: usize> {
     /// `1 / (sum c_k^2 dt)` for that period: a node's FPU has no `f64`
     /// division, so it is taken once a period, not once a sample.
     scale: f64,
-    /// False until the first finite sample has filled the window.
-    primed: bool,
-    /// `sum c_k x_k` over the window.
-    moment: f64,
-    /// `sum x_k` over the window.
-    sum: f64,
+    /// False until the signal's first finite sample has filled its window.
+    primed: [bool; C],
+    /// `sum c_k x_k` over each signal's window.
+    moment: [f64; C],
+    /// `sum x_k` over each signal's window.
+    sum: [f64; C],
     /// Samples until the sums are taken afresh.
     until_resync: u32,
 }
@@ -77,90 +81,138 @@ const fn centred_offsets<const N: usize>() -> [f32; N] {
 }
 
 impl<const N: usize> SlopeEstimator<N> {
-    /// Fit weights before the `1 / (sum c_k^2 dt)` scale, oldest sample first.
-    const OFFSETS: [f32; N] = centred_offsets::<N>();
-    /// `sum c_k^2`, the normalisation of the fit.
-    const SUM_SQUARED_OFFSETS: f32 = ((N - 1) * N * (N + 1)) as f32 / 12.0;
-
-    /// An estimator whose window is filled by its first finite sample, so a
-    /// signal that starts away from zero does not read as a huge slope.
-    pub fn new() -> Self {
-        const { assert!(N >= 2, "a slope needs at least two samples") };
-        Self {
-            history: [0.0; N],
-            next: 0,
-            dt_s: 0.0,
-            scale: 0.0,
-            primed: false,
-            moment: 0.0,
-            sum: 0.0,
-            until_resync: RESYNC_SAMPLES,
-        }
+    /// Pushes sample `x`, taken `dt_s` seconds after the previous one, and
+    /// returns the slope in units per second (see [`Self::step_all`]).
+    #[inline]
+    pub fn step(&mut self, x: f32, dt_s: f32) -> f32 {
+        let [slope] = self.step_all([x], dt_s);
+        slope
     }
 
     /// Fills the window with `value` (slope zero from here). A non-finite
     /// `value` returns the estimator to its unprimed state.
     pub fn reset(&mut self, value: f32) {
+        self.reset_signal(0, value);
         self.next = 0;
-        self.primed = value.is_finite();
-        let value = if self.primed { value } else { 0.0 };
-        self.history = [value; N];
-        self.moment = 0.0;
-        self.sum = f64::from(value) * N as f64;
         self.until_resync = RESYNC_SAMPLES;
     }
+}
 
-    /// Pushes sample `x`, taken `dt_s` seconds after the previous one, and
-    /// returns the slope in units per second. The fit assumes uniform
-    /// sampling at `dt_s`. A non-finite `x` repeats the previous sample; a
-    /// non-finite or non-positive `dt_s` reuses the last valid period (slope
-    /// 0 until there is one).
+impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
+    /// Fit weights before the `1 / (sum c_k^2 dt)` scale, oldest sample first.
+    const OFFSETS: [f32; N] = centred_offsets::<N>();
+    /// `sum c_k^2`, the normalisation of the fit.
+    const SUM_SQUARED_OFFSETS: f32 = ((N - 1) * N * (N + 1)) as f32 / 12.0;
+
+    /// An estimator whose windows are each filled by their signal's first
+    /// finite sample, so a signal that starts away from zero does not read
+    /// as a huge slope.
+    pub fn new() -> Self {
+        const { assert!(N >= 2, "a slope needs at least two samples") };
+        Self {
+            history: [[0.0; C]; N],
+            next: 0,
+            dt_s: 0.0,
+            scale: 0.0,
+            primed: [false; C],
+            moment: [0.0; C],
+            sum: [0.0; C],
+            until_resync: RESYNC_SAMPLES,
+        }
+    }
+
+    /// Fills signal `signal`'s window with `value`; a non-finite `value`
+    /// leaves it unprimed.
+    fn reset_signal(&mut self, signal: usize, value: f32) {
+        self.primed[signal] = value.is_finite();
+        let value = if self.primed[signal] { value } else { 0.0 };
+        for slot in &mut self.history {
+            slot[signal] = value;
+        }
+        self.moment[signal] = 0.0;
+        self.sum[signal] = f64::from(value) * N as f64;
+    }
+
+    /// Pushes one sample of each signal, taken `dt_s` seconds after the
+    /// previous ones, and returns their slopes in units per second. The fit
+    /// assumes uniform sampling at `dt_s`. A non-finite sample repeats that
+    /// signal's previous one (its slope is 0 until it has had a finite
+    /// one); a non-finite or non-positive `dt_s` reuses the last valid
+    /// period (slopes 0 until there is one).
     #[inline]
-    pub fn step(&mut self, x: f32, dt_s: f32) -> f32 {
+    pub fn step_all(&mut self, xs: [f32; C], dt_s: f32) -> [f32; C] {
         if dt_s.is_finite() && dt_s > 0.0 && dt_s.to_bits() != self.dt_s.to_bits() {
             self.dt_s = dt_s;
             self.scale = 1.0 / (f64::from(Self::SUM_SQUARED_OFFSETS) * f64::from(dt_s));
         }
-        let slot = self.next;
-        let x = if x.is_finite() {
-            x
-        } else if self.primed {
-            self.history[if slot == 0 { N - 1 } else { slot - 1 }]
+        let all_finite = xs.iter().fold(true, |finite, x| finite & x.is_finite());
+        let xs = if all_finite && self.primed == [true; C] {
+            xs
         } else {
-            return 0.0;
+            self.admit(xs)
         };
-        if !self.primed {
-            self.reset(x);
-        }
-        let oldest = f64::from(self.history[slot]);
-        self.history[slot] = x;
-        self.next = if slot + 1 == N { 0 } else { slot + 1 };
+        let slot = self.next;
         let half = (N - 1) as f64 / 2.0;
-        self.sum += f64::from(x) - oldest;
-        self.moment += half * oldest + (half + 1.0) * f64::from(x) - self.sum;
+        for (signal, &x) in xs.iter().enumerate() {
+            let oldest = f64::from(self.history[slot][signal]);
+            self.history[slot][signal] = x;
+            self.sum[signal] += f64::from(x) - oldest;
+            self.moment[signal] += half * oldest + (half + 1.0) * f64::from(x) - self.sum[signal];
+        }
+        self.next = if slot + 1 == N { 0 } else { slot + 1 };
         self.until_resync -= 1;
         if self.until_resync == 0 {
             self.resync();
         }
-        if self.dt_s <= 0.0 {
-            return 0.0;
+        let mut slopes = [0.0; C];
+        if self.dt_s > 0.0 {
+            for (slope, moment) in slopes.iter_mut().zip(&self.moment) {
+                *slope = (moment * self.scale) as f32;
+            }
         }
-        (self.moment * self.scale) as f32
+        slopes
     }
 
-    /// Sums the window afresh: once in [`RESYNC_SAMPLES`], so kept out of
+    /// The samples to push when one is not finite or a signal is not yet
+    /// primed: a signal's first finite sample fills its window, a
+    /// non-finite one repeats the signal's previous sample, or pushes 0
+    /// into a window still all zeros (slope 0) until it is primed.
+    #[cold]
+    fn admit(&mut self, xs: [f32; C]) -> [f32; C] {
+        let previous = if self.next == 0 { N - 1 } else { self.next - 1 };
+        let mut admitted = xs;
+        for (signal, x) in admitted.iter_mut().enumerate() {
+            if !x.is_finite() {
+                *x = if self.primed[signal] {
+                    self.history[previous][signal]
+                } else {
+                    0.0
+                };
+            } else if !self.primed[signal] {
+                self.reset_signal(signal, *x);
+            }
+        }
+        admitted
+    }
+
+    /// Sums the windows afresh: once in [`RESYNC_SAMPLES`], so kept out of
     /// line to let the per-sample path inline.
     #[cold]
     #[inline(never)]
     fn resync(&mut self) {
         let (newer, older) = self.history.split_at(self.next);
-        let window = older.iter().chain(newer);
-        self.moment = window
-            .clone()
-            .zip(Self::OFFSETS.iter())
-            .map(|(&sample, &offset)| f64::from(offset) * f64::from(sample))
-            .sum();
-        self.sum = window.map(|&sample| f64::from(sample)).sum();
+        for signal in 0..C {
+            let window = older
+                .iter()
+                .chain(newer)
+                .map(|slot| f64::from(slot[signal]));
+            self.moment[signal] = window
+                .clone()
+                .zip(Self::OFFSETS.iter())
+                .map(|(sample, &offset)| f64::from(offset) * sample)
+                .sum();
+            self.sum[signal] = window.sum();
+        }
         self.until_resync = RESYNC_SAMPLES;
     }
 
@@ -171,7 +223,7 @@ impl<const N: usize> SlopeEstimator<N> {
     }
 }
 
-impl<const N: usize> Default for SlopeEstimator<N> {
+impl<const N: usize, const C: usize> Default for SlopeEstimator<N, C> {
     fn default() -> Self {
         Self::new()
     }
