@@ -177,8 +177,8 @@ pub struct WheelPipeline {
     wheel: WheelConfig,
     scales: WheelScales,
     thresholds: Thresholds,
-    current_filter: FirFilter,
-    speed_filter: FirFilter,
+    /// The current's and the speed's low-pass, in that order.
+    filters: FirFilter<2>,
     /// Slopes of the filtered current, the filtered speed and the contact
     /// force, in that order.
     slopes: SlopeEstimator<DERIVATIVE_WINDOW, 3>,
@@ -214,13 +214,11 @@ impl WheelPipeline {
     ) -> Result<Self, PipelineError> {
         wheel.validate()?;
         thresholds.validate()?;
-        let filter = FirFilter::new(taps);
         Ok(Self {
             wheel: *wheel,
             scales: WheelScales::of(wheel),
             thresholds: *thresholds,
-            current_filter: filter.clone(),
-            speed_filter: filter,
+            filters: FirFilter::new(taps),
             slopes: SlopeEstimator::new(),
             last_ticks: None,
             last_ref_mps: 0.0,
@@ -428,11 +426,10 @@ impl WheelPipeline {
         let raw_current_a = self.signed_current_a(sample.current_a);
         if self.last_ticks.is_none() {
             // Start from the first reading, not from zero history.
-            self.current_filter.reset(raw_current_a);
+            self.filters.reset_signal(0, raw_current_a);
         }
         self.last_ticks = Some(sample.encoder_ticks);
-        let current_a = self.current_filter.step(raw_current_a);
-        let speed_mps = self.speed_filter.step(raw_speed_mps);
+        let [current_a, speed_mps] = self.filters.step_all([raw_current_a, raw_speed_mps]);
         self.last_speed_mps = speed_mps;
         let contact = self.contact.step(current_a, speed_mps, dt_s);
         let [di_a_per_s, dv_mps2, force_rate_n_per_s] = self

@@ -19,8 +19,8 @@ import subprocess
 import sys
 
 TARGET = "thumbv7em-none-eabihf"
-STEPS = ["WheelPipeline4step", "SlopeEstimator", "FirFilter4step", "SlipObserver4step",
-         "EventBank4step", "TractionController4step", "FixedTraceRls4step",
+STEPS = ["WheelPipeline9step_into", "SlipObserver4step",
+         "EventBank9step_into", "TractionController4step", "FixedTraceRls4step",
          "OptimalSlipEstimator4step", "DisturbanceObserver4step"]
 FPU = re.compile(r"v(add|sub|mul|div|sqrt|fma|fms|mla|mls|neg|abs|cmp|cmpe|cvt|sel|maxnm|minnm)\.")
 
@@ -59,7 +59,8 @@ def main() -> None:
         soft = collections.Counter(i.split()[1] for i in body
                                    if i.startswith("bl") and "__aeabi_" in i and ("d" in i.split("_")[-1] or "2d" in i))
         soft_text = ", ".join(f"{k.replace('__aeabi_', '')} {v}" for k, v in sorted(soft.items())) or "none"
-        print(f"| {step.replace('4step', '::step')} | {len(body)} | {len(fpu)} | {len(slow)} | {soft_text} |")
+        shown = step.replace("9step_into", "::step_into").replace("4step", "::step")
+        print(f"| {shown} | {len(body)} | {len(fpu)} | {len(slow)} | {soft_text} |")
 
 
 if __name__ == "__main__":

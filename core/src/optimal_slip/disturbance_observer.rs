@@ -141,7 +141,9 @@ impl DisturbanceObserver {
 ///
 /// A normal force below [`MIN_NORMAL_FORCE_N`] (lifted wheel) or non-finite inputs give `0`.
 pub fn mu_estimate(force_n: f32, normal_force_n: f32) -> f32 {
-    if normal_force_n.is_nan() || normal_force_n < MIN_NORMAL_FORCE_N || !force_n.is_finite() {
+    // False for a NaN too: one comparison.
+    let loaded = normal_force_n >= MIN_NORMAL_FORCE_N;
+    if !loaded || !force_n.is_finite() {
         return 0.0;
     }
     let mu = force_n / normal_force_n;

@@ -46,17 +46,21 @@ pub type DefaultSlopeEstimator = SlopeEstimator<DERIVATIVE_WINDOW>;
 /// a pipeline's three slopes cost one bookkeeping.
 #[derive(Debug, Clone)]
 pub struct SlopeEstimator<const N: usize, const C: usize = 1> {
-    /// Each slot holds one sample of every signal.
-    history: [[f32; C]; N],
+    /// Each slot holds one sample of every signal, widened once as it comes
+    /// in (exactly: every `f32` is an `f64`).
+    history: [[f64; C]; N],
     /// Slot the next sample goes into; also the oldest sample.
     next: usize,
     /// Last valid sample period, 0 until one has been seen.
     dt_s: f32,
-    /// `1 / (sum c_k^2 dt)` for that period: a node's FPU has no `f64`
-    /// division, so it is taken once a period, not once a sample.
+    /// `1 / (sum c_k^2 dt)` for that period, 0 until there is one (slopes
+    /// 0): a node's FPU has no `f64` division, so it is taken once a
+    /// period, not once a sample.
     scale: f64,
     /// False until the signal's first finite sample has filled its window.
     primed: [bool; C],
+    /// Whether every signal is primed, the one test of the usual sample.
+    all_primed: bool,
     /// `sum c_k x_k` over each signal's window.
     moment: [f64; C],
     /// `sum x_k` over each signal's window.
@@ -115,6 +119,7 @@ impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
             dt_s: 0.0,
             scale: 0.0,
             primed: [false; C],
+            all_primed: false,
             moment: [0.0; C],
             sum: [0.0; C],
             until_resync: RESYNC_SAMPLES,
@@ -125,9 +130,10 @@ impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
     /// leaves it unprimed.
     fn reset_signal(&mut self, signal: usize, value: f32) {
         self.primed[signal] = value.is_finite();
+        self.all_primed = self.primed == [true; C];
         let value = if self.primed[signal] { value } else { 0.0 };
         for slot in &mut self.history {
-            slot[signal] = value;
+            slot[signal] = f64::from(value);
         }
         self.moment[signal] = 0.0;
         self.sum[signal] = f64::from(value) * N as f64;
@@ -146,7 +152,7 @@ impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
             self.scale = 1.0 / (f64::from(Self::SUM_SQUARED_OFFSETS) * f64::from(dt_s));
         }
         let all_finite = xs.iter().fold(true, |finite, x| finite & x.is_finite());
-        let xs = if all_finite && self.primed == [true; C] {
+        let xs = if all_finite && self.all_primed {
             xs
         } else {
             self.admit(xs)
@@ -154,10 +160,11 @@ impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
         let slot = self.next;
         let half = (N - 1) as f64 / 2.0;
         for (signal, &x) in xs.iter().enumerate() {
-            let oldest = f64::from(self.history[slot][signal]);
+            let x = f64::from(x);
+            let oldest = self.history[slot][signal];
             self.history[slot][signal] = x;
-            self.sum[signal] += f64::from(x) - oldest;
-            self.moment[signal] += half * oldest + (half + 1.0) * f64::from(x) - self.sum[signal];
+            self.sum[signal] += x - oldest;
+            self.moment[signal] += half * oldest + (half + 1.0) * x - self.sum[signal];
         }
         self.next = if slot + 1 == N { 0 } else { slot + 1 };
         self.until_resync -= 1;
@@ -165,10 +172,8 @@ impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
             self.resync();
         }
         let mut slopes = [0.0; C];
-        if self.dt_s > 0.0 {
-            for (slope, moment) in slopes.iter_mut().zip(&self.moment) {
-                *slope = (moment * self.scale) as f32;
-            }
+        for (slope, moment) in slopes.iter_mut().zip(&self.moment) {
+            *slope = (moment * self.scale) as f32;
         }
         slopes
     }
@@ -184,7 +189,8 @@ impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
         for (signal, x) in admitted.iter_mut().enumerate() {
             if !x.is_finite() {
                 *x = if self.primed[signal] {
-                    self.history[previous][signal]
+                    // Narrowed back exactly: it came in as an `f32`.
+                    self.history[previous][signal] as f32
                 } else {
                     0.0
                 };
@@ -202,10 +208,7 @@ impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
     fn resync(&mut self) {
         let (newer, older) = self.history.split_at(self.next);
         for signal in 0..C {
-            let window = older
-                .iter()
-                .chain(newer)
-                .map(|slot| f64::from(slot[signal]));
+            let window = older.iter().chain(newer).map(|slot| slot[signal]);
             self.moment[signal] = window
                 .clone()
                 .zip(Self::OFFSETS.iter())

@@ -113,47 +113,72 @@ pub enum FilterDesignError {
     DesignFailed(String),
 }
 
-/// Direct-form FIR filter over a ring buffer of the last [`FIR_TAPS`] samples.
+/// Direct-form FIR filter over the last [`FIR_TAPS`] samples of each of `C`
+/// signals sampled together and filtered alike: their histories side by
+/// side, so one sample's products are taken together.
 #[derive(Debug, Clone)]
-pub struct FirFilter {
+pub struct FirFilter<const C: usize = 1> {
     taps: [f32; FIR_TAPS],
     /// The last samples, newest first: `history[k]` meets `taps[k]`.
-    history: [f32; FIR_TAPS],
+    history: [[f32; C]; FIR_TAPS],
 }
 
 impl FirFilter {
+    /// Pushes sample `x` and returns the filtered output (see
+    /// [`Self::step_all`]).
+    pub fn step(&mut self, x: f32) -> f32 {
+        let [y] = self.step_all([x]);
+        y
+    }
+
+    /// Fills the history with `value` (see [`Self::reset_signal`]).
+    pub fn reset(&mut self, value: f32) {
+        self.reset_signal(0, value);
+    }
+}
+
+impl<const C: usize> FirFilter<C> {
     /// A filter with the given taps (`taps[0]` multiplies the newest sample)
     /// and an all-zero history.
     pub fn new(taps: [f32; FIR_TAPS]) -> Self {
         Self {
             taps,
-            history: [0.0; FIR_TAPS],
+            history: [[0.0; C]; FIR_TAPS],
         }
     }
 
-    /// Fills the history with `value`, as if it had been the input forever, so
-    /// a constant input continues without a start transient. A non-finite
-    /// `value` resets to zero.
-    pub fn reset(&mut self, value: f32) {
+    /// Fills signal `signal`'s history with `value`, as if it had been the
+    /// input forever, so a constant input continues without a start
+    /// transient. A non-finite `value` resets to zero.
+    pub fn reset_signal(&mut self, signal: usize, value: f32) {
         let value = if value.is_finite() { value } else { 0.0 };
-        self.history = [value; FIR_TAPS];
+        for slot in &mut self.history {
+            slot[signal] = value;
+        }
     }
 
-    /// Pushes sample `x` and returns the filtered output. A non-finite `x` is
-    /// replaced by the previous sample, so one bad ADC read cannot poison the
-    /// output for more than the window.
-    pub fn step(&mut self, x: f32) -> f32 {
-        let x = if x.is_finite() { x } else { self.history[0] };
+    /// Pushes one sample of each signal and returns their filtered outputs.
+    /// A non-finite sample is replaced by that signal's previous one, so one
+    /// bad ADC read cannot poison the output for more than the window.
+    pub fn step_all(&mut self, xs: [f32; C]) -> [f32; C] {
+        let mut newest = xs;
+        for (x, &previous) in newest.iter_mut().zip(&self.history[0]) {
+            if !x.is_finite() {
+                *x = previous;
+            }
+        }
         // A five-sample shift costs less than a ring's index arithmetic.
         self.history.copy_within(..FIR_TAPS - 1, 1);
-        self.history[0] = x;
-        // Summed oldest first, from h[N-1] down to h[0].
-        self.history
-            .iter()
-            .zip(&self.taps)
-            .rev()
-            .map(|(x, h)| x * h)
-            .sum()
+        self.history[0] = newest;
+        // Each signal summed oldest first, from h[N-1] down to h[0], from
+        // the -0.0 that `Sum` starts from.
+        let mut sums = [-0.0_f32; C];
+        for (slot, tap) in self.history.iter().zip(&self.taps).rev() {
+            for (sum, x) in sums.iter_mut().zip(slot) {
+                *sum += x * tap;
+            }
+        }
+        sums
     }
 
     /// The taps this filter runs.
