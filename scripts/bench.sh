@@ -31,6 +31,8 @@ for part in "${parts[@]}"; do
       heading "datcos-core: instructions per wheel sample (callgrind)"
       cargo build --profile node --locked -q -p datcos-core --example per_sample
       scripts/bench/callgrind.sh "$CARGO_TARGET_DIR/node/examples/per_sample"
+      heading "datcos-core: where a sample's instructions go (callgrind, by source file and line)"
+      scripts/bench/callgrind_lines.py "$CARGO_TARGET_DIR/node/examples/per_sample" 25
       ;;
     agent)
       heading "datcos-agent: wire, loop jitter, CPU and memory over the match"
