@@ -604,5 +604,7 @@ async fn live(
         crate::live::Filter::from_query(q.types.as_deref(), q.robots.as_deref(), q.state_hz)
             .map_err(|(error, field)| ApiError::bad_request(error).field(field))?;
     let hub = Arc::clone(&state.live);
-    Ok(upgrade.on_upgrade(move |socket| crate::live::serve_client(socket, hub, filter)))
+    Ok(upgrade
+        .read_buffer_size(crate::live::READ_BUFFER_BYTES)
+        .on_upgrade(move |socket| crate::live::serve_client(socket, hub, filter)))
 }

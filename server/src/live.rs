@@ -190,6 +190,13 @@ impl ClientView {
     }
 }
 
+/// A live client's read buffer. A client sends only its filter, a few
+/// hundred bytes; and the WebSocket zero-fills its whole read buffer each
+/// time it looks for a message, as [`serve_client`] does after every batch
+/// it writes: at the default 128 KiB that was the largest single cost of a
+/// server with a dashboard open. A longer message still grows it.
+pub const READ_BUFFER_BYTES: usize = 4096;
+
 /// Serves one client until it goes. What the stream holds when the client
 /// is woken is written as one batch and flushed once: one write for a
 /// burst, not one per frame.
