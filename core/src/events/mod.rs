@@ -198,8 +198,8 @@ pub const MAX_EVENTS_PER_STEP: usize = 8;
 
 /// A fixed-capacity list: what does not fit is counted, not kept, so a
 /// sample's events never allocate. Slots past `len` may hold what a cleared
-/// list held before; nothing reads them.
-#[derive(Debug, Clone, Copy)]
+/// list held before; nothing reads them, nor compares or shows them.
+#[derive(Clone, Copy)]
 pub struct Bounded<T: Copy, const N: usize> {
     items: [Option<T>; N],
     len: usize,
@@ -213,6 +213,20 @@ impl<T: Copy, const N: usize> Default for Bounded<T, N> {
             len: 0,
             dropped: 0,
         }
+    }
+}
+
+impl<T: Copy + core::fmt::Debug, const N: usize> core::fmt::Debug for Bounded<T, N> {
+    /// As a fresh list with the same items would show: slots past `len`
+    /// empty.
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let mut items = [None; N];
+        items[..self.len].copy_from_slice(&self.items[..self.len]);
+        f.debug_struct("Bounded")
+            .field("items", &items)
+            .field("len", &self.len)
+            .field("dropped", &self.dropped)
+            .finish()
     }
 }
 
@@ -530,23 +544,44 @@ mod tests {
         assert_eq!(EventKind::from_code(11), None);
     }
 
-    #[test]
-    fn batch_counts_overflow() {
-        let event = WheelEvent {
+    fn slip_start() -> WheelEvent {
+        WheelEvent {
             kind: EventKind::Slip,
             phase: Phase::Start,
             level: Level::Local,
             action: Action::None,
             severity: 0.1,
             duration_ms: 0.0,
-        };
+        }
+    }
+
+    #[test]
+    fn batch_counts_overflow() {
         let mut batch = EventBatch::default();
         for _ in 0..MAX_EVENTS_PER_STEP + 2 {
-            batch.push(event);
+            batch.push(slip_start());
         }
         assert_eq!(batch.len(), MAX_EVENTS_PER_STEP);
         assert_eq!(batch.dropped(), 2);
         assert_eq!(batch.iter().count(), MAX_EVENTS_PER_STEP);
+    }
+
+    #[test]
+    fn a_cleared_batch_compares_and_shows_as_a_fresh_one() {
+        let mut reused = EventBatch::default();
+        for _ in 0..=MAX_EVENTS_PER_STEP {
+            reused.push(slip_start());
+        }
+        reused.clear();
+        reused.push(slip_start());
+        let mut fresh = EventBatch::default();
+        fresh.push(slip_start());
+        assert_eq!(reused.dropped(), 0);
+        assert_eq!(reused.iter().count(), 1);
+        assert_eq!(reused, fresh);
+        assert_eq!(format!("{reused:?}"), format!("{fresh:?}"));
+        fresh.push(slip_start());
+        assert_ne!(reused, fresh);
     }
 
     /// Every level, time and share a detector judges by is a thresholds
