@@ -396,7 +396,7 @@ impl WheelPipeline {
             observer,
         };
         let t = &self.thresholds;
-        self.events.step_into(
+        self.events.step(
             &output.detector_input,
             &t.events,
             &t.detectors,

@@ -20,7 +20,7 @@ import sys
 
 TARGET = "thumbv7em-none-eabihf"
 STEPS = ["WheelPipeline9step_into", "SlipObserver4step",
-         "EventBank9step_into", "TractionController4step", "FixedTraceRls4step",
+         "EventBank4step", "TractionController4step", "FixedTraceRls4step",
          "OptimalSlipEstimator4step", "DisturbanceObserver4step"]
 FPU = re.compile(r"v(add|sub|mul|div|sqrt|fma|fms|mla|mls|neg|abs|cmp|cmpe|cvt|sel|maxnm|minnm)\.")
 

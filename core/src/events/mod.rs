@@ -427,21 +427,9 @@ impl EventBank {
         self.active
     }
 
-    /// Runs every detector on one sample.
+    /// Runs every detector on one sample, its events into a batch the caller
+    /// keeps, emptied first: a node writes them where its output lives.
     pub fn step(
-        &mut self,
-        input: &DetectorInput,
-        t: &EventThresholds,
-        d: &DetectorDetail,
-    ) -> EventBatch {
-        let mut batch = EventBatch::default();
-        self.step_into(input, t, d, &mut batch);
-        batch
-    }
-
-    /// [`Self::step`] into a batch the caller keeps, emptied first: a node
-    /// writes each sample's events where its output lives.
-    pub fn step_into(
         &mut self,
         input: &DetectorInput,
         t: &EventThresholds,
