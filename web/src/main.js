@@ -26,7 +26,7 @@ const views = {
   robot: robotView(store, stats),
   events: eventsView(store, stats),
   thresholds: thresholdsView(store),
-  recordings: recordingsView(),
+  recordings: recordingsView({ onNewMatch: refreshTeam }),
   review: reviewView(),
 };
 let current = null;
@@ -46,9 +46,18 @@ function route() {
   views[view].show?.(arg ? decodeURIComponent(arg) : undefined);
 }
 
+// Team views asked for and the newest one taken: an answer overtaken by a
+// later one is dropped, so a new match never reappears as the old one.
+let teamAsked = 0;
+let teamTaken = 0;
+
 async function refreshTeam() {
+  const asked = ++teamAsked;
   try {
-    store.takeTeam(await get('/api/v1/team'));
+    const team = await get('/api/v1/team');
+    if (asked < teamTaken) return;
+    teamTaken = asked;
+    store.takeTeam(team);
     document.getElementById('team-name').textContent = store.team;
     document.title = `${store.team} — datcos traction`;
   } catch {

@@ -193,6 +193,14 @@ test('recordings are listed, downloadable, and a new match starts a labelled fil
   assert.equal(download.status, 200);
   const bytes = new Uint8Array(await download.arrayBuffer());
   assert.deepEqual([...bytes.slice(0, 8)], [0x89, 0x4d, 0x43, 0x41, 0x50, 0x30, 0x0d, 0x0a], 'an MCAP file');
+  // The team view shows the new match as soon as it is shown: a score's
+  // point every 5 s, so no card has more than one yet.
+  await page.click('nav a[data-view="team"]');
+  // Shown by the hash's change, which draws the view in the same turn.
+  await page.waitForSelector('#view-team', { state: 'visible' });
+  const points = await page.$$eval('.card .sparkline[data-spark="health"]', (all) => all.map((s) => Number(s.dataset.points)));
+  assert.equal(points.length, ROBOTS);
+  assert.ok(points.every((n) => n <= 1), `health points just after a new match: ${points}`);
 });
 
 test('a recording is reviewed in the page with a stricter set, which then goes to the robots', async () => {

@@ -1,5 +1,6 @@
 // Recordings view: the MCAP files with size and span, a download link each,
-// and 'new match', which closes the current file and starts a labelled one.
+// and 'new match', which closes the current file and starts a labelled one
+// (and the team's match figures, which `onNewMatch` reloads).
 import { h, fixed } from '../dom.js';
 import { get, write } from '../api.js';
 
@@ -10,7 +11,7 @@ function span(r) {
   return `${start.toLocaleString([], { hour12: false })}, ${fixed(seconds / 60, 1)} min`;
 }
 
-export function recordingsView() {
+export function recordingsView({ onNewMatch }) {
   const body = document.querySelector('#recording-list tbody');
   const form = document.getElementById('new-match');
   const result = document.getElementById('new-match-result');
@@ -39,6 +40,7 @@ export function recordingsView() {
     try {
       const answer = await write('POST', '/api/v1/recordings', label ? { label } : {});
       result.textContent = `Recording into ${answer.name}`;
+      await onNewMatch();
       await load();
     } catch (e) {
       result.textContent = `Refused: ${e.message}`;

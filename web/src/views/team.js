@@ -69,7 +69,11 @@ export function teamView(store) {
   const alerts = document.getElementById('alerts');
   const ranking = document.querySelector('#ranking tbody');
   const timeline = matchTimeline(store);
-  return {
+  const view = {
+    // At once: the cards drawn when the view was last shown are stale.
+    show() {
+      view.render();
+    },
     render() {
       timeline.render();
       const names = [...store.robots.keys()].sort();
@@ -88,4 +92,5 @@ export function teamView(store) {
       }));
     },
   };
+  return view;
 }
