@@ -279,7 +279,8 @@ impl SlipObserver {
         self.tcs_index
     }
 
-    /// Advances by one sample of `dt_s` seconds.
+    /// Advances by one sample of `dt_s` seconds; a derivative that is not
+    /// finite counts as zero.
     pub fn step(
         &mut self,
         input: &ObserverInput,
@@ -287,9 +288,28 @@ impl SlipObserver {
         d: &DetectorDetail,
         dt_s: f32,
     ) -> ObserverOutput {
+        let finite_or_zero = |x: f32| if x.is_finite() { x } else { 0.0 };
+        let input = ObserverInput {
+            di_a_per_s: finite_or_zero(input.di_a_per_s),
+            dv_mps2: finite_or_zero(input.dv_mps2),
+            ..*input
+        };
+        self.step_finite(&input, t, d, dt_s)
+    }
+
+    /// [`Self::step`] for the finite derivatives the pipeline computes from
+    /// admitted samples.
+    pub(crate) fn step_finite(
+        &mut self,
+        input: &ObserverInput,
+        t: &ObserverThresholds,
+        d: &DetectorDetail,
+        dt_s: f32,
+    ) -> ObserverOutput {
+        debug_assert!(input.di_a_per_s.is_finite() && input.dv_mps2.is_finite());
         let direction = direction_of(input.ref_mps, input.speed_mps);
-        let di_dir = direction * finite_or_zero(input.di_a_per_s);
-        let dv_dir = direction * finite_or_zero(input.dv_mps2);
+        let di_dir = direction * input.di_a_per_s;
+        let dv_dir = direction * input.dv_mps2;
         let raw_state =
             WheelState::classify(di_dir, dv_dir, t.di_deadband_a_per_s, t.dv_deadband_mps2);
         self.dwell(raw_state, t.min_dwell_ms, dt_s * 1000.0);
@@ -345,10 +365,6 @@ pub fn slip_depth_evidence(di_dir: f32, dv_dir: f32, t: &ObserverThresholds) -> 
         return 0.0;
     }
     1.0 - (-product.sqrt()).exp()
-}
-
-fn finite_or_zero(x: f32) -> f32 {
-    if x.is_finite() { x } else { 0.0 }
 }
 
 #[cfg(test)]

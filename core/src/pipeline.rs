@@ -9,7 +9,7 @@ use crate::math::Clamp as _;
 use crate::observer::{ObserverInput, ObserverOutput, SlipObserver};
 use crate::optimal_slip::{
     DisturbanceObserver, DisturbanceOutput, DisturbanceParams, FixedTraceRls, OptimalSlipEstimator,
-    OptimalSlipParams, ProtectiveInput, RlsParams, mu_estimate, slip_ratio,
+    OptimalSlipParams, ProtectiveInput, RlsParams, finite_mu_estimate, finite_slip_ratio,
 };
 use crate::signal::{DERIVATIVE_WINDOW, FIR_TAPS, FilterDesignError, FirFilter, SlopeEstimator};
 use crate::thresholds::{ThresholdError, Thresholds};
@@ -17,6 +17,17 @@ use crate::traction::{TractionController, TractionInput, TractionOutput};
 
 /// Time constant of the reference-rate estimate, s.
 const REF_RATE_TAU_S: f32 = 0.05;
+
+/// Bounds a sample's measurements are held within as they are admitted:
+/// far beyond any wheeled robot's (a glitch, not a reading), there so that
+/// nothing the stages compute from them can overflow, which lets the
+/// stages take their inputs as finite.
+const ADMITTED_CURRENT_A: f32 = 1e3;
+/// Of the wheel's, the reference's and the ground's speed, m/s.
+const ADMITTED_SPEED_MPS: f32 = 100.0;
+/// Sample periods admitted, s: a shorter one would make any change a
+/// huge rate, a longer one is a gap the filters cannot bridge anyway.
+const ADMITTED_PERIOD_S: (f32, f32) = (1e-5, 1.0);
 
 /// One raw sample of a node.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -130,6 +141,20 @@ pub enum PipelineError {
     Thresholds(#[from] ThresholdError),
 }
 
+/// One sample's measurements as the stages take them: finite and within
+/// the admitted bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Admitted {
+    dt_s: f32,
+    /// The winding's current with its sign, A.
+    current_a: f32,
+    encoder_ticks: i32,
+    /// Unfiltered speed from the encoder's ticks, m/s.
+    raw_speed_mps: f32,
+    ref_mps: f32,
+    ground_speed_mps: Option<f32>,
+}
+
 /// One sample's conditioned signals.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Conditioned {
@@ -171,6 +196,19 @@ impl WheelScales {
     }
 }
 
+/// `value` within `-bound..=bound` (clamped), or `if_nan` for a NaN: one
+/// comparison for a value within, as nearly all are.
+#[inline]
+fn within_bound(value: f32, bound: f32, if_nan: f32) -> f32 {
+    if value.abs() <= bound {
+        value
+    } else if value.is_nan() {
+        if_nan
+    } else {
+        bound.copysign(value)
+    }
+}
+
 /// The whole per-wheel chain of one axis node.
 #[derive(Debug, Clone)]
 pub struct WheelPipeline {
@@ -182,7 +220,12 @@ pub struct WheelPipeline {
     /// Slopes of the filtered current, the filtered speed and the contact
     /// force, in that order.
     slopes: SlopeEstimator<DERIVATIVE_WINDOW, 3>,
+    /// The sample period the stages were last timed for, s; NaN until the
+    /// first sample and after new thresholds, so the next sample retimes.
+    period_s: f32,
     last_ticks: Option<i32>,
+    /// The last admitted current, taken again for one that is not a number.
+    last_current_a: f32,
     last_ref_mps: f32,
     last_voltage_v: f32,
     last_speed_mps: f32,
@@ -220,7 +263,9 @@ impl WheelPipeline {
             thresholds: *thresholds,
             filters: FirFilter::new(taps),
             slopes: SlopeEstimator::new(),
+            period_s: f32::NAN,
             last_ticks: None,
+            last_current_a: 0.0,
             last_ref_mps: 0.0,
             last_voltage_v: 0.0,
             last_speed_mps: 0.0,
@@ -255,6 +300,8 @@ impl WheelPipeline {
     pub fn set_thresholds(&mut self, thresholds: &Thresholds) -> Result<(), ThresholdError> {
         thresholds.validate()?;
         self.thresholds = *thresholds;
+        // Time constants may have changed.
+        self.period_s = f32::NAN;
         Ok(())
     }
 
@@ -296,45 +343,103 @@ impl WheelPipeline {
         reading_a.abs() * if drive_v < 0.0 { -1.0 } else { 1.0 }
     }
 
-    /// Slip ratio, friction gradient, optimal slip and whether the gradient
-    /// was updated, where a ground speed is known.
+    /// Where a ground speed is known, the slip ratio, and into `output` the
+    /// friction gradient, whether it was updated, the optimal slip and what
+    /// the protective torque is computed from.
     fn road_condition(
         &mut self,
         ground_speed_mps: Option<f32>,
-        speed_mps: f32,
-        mu_est: f32,
-        dt_s: f32,
-    ) -> (Option<f32>, Option<f32>, Option<f32>, bool) {
-        let Some(ground) = ground_speed_mps.filter(|v| v.is_finite()) else {
-            return (None, None, None, false);
+        c: &Conditioned,
+        contact: &ContactReading,
+        output: &mut WheelOutput,
+    ) -> Option<f32> {
+        let Some(ground_speed_mps) = ground_speed_mps else {
+            output.mu_gradient = None;
+            output.gradient_updated = false;
+            output.optimal_slip = None;
+            output.protective = None;
+            return None;
         };
-        let slip = slip_ratio(speed_mps, ground, self.wheel.slip_min_speed_mps);
-        let rls = self.gradient.step(slip, mu_est);
+        let slip = finite_slip_ratio(c.speed_mps, ground_speed_mps, self.wheel.slip_min_speed_mps);
+        let rls = self.gradient.step_finite(slip, contact.mu_est);
         // A slip that does not move says nothing of the curve: eq. 19 would
         // pull the estimate to the present slip (to zero at rest), so it holds.
-        let optimal = if rls.updated {
-            self.optimal.step(slip, rls.gradient, dt_s).optimal_slip
+        let optimal_slip = if rls.updated {
+            self.optimal.step_finite(slip, rls.gradient).optimal_slip
         } else {
             self.optimal.optimal_slip()
         };
-        (Some(slip), Some(rls.gradient), Some(optimal), rls.updated)
+        output.mu_gradient = Some(rls.gradient);
+        output.gradient_updated = rls.updated;
+        output.optimal_slip = Some(optimal_slip);
+        output.protective = Some(ProtectiveInput {
+            wheel_speed_mps: c.speed_mps,
+            ground_speed_mps,
+            optimal_slip: optimal_slip.at_least(self.thresholds.traction.optimal_slip_floor),
+            contact_force_n: contact.force_n,
+            force_per_amp_n: self.scales.force_per_amp_n,
+            gain_a_per_mps: self.thresholds.traction.speed_kp_a_per_mps,
+            min_speed_mps: self.wheel.slip_min_speed_mps,
+        });
+        Some(slip)
     }
 
-    /// Takes this sample's reference (the last one when it is not a number)
-    /// and updates its smoothed rate of change.
-    fn follow_reference(&mut self, ref_mps: f32, dt_s: f32) -> f32 {
-        let ref_mps = if ref_mps.is_finite() {
-            ref_mps
-        } else {
-            self.last_ref_mps
-        };
+    /// Takes this sample's admitted reference and updates its smoothed rate
+    /// of change.
+    fn follow_reference(&mut self, ref_mps: f32, dt_s: f32) {
         let alpha = dt_s / (REF_RATE_TAU_S + dt_s);
         self.ref_rate_mps2 += alpha * ((ref_mps - self.last_ref_mps) / dt_s - self.ref_rate_mps2);
         self.last_ref_mps = ref_mps;
-        ref_mps
     }
 
-    /// Processes one sample taken `dt_s` after the previous one.
+    /// This sample's measurements held within the admitted bounds: a
+    /// current or a reference that is not a number repeats the last one, a
+    /// ground speed that is not one is none, a period that is not a
+    /// positive number is the wheel's nominal one, and any other value out
+    /// of bounds is clamped to them.
+    fn admit(&self, sample: &WheelSample, dt_s: f32) -> Admitted {
+        let (shortest_s, longest_s) = ADMITTED_PERIOD_S;
+        let dt_s = if dt_s > 0.0 {
+            dt_s.within(shortest_s, longest_s)
+        } else {
+            // Not positive, or not a number.
+            self.wheel.sample_period_s()
+        };
+        let last_current_a = self.last_current_a;
+        let last_ref_mps = self.last_ref_mps;
+        Admitted {
+            dt_s,
+            current_a: within_bound(
+                self.signed_current_a(sample.current_a),
+                ADMITTED_CURRENT_A,
+                last_current_a,
+            ),
+            encoder_ticks: sample.encoder_ticks,
+            raw_speed_mps: within_bound(
+                self.raw_speed_mps(sample.encoder_ticks, dt_s),
+                ADMITTED_SPEED_MPS,
+                0.0,
+            ),
+            ref_mps: within_bound(sample.ref_mps, ADMITTED_SPEED_MPS, last_ref_mps),
+            ground_speed_mps: sample
+                .ground_speed_mps
+                .filter(|v| v.is_finite())
+                .map(|v| within_bound(v, ADMITTED_SPEED_MPS, v)),
+        }
+    }
+
+    /// The wheel's surface speed from the encoder's ticks since the last
+    /// sample, m/s.
+    fn raw_speed_mps(&self, encoder_ticks: i32, dt_s: f32) -> f32 {
+        let ticks = self
+            .last_ticks
+            .map_or(0, |last| encoder_ticks.wrapping_sub(last));
+        ticks as f32 * self.scales.meters_per_tick / dt_s
+    }
+
+    /// Processes one sample taken `dt_s` after the previous one. Any values
+    /// are taken: the sample is admitted within physical bounds first (see
+    /// the `ADMITTED_*` bounds), so every output stays finite.
     pub fn step(&mut self, sample: &WheelSample, dt_s: f32) -> WheelOutput {
         let mut output = WheelOutput::default();
         self.step_into(sample, dt_s, &mut output);
@@ -345,14 +450,15 @@ impl WheelPipeline {
     /// overwritten: a node's loop writes each sample where its CAN encoder
     /// reads it, with no copy of the output between stages.
     pub fn step_into(&mut self, sample: &WheelSample, dt_s: f32, output: &mut WheelOutput) {
-        let dt_s = if dt_s.is_finite() && dt_s > 0.0 {
-            dt_s
-        } else {
-            self.wheel.sample_period_s()
-        };
-        let (c, contact) = self.condition(sample, dt_s);
-        let ref_mps = self.follow_reference(sample.ref_mps, dt_s);
-        let observer = self.observer.step(
+        let sample = self.admit(sample, dt_s);
+        let dt_s = sample.dt_s;
+        if dt_s.to_bits() != self.period_s.to_bits() {
+            self.retime(dt_s);
+        }
+        let ref_mps = sample.ref_mps;
+        let (c, contact) = self.condition(&sample);
+        self.follow_reference(ref_mps, dt_s);
+        let observer = self.observer.step_finite(
             &ObserverInput {
                 di_a_per_s: c.di_a_per_s,
                 dv_mps2: c.dv_mps2,
@@ -364,22 +470,9 @@ impl WheelPipeline {
             &self.thresholds.detectors,
             dt_s,
         );
-        let (slip, mu_gradient, optimal_slip, gradient_updated) =
-            self.road_condition(sample.ground_speed_mps, c.speed_mps, contact.mu_est, dt_s);
-        let protective =
-            sample
-                .ground_speed_mps
-                .zip(optimal_slip)
-                .map(|(ground_speed_mps, optimal_slip)| ProtectiveInput {
-                    wheel_speed_mps: c.speed_mps,
-                    ground_speed_mps,
-                    optimal_slip: optimal_slip
-                        .at_least(self.thresholds.traction.optimal_slip_floor),
-                    contact_force_n: contact.force_n,
-                    force_per_amp_n: self.scales.force_per_amp_n,
-                    gain_a_per_mps: self.thresholds.traction.speed_kp_a_per_mps,
-                    min_speed_mps: self.wheel.slip_min_speed_mps,
-                });
+        output.raw_speed_mps = c.raw_speed_mps;
+        output.di_a_per_s = c.di_a_per_s;
+        let slip = self.road_condition(sample.ground_speed_mps, &c, &contact, output);
         let disturbance_n = self.disturbance_n(c.current_a, c.dv_mps2);
         output.detector_input = DetectorInput {
             dt_s,
@@ -402,41 +495,43 @@ impl WheelPipeline {
             &t.detectors,
             &mut output.events,
         );
-        let active = self.events.active();
-        let command = self.control(&output.detector_input, &output.events, active, dt_s);
-        self.last_voltage_v = command.voltage_cmd_v;
-        output.raw_speed_mps = c.raw_speed_mps;
-        output.di_a_per_s = c.di_a_per_s;
-        output.mu_gradient = mu_gradient;
-        output.gradient_updated = gradient_updated;
-        output.optimal_slip = optimal_slip;
-        output.protective = protective;
-        output.active = active;
-        output.command = command;
+        output.active = self.events.active();
+        output.command = self.control(&output.detector_input, &output.events, output.active, dt_s);
+        self.last_voltage_v = output.command.voltage_cmd_v;
+    }
+
+    /// Times every stage for samples `dt_s` apart: what depends on the
+    /// period (and the thresholds' time constants) only is worked out here,
+    /// once, not every sample.
+    #[cold]
+    fn retime(&mut self, dt_s: f32) {
+        self.period_s = dt_s;
+        self.slopes.set_period(dt_s);
+        self.contact.retime(dt_s);
+        self.optimal.retime(dt_s);
+        self.events.retime(dt_s, &self.thresholds.detectors);
     }
 
     /// Speed from the encoder, current with its sign, both filtered, the
     /// contact the disturbance observer sees in them, and the three's
     /// rates.
-    fn condition(&mut self, sample: &WheelSample, dt_s: f32) -> (Conditioned, ContactReading) {
-        let ticks = self
-            .last_ticks
-            .map_or(0, |last| sample.encoder_ticks.wrapping_sub(last));
-        let raw_speed_mps = ticks as f32 * self.scales.meters_per_tick / dt_s;
-        let raw_current_a = self.signed_current_a(sample.current_a);
+    fn condition(&mut self, sample: &Admitted) -> (Conditioned, ContactReading) {
         if self.last_ticks.is_none() {
             // Start from the first reading, not from zero history.
-            self.filters.reset_signal(0, raw_current_a);
+            self.filters.reset_signal(0, sample.current_a);
         }
         self.last_ticks = Some(sample.encoder_ticks);
-        let [current_a, speed_mps] = self.filters.step_all([raw_current_a, raw_speed_mps]);
+        self.last_current_a = sample.current_a;
+        let [current_a, speed_mps] = self
+            .filters
+            .step_all_finite([sample.current_a, sample.raw_speed_mps]);
         self.last_speed_mps = speed_mps;
-        let contact = self.contact.step(current_a, speed_mps, dt_s);
-        let [di_a_per_s, dv_mps2, force_rate_n_per_s] = self
-            .slopes
-            .step_all([current_a, speed_mps, contact.force_n], dt_s);
+        let contact = self.contact.step_finite(current_a, speed_mps);
+        let [di_a_per_s, dv_mps2, force_rate_n_per_s] =
+            self.slopes
+                .step_all_finite([current_a, speed_mps, contact.force_n]);
         let conditioned = Conditioned {
-            raw_speed_mps,
+            raw_speed_mps: sample.raw_speed_mps,
             current_a,
             speed_mps,
             di_a_per_s,
@@ -451,7 +546,7 @@ impl WheelPipeline {
         let force_n = contact.force_n;
         let rotating_mass_kg = self.contact.params().nominal_mass_kg;
         let accel_mps2 = contact.inertial_force_n / rotating_mass_kg.at_least(f32::EPSILON);
-        let mu_est = mu_estimate(force_n, self.normal_force_n);
+        let mu_est = finite_mu_estimate(force_n, self.normal_force_n);
         ContactReading {
             force_n,
             accel_mps2,

@@ -19,9 +19,12 @@ import subprocess
 import sys
 
 TARGET = "thumbv7em-none-eabihf"
-STEPS = ["WheelPipeline9step_into", "SlipObserver4step",
-         "EventBank4step", "TractionController4step", "FixedTraceRls4step",
-         "OptimalSlipEstimator4step", "DisturbanceObserver4step"]
+# What the pipeline's sample runs: its stages' finite-input steps where
+# they have one (the checked `step` only wraps them). Mangled with each
+# name's length, so `9EventBank` is not `14RobotEventBank`.
+STEPS = ["13WheelPipeline9step_into", "12SlipObserver11step_finite",
+         "9EventBank4step", "18TractionController4step", "13FixedTraceRls11step_finite",
+         "20OptimalSlipEstimator11step_finite", "19DisturbanceObserver11step_finite"]
 FPU = re.compile(r"v(add|sub|mul|div|sqrt|fma|fms|mla|mls|neg|abs|cmp|cmpe|cvt|sel|maxnm|minnm)\.")
 
 
@@ -50,8 +53,10 @@ def main() -> None:
     print("| function | instructions | FPU (f32) | of them VDIV/VSQRT | soft-float (f64) calls |")
     print("|---|---|---|---|---|")
     for step in STEPS:
-        name = next((k for k in functions if step in k and "step" in k), None)
+        shown = re.sub(r"^\d+(\w+?)\d+(step\w*)$", r"\1::\2", step)
+        name = next((k for k in functions if step in k), None)
         if name is None:
+            print(f"| {shown} | inlined into WheelPipeline::step_into | | | |")
             continue
         body = functions[name]
         fpu = [i for i in body if FPU.match(i)]
@@ -59,7 +64,6 @@ def main() -> None:
         soft = collections.Counter(i.split()[1] for i in body
                                    if i.startswith("bl") and "__aeabi_" in i and ("d" in i.split("_")[-1] or "2d" in i))
         soft_text = ", ".join(f"{k.replace('__aeabi_', '')} {v}" for k, v in sorted(soft.items())) or "none"
-        shown = step.replace("9step_into", "::step_into").replace("4step", "::step")
         print(f"| {shown} | {len(body)} | {len(fpu)} | {len(slow)} | {soft_text} |")
 
 

@@ -60,11 +60,7 @@ impl UnevenGroundDetector {
         let smoothing = |tau_ms: f32| input.dt_ms() / (tau_ms + input.dt_ms());
         // Bumps push on the axle, not on the tyre's grip: they show in the
         // disturbance force of the whole driven mass.
-        let force = if input.disturbance_n.is_finite() {
-            input.disturbance_n
-        } else {
-            self.mean_force_n
-        };
+        let force = input.disturbance_n;
         let steady_ref = input.ref_condition() == RefCondition::Constant
             && input.speed_mps.abs() >= t.uneven_min_speed_mps
             && !disturbed;

@@ -318,6 +318,30 @@ pub struct DetectorInput {
 }
 
 impl DetectorInput {
+    /// Whether every measurement is a finite number, as the pipeline's are.
+    pub fn is_finite(&self) -> bool {
+        let o = &self.observer;
+        [
+            self.dt_s,
+            self.speed_mps,
+            self.ref_mps,
+            self.current_a,
+            self.dv_mps2,
+            self.accel_mps2,
+            self.contact_force_n,
+            self.mu_est,
+            self.contact_force_rate_n_per_s,
+            self.slip_ratio.unwrap_or(0.0),
+            self.disturbance_n,
+            o.direction,
+            o.evidence,
+            o.gate_weight,
+            o.tcs_index,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
+    }
+
     /// +1 forward, -1 backward, 0 at rest.
     pub fn direction(&self) -> f32 {
         self.observer.direction
@@ -400,13 +424,13 @@ pub type Tuning<'a> = (&'a EventThresholds, &'a DetectorDetail);
 
 /// Holds for a while after a condition ends; a fresh bank holds nothing.
 #[derive(Debug, Clone, Copy, Default)]
-struct Holdoff {
+pub(crate) struct Holdoff {
     remaining_ms: f32,
 }
 
 impl Holdoff {
     /// Whether `active` holds now or ended less than `hold_ms` ago.
-    fn step(&mut self, active: bool, hold_ms: f32, dt_ms: f32) -> bool {
+    pub(crate) fn step(&mut self, active: bool, hold_ms: f32, dt_ms: f32) -> bool {
         self.remaining_ms = if active {
             hold_ms
         } else {
@@ -427,8 +451,18 @@ impl EventBank {
         self.active
     }
 
+    /// Takes `dt_s` as the sample period of the steps to come, with the
+    /// time constants in `d`: what depends on them only is worked out once.
+    /// Called before the first step, and again whenever either changes.
+    pub fn retime(&mut self, dt_s: f32, d: &DetectorDetail) {
+        self.grip.retime(dt_s, d);
+    }
+
     /// Runs every detector on one sample, its events into a batch the caller
     /// keeps, emptied first: a node writes them where its output lives.
+    /// The sample's period is the one of the last [`Self::retime`].
+    /// The input is the pipeline's, finite in every field (see
+    /// [`DetectorInput::is_finite`]), so no detector checks it again.
     pub fn step(
         &mut self,
         input: &DetectorInput,
@@ -436,6 +470,7 @@ impl EventBank {
         d: &DetectorDetail,
         batch: &mut EventBatch,
     ) {
+        debug_assert!(input.is_finite(), "{input:?}");
         batch.clear();
         let ground_changed = self.grip.ground_changed(input, d);
         self.slip.step(input, ground_changed, (t, d), batch);
@@ -483,7 +518,7 @@ impl EventBank {
                 self.grip.on_loss(input, ground_changed);
             }
         }
-        self.grip.step(input, self.active.traction_lost(), d);
+        self.grip.step(input, self.active.traction_lost());
     }
 }
 

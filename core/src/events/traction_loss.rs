@@ -11,7 +11,6 @@ use crate::math::Clamp as _;
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
 use crate::observer::RefCondition;
-use crate::signal::Memo;
 use crate::thresholds::{DetectorDetail, EventThresholds};
 
 /// The grip fades: the contact force's magnitude falls faster than the threshold.
@@ -25,9 +24,7 @@ fn measured_slip(input: &DetectorInput, (t, d): Tuning<'_>) -> Option<f32> {
     if input.speed_mps.abs() < d.measured_slip_min_speed_mps {
         return None;
     }
-    input
-        .slip_ratio
-        .filter(|s| s.is_finite() && s.abs() >= t.slip_ratio_on)
+    input.slip_ratio.filter(|s| s.abs() >= t.slip_ratio_on)
 }
 
 /// The wheel runs ahead of the robot: the disturbance force of paper eq. 4
@@ -48,29 +45,35 @@ fn falls_behind(input: &DetectorInput, t: &EventThresholds) -> bool {
 /// The largest contact force each wheel carried lately without slipping,
 /// driving and braking apart (weight transfer makes them differ).
 #[derive(Debug, Clone, Copy, Default)]
-#[allow(clippy::struct_field_names)] // every field is a force, and says so
 pub struct GripMemory {
     driving_n: f32,
     braking_n: f32,
     recent_n: f32,
-    grip_decay: Memo,
-    recent_decay: Memo,
+    /// The sample period the decays are for, s (0 before the first).
+    period_s: f32,
+    /// A sample's decay of the grip remembered.
+    grip_decay: f32,
+    /// A sample's decay of the recent peak.
+    recent_decay: f32,
 }
 
 impl GripMemory {
-    /// Remembers this sample's contact force unless the wheel is slipping.
-    pub fn step(&mut self, input: &DetectorInput, slipping: bool, d: &DetectorDetail) {
-        let decay = self.grip_decay.get(-input.dt_s / d.grip_memory_s, f32::exp);
-        self.driving_n *= decay;
-        self.braking_n *= decay;
+    /// Takes `dt_s` as the sample period of the steps to come, with the
+    /// memory's time constants in `d`: the decays are worked out once.
+    pub fn retime(&mut self, dt_s: f32, d: &DetectorDetail) {
+        self.period_s = dt_s;
+        self.grip_decay = (-dt_s / d.grip_memory_s).exp();
+        self.recent_decay = (-dt_s / d.recent_peak_s).exp();
+    }
+
+    /// Remembers this sample's contact force unless the wheel is slipping,
+    /// at the period of the last [`Self::retime`].
+    pub fn step(&mut self, input: &DetectorInput, slipping: bool) {
+        debug_assert_eq!(input.dt_s.to_bits(), self.period_s.to_bits());
+        self.driving_n *= self.grip_decay;
+        self.braking_n *= self.grip_decay;
         let along = input.direction() * input.contact_force_n;
-        if !along.is_finite() {
-            return;
-        }
-        let recent_decay = self
-            .recent_decay
-            .get(-input.dt_s / d.recent_peak_s, f32::exp);
-        self.recent_n = (self.recent_n * recent_decay).at_least(along.abs());
+        self.recent_n = (self.recent_n * self.recent_decay).at_least(along.abs());
         if slipping {
             return;
         }

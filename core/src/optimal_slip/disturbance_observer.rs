@@ -7,7 +7,6 @@ use crate::config::{
 use crate::math::Clamp as _;
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
-use crate::signal::Memo;
 
 /// Default force per amp at the tyre, N/A: `K_t * gear * efficiency / r` = 8.154 N/A.
 pub const DEFAULT_FORCE_PER_AMP_N: f32 =
@@ -73,7 +72,10 @@ pub struct DisturbanceObserver {
     previous_speed_mps: f32,
     started: bool,
     output: DisturbanceOutput,
-    gain: Memo,
+    /// The sample period the gain is for, s (NaN before the first).
+    period_s: f32,
+    /// `1 - e^(-g dt)` at that period.
+    gain: f32,
 }
 
 impl DisturbanceObserver {
@@ -82,7 +84,8 @@ impl DisturbanceObserver {
         Self {
             params,
             previous_speed_mps: 0.0,
-            gain: Memo::default(),
+            period_s: f32::NAN,
+            gain: f32::NAN,
             started: false,
             output: DisturbanceOutput::default(),
         }
@@ -106,18 +109,46 @@ impl DisturbanceObserver {
 
     /// Advance by `dt_s` with the motor current and the wheel's circumferential speed.
     ///
-    /// Non-finite inputs or a non-positive `dt_s` leave the state untouched and return the
-    /// previous output, so one bad sample cannot poison the filter.
+    /// Non-finite inputs, a non-positive `dt_s`, or finite inputs too large to filter leave
+    /// the state untouched and return the previous output, so one bad sample cannot poison
+    /// the filter.
     pub fn step(&mut self, current_a: f32, speed_mps: f32, dt_s: f32) -> DisturbanceOutput {
         if !(current_a.is_finite() && speed_mps.is_finite() && dt_s.is_finite() && dt_s > 0.0) {
             return self.output;
         }
+        if dt_s.to_bits() != self.period_s.to_bits() {
+            self.retime(dt_s);
+        }
+        let before = *self;
+        let output = self.step_finite(current_a, speed_mps);
+        if output.motor_force_n.is_finite() && output.inertial_force_n.is_finite() {
+            output
+        } else {
+            // Finite inputs too large to filter.
+            *self = before;
+            self.output
+        }
+    }
+
+    /// Takes `dt_s` (positive) as the sample period of the steps to come:
+    /// the filter's gain is worked out once for it.
+    pub(crate) fn retime(&mut self, dt_s: f32) {
+        let cutoff_rad_s = self.params.cutoff_rad_s.at_least(0.0);
+        self.period_s = dt_s;
+        self.gain = -(-cutoff_rad_s * dt_s).exp_m1();
+    }
+
+    /// [`Self::step`] at the period of the last [`Self::retime`], for
+    /// inputs the caller has already held finite and within physical
+    /// bounds, as the pipeline admits them, so that nothing computed from
+    /// them can overflow.
+    pub(crate) fn step_finite(&mut self, current_a: f32, speed_mps: f32) -> DisturbanceOutput {
+        debug_assert!(current_a.is_finite() && speed_mps.is_finite() && self.period_s > 0.0);
         if !self.started {
             self.previous_speed_mps = speed_mps;
             self.started = true;
         }
-        let cutoff_rad_s = self.params.cutoff_rad_s.at_least(0.0);
-        let gain = -self.gain.get(-cutoff_rad_s * dt_s, f32::exp_m1);
+        let (gain, dt_s) = (self.gain, self.period_s);
         let motor_force_n = self.params.force_per_amp_n * current_a;
         let inertial_force_n =
             self.params.nominal_mass_kg * (speed_mps - self.previous_speed_mps) / dt_s;
@@ -126,13 +157,11 @@ impl DisturbanceObserver {
         let motor = self.output.motor_force_n + gain * (motor_force_n - self.output.motor_force_n);
         let inertial =
             self.output.inertial_force_n + gain * (inertial_force_n - self.output.inertial_force_n);
-        if motor.is_finite() && inertial.is_finite() {
-            self.output = DisturbanceOutput {
-                force_n: motor - inertial,
-                motor_force_n: motor,
-                inertial_force_n: inertial,
-            };
-        }
+        self.output = DisturbanceOutput {
+            force_n: motor - inertial,
+            motor_force_n: motor,
+            inertial_force_n: inertial,
+        };
         self.output
     }
 }
@@ -141,13 +170,23 @@ impl DisturbanceObserver {
 ///
 /// A normal force below [`MIN_NORMAL_FORCE_N`] (lifted wheel) or non-finite inputs give `0`.
 pub fn mu_estimate(force_n: f32, normal_force_n: f32) -> f32 {
-    // False for a NaN too: one comparison.
-    let loaded = normal_force_n >= MIN_NORMAL_FORCE_N;
-    if !loaded || !force_n.is_finite() {
+    if !force_n.is_finite() {
         return 0.0;
     }
-    let mu = force_n / normal_force_n;
-    if mu.is_finite() { mu } else { 0.0 }
+    finite_mu_estimate(force_n, normal_force_n)
+}
+
+/// [`mu_estimate`] of a finite force, as the pipeline's observer gives it:
+/// finite too, since a normal force it divides by is at least
+/// [`MIN_NORMAL_FORCE_N`].
+pub(crate) fn finite_mu_estimate(force_n: f32, normal_force_n: f32) -> f32 {
+    debug_assert!(force_n.is_finite(), "{force_n}");
+    // False for a NaN too: one comparison.
+    let loaded = normal_force_n >= MIN_NORMAL_FORCE_N;
+    if !loaded {
+        return 0.0;
+    }
+    force_n / normal_force_n
 }
 
 #[cfg(test)]

@@ -3,7 +3,6 @@
 use crate::math::Clamp as _;
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
-use crate::signal::Memo;
 
 /// Default `|A|` below which the rule holds the present slip (Table 1: 0.5).
 pub const DEFAULT_SMALL_GRADIENT: f32 = 0.5;
@@ -95,6 +94,13 @@ pub fn progressive_optimal_slip(
         0.0
     };
     let gradient = if gradient.is_nan() { 0.0 } else { gradient };
+    finite_rule(slip, gradient, regions)
+}
+
+/// [`progressive_optimal_slip`] of a finite slip and a gradient that is a
+/// number.
+fn finite_rule(slip: f32, gradient: f32, regions: &ProgressiveRegions) -> OptimalSlip {
+    debug_assert!(slip.is_finite() && !gradient.is_nan(), "{slip} {gradient}");
     let stable = gradient >= 0.0;
     let region = match (slip >= 0.0, stable) {
         (true, true) => SlipRegion::DrivingStable,
@@ -171,7 +177,10 @@ pub struct OptimalSlipOutput {
 pub struct OptimalSlipEstimator {
     params: OptimalSlipParams,
     optimal_slip: f32,
-    gain: Memo,
+    /// The sample period the gain is for, s (NaN before the first).
+    period_s: f32,
+    /// How far a step moves the estimate toward its target at that period.
+    gain: f32,
 }
 
 impl OptimalSlipEstimator {
@@ -180,7 +189,8 @@ impl OptimalSlipEstimator {
         let mut estimator = Self {
             params,
             optimal_slip: 0.0,
-            gain: Memo::default(),
+            period_s: f32::NAN,
+            gain: f32::NAN,
         };
         estimator.reset();
         estimator
@@ -211,16 +221,41 @@ impl OptimalSlipEstimator {
     /// A non-finite or non-positive `dt_s` holds the estimate.
     pub fn step(&mut self, present_slip: f32, gradient: f32, dt_s: f32) -> OptimalSlipOutput {
         let rule = progressive_optimal_slip(present_slip, gradient, &self.params.regions);
+        let valid_period = dt_s.is_finite() && dt_s > 0.0;
+        if valid_period && dt_s.to_bits() != self.period_s.to_bits() {
+            self.retime(dt_s);
+        }
+        self.follow(rule, valid_period)
+    }
+
+    /// Takes `dt_s` (positive) as the sample period of the steps to come:
+    /// the smoothing's gain is worked out once for it.
+    pub(crate) fn retime(&mut self, dt_s: f32) {
+        let tau_s = self.params.time_constant_s;
+        self.period_s = dt_s;
+        // tau NaN or not positive: pass through.
+        self.gain = if tau_s > 0.0 {
+            -(-dt_s / tau_s).exp_m1()
+        } else {
+            1.0
+        };
+    }
+
+    /// [`Self::step`] at the period of the last [`Self::retime`], for a
+    /// finite slip and a finite gradient, as the pipeline computes them
+    /// from admitted samples.
+    pub(crate) fn step_finite(&mut self, present_slip: f32, gradient: f32) -> OptimalSlipOutput {
+        debug_assert!(self.period_s > 0.0, "{}", self.period_s);
+        let rule = finite_rule(present_slip, gradient, &self.params.regions);
+        self.follow(rule, true)
+    }
+
+    /// Moves the estimate a step toward the rule's target, or holds it.
+    #[inline]
+    fn follow(&mut self, rule: OptimalSlip, moves: bool) -> OptimalSlipOutput {
         let (target, clamped) = self.clamp(rule.optimal_slip.abs());
-        if dt_s.is_finite() && dt_s > 0.0 {
-            let tau_s = self.params.time_constant_s;
-            // tau NaN or not positive: pass through.
-            let gain = if tau_s > 0.0 {
-                -self.gain.get(-dt_s / tau_s, f32::exp_m1)
-            } else {
-                1.0
-            };
-            self.optimal_slip += gain * (target - self.optimal_slip);
+        if moves {
+            self.optimal_slip += self.gain * (target - self.optimal_slip);
         }
         OptimalSlipOutput {
             optimal_slip: self.optimal_slip,

@@ -157,12 +157,32 @@ impl FixedTraceRls {
     ///
     /// Non-finite inputs are ignored; so are samples too close to the recent mean slip.
     pub fn step(&mut self, slip_ratio: f32, mu: f32) -> RlsOutput {
-        let mut output = RlsOutput {
+        if slip_ratio.is_finite() && mu.is_finite() {
+            self.step_finite(slip_ratio, mu)
+        } else {
+            self.held()
+        }
+    }
+
+    /// The estimate as it stands, not updated this sample.
+    fn held(&self) -> RlsOutput {
+        RlsOutput {
             gradient: self.gradient,
             intercept: self.intercept,
             ..RlsOutput::default()
-        };
-        if !(self.adapting && slip_ratio.is_finite() && mu.is_finite()) {
+        }
+    }
+
+    /// [`Self::step`] for a slip and a friction coefficient the caller has
+    /// already held finite, as the pipeline computes them from admitted
+    /// samples.
+    pub(crate) fn step_finite(&mut self, slip_ratio: f32, mu: f32) -> RlsOutput {
+        debug_assert!(
+            slip_ratio.is_finite() && mu.is_finite(),
+            "{slip_ratio} {mu}"
+        );
+        let mut output = self.held();
+        if !self.adapting {
             return output;
         }
         if !self.started {
@@ -191,7 +211,10 @@ impl FixedTraceRls {
             p01: p.p01 - p_phi0 * p_phi1 / denominator,
             p11: p.p11 - p_phi1 * p_phi1 / denominator,
         };
-        if !(denominator.is_finite() && gradient.is_finite() && intercept.is_finite()) {
+        // The covariance is kept positive definite and finite, so the
+        // denominator is at least 1: only an estimate grown past `f32` is
+        // left to catch, and the sum is not finite when either is not.
+        if !(gradient + intercept).is_finite() {
             // Keep the estimate, restart the covariance.
             self.covariance = Covariance::initial(self.params.trace);
             return output;

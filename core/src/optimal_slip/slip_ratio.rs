@@ -13,11 +13,22 @@ use crate::math::Clamp as _;
 ///   negative braking slip `(V_w - V) / V`, so a locked wheel reads `-1`;
 /// - the normaliser never drops below `min_speed_mps`, so starts and reversals give a
 ///   small, continuous value instead of `±1` from noise on two near-zero speeds;
-/// - the result is clamped to `[-1, 1]`; any NaN input (or an infinite result) gives `0`.
+/// - the result is clamped to `[-1, 1]`; a speed that is not finite, or a NaN
+///   `min_speed_mps`, gives `0`.
 pub fn slip_ratio(wheel_speed_mps: f32, ground_speed_mps: f32, min_speed_mps: f32) -> f32 {
-    if wheel_speed_mps.is_nan() || ground_speed_mps.is_nan() || min_speed_mps.is_nan() {
+    if !(wheel_speed_mps.is_finite() && ground_speed_mps.is_finite()) || min_speed_mps.is_nan() {
         return 0.0;
     }
+    finite_slip_ratio(wheel_speed_mps, ground_speed_mps, min_speed_mps)
+}
+
+/// [`slip_ratio`] of finite speeds, as the pipeline admits them.
+pub(crate) fn finite_slip_ratio(
+    wheel_speed_mps: f32,
+    ground_speed_mps: f32,
+    min_speed_mps: f32,
+) -> f32 {
+    debug_assert!(wheel_speed_mps.is_finite() && ground_speed_mps.is_finite());
     // The faster speed is the reference; a tie goes to the wheel, as in eq. 1.
     let reference_mps = if wheel_speed_mps.abs() >= ground_speed_mps.abs() {
         wheel_speed_mps
@@ -30,12 +41,11 @@ pub fn slip_ratio(wheel_speed_mps: f32, ground_speed_mps: f32, min_speed_mps: f3
         return 0.0;
     }
     let direction = if reference_mps < 0.0 { -1.0 } else { 1.0 };
+    // At most 2 in magnitude: the difference of two finite speeds over the
+    // faster one's magnitude or more (only speeds whose difference
+    // overflows `f32` give an infinity, which the bounds hold to 1).
     let ratio = direction * (wheel_speed_mps - ground_speed_mps) / normaliser_mps;
-    if ratio.is_finite() {
-        ratio.within(-1.0, 1.0)
-    } else {
-        0.0
-    }
+    ratio.within(-1.0, 1.0)
 }
 
 #[cfg(test)]

@@ -147,9 +147,8 @@ impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
     /// period (slopes 0 until there is one).
     #[inline]
     pub fn step_all(&mut self, xs: [f32; C], dt_s: f32) -> [f32; C] {
-        if dt_s.is_finite() && dt_s > 0.0 && dt_s.to_bits() != self.dt_s.to_bits() {
-            self.dt_s = dt_s;
-            self.scale = 1.0 / (f64::from(Self::SUM_SQUARED_OFFSETS) * f64::from(dt_s));
+        if dt_s.is_finite() && dt_s > 0.0 {
+            self.set_period(dt_s);
         }
         let all_finite = xs.iter().fold(true, |finite, x| finite & x.is_finite());
         let xs = if all_finite && self.all_primed {
@@ -157,6 +156,32 @@ impl<const N: usize, const C: usize> SlopeEstimator<N, C> {
         } else {
             self.admit(xs)
         };
+        self.push(xs)
+    }
+
+    /// [`Self::step_all`] at the period of the last
+    /// [`Self::set_period`], for samples the caller has already held
+    /// finite, as the pipeline admits them.
+    #[inline]
+    pub(crate) fn step_all_finite(&mut self, xs: [f32; C]) -> [f32; C] {
+        debug_assert!(xs.iter().all(|x| x.is_finite()), "{xs:?}");
+        debug_assert!(self.dt_s > 0.0, "{}", self.dt_s);
+        let xs = if self.all_primed { xs } else { self.admit(xs) };
+        self.push(xs)
+    }
+
+    /// Takes `dt_s` (positive) as the sample period from now on.
+    #[inline]
+    pub(crate) fn set_period(&mut self, dt_s: f32) {
+        if dt_s.to_bits() != self.dt_s.to_bits() {
+            self.dt_s = dt_s;
+            self.scale = 1.0 / (f64::from(Self::SUM_SQUARED_OFFSETS) * f64::from(dt_s));
+        }
+    }
+
+    /// Pushes admitted samples into the windows and returns the slopes.
+    #[inline]
+    fn push(&mut self, xs: [f32; C]) -> [f32; C] {
         let slot = self.next;
         let half = (N - 1) as f64 / 2.0;
         for (signal, &x) in xs.iter().enumerate() {

@@ -167,6 +167,13 @@ impl<const C: usize> FirFilter<C> {
                 *x = previous;
             }
         }
+        self.step_all_finite(newest)
+    }
+
+    /// [`Self::step_all`] for samples the caller has already held finite,
+    /// as the pipeline admits them.
+    pub(crate) fn step_all_finite(&mut self, newest: [f32; C]) -> [f32; C] {
+        debug_assert!(newest.iter().all(|x| x.is_finite()), "{newest:?}");
         // A five-sample shift costs less than a ring's index arithmetic.
         self.history.copy_within(..FIR_TAPS - 1, 1);
         self.history[0] = newest;

@@ -359,6 +359,23 @@ fn a_short_slip_on_a_slow_ramp_is_a_line_crossing() {
 }
 
 #[test]
+fn new_thresholds_take_effect_at_once_their_time_constants_too() {
+    // A recent peak that fades over seconds: the grip over the line is
+    // still judged against the force carried before it, so no crossing.
+    let mut slow_fade = Thresholds::default();
+    slow_fade.detectors.recent_peak_s = 10.0;
+    let crossings =
+        |outputs: &[WheelOutput]| phases(outputs, EventKind::LineCrossing, Phase::Start).len();
+    let trace = line_crossing();
+    assert_eq!(crossings(&trace.run(&Thresholds::default())), 1);
+    assert_eq!(crossings(&trace.run(&slow_fade)), 0);
+    assert_eq!(
+        crossings(&trace.run_switched(&Thresholds::default(), &slow_fade)),
+        0
+    );
+}
+
+#[test]
 fn uneven_ground_is_a_fluctuating_contact_force() {
     assert_detected(&uneven_ground(), EventKind::UnevenGround, 420, 700);
 }

@@ -103,13 +103,25 @@ impl Trace {
     /// paper's tests drove the motors), after a calm start from rest,
     /// returning the outputs of the trace's own samples.
     pub fn run(&self, thresholds: &Thresholds) -> Vec<WheelOutput> {
+        self.run_switched(thresholds, thresholds)
+    }
+
+    /// [`Self::run`] with the calm start under `before` and the trace's own
+    /// samples under `after`, set as a coach's update is, between samples.
+    pub fn run_switched(&self, before: &Thresholds, after: &Thresholds) -> Vec<WheelOutput> {
         let mut pipeline =
-            WheelPipeline::new(&WheelConfig::default(), thresholds).expect("pipeline builds");
+            WheelPipeline::new(&WheelConfig::default(), before).expect("pipeline builds");
         let (whole, prefix) = self.with_calm_start();
         let outputs: Vec<WheelOutput> = whole
             .samples()
             .iter()
-            .map(|sample| pipeline.step(sample, DT_S))
+            .enumerate()
+            .map(|(k, sample)| {
+                if k == prefix {
+                    pipeline.set_thresholds(after).expect("valid thresholds");
+                }
+                pipeline.step(sample, DT_S)
+            })
             .collect();
         let calm_start = &outputs[..prefix];
         assert!(
