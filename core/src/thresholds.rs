@@ -658,7 +658,7 @@ thresholds! {
         impact_holdoff_ms = 150.0 in 0.0 ..= 10_000.0;
         /// Time in ms after a collision in which a new impact is its rebound.
         collision_repeat_ms = 500.0 in 0.0 ..= 60_000.0;
-        /// Time in ms after a reversal before a steady load counts as blocking (the body still catches up with the wheel).
+        /// Time in ms after a reversal before a steady load counts as blocking, or a loss at little friction as changed ground (the body still catches up with the wheel).
         reversal_spin_holdoff_ms = 300.0 in 0.0 ..= 60_000.0;
         // Reversals (events/reversal.rs) and contact (events/contact.rs).
         /// Time in ms a reversed wheel must follow its new reference.

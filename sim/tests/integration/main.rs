@@ -149,6 +149,71 @@ fn a_reversal_spin_through_the_ground_speed_turns_the_lag_into_an_overrun() {
 }
 
 #[test]
+fn a_wheel_spinning_up_after_a_reversal_slips_on_the_field_it_crosses_no_line() {
+    // Generated reversals on plain field (training split): the loss as the
+    // wheel takes up the new direction came at a friction far under the
+    // grip shown before, which once made it a line crossing.
+    for index in [183, 385, 450] {
+        let scenario =
+            datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index);
+        assert!(scenario.name.ends_with("reversal"), "{}", scenario.name);
+        let run = run(&scenario, scenario.seed);
+        assert!(
+            !run.truth.iter().any(|t| t.kind == EventKind::LineCrossing),
+            "{}: no line on its field",
+            scenario.name
+        );
+        let lines: Vec<_> = run
+            .detected
+            .iter()
+            .filter(|d| d.kind == EventKind::LineCrossing)
+            .collect();
+        assert!(lines.is_empty(), "{}: {lines:?}", scenario.name);
+        let slips = |intervals: &[datcos_sim::truth::Interval]| {
+            intervals
+                .iter()
+                .filter(|i| i.kind == EventKind::Slip)
+                .count()
+        };
+        assert!(
+            slips(&run.truth) > 0 && slips(&run.detected) > 0,
+            "{}",
+            scenario.name
+        );
+    }
+}
+
+#[test]
+fn a_loss_over_leaves_no_held_force_to_raise_a_second_one() {
+    // Generated (training split): a push that ends while the wheels slip,
+    // and a side hit that makes a wheel slide. Once both wheels grip again,
+    // the chassis model once kept the force of the loss's start and drifted
+    // into another loss that the physics does not have.
+    for index in [56, 134] {
+        let scenario =
+            datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index);
+        let run = run(&scenario, scenario.seed);
+        let score = datcos_sim::eval::matching::score_run(
+            &run.truth,
+            &run.detected,
+            &run.baseline,
+            run.trace.len() as u64,
+        );
+        let false_losses: Vec<_> = score
+            .pipeline
+            .false_alarms
+            .iter()
+            .filter(|d| d.kind.is_traction_loss())
+            .collect();
+        assert!(
+            false_losses.is_empty(),
+            "{}: {false_losses:?}",
+            scenario.name
+        );
+    }
+}
+
+#[test]
 fn a_robot_backing_off_a_wall_it_hit_is_neither_pushed_nor_reversing() {
     // Into a wall at 1 m/s, pressing on it, then told to back off: the wall
     // presses back until the robot leaves it (no push from the front), the

@@ -9,7 +9,8 @@
 //!   chassis, leaving the external force and yaw moment, and the loads.
 //! - [`ground`]: the ground speed under each wheel from the chassis model.
 //! - [`traction`]: per wheel `slip` and `braking_slip` against that ground;
-//!   a loss on changed ground under both wheels at once is a `line_crossing`.
+//!   a loss on changed ground under both wheels at once is a `line_crossing`
+//!   (not during or just after a reversal, whose force passes through zero).
 //! - [`wheel`]: per wheel `wheel_lifted` and `reversal`.
 //! - [`load`]: for the robot `pushed`, `blocking`, `collision_landmark` and
 //!   `collision_robot`.
@@ -28,7 +29,8 @@ pub mod wheel;
 
 use super::contact::UnevenGroundDetector;
 use super::{
-    Action, Bounded, DetectorInput, EventBatch, EventKind, Level, Phase, WheelEvent, unit_severity,
+    Action, Bounded, DetectorInput, EventBatch, EventKind, Holdoff, Level, Phase, WheelEvent,
+    unit_severity,
 };
 use crate::config::RobotConfig;
 use crate::thresholds::{DetectorDetail, RobotThresholds, Thresholds};
@@ -145,12 +147,16 @@ pub struct RobotEventBank {
     estimate: ChassisEstimate,
     external: ExternalFilter,
     model_external: ExternalFilter,
+    /// Both wheels rolled with the chassis at the last sample.
+    both_trusted: bool,
     ground: GroundModel,
     traction: [TractionLossDetector; 2],
     reports: [TractionReport; 2],
     grip: GripShown,
     lifts: [LiftDetector; 2],
     reversals: [ReversalDetector; 2],
+    /// Each wheel's reversal, held on for `reversal_spin_holdoff_ms`.
+    reversal_holdoffs: [Holdoff; 2],
     uneven: [UnevenGroundDetector; 2],
     load: LoadDetectors,
     lateral: LateralDetector,
@@ -189,6 +195,7 @@ impl RobotEventBank {
             estimate: ChassisEstimate::default(),
             external: ExternalFilter::default(),
             model_external: ExternalFilter::default(),
+            both_trusted: true,
             ground: GroundModel::new(config),
             traction: [
                 TractionLossDetector::default(),
@@ -198,6 +205,7 @@ impl RobotEventBank {
             grip: GripShown::default(),
             lifts: [LiftDetector::default(); 2],
             reversals: [ReversalDetector::default(); 2],
+            reversal_holdoffs: [Holdoff::default(); 2],
             uneven: [
                 UnevenGroundDetector::default(),
                 UnevenGroundDetector::default(),
@@ -276,7 +284,16 @@ impl RobotEventBank {
             dt_ms,
         );
         let trusted = [self.traction[0].trusted(), self.traction[1].trusted()];
-        if trusted == [true, true] {
+        let both = trusted == [true, true];
+        // Both wheels roll again after a loss: the force the model held
+        // through it stood for the moment the loss began, and the push or
+        // hit behind it is mostly over by now; held on, it drifts the model
+        // into a second, false loss. A lasting force is learnt again.
+        if both && !self.both_trusted {
+            self.model_external = ExternalFilter::default();
+        }
+        self.both_trusted = both;
+        if both {
             self.model_external.step(
                 e.external_force_n,
                 e.external_moment_nm,
@@ -306,6 +323,11 @@ impl RobotEventBank {
         let mut mu = [0.0; 2];
         let mut model_lost = false;
         for i in 0..2 {
+            let after_reversal = self.reversal_holdoffs[i].step(
+                self.reversals[i].is_active(),
+                t.detectors.reversal_spin_holdoff_ms,
+                dt_ms,
+            );
             let signals = self.wheel_signals(i, wheels[i], ground, dt_s);
             let step = self.traction[i].step(&signals, (rt, &t.detectors));
             mu[i] = step.mu;
@@ -315,7 +337,7 @@ impl RobotEventBank {
             if self.model_alone_ms >= rt.slip_model_alone_ms && self.traction[i].reset() {
                 step.ended = true;
             }
-            self.report_traction(i, step, dt_ms, rt, out);
+            self.report_traction(i, step, after_reversal, dt_ms, rt, out);
         }
         self.pair_lines(dt_ms, rt.line_pair_ms, out);
         // With neither wheel rolling the model runs on the forces alone.
@@ -461,11 +483,13 @@ impl RobotEventBank {
     /// Turns one wheel's traction step into reported losses: a new loss
     /// soon after the last one ended goes on as the same, a loss on changed
     /// ground waits for the other wheel, a loss is over once the merge
-    /// window has passed.
+    /// window has passed. `after_reversal`: the wheel reverses, or did
+    /// lately.
     fn report_traction(
         &mut self,
         i: usize,
         step: TractionStep,
+        after_reversal: bool,
         dt_ms: f32,
         rt: &RobotThresholds,
         out: &mut RobotEvents,
@@ -497,7 +521,10 @@ impl RobotEventBank {
                     }
                     report.ending_ms = None;
                     report.peak_severity = severity;
-                    if self.grip.changed_ground(step.mu, rt) {
+                    // A reversing wheel's force turns through nothing, and
+                    // after it the body still catches up with the wheel: the
+                    // friction it lost at tells nothing of the ground.
+                    if !after_reversal && self.grip.changed_ground(step.mu, rt) {
                         report.pending = Some(PendingLoss {
                             kind,
                             waited_ms: 0.0,
