@@ -123,7 +123,10 @@ async fn pipeline_rate(dir: &std::path::Path, n: u64) -> (f64, u64) {
     };
     let start = Instant::now();
     for message in messages {
-        started.ingest.send(message).await.unwrap();
+        assert!(
+            started.ingest.send(message).await,
+            "the ingest task took it"
+        );
     }
     while taken() < n {
         tokio::time::sleep(Duration::from_millis(1)).await;

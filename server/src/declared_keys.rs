@@ -23,16 +23,32 @@ pub const MAX_DECLARED_KEYS: usize = 4096;
 
 /// Which keys have been declared, each with its declaration, which lasts
 /// as long as it is kept (Zenoh undeclares a key expression it drops).
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct DeclaredKeys {
     declared: HashMap<String, Option<KeyExpr<'static>>>,
+    limit: usize,
+}
+
+impl Default for DeclaredKeys {
+    fn default() -> Self {
+        Self::with_limit(MAX_DECLARED_KEYS)
+    }
 }
 
 impl DeclaredKeys {
+    /// Keys declared up to `limit` (an ingest task's share of
+    /// [`MAX_DECLARED_KEYS`]).
+    pub fn with_limit(limit: usize) -> Self {
+        Self {
+            declared: HashMap::new(),
+            limit,
+        }
+    }
+
     /// Whether `key` is heard for the first time and there is room for it:
     /// the caller then declares it. Counts it as seen from now on.
     pub fn first_sight(&mut self, key: &str) -> bool {
-        if self.declared.len() >= MAX_DECLARED_KEYS || self.declared.contains_key(key) {
+        if self.declared.len() >= self.limit || self.declared.contains_key(key) {
             return false;
         }
         self.declared.insert(key.to_owned(), None).is_none()

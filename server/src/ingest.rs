@@ -1,8 +1,9 @@
 //! The server's Zenoh side: the session (an embedded router by default, or
 //! a client of an existing `zenohd`), subscriptions to every key of the
-//! contract whose callbacks only `try_send` into a bounded queue (Zenoh's
+//! contract whose callbacks only `try_send` into bounded queues (Zenoh's
 //! threads never wait on us), presence from the liveliness tokens, and the
-//! task that decodes, aggregates and records each message. A `seq` gap is
+//! tasks that decode, aggregate and record each message: [`INGEST_TASKS`]
+//! of them, each robot's messages all taken by one, in order. A `seq` gap is
 //! filled from the agent's kept events, and so are the last events of a
 //! burst that no later event reveals missing: the robot's health gives its
 //! last `seq`. A robot coming online gets the thresholds waiting for it.
@@ -25,15 +26,26 @@ use zenoh::Session;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::sample::SampleKind;
 
-use crate::declared_keys::DeclaredKeys;
+use crate::declared_keys::{DeclaredKeys, MAX_DECLARED_KEYS};
 use crate::health::{EventNews, RobotAccumulator};
 use crate::recorder::RecordCommand;
 use crate::state::{AppState, lock};
 use crate::thresholds_book::RobotResult;
 use datcos_net::clock::unix_now_ns;
 
-/// Messages waiting for the ingest task; more are dropped and counted.
+/// Messages waiting for each ingest task; more are dropped and counted.
 pub const INGEST_QUEUE: usize = 1 << 16;
+/// Ingest tasks. One took 200k msg/s on two cores only with the cores to
+/// itself: beside the routing and the robots' own sessions it fell behind
+/// (BENCHMARKS.md).
+pub const INGEST_TASKS: usize = 2;
+/// Robots the first ingest task takes alone: at a few robots' rates one
+/// task wakes less often than two (BENCHMARKS.md); the robots after them
+/// are dealt over all the tasks in the order they are first heard.
+pub const FIRST_TASK_ROBOTS: usize = 8;
+/// Robots whose task is kept; a sender of made-up names past it is dealt
+/// by a hash of the name, which needs no memory.
+const ASSIGNED_ROBOTS: usize = 4096;
 /// Messages the ingest task takes off its queue at once.
 const INGEST_BATCH: usize = 256;
 /// How long a robot has to answer a thresholds push.
@@ -88,6 +100,96 @@ pub enum Incoming {
     },
 }
 
+/// The ingest tasks' queues: a robot's messages, whatever their kind, go
+/// to one task's, so each robot's are taken in the order they came. A
+/// robot's task is decided when it is first heard and kept.
+#[derive(Debug, Clone)]
+pub struct IngestQueues {
+    queues: Arc<[mpsc::Sender<Incoming>]>,
+    task_of: Arc<std::sync::RwLock<std::collections::HashMap<String, usize>>>,
+}
+
+impl IngestQueues {
+    /// Queues for `tasks` ingest tasks (at least one), with the ends each
+    /// task takes its messages from.
+    pub fn new(tasks: usize) -> (Self, Vec<mpsc::Receiver<Incoming>>) {
+        let (senders, receivers): (Vec<_>, Vec<_>) = (0..tasks.max(1))
+            .map(|_| mpsc::channel(INGEST_QUEUE))
+            .unzip();
+        let queues = Self {
+            queues: senders.into(),
+            task_of: Arc::default(),
+        };
+        (queues, receivers)
+    }
+
+    /// The queue of the task that takes `robot`'s messages: the first
+    /// task's for the first [`FIRST_TASK_ROBOTS`] robots heard, then each
+    /// task's in turn.
+    fn for_robot(&self, robot: &str) -> &mpsc::Sender<Incoming> {
+        let known = self
+            .task_of
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .get(robot)
+            .copied();
+        let task = known.unwrap_or_else(|| self.assign(robot));
+        &self.queues[task]
+    }
+
+    /// The task of a robot heard for the first time.
+    #[cold]
+    fn assign(&self, robot: &str) -> usize {
+        let mut task_of = self
+            .task_of
+            .write()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let heard = task_of.len();
+        if heard >= ASSIGNED_ROBOTS {
+            let mut hasher = std::hash::DefaultHasher::new();
+            std::hash::Hash::hash(robot, &mut hasher);
+            return (std::hash::Hasher::finish(&hasher) % self.queues.len() as u64) as usize;
+        }
+        let turn = if heard < FIRST_TASK_ROBOTS {
+            0
+        } else {
+            heard % self.queues.len()
+        };
+        // Another thread may have dealt it since the read.
+        *task_of.entry(robot.to_owned()).or_insert(turn)
+    }
+
+    /// The queue `message` goes to (a sample on a key naming no robot, the
+    /// first task's, which drops it).
+    fn for_message(&self, message: &Incoming) -> &mpsc::Sender<Incoming> {
+        match message {
+            Incoming::Sample { key, .. } => {
+                robot_of(key).map_or(&self.queues[0], |r| self.for_robot(r))
+            }
+            Incoming::Presence { robot, .. } | Incoming::Recovered { robot, .. } => {
+                self.for_robot(robot)
+            }
+        }
+    }
+
+    /// How many tasks take the queues.
+    pub fn tasks(&self) -> usize {
+        self.queues.len()
+    }
+
+    /// Queues `message` without waiting: false when its queue is full (or
+    /// its task gone).
+    pub fn try_send(&self, message: Incoming) -> bool {
+        self.for_message(&message).try_send(message).is_ok()
+    }
+
+    /// Queues `message`, waiting for room: false when its task is gone.
+    pub async fn send(&self, message: Incoming) -> bool {
+        let queue = self.for_message(&message).clone();
+        queue.send(message).await.is_ok()
+    }
+}
+
 /// Opens the server's session: the team's router, or a client of the
 /// router it is told to join.
 pub async fn open_session(options: &ZenohOptions) -> Result<Session, zenoh::Error> {
@@ -114,13 +216,13 @@ pub async fn open_session(options: &ZenohOptions) -> Result<Session, zenoh::Erro
 pub async fn subscribe(
     session: &Session,
     team: &str,
-    queue: &mpsc::Sender<Incoming>,
+    queues: &IngestQueues,
     state: &Arc<AppState>,
 ) -> Result<LivelinessToken, zenoh::Error> {
     let team_keys = TeamKeys::new(team);
     for kind in MessageKind::ALL {
         let key = team_keys.every_robot(kind);
-        let (queue, state) = (queue.clone(), Arc::clone(state));
+        let (queues, state) = (queues.clone(), Arc::clone(state));
         session
             .declare_subscriber(key)
             .callback(move |sample| {
@@ -129,12 +231,12 @@ pub async fn subscribe(
                     kind,
                     payload: sample.payload().to_bytes().into_owned(),
                 };
-                enqueue(&queue, &state, message);
+                enqueue(&queues, &state, message);
             })
             .background()
             .await?;
     }
-    let (queue, state) = (queue.clone(), Arc::clone(state));
+    let (queues, state) = (queues.clone(), Arc::clone(state));
     session
         .liveliness()
         .declare_subscriber(team_keys.every_alive())
@@ -147,7 +249,7 @@ pub async fn subscribe(
                 robot: robot.to_owned(),
                 online: sample.kind() == SampleKind::Put,
             };
-            enqueue(&queue, &state, message);
+            enqueue(&queues, &state, message);
         })
         .background()
         .await?;
@@ -159,8 +261,8 @@ pub async fn subscribe(
 
 /// Queues `message` from a Zenoh callback without waiting; counts it if
 /// there is no room.
-fn enqueue(queue: &mpsc::Sender<Incoming>, state: &AppState, message: Incoming) {
-    if queue.try_send(message).is_err() {
+fn enqueue(queues: &IngestQueues, state: &AppState, message: Incoming) {
+    if !queues.try_send(message) {
         state
             .counters
             .ingest_dropped
@@ -184,15 +286,17 @@ fn decoded<T: DeserializeOwned>(
     }
 }
 
-/// Decodes, aggregates and records until the queue closes or `stop`.
+/// One ingest task: decodes, aggregates and records what comes on `queue`
+/// until it closes or `stop`; what it asks robots for comes back through
+/// `requeue`.
 pub async fn run(
     state: Arc<AppState>,
     mut queue: mpsc::Receiver<Incoming>,
-    requeue: mpsc::Sender<Incoming>,
+    requeue: IngestQueues,
     stop: CancellationToken,
 ) {
     let mut batch = Vec::with_capacity(INGEST_BATCH);
-    let mut declared = DeclaredKeys::default();
+    let mut declared = DeclaredKeys::with_limit(MAX_DECLARED_KEYS / requeue.tasks());
     loop {
         let taken = tokio::select! {
             () = stop.cancelled() => return,
@@ -214,7 +318,7 @@ pub async fn run(
 /// Handles one message; what is to be recorded goes to `records`.
 fn take(
     state: &Arc<AppState>,
-    requeue: &mpsc::Sender<Incoming>,
+    requeue: &IngestQueues,
     message: Incoming,
     records: &mut Vec<RecordCommand>,
     declared: &mut DeclaredKeys,
@@ -295,7 +399,7 @@ fn event_record(event: &EventMsg) -> Option<RecordCommand> {
 /// it is a repeat or does not decode.
 fn on_sample(
     state: &Arc<AppState>,
-    requeue: &mpsc::Sender<Incoming>,
+    requeue: &IngestQueues,
     key: &str,
     kind: MessageKind,
     payload: Vec<u8>,
@@ -345,7 +449,7 @@ fn on_sample(
 /// or none for a repeat.
 fn on_event(
     state: &Arc<AppState>,
-    requeue: &mpsc::Sender<Incoming>,
+    requeue: &IngestQueues,
     robot: &str,
     event: &EventMsg,
 ) -> Option<i64> {
@@ -366,12 +470,7 @@ fn on_event(
 
 /// Books a robot's health: asks for the events it says are missing, and
 /// judges the limits on it.
-fn on_health(
-    state: &Arc<AppState>,
-    requeue: &mpsc::Sender<Incoming>,
-    robot: &str,
-    message: &HealthMsg,
-) {
+fn on_health(state: &Arc<AppState>, requeue: &IngestQueues, robot: &str, message: &HealthMsg) {
     let (health, missing_after) = with_robot(state, robot, |r| {
         let missing_after = r.on_health(message);
         (r.health(), missing_after)
@@ -418,12 +517,7 @@ fn with_robot<T>(state: &AppState, robot: &str, f: impl FnOnce(&mut RobotAccumul
 }
 
 /// Asks `robot`'s agent for the events after `since_seq` it still keeps.
-async fn recover(
-    state: Arc<AppState>,
-    requeue: mpsc::Sender<Incoming>,
-    robot: String,
-    since_seq: u64,
-) {
+async fn recover(state: Arc<AppState>, requeue: IngestQueues, robot: String, since_seq: u64) {
     let key = RobotKeys::new(&state.team, &robot).event_history_since(since_seq);
     let Ok(replies) = state.session.get(&key).timeout(PUSH_TIMEOUT).await else {
         return;
@@ -551,5 +645,76 @@ async fn ask(state: &AppState, robot: &str, set: &Thresholds) -> RobotResult {
             reason: format!("unreadable answer: {e}"),
             field: None,
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(robot: &str, kind: MessageKind, n: u8) -> Incoming {
+        Incoming::Sample {
+            key: RobotKeys::new("t", robot).message(kind, "left"),
+            kind,
+            payload: vec![n],
+        }
+    }
+
+    /// The robot a queued message is of, and its payload's first byte.
+    fn robot_and_mark(message: &Incoming) -> (String, u8) {
+        match message {
+            Incoming::Sample { key, payload, .. } => {
+                (robot_of(key).unwrap_or_default().to_owned(), payload[0])
+            }
+            Incoming::Presence { robot, .. } => (robot.clone(), u8::MAX),
+            Incoming::Recovered {
+                since_seq, robot, ..
+            } => (robot.clone(), *since_seq as u8),
+        }
+    }
+
+    #[test]
+    fn a_robots_messages_all_go_to_one_task_in_order_and_robots_past_the_first_eight_spread() {
+        let (queues, mut receivers) = IngestQueues::new(2);
+        let robots: Vec<String> = (0..20).map(|i| format!("r{i}")).collect();
+        for robot in &robots {
+            for (n, kind) in MessageKind::ALL.into_iter().enumerate() {
+                assert!(queues.try_send(sample(robot, kind, n as u8)));
+            }
+            assert!(queues.try_send(Incoming::Presence {
+                robot: robot.clone(),
+                online: true,
+            }));
+            assert!(queues.try_send(Incoming::Recovered {
+                robot: robot.clone(),
+                since_seq: 100,
+                events: Vec::new(),
+            }));
+        }
+        let mut task_of = std::collections::HashMap::new();
+        let mut marks: std::collections::HashMap<String, Vec<u8>> =
+            std::collections::HashMap::new();
+        for (task, receiver) in receivers.iter_mut().enumerate() {
+            while let Ok(message) = receiver.try_recv() {
+                let (robot, mark) = robot_and_mark(&message);
+                assert_eq!(
+                    *task_of.entry(robot.clone()).or_insert(task),
+                    task,
+                    "{robot}"
+                );
+                marks.entry(robot).or_default().push(mark);
+            }
+        }
+        let kinds = MessageKind::ALL.len() as u8;
+        let in_order: Vec<u8> = (0..kinds).chain([u8::MAX, 100]).collect();
+        for robot in &robots {
+            assert_eq!(marks[robot], in_order, "{robot}");
+        }
+        // The first eight alone on the first task, the other twelve dealt
+        // over both in turn.
+        for (i, robot) in robots.iter().enumerate() {
+            let expected = if i < FIRST_TASK_ROBOTS { 0 } else { i % 2 };
+            assert_eq!(task_of[robot], expected, "{robot}");
+        }
     }
 }

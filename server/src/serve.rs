@@ -13,7 +13,7 @@ use tokio_util::sync::CancellationToken;
 use tracing::info;
 
 use crate::health::RobotAccumulator;
-use crate::ingest::{self, INGEST_QUEUE};
+use crate::ingest::{self, INGEST_TASKS, IngestQueues};
 use crate::recorder::{Recorder, RecorderConfig, RecorderStatus};
 use crate::settings::Settings;
 use crate::state::{AppState, Counters};
@@ -49,9 +49,9 @@ pub struct Started {
     pub state: Arc<AppState>,
     /// Where the Foxglove live endpoint listens, if it runs.
     pub foxglove: Option<SocketAddr>,
-    /// The ingest task's queue, where the subscriptions put what arrives:
-    /// benchmarks feed it directly to measure the server without Zenoh.
-    pub ingest: mpsc::Sender<ingest::Incoming>,
+    /// The ingest tasks' queues, where the subscriptions put what arrives:
+    /// benchmarks feed them directly to measure the server without Zenoh.
+    pub ingest: IngestQueues,
 }
 
 /// The write token from `path`, or a fresh one written there (0600).
@@ -120,12 +120,12 @@ pub async fn start(
         state.record(crate::recorder::RecordCommand::Thresholds(json));
     }
     let foxglove = start_foxglove(&state, settings).await?;
-    let (queue_tx, queue_rx) = mpsc::channel(INGEST_QUEUE);
-    let presence = ingest::subscribe(&session, &settings.team, &queue_tx, &state)
+    let (queues, receivers) = IngestQueues::new(INGEST_TASKS);
+    let presence = ingest::subscribe(&session, &settings.team, &queues, &state)
         .await
         .map_err(|e| ServeError::Zenoh(e.to_string()))?;
     let ingest_stop = CancellationToken::new();
-    let ingest_task = spawn_ingest(&state, settings, queue_rx, &queue_tx, &ingest_stop);
+    let ingest_task = spawn_ingest(&state, settings, receivers, &queues, &ingest_stop);
     let listener = tokio::net::TcpListener::bind(settings.http)
         .await
         .map_err(|e| ServeError::Io(format!("http {}: {e}", settings.http)))?;
@@ -149,7 +149,7 @@ pub async fn start(
         token_is_new,
         state,
         foxglove,
-        ingest: queue_tx,
+        ingest: queues,
     })
 }
 
@@ -235,13 +235,14 @@ fn app_state(
     }
 }
 
-/// The boot thresholds queryable, the server's watch and the ingest task,
-/// all until `stop`.
+/// The boot thresholds queryable, the server's watch and the ingest tasks,
+/// one on each of `queues`, all until `stop`; the handle ends when the
+/// ingest tasks have.
 fn spawn_ingest(
     state: &Arc<AppState>,
     settings: &Settings,
-    queue: mpsc::Receiver<ingest::Incoming>,
-    requeue: &mpsc::Sender<ingest::Incoming>,
+    queues: Vec<mpsc::Receiver<ingest::Incoming>>,
+    requeue: &IngestQueues,
     stop: &CancellationToken,
 ) -> tokio::task::JoinHandle<()> {
     tokio::spawn(ingest::serve_boot_thresholds(
@@ -253,12 +254,22 @@ fn spawn_ingest(
         !settings.zenoh.connect.is_empty(),
         stop.clone(),
     ));
-    tokio::spawn(ingest::run(
-        Arc::clone(state),
-        queue,
-        requeue.clone(),
-        stop.clone(),
-    ))
+    let tasks: Vec<_> = queues
+        .into_iter()
+        .map(|queue| {
+            tokio::spawn(ingest::run(
+                Arc::clone(state),
+                queue,
+                requeue.clone(),
+                stop.clone(),
+            ))
+        })
+        .collect();
+    tokio::spawn(async move {
+        for task in tasks {
+            let _ = task.await;
+        }
+    })
 }
 
 /// What the server winds down once its API has stopped.
