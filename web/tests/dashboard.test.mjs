@@ -297,8 +297,22 @@ test('the match timeline has a lane per robot, names an event on hover and opens
     return y < lane.y || y > lane.y + lane.height;
   }).length);
   assert.equal(misplaced, 0);
-  await page.hover('#match-timeline .mark >> nth=-1', { force: true });
-  assert.match(await page.textContent('#match-timeline-detail'), /^r\d+: .+ \((left|right|both)\) at .+, severity \d\.\d\d.*, #\d+$/);
+  // The timeline is drawn again each second, so the mark under the pointer
+  // may be a new element: hover where the newest mark is until it is named.
+  const named = /^r\d+: .+ \((left|right|both)\) at .+, severity \d\.\d\d.*, #\d+$/;
+  let detail = '';
+  for (let tries = 0; tries < 10 && !named.test(detail); tries += 1) {
+    const at = await page.evaluate(() => {
+      const m = [...document.querySelectorAll('#match-timeline .mark')].at(-1);
+      m.scrollIntoView({ block: 'center', inline: 'center' });
+      const r = m.getBoundingClientRect();
+      return { x: r.left + r.width / 2, y: r.top + r.height / 2 };
+    });
+    await page.mouse.move(0, 0);
+    await page.mouse.move(at.x, at.y);
+    detail = await page.textContent('#match-timeline-detail');
+  }
+  assert.match(detail, named);
   // An event the server kept a snapshot of, the newest first.
   const marks = await page.$$eval('#match-timeline .mark', (all) => all.map((m) => [m.dataset.robot, Number(m.dataset.seq)]).reverse());
   let chosen = null;
