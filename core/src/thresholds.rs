@@ -508,6 +508,8 @@ thresholds! {
         // Load: pushes, blocking and collisions (load.rs).
         /// Share of an axial push the wheels' own force must brake against (the speed loop answers a push; a force it does not answer is the balance's error).
         push_resist_share = 0.75 in 0.0 ..= 10.0;
+        /// Share of an axial external force's rise by which the wheels' own force moving with it (falling as it rises) marks the chassis catching up with wheels that crept ahead of it, not a push.
+        push_fade_share = 0.1 in 0.0 ..= 10.0;
         /// Share of their speed before an impact from which the wheels kept it through the impact: they broke loose from a chassis the obstacle stopped (a robot that gives way takes at least this much of the momentum).
         loose_share = 0.86 in 0.0 ..= 10.0;
         /// Speed in m/s before an impact on a landmark from which the robot rebounds and meets it again.

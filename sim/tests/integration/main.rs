@@ -183,13 +183,10 @@ fn a_wheel_spinning_up_after_a_reversal_slips_on_the_field_it_crosses_no_line() 
     }
 }
 
-#[test]
-fn a_loss_over_leaves_no_held_force_to_raise_a_second_one() {
-    // Generated (training split): a push that ends while the wheels slip,
-    // and a side hit that makes a wheel slide. Once both wheels grip again,
-    // the chassis model once kept the force of the loss's start and drifted
-    // into another loss that the physics does not have.
-    for index in [56, 134] {
+/// Asserts that none of the generated training scenarios `indices` raises
+/// a false detection of a kind `kinds` accepts.
+fn assert_no_false_detections(indices: &[u64], kinds: impl Fn(EventKind) -> bool) {
+    for &index in indices {
         let scenario =
             datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index);
         let run = run(&scenario, scenario.seed);
@@ -199,18 +196,34 @@ fn a_loss_over_leaves_no_held_force_to_raise_a_second_one() {
             &run.baseline,
             run.trace.len() as u64,
         );
-        let false_losses: Vec<_> = score
+        let false_ones: Vec<_> = score
             .pipeline
             .false_alarms
             .iter()
-            .filter(|d| d.kind.is_traction_loss())
+            .filter(|d| kinds(d.kind))
             .collect();
-        assert!(
-            false_losses.is_empty(),
-            "{}: {false_losses:?}",
-            scenario.name
-        );
+        assert!(false_ones.is_empty(), "{}: {false_ones:?}", scenario.name);
     }
+}
+
+#[test]
+fn a_loss_over_leaves_no_held_force_to_raise_a_second_one() {
+    // Generated (training split): a push that ends while the wheels slip,
+    // and a side hit that makes a wheel slide. Once both wheels grip again,
+    // the chassis model once kept the force of the loss's start and drifted
+    // into another loss that the physics does not have.
+    assert_no_false_detections(&[56, 134], EventKind::is_traction_loss);
+}
+
+#[test]
+fn the_end_of_a_hard_acceleration_is_no_push() {
+    // Generated (training split): hard starts and reversals whose wheels
+    // creep 10-20 % ahead of the chassis. When the command stops rising,
+    // the chassis catches up with its wheels while their force falls, and
+    // the balance, reading the chassis from the wheels, shows a force
+    // against the motion for some 150 ms: once taken for a push from the
+    // front.
+    assert_no_false_detections(&[46, 57, 238, 255, 330], |kind| kind == EventKind::Pushed);
 }
 
 #[test]

@@ -175,6 +175,9 @@ pub struct LoadDetectors {
     filled: usize,
     slipping_ms: f32,
     rolling_ms: f32,
+    /// The wheels' force and the external force at the last sample nothing
+    /// pushed the robot, N: a push is what changed since.
+    calm_forces_n: (f32, f32),
     last_ref_mps: f32,
     /// The command's rate of change, filtered as the external force, m/s^2.
     ref_rate_mps2: f32,
@@ -203,6 +206,7 @@ impl LoadDetectors {
             filled: 0,
             slipping_ms: 0.0,
             rolling_ms: 0.0,
+            calm_forces_n: (0.0, 0.0),
             last_ref_mps: 0.0,
             ref_rate_mps2: 0.0,
             contact: Contact::default(),
@@ -693,7 +697,18 @@ impl LoadDetectors {
         // own error (a wheel's force misjudged, a wheel running away).
         let wheels_n = s.wheels[0].contact_force_n + s.wheels[1].contact_force_n
             - self.rolling_n * (s.speed_mps / ROLLING_SIGN_MPS).tanh();
-        let answered = -wheels_n * force_n.signum() >= rt.push_resist_share * force_n.abs()
+        // A chassis catching up with wheels that crept ahead of it (an
+        // acceleration's end) shows in the balance as a force against them
+        // while their own force falls: it moves with the external force
+        // since nothing pushed, where a push's answer moves against it.
+        if force_n.abs() < rt.release_share * pushed_n && !self.pushed.is_active() {
+            self.calm_forces_n = (wheels_n, force_n);
+        }
+        let (calm_wheels_n, calm_force_n) = self.calm_forces_n;
+        let fading = (wheels_n - calm_wheels_n) * force_n.signum()
+            > rt.push_fade_share * (force_n - calm_force_n).abs();
+        let answered = (!fading
+            && -wheels_n * force_n.signum() >= rt.push_resist_share * force_n.abs())
             || self.yielding(s, force_n) >= rt.push_yield_mps2;
         // After a traction loss the wheels take a while to settle on their
         // ground, and the balance holds that too.
