@@ -29,12 +29,6 @@ pub struct DeclaredKeys {
     limit: usize,
 }
 
-impl Default for DeclaredKeys {
-    fn default() -> Self {
-        Self::with_limit(MAX_DECLARED_KEYS)
-    }
-}
-
 impl DeclaredKeys {
     /// Keys declared up to `limit` (an ingest task's share of
     /// [`MAX_DECLARED_KEYS`]).
@@ -88,7 +82,7 @@ mod tests {
 
     #[test]
     fn a_key_is_declared_on_its_first_sight_only() {
-        let mut keys = DeclaredKeys::default();
+        let mut keys = DeclaredKeys::with_limit(MAX_DECLARED_KEYS);
         assert!(keys.first_sight("datcos/@v1/t/r1/wheel/left/state"));
         assert!(!keys.first_sight("datcos/@v1/t/r1/wheel/left/state"));
         assert!(keys.first_sight("datcos/@v1/t/r1/wheel/right/state"));
@@ -97,7 +91,7 @@ mod tests {
 
     #[test]
     fn past_the_cap_no_key_is_declared() {
-        let mut keys = DeclaredKeys::default();
+        let mut keys = DeclaredKeys::with_limit(MAX_DECLARED_KEYS);
         for i in 0..MAX_DECLARED_KEYS {
             assert!(keys.first_sight(&format!("datcos/@v1/t/r{i}/health")));
         }
