@@ -81,6 +81,9 @@ struct Reading {
     diverging: bool,
     /// The slip has run past the one the friction peaked at.
     past_peak: bool,
+    /// A suspect wheel has run away from its ground by more than the
+    /// model's error could have made.
+    ran_away: bool,
 }
 
 /// One wheel's traction-loss detector.
@@ -91,6 +94,11 @@ pub struct TractionLossDetector {
     diverging_ms: f32,
     settled_ms: f32,
     settled_slip: f32,
+    /// Slip speed when the wheel became suspect, m/s.
+    suspect_slip_mps: f32,
+    /// The most slip speed the model's own error could have built since,
+    /// m/s: the uncertain share of its acceleration, summed over the time.
+    model_error_mps: f32,
     onset_slip: f32,
     phase_ms: f32,
     released_ms: f32,
@@ -171,6 +179,10 @@ impl TractionLossDetector {
         self.phase_ms += dt_ms;
         let diverging = self.follow_divergence(w, slip, fast, dt_ms, t);
         let past_peak = self.past_peak(slip, mu, dt_ms, tuning);
+        // A wheel that slides carries the friction of sliding: one that
+        // carries next to nothing rolls, and the model has drifted.
+        let ran_away =
+            self.phase == TractionPhase::Suspect && mu >= t.slip_mu_min && self.ran_away(w);
         let reading = Reading {
             slip,
             mu,
@@ -178,6 +190,7 @@ impl TractionLossDetector {
             consistent,
             diverging,
             past_peak,
+            ran_away,
         };
         self.advance_phase(w, &reading, dt_ms, t, &mut out);
         out.phase = self.phase;
@@ -205,6 +218,12 @@ impl TractionLossDetector {
         // The wheel runs away the way its force drives it.
         let along = self.divergence_mps2 * w.contact_force_n > 0.0;
         let diverging = fast && along && self.divergence_mps2.abs() >= limit;
+        if self.phase == TractionPhase::Suspect {
+            // The model's acceleration is known to the share the mass and
+            // motors are known to.
+            self.model_error_mps +=
+                t.slip_divergence_share * w.ground_accel_mps2.abs() * dt_ms / 1000.0;
+        }
         // Back with its ground: no divergence, and the slip no longer moving.
         let settled = self.divergence_mps2.abs() < 0.5 * limit;
         if settled && (slip - self.settled_slip).abs() < t.slip_release_ratio {
@@ -234,6 +253,8 @@ impl TractionLossDetector {
                 };
                 if self.diverging_ms >= t.slip_suspect_ms.max(dt_ms) {
                     self.enter(TractionPhase::Suspect);
+                    self.suspect_slip_mps = (w.speed_mps - w.ground_mps).abs();
+                    self.model_error_mps = 0.0;
                 }
             }
             TractionPhase::Suspect => {
@@ -241,7 +262,9 @@ impl TractionLossDetector {
                     self.enter(TractionPhase::Lost);
                     self.onset_slip = r.slip.abs();
                     out.started = Some(r.slip.signum());
-                } else if self.released(r.slip, r.fast, dt_ms, t) {
+                } else if self.released(r.slip, r.fast, dt_ms, t)
+                    || (self.settled_ms >= t.slip_release_ms && !r.ran_away)
+                {
                     self.enter(TractionPhase::Rolling);
                 }
             }
@@ -255,11 +278,11 @@ impl TractionLossDetector {
         }
     }
 
-    /// Whether a suspect wheel has lost traction: still running away now,
-    /// by a speed that means something, with friction shown up to
-    /// `peak_mu`.
+    /// Whether a suspect wheel has lost traction: still running away now
+    /// (or run away further than the model's error reaches), by a speed
+    /// that means something, with friction shown up to `peak_mu`.
     fn lost(w: &WheelSignals, r: &Reading, peak_mu: f32, t: &RobotThresholds) -> bool {
-        let running = r.diverging || r.slip.abs() >= t.slip_ratio_hard;
+        let running = r.diverging || r.ran_away || r.slip.abs() >= t.slip_ratio_hard;
         let slip_speed = (w.speed_mps - w.ground_mps).abs();
         r.fast
             && r.consistent
@@ -286,7 +309,7 @@ impl TractionLossDetector {
     }
 
     /// Whether the wheel has been back on its ground long enough (its
-    /// slip small, or steady with nothing diverging), or stopped.
+    /// slip small, or the wheel stopped), or lost for the longest time.
     fn released(&mut self, slip: f32, fast: bool, dt_ms: f32, t: &RobotThresholds) -> bool {
         // Back under the slip it broke loose at: in the friction curve's
         // stable part again.
@@ -300,10 +323,18 @@ impl TractionLossDetector {
         } else {
             0.0
         };
-        // A suspect wheel back at a steady slip with nothing diverging was
-        // the model's error; a lost one may slide steadily.
-        let settled = self.phase == TractionPhase::Suspect && self.settled_ms >= t.slip_release_ms;
-        self.released_ms >= t.slip_release_ms || settled || self.phase_ms >= t.slip_max_ms
+        self.released_ms >= t.slip_release_ms || self.phase_ms >= t.slip_max_ms
+    }
+
+    /// Whether a suspect wheel has run away from its ground by more than
+    /// the model's error could have built since it became suspect. One
+    /// back at a steady slip with nothing diverging was the model's error,
+    /// unless the slip it settled at is more than that error makes (a
+    /// wheel that broke loose at the start of a hard brake slides on at a
+    /// steady lag).
+    fn ran_away(&self, w: &WheelSignals) -> bool {
+        let slip_mps = (w.speed_mps - w.ground_mps).abs();
+        slip_mps - self.suspect_slip_mps > self.model_error_mps
     }
 }
 
@@ -403,6 +434,44 @@ mod tests {
         assert!(!grip.changed_ground(0.4, &t));
         t.field_grip_mu = 0.0;
         assert!(!grip.changed_ground(0.4, &t));
+    }
+
+    /// Braking: the ground slows at 4 m/s^2 from 1.5 m/s; the wheel breaks
+    /// loose over 40 ms while its braking force builds to 50 N, then slides
+    /// on at the lag it reached, with `sliding_force_n` from then on.
+    /// Returns the ms at which a loss started, if one did.
+    fn steady_slide(sliding_force_n: f32) -> Option<u32> {
+        let t = Thresholds::default();
+        let tuning = (&t.robot, &t.detectors);
+        let mut detector = TractionLossDetector::default();
+        let mut lag = 0.0;
+        for ms in 0..200_u32 {
+            let breaking_loose = ms < 40;
+            let extra_decel = if breaking_loose { 8.0 } else { 0.0 };
+            lag += extra_decel * 0.001;
+            let ground = 1.5 - 4.0 * ms as f32 * 0.001;
+            let mut w = wheel(ground - lag, ground, -4.0 - extra_decel);
+            w.ground_accel_mps2 = -4.0;
+            w.contact_force_n = if breaking_loose {
+                -50.0 * ms as f32 / 40.0
+            } else {
+                sliding_force_n
+            };
+            if detector.step(&w, tuning).started.is_some() {
+                return Some(ms);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn a_wheel_sliding_on_at_a_steady_lag_past_the_models_error_has_lost_traction() {
+        // 0.32 m/s of lag, where the model's error could have built 0.1 at
+        // most: the wheel slides, carrying the friction of sliding.
+        let started = steady_slide(-50.0);
+        assert!(started.is_some_and(|ms| ms > 40 && ms < 150), "{started:?}");
+        // The same lag with the wheel carrying nothing is the model's drift.
+        assert_eq!(steady_slide(-1.0), None);
     }
 
     #[test]
