@@ -281,7 +281,7 @@ impl WheelPipeline {
             }),
             gradient: FixedTraceRls::new(RlsParams::default()),
             optimal: OptimalSlipEstimator::new(OptimalSlipParams::default()),
-            events: EventBank::new(),
+            events: EventBank::new(wheel.driven_mass_kg),
             traction: TractionController::new(&thresholds.traction),
         })
     }

@@ -359,8 +359,10 @@ thresholds! {
         reversal_min_delta_mps = 0.8 in 0.0 ..= 20.0;
         /// Speed error in m/s within which a reversed wheel has regained traction.
         reversal_tolerance_mps = 0.15 in 0.0 ..= 10.0;
-        /// Standard deviation in N of the disturbance force at constant reference that marks uneven ground.
-        uneven_force_std_n = 7.0 in 0.0 ..= 10_000.0;
+        /// Least standard deviation in N of the disturbance force at constant reference that marks uneven ground, whatever the mass the wheel drives.
+        uneven_force_std_n = 0.0 in 0.0 ..= 10_000.0;
+        /// Standard deviation of the disturbance force at constant reference, per kg of the mass the wheel drives (m/s^2), that marks uneven ground: a bump's push grows with the load on the wheel, and so does the encoder's noise in the force.
+        uneven_accel_std_mps2 = 0.5 in 0.0 ..= 1000.0;
         /// Time constant in ms of the uneven-ground variance.
         uneven_window_ms = 120.0 in 1.0 ..= 10_000.0;
         /// Minimum wheel speed in m/s below which uneven ground is not judged.

@@ -4,10 +4,12 @@
 
 use super::episode::Episode;
 use super::{Action, DetectorInput, EventBatch, EventKind, Level, Tuning};
+use crate::config::DEFAULT_DRIVEN_MASS_KG;
 use crate::math::Clamp as _;
 #[cfg(not(feature = "std"))]
 use crate::math::FloatMath32 as _;
 use crate::observer::RefCondition;
+use crate::thresholds::EventThresholds;
 
 /// The wheel accelerates with no contact force: only its own inertia resists.
 #[derive(Debug, Clone, Default)]
@@ -35,16 +37,43 @@ impl WheelLiftedDetector {
     }
 }
 
-/// Spread of the disturbance force around its running mean at constant reference.
-#[derive(Debug, Clone, Default)]
+/// Spread of the disturbance force around its running mean at constant
+/// reference, judged against the mass the wheel drives: a bump's push on
+/// the axle grows with the load on it, and so does the encoder's noise in
+/// the disturbance (the driven mass times a noisy acceleration).
+#[derive(Debug, Clone)]
 pub struct UnevenGroundDetector {
     episode: Episode,
+    driven_mass_kg: f32,
     mean_force_n: f32,
     variance_n2: f32,
     cruise_ms: f32,
 }
 
+impl Default for UnevenGroundDetector {
+    fn default() -> Self {
+        Self::new(DEFAULT_DRIVEN_MASS_KG)
+    }
+}
+
 impl UnevenGroundDetector {
+    /// A detector for a wheel that drives `driven_mass_kg`.
+    pub fn new(driven_mass_kg: f32) -> Self {
+        Self {
+            episode: Episode::default(),
+            driven_mass_kg,
+            mean_force_n: 0.0,
+            variance_n2: 0.0,
+            cruise_ms: 0.0,
+        }
+    }
+
+    /// The spread in N that marks uneven ground for this wheel.
+    fn threshold_n(&self, t: &EventThresholds) -> f32 {
+        t.uneven_force_std_n
+            .max(t.uneven_accel_std_mps2 * self.driven_mass_kg)
+    }
+
     /// Advances one sample.
     /// `disturbed` says another event of the wheel (a traction loss, a
     /// lift, a block) moves the force now: the ground is judged only in
@@ -82,16 +111,17 @@ impl UnevenGroundDetector {
             self.variance_n2 = 0.0;
             0.0
         };
+        let threshold_n = self.threshold_n(t);
         self.episode.update_into(
             out,
             EventKind::UnevenGround,
             Level::Local,
             Action::None,
             (
-                || cruising && spread_n > t.uneven_force_std_n,
-                || spread_n < d.uneven_release_share * t.uneven_force_std_n,
+                || cruising && spread_n > threshold_n,
+                || spread_n < d.uneven_release_share * threshold_n,
             ),
-            || spread_n / (3.0 * t.uneven_force_std_n.at_least(f32::EPSILON)),
+            || spread_n / (3.0 * threshold_n.at_least(f32::EPSILON)),
             (d.uneven_hold_ms, d.uneven_release_ms),
             input.dt_ms(),
         );
@@ -112,8 +142,13 @@ mod tests {
     /// Cruises at 1 m/s for 2 s with a disturbance force swinging by
     /// `amplitude_n` at `hz`; the uneven-ground events raised.
     fn cruise(amplitude_n: f32, hz: f32) -> usize {
+        cruise_driving(amplitude_n, hz, DEFAULT_DRIVEN_MASS_KG)
+    }
+
+    /// [`cruise`] for a wheel that drives `driven_mass_kg`.
+    fn cruise_driving(amplitude_n: f32, hz: f32, driven_mass_kg: f32) -> usize {
         let (t, d) = (EventThresholds::default(), DetectorDetail::default());
-        let mut detector = UnevenGroundDetector::default();
+        let mut detector = UnevenGroundDetector::new(driven_mass_kg);
         let mut raised = 0;
         for ms in 0..2000u16 {
             let mut input = sample(1.0, 1.0, 20.0);
@@ -137,5 +172,14 @@ mod tests {
         assert_eq!(cruise(15.0, 2.0), 0);
         // Ground as calm as the sensor noise.
         assert_eq!(cruise(3.0, 14.0), 0);
+    }
+
+    #[test]
+    fn the_spread_that_marks_uneven_ground_grows_with_the_mass_the_wheel_drives() {
+        // A 41 kg robot's speed loop hunting on the encoder's steps: 7 N of
+        // spread, its noise, not the ground.
+        assert_eq!(cruise_driving(10.0, 21.0, 20.5), 0);
+        // A 19 kg robot's bumps push with the load on its wheels: 5 N.
+        assert_eq!(cruise_driving(7.0, 21.0, 9.5), 1);
     }
 }

@@ -441,9 +441,13 @@ impl Holdoff {
 }
 
 impl EventBank {
-    /// Fresh detectors, nothing active.
-    pub fn new() -> Self {
-        Self::default()
+    /// Fresh detectors, nothing active, for a wheel that drives
+    /// `driven_mass_kg`.
+    pub fn new(driven_mass_kg: f32) -> Self {
+        Self {
+            uneven: contact::UnevenGroundDetector::new(driven_mass_kg),
+            ..Self::default()
+        }
     }
 
     /// Kinds active after the last step.

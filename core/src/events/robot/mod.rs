@@ -206,9 +206,11 @@ impl RobotEventBank {
             lifts: [LiftDetector::default(); 2],
             reversals: [ReversalDetector::default(); 2],
             reversal_holdoffs: [Holdoff::default(); 2],
+            // Each wheel's disturbance force is its node's, worked out with
+            // half the robot's mass.
             uneven: [
-                UnevenGroundDetector::default(),
-                UnevenGroundDetector::default(),
+                UnevenGroundDetector::new(config.mass_kg / 2.0),
+                UnevenGroundDetector::new(config.mass_kg / 2.0),
             ],
             load: LoadDetectors::new(config),
             lateral: LateralDetector::default(),
