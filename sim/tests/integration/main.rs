@@ -185,25 +185,60 @@ fn a_wheel_spinning_up_after_a_reversal_slips_on_the_field_it_crosses_no_line() 
 
 /// Asserts that none of the generated training scenarios `indices` raises
 /// a false detection of a kind `kinds` accepts.
+/// The pipeline's score on generated scenarios of the training split
+/// (base seed 1), with each scenario's name.
+fn score_generated(indices: &[u64]) -> Vec<(String, datcos_sim::eval::matching::DetectorScore)> {
+    indices
+        .iter()
+        .map(|&index| {
+            let scenario =
+                datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index);
+            let run = run(&scenario, scenario.seed);
+            let score = datcos_sim::eval::matching::score_run(
+                &run.truth,
+                &run.detected,
+                &run.baseline,
+                run.trace.len() as u64,
+            );
+            (scenario.name, score.pipeline)
+        })
+        .collect()
+}
+
 fn assert_no_false_detections(indices: &[u64], kinds: impl Fn(EventKind) -> bool) {
-    for &index in indices {
-        let scenario =
-            datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index);
-        let run = run(&scenario, scenario.seed);
-        let score = datcos_sim::eval::matching::score_run(
-            &run.truth,
-            &run.detected,
-            &run.baseline,
-            run.trace.len() as u64,
-        );
+    for (name, score) in score_generated(indices) {
         let false_ones: Vec<_> = score
-            .pipeline
             .false_alarms
             .iter()
             .filter(|d| kinds(d.kind))
             .collect();
-        assert!(false_ones.is_empty(), "{}: {false_ones:?}", scenario.name);
+        assert!(false_ones.is_empty(), "{name}: {false_ones:?}");
     }
+}
+
+fn assert_none_missed(indices: &[u64], kind: EventKind) {
+    for (name, score) in score_generated(indices) {
+        let missed: Vec<_> = score.misses.iter().filter(|m| m.kind == kind).collect();
+        assert!(missed.is_empty(), "{name}: {missed:?}");
+    }
+}
+
+#[test]
+fn a_wheel_sliding_on_after_a_hard_brake_broke_it_loose_is_a_braking_slip() {
+    // Generated (training split): hard brakes whose wheels break loose at
+    // the onset and slide on at a steady lag, far more than the chassis
+    // model's error could make. Once taken for the model's error, as a
+    // steady slip with nothing diverging is, and found late or not at all.
+    assert_none_missed(&[293, 370], EventKind::BrakingSlip);
+}
+
+#[test]
+fn a_line_met_in_a_hard_brake_is_a_line_crossing() {
+    // Generated (training split): brakes that begin on the field, the
+    // wheels suspect of slipping before they reach the line. The grip they
+    // carried while suspect once did not count as grip shown, so the loss
+    // on the line was not told from a braking slip.
+    assert_none_missed(&[212, 577], EventKind::LineCrossing);
 }
 
 #[test]

@@ -358,7 +358,7 @@ impl RobotEventBank {
             self.traction[0].phase() == TractionPhase::Rolling,
             self.traction[1].phase() == TractionPhase::Rolling,
         ];
-        self.grip.step(mu, rolling, dt_s, rt.line_grip_memory_s);
+        self.grip.step(mu, dt_s, rt.line_grip_memory_s);
         rolling
     }
 

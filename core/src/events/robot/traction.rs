@@ -338,20 +338,22 @@ impl TractionLossDetector {
     }
 }
 
-/// The largest friction the wheels carried lately while rolling with the
-/// chassis, or the field's known grip if more: a loss far below it happened
-/// on changed ground.
+/// The largest friction the wheels carried lately, or the field's known
+/// grip if more: a loss far below it happened on changed ground.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct GripShown {
     mu: f32,
 }
 
 impl GripShown {
-    /// Remembers a rolling wheel's friction, forgetting over `memory_s`.
-    pub fn step(&mut self, mu: [f32; 2], rolling: [bool; 2], dt_s: f32, memory_s: f32) {
+    /// Remembers the wheels' friction, forgetting over `memory_s`. Whatever
+    /// a wheel does, rolling, suspect or sliding, the ground gave it the
+    /// friction it carried: a hard brake shows the ground's grip before
+    /// the wheel is found to slip.
+    pub fn step(&mut self, mu: [f32; 2], dt_s: f32, memory_s: f32) {
         self.mu *= (-dt_s / memory_s.max(f32::EPSILON)).exp();
-        for (mu, rolling) in mu.into_iter().zip(rolling) {
-            if rolling && mu.is_finite() {
+        for mu in mu {
+            if mu.is_finite() {
                 self.mu = self.mu.max(mu);
             }
         }
@@ -423,7 +425,7 @@ mod tests {
         let mut t = Thresholds::default().robot;
         // Cruising: the wheels carried mu 0.05, too little to compare with.
         let mut grip = GripShown::default();
-        grip.step([0.05; 2], [true; 2], 0.001, t.line_grip_memory_s);
+        grip.step([0.05; 2], 0.001, t.line_grip_memory_s);
         // A loss at mu 0.4 (a line's peak): under 0.85 of a field known to
         // grip 0.7 (0.595), so the ground changed...
         t.field_grip_mu = 0.7;
