@@ -427,8 +427,10 @@ thresholds! {
         ground_track_ms = 30.0 in 0.0 ..= 100_000.0;
         /// Wheel acceleration in m/s^2 beyond what the chassis gets from the contact forces that makes a wheel suspect of losing traction.
         slip_divergence_mps2 = 1.5 in 0.0 ..= 1000.0;
-        /// ... or this share of the chassis' acceleration, whichever is larger (the robot's mass and motors are known only so well); the same share of the acceleration, summed since a wheel became suspect, is the most slip speed the model's own error can have built.
+        /// ... or this share of the chassis' acceleration, whichever is larger (the robot's mass and motors are known only so well).
         slip_divergence_share = 0.3 in 0.0 ..= 10.0;
+        /// Share of the chassis' acceleration to which the chassis model knows it (the robot's mass, motors and wheels as configured are known to about this share): summed since a wheel became suspect, the most slip speed the model's own error can have built.
+        slip_model_error_share = 0.1 in 0.0 ..= 10.0;
         /// Time constant in ms of that divergence's filter (the encoder's steps make the acceleration spiky).
         slip_divergence_filter_ms = 8.0 in 0.0 ..= 1000.0;
         /// Time in ms the divergence must hold to make a wheel suspect.

@@ -219,10 +219,8 @@ impl TractionLossDetector {
         let along = self.divergence_mps2 * w.contact_force_n > 0.0;
         let diverging = fast && along && self.divergence_mps2.abs() >= limit;
         if self.phase == TractionPhase::Suspect {
-            // The model's acceleration is known to the share the mass and
-            // motors are known to.
             self.model_error_mps +=
-                t.slip_divergence_share * w.ground_accel_mps2.abs() * dt_ms / 1000.0;
+                t.slip_model_error_share * w.ground_accel_mps2.abs() * dt_ms / 1000.0;
         }
         // Back with its ground: no divergence, and the slip no longer moving.
         let settled = self.divergence_mps2.abs() < 0.5 * limit;
@@ -468,8 +466,8 @@ mod tests {
 
     #[test]
     fn a_wheel_sliding_on_at_a_steady_lag_past_the_models_error_has_lost_traction() {
-        // 0.32 m/s of lag, where the model's error could have built 0.1 at
-        // most: the wheel slides, carrying the friction of sliding.
+        // 0.32 m/s of lag, where the model's error could have built some 0.04
+        // m/s by then: the wheel slides, carrying the friction of sliding.
         let started = steady_slide(-50.0);
         assert!(started.is_some_and(|ms| ms > 40 && ms < 150), "{started:?}");
         // The same lag with the wheel carrying nothing is the model's drift.
