@@ -70,8 +70,13 @@ impl UnevenGroundDetector {
 
     /// The spread in N that marks uneven ground for this wheel.
     fn threshold_n(&self, t: &EventThresholds) -> f32 {
-        t.uneven_force_std_n
-            .max(t.uneven_accel_std_mps2 * self.driven_mass_kg)
+        // Both validated finite: no NaN to weigh, as `f32::max` would.
+        let per_mass_n = t.uneven_accel_std_mps2 * self.driven_mass_kg;
+        if per_mass_n > t.uneven_force_std_n {
+            per_mass_n
+        } else {
+            t.uneven_force_std_n
+        }
     }
 
     /// Advances one sample.
