@@ -183,8 +183,6 @@ fn a_wheel_spinning_up_after_a_reversal_slips_on_the_field_it_crosses_no_line() 
     }
 }
 
-/// Asserts that none of the generated training scenarios `indices` raises
-/// a false detection of a kind `kinds` accepts.
 /// The pipeline's score on generated scenarios of the training split
 /// (base seed 1), with each scenario's name.
 fn score_generated(indices: &[u64]) -> Vec<(String, datcos_sim::eval::matching::DetectorScore)> {
@@ -205,6 +203,8 @@ fn score_generated(indices: &[u64]) -> Vec<(String, datcos_sim::eval::matching::
         .collect()
 }
 
+/// Asserts that none of the generated training scenarios `indices` raises
+/// a false detection of a kind `kinds` accepts.
 fn assert_no_false_detections(indices: &[u64], kinds: impl Fn(EventKind) -> bool) {
     for (name, score) in score_generated(indices) {
         let false_ones: Vec<_> = score
@@ -216,6 +216,8 @@ fn assert_no_false_detections(indices: &[u64], kinds: impl Fn(EventKind) -> bool
     }
 }
 
+/// Asserts that each true event of `kind` in the generated training
+/// scenarios `indices` is found.
 fn assert_none_missed(indices: &[u64], kind: EventKind) {
     for (name, score) in score_generated(indices) {
         let missed: Vec<_> = score.misses.iter().filter(|m| m.kind == kind).collect();

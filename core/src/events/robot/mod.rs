@@ -208,10 +208,7 @@ impl RobotEventBank {
             reversal_holdoffs: [Holdoff::default(); 2],
             // Each wheel's disturbance force is its node's, worked out with
             // half the robot's mass.
-            uneven: [
-                UnevenGroundDetector::new(config.mass_kg / 2.0),
-                UnevenGroundDetector::new(config.mass_kg / 2.0),
-            ],
+            uneven: core::array::from_fn(|_| UnevenGroundDetector::new(config.mass_kg / 2.0)),
             load: LoadDetectors::new(config),
             lateral: LateralDetector::default(),
             slip_ratio: [0.0; 2],
