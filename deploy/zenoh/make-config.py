@@ -140,7 +140,10 @@ def router_base(listen, tls_dir, cert):
                 # Each side closes a silent link after the other's lease: a
                 # robot out of reach notices within a second, as the
                 # router does (Zenoh's own is 10 s).
-                "tx": {"lease": 1000},
+                # A link's data queue of 16 batches (2 by default) rides out
+                # a busy machine's scheduling at full-rate wheel states, 1 MiB
+                # at most; see README.md.
+                "tx": {"lease": 1000, "queue": {"size": {"data": 16}}},
                 **tls_block(tls_dir, listen_name=cert)["link"],
             },
         },

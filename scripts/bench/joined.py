@@ -3,11 +3,14 @@ plain Python recorder, one after the other in one run (the machine's cores
 are the load's and the recorder's alone each time): `datcos-agent load`
 (default 100 robots, two wheels, 1 kHz state: 200k msg/s) sends through
 1. the server's embedded router (`datcos-server`, no `--zenoh-connect`);
-2. a stock `zenohd`, with `datcos-server --zenoh-connect` joined to it;
-3. a stock `zenohd`, with `scripts/bench/python_recorder.py` joined to it.
+2. a stock `zenohd` as it comes, with `datcos-server --zenoh-connect`
+   joined to it;
+3. the same with the data queue of each of the router's links as
+   `deploy/zenoh/make-config.py` sets it (16 batches);
+4. a stock `zenohd`, with `scripts/bench/python_recorder.py` joined to it.
 Each process's CPU time over the run is read from /proc; the table gives
 what each recorded, its share of what was sent, and its CPU per recorded
-message. With `--before`, an earlier build runs 1 and 2 as well, after the
+message. With `--before`, an earlier build runs 1 to 3 as well, after the
 build under test, for a comparison on the same machine in the same hour.
 
     python3 scripts/bench/joined.py --bin $CARGO_TARGET_DIR/release --zenohd $CARGO_TARGET_DIR/tools/bin/zenohd \\
@@ -73,18 +76,25 @@ def embedded(args, work, binary, label):
     return [(f"datcos-server{label}, embedded router (routing included)", sent, recorded, cpu, dropped)]
 
 
-def router(args):
+# The router's data queue toward each link, as deploy/zenoh/make-config.py
+# writes it.
+DEPLOY_QUEUE = "transport/link/tx/queue/size/data:16"
+
+
+def router(args, extra_cfg=()):
     zenoh = f"tcp/127.0.0.1:{free_port()}"
-    cfg = [f"--cfg={c}" for c in args.zenohd_cfg]
+    cfg = [f"--cfg={c}" for c in [*args.zenohd_cfg, *extra_cfg]]
     process = subprocess.Popen([args.zenohd, "--no-multicast-scouting", "-l", zenoh, *cfg],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(1)
     return process, zenoh
 
 
-def joined(args, work, binary, label):
-    zenohd, zenoh = router(args)
-    srv, http = server(binary, work / f"joined{label}", ["--zenoh-connect", zenoh])
+def joined(args, work, binary, label, deploy_queue=False):
+    zenohd, zenoh = router(args, [DEPLOY_QUEUE] if deploy_queue else [])
+    name = "joined to zenohd, deploy/zenoh's queue" if deploy_queue else "joined to zenohd"
+    work = work / f"joined{label}{'-queue' if deploy_queue else ''}"
+    srv, http = server(binary, work, ["--zenoh-connect", zenoh])
     time.sleep(1)
     cpus0 = [cpu_s(p.pid) for p in (srv, zenohd)]
     sent = sent_of(load(args, zenoh, binary))
@@ -95,7 +105,7 @@ def joined(args, work, binary, label):
     stop(srv)
     stop(zenohd)
     return [
-        (f"datcos-server{label} joined to zenohd", sent, recorded, cpus[0], dropped),
+        (f"datcos-server{label} {name}", sent, recorded, cpus[0], dropped),
         ("zenohd, routing for it", sent, None, cpus[1], None),
     ]
 
@@ -137,6 +147,7 @@ def main():
     rows = []
     for label, binary in builds:
         rows += embedded(args, work, binary, label) + joined(args, work, binary, label)
+        rows += joined(args, work, binary, label, deploy_queue=True)
     rows += python_recorder(args, work)
     print(f"{args.robots} robots x 2 wheels x {args.rate:.0f} Hz for {args.seconds:.0f} s\n")
     print("| process | sent | recorded | share | dropped by the server's own queues | CPU s"

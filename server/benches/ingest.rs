@@ -68,6 +68,7 @@ fn raw_writer_rate(n: u64) -> f64 {
     let start = Instant::now();
     let mut writer = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
+        .compression_level(datcos_server::recorder::ZSTD_LEVEL)
         .compression_threads(0)
         .create(file)
         .unwrap();

@@ -47,6 +47,10 @@ pub const DEFAULT_MAX_AGE: Duration = Duration::from_secs(3600);
 /// Payload bytes kept while the recording is stalled; the oldest go first
 /// beyond this (counted as lost). About an hour of a five-robot match.
 pub const BACKLOG_BYTES: usize = 256 << 20;
+/// zstd level of the chunks. Level 1 spends some 10 % less of the server's
+/// CPU a recorded message than zstd's default 3 at 200k msg/s, for files
+/// 2 % larger on a match's messages (BENCHMARKS.md).
+pub const ZSTD_LEVEL: u32 = 1;
 
 /// What the recorder takes.
 #[derive(Debug)]
@@ -217,6 +221,7 @@ impl Recorder {
     fn start_writer(&self, out: File) -> Result<Writer<BufWriter<File>>, String> {
         let mut writer = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
             .compression_threads(0)
             .profile("")
             .library(concat!("datcos-server ", env!("CARGO_PKG_VERSION")))
