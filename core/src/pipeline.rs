@@ -217,6 +217,12 @@ pub struct WheelPipeline {
     thresholds: Thresholds,
     /// The current's and the speed's low-pass, in that order.
     filters: FirFilter<2>,
+    /// The same low-pass for the ground speed the friction gradient is
+    /// identified from, so that its slip compares two speeds smoothed and
+    /// delayed alike.
+    ground_filter: FirFilter<1>,
+    /// Whether `ground_filter` holds the present run of ground speeds.
+    ground_filtered: bool,
     /// Slopes of the filtered current, the filtered speed and the contact
     /// force, in that order.
     slopes: SlopeEstimator<DERIVATIVE_WINDOW, 3>,
@@ -262,6 +268,8 @@ impl WheelPipeline {
             scales: WheelScales::of(wheel),
             thresholds: *thresholds,
             filters: FirFilter::new(taps),
+            ground_filter: FirFilter::new(taps),
+            ground_filtered: false,
             slopes: SlopeEstimator::new(),
             period_s: f32::NAN,
             last_ticks: None,
@@ -354,6 +362,7 @@ impl WheelPipeline {
         output: &mut WheelOutput,
     ) -> Option<f32> {
         let Some(ground_speed_mps) = ground_speed_mps else {
+            self.ground_filtered = false;
             output.mu_gradient = None;
             output.gradient_updated = false;
             output.optimal_slip = None;
@@ -361,7 +370,21 @@ impl WheelPipeline {
             return None;
         };
         let slip = finite_slip_ratio(c.speed_mps, ground_speed_mps, self.wheel.slip_min_speed_mps);
-        let rls = self.gradient.step_finite(slip, contact.mu_est);
+        if !self.ground_filtered {
+            // Start from the first reading, not from zero history.
+            self.ground_filter.reset_signal(0, ground_speed_mps);
+            self.ground_filtered = true;
+        }
+        // The present slip (the detectors', the protective torque's) stays on
+        // the raw ground speed: on the filtered one the training split's
+        // losses were found no better and raised more false ones.
+        let [filtered_ground_mps] = self.ground_filter.step_all_finite([ground_speed_mps]);
+        let identified_slip = finite_slip_ratio(
+            c.speed_mps,
+            filtered_ground_mps,
+            self.wheel.slip_min_speed_mps,
+        );
+        let rls = self.gradient.step_finite(identified_slip, contact.mu_est);
         // A slip that does not move says nothing of the curve: eq. 19 would
         // pull the estimate to the present slip (to zero at rest), so it holds.
         let optimal_slip = if rls.updated {

@@ -3,7 +3,8 @@
 //!
 //! `score -- all 1 [grass]` runs the built-ins (or one by name) with a seed;
 //! `score -- random train 200 [BASE] [FAMILY]` runs generated scenarios of a
-//! split (tune on `train` only).
+//! split (tune on `train` only). `FREE_WHEEL=1` keeps the scenarios with a free
+//! measuring wheel, the ones the optimal-slip figures printed at the end come from.
 #![allow(
     clippy::print_stdout,
     clippy::unwrap_used,
@@ -12,6 +13,7 @@
 )]
 use datcos_sim::closed_loop::run_scenario;
 use datcos_sim::eval::matching::{KindCounts, score_run};
+use datcos_sim::eval::optimal_slip::OptimalSlipSamples;
 use datcos_sim::friction::{Surface, SurfacePreset};
 use datcos_sim::generator::{self, Split};
 use datcos_sim::scenario::{Scenario, all_builtin, builtin};
@@ -52,6 +54,11 @@ fn runs() -> Vec<(Scenario, u64)> {
         generator::scenarios(split, base, n)
             .into_iter()
             .filter(|s| arg(5).is_none_or(|family| s.name.ends_with(family)))
+            .filter(|s| {
+                std::env::var_os("FREE_WHEEL").is_none()
+                    || s.robot.sensors.ground_speed
+                        == datcos_sim::params::GroundSpeedSource::FreeWheel
+            })
             .map(|s| {
                 let seed = s.seed;
                 (s, seed)
@@ -109,7 +116,9 @@ fn main() {
     let mut total: std::collections::BTreeMap<_, KindCounts> = std::collections::BTreeMap::new();
     let mut latencies: std::collections::BTreeMap<_, Vec<f64>> = std::collections::BTreeMap::new();
     let (mut alarms, mut minutes) = (0, 0.0);
+    let mut optimal_slip = OptimalSlipSamples::default();
     for (s, run, score) in scored {
+        optimal_slip.merge(&run.optimal_slip);
         for (kind, c) in &score.pipeline.kinds {
             total.entry(*kind).or_default().add(c);
         }
@@ -168,4 +177,21 @@ fn main() {
         );
     }
     println!("false alarms in normal driving: {alarms} over {minutes:.1} min");
+    print_optimal_slip(&optimal_slip);
+}
+
+/// The optimal-slip figures of every run, by surface.
+fn print_optimal_slip(samples: &OptimalSlipSamples) {
+    println!("\nsurface               gated  sign agrees  optimal slip error p50  mu error p50");
+    let cell = |v: Option<f64>, digits: usize| v.map_or("-".into(), |v| format!("{v:.digits$}"));
+    for f in samples.figures() {
+        println!(
+            "{:<20} {:>7} {:>12} {:>23} {:>13}",
+            f.surface,
+            f.gated_samples,
+            cell(f.sign_agreement, 2),
+            cell(f.optimal_slip_error_p50, 3),
+            cell(f.mu_error_p50, 3),
+        );
+    }
 }

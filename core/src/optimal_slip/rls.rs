@@ -6,7 +6,8 @@
 //! forgetting does): after every update the covariance is rescaled to the same trace, so
 //! the memory shortens by itself when the data are informative.
 //!
-//! The absolute model was kept over the incremental `d_mu = A * d_lambda`. On the tests'
+//! The absolute model was kept over the incremental `d_mu = A * d_lambda` (both compared
+//! unsmoothed). On the tests'
 //! 1 kHz sweeps the per-sample slip step (about 1e-4) is smaller than the slip noise, so the
 //! incremental regressor is mostly noise and its estimate is biased and jumpy: at its best
 //! trace, RMS error 1.41 / 0.60 (dry / wet) and up to 0.87 / 0.71 past the peak, against
@@ -17,6 +18,15 @@
 //! inflated covariance of a fixed trace, walk the gradient towards zero (-0.43 to -0.10 in
 //! 20 s in the tests). So updates wait until the slip has moved at least `min_excitation`
 //! away from its recent mean.
+//!
+//! On a robot the slip is held by a speed loop, and its fast wiggles are the loop's doing: a
+//! wheel a little fast gets less current, so from one sample to the next slip and friction
+//! move against each other whatever the tyre, and the fit finds the loop's slope, negative,
+//! instead of the curve's. Both are therefore smoothed alike over `smoothing_samples`
+//! before the gate and the fit: the loop's wiggles average out, the curve's slower moves
+//! stay, each in phase with the other. In the simulator's closed loop this took the share of
+//! gated samples whose gradient had the true sign from 0.28-0.45 to 0.64-0.76 on carpet
+//! (`sim/examples/score.rs`, training scenarios with a free wheel).
 
 use crate::math::Clamp as _;
 
@@ -26,10 +36,13 @@ pub const DEFAULT_TRACE: f32 = 1000.0;
 pub const DEFAULT_INITIAL_GRADIENT: f32 = 1.0;
 /// Default initial intercept `B`.
 pub const DEFAULT_INITIAL_INTERCEPT: f32 = 0.0;
-/// Default minimum distance of the slip from its recent mean before an update, in slip.
-pub const DEFAULT_MIN_EXCITATION: f32 = 0.002;
+/// Default minimum distance of the (smoothed) slip from its recent mean before an update,
+/// in slip: past what the speed loop's wiggles leave after smoothing.
+pub const DEFAULT_MIN_EXCITATION: f32 = 0.005;
 /// Default length of the recent-mean window, in samples (0.1 s at 1 kHz).
 pub const DEFAULT_EXCITATION_WINDOW_SAMPLES: f32 = 100.0;
+/// Default smoothing of slip and friction before use, in samples (30 ms at 1 kHz).
+pub const DEFAULT_SMOOTHING_SAMPLES: f32 = 30.0;
 
 /// Below this fraction of the set trace the covariance is considered lost and restarted.
 const MIN_TRACE_FRACTION: f32 = 1e-6;
@@ -49,6 +62,9 @@ pub struct RlsParams {
     pub min_excitation: f32,
     /// Window of the recent mean slip, in samples.
     pub excitation_window_samples: f32,
+    /// Slip and friction are smoothed alike over this many samples (first order) before
+    /// the gate and the fit; 1 or less: not at all.
+    pub smoothing_samples: f32,
 }
 
 impl Default for RlsParams {
@@ -59,6 +75,7 @@ impl Default for RlsParams {
             initial_intercept: DEFAULT_INITIAL_INTERCEPT,
             min_excitation: DEFAULT_MIN_EXCITATION,
             excitation_window_samples: DEFAULT_EXCITATION_WINDOW_SAMPLES,
+            smoothing_samples: DEFAULT_SMOOTHING_SAMPLES,
         }
     }
 }
@@ -113,6 +130,11 @@ pub struct FixedTraceRls {
     intercept: f32,
     covariance: Covariance,
     mean_slip: f32,
+    smoothed_slip: f32,
+    smoothed_mu: f32,
+    /// Share of the distance to each new sample the smoothing moves, fixed
+    /// with the parameters.
+    smoothing_gain: f32,
     started: bool,
     /// Whether the trace lets it adapt at all: fixed with the parameters,
     /// so tested once, not once a sample.
@@ -128,6 +150,10 @@ impl FixedTraceRls {
             intercept: params.initial_intercept,
             covariance: Covariance::initial(params.trace),
             mean_slip: 0.0,
+            smoothed_slip: 0.0,
+            smoothed_mu: 0.0,
+            // A NaN is not past 1: no smoothing.
+            smoothing_gain: 1.0 / params.smoothing_samples.at_least(1.0),
             started: false,
             adapting: params.trace.is_finite() && params.trace > 0.0,
         }
@@ -187,8 +213,13 @@ impl FixedTraceRls {
         }
         if !self.started {
             self.mean_slip = slip_ratio;
+            self.smoothed_slip = slip_ratio;
+            self.smoothed_mu = mu;
             self.started = true;
         }
+        self.smoothed_slip += (slip_ratio - self.smoothed_slip) * self.smoothing_gain;
+        self.smoothed_mu += (mu - self.smoothed_mu) * self.smoothing_gain;
+        let (slip_ratio, mu) = (self.smoothed_slip, self.smoothed_mu);
         let window = self.params.excitation_window_samples.at_least(1.0);
         self.mean_slip += (slip_ratio - self.mean_slip) / window;
         let excitation = (slip_ratio - self.mean_slip).abs();
@@ -295,6 +326,16 @@ mod tests {
         }
     }
 
+    /// Without the smoothing (and with the gate its noise needs): the model alone.
+    const UNSMOOTHED: RlsParams = RlsParams {
+        smoothing_samples: 1.0,
+        min_excitation: 0.002,
+        trace: DEFAULT_TRACE,
+        initial_gradient: DEFAULT_INITIAL_GRADIENT,
+        initial_intercept: DEFAULT_INITIAL_INTERCEPT,
+        excitation_window_samples: DEFAULT_EXCITATION_WINDOW_SAMPLES,
+    };
+
     const SAMPLE_RATE_HZ: f32 = 1000.0;
     const SWEEP_S: f32 = 4.0;
     const SWEEP_END: f32 = 0.5;
@@ -400,7 +441,8 @@ mod tests {
                 "{where_}"
             );
             assert_eq!(r.wrong_sign_samples, 0, "{where_}");
-            assert!(r.rms_error < 0.8, "{where_}");
+            // The smoothing's lag of 30 samples costs some of it on the steep side.
+            assert!(r.rms_error < 0.9, "{where_}");
         }
     }
 
@@ -461,13 +503,48 @@ mod tests {
         // Without the excitation gate the noise walks the estimate away.
         let ungated = RlsParams {
             min_excitation: 0.0,
-            ..RlsParams::default()
+            ..UNSMOOTHED
         };
         let (settled, after) = hold_drift(ungated, 20.0);
         assert!(
             (after - settled).abs() > 0.2,
             "ungated {settled} -> {after}"
         );
+    }
+
+    /// A wheel under a speed loop: the slip ramps from rest to `ramp_to` over 1 s, then
+    /// holds there for 2 s, while the loop's wiggle `w` (uniform, +-0.01 of slip) moves
+    /// the measured slip by `w` and the friction by `-2.5 w` (less current for a wheel
+    /// running fast). Returns the gradient at the end of the ramp and of the hold.
+    fn under_a_speed_loop(params: RlsParams, ramp_to: f32) -> (f32, f32) {
+        let curve = DRY_ASPHALT;
+        let mut rls = FixedTraceRls::new(params);
+        let mut noise = XorShift(11);
+        let mut step = |slip: f32| {
+            let wiggle = 0.01 * noise.next_unit();
+            rls.step(slip + wiggle, curve.mu(slip) - 2.5 * wiggle)
+                .gradient
+        };
+        let ramp = SAMPLE_RATE_HZ as usize;
+        let mut ramped = f32::NAN;
+        for k in 0..ramp {
+            ramped = step(ramp_to * k as f32 / (ramp - 1) as f32);
+        }
+        let mut held = f32::NAN;
+        for _ in 0..2 * ramp {
+            held = step(ramp_to);
+        }
+        (ramped, held)
+    }
+
+    #[test]
+    fn a_speed_loops_wiggles_do_not_turn_the_gradient_negative() {
+        // Below the peak (0.17): the curve's gradient falls from 30 at rest to 9 at 0.05.
+        let (ramped, held) = under_a_speed_loop(RlsParams::default(), 0.05);
+        assert!(ramped > 3.0 && held > 3.0, "{ramped} {held}");
+        // Unsmoothed, the fit takes the loop's slope (-2.5) for the curve's.
+        let (ramped, held) = under_a_speed_loop(UNSMOOTHED, 0.05);
+        assert!(ramped < 0.0 && held < -2.0, "{ramped} {held}");
     }
 
     /// The incremental alternative `d_mu = A d_lambda`, for comparison: differences between
@@ -513,7 +590,7 @@ mod tests {
     fn absolute_model_beats_the_per_sample_incremental_one() {
         for curve in [DRY_ASPHALT, WET_ASPHALT] {
             let seed = 0x9E37_79B9_7F4A_7C15;
-            let absolute = sweep(curve, RlsParams::default(), seed);
+            let absolute = sweep(curve, UNSMOOTHED, seed);
             for trace in [1e2, 1e3, 1e4, 1e5, 1e6] {
                 let (rms, post_peak) = incremental_sweep(curve, trace, 1, seed);
                 assert!(

@@ -316,6 +316,30 @@ ramp_s = 0.3
 }
 
 #[test]
+fn the_identified_friction_gradient_has_the_curves_sign_through_a_manoeuvre() {
+    // Generated (training split, with a free measuring wheel): a brake, a
+    // reversal, a lift and two low-grip patches. Under the speed loop the
+    // slip and the friction once moved against each other from sample to
+    // sample, and the gradient fitted to them had the true sign in about a
+    // third of the gated samples.
+    let mut samples = datcos_sim::eval::optimal_slip::OptimalSlipSamples::default();
+    for index in [13, 14, 15, 31, 33] {
+        let scenario =
+            datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index);
+        samples.merge(&run(&scenario, scenario.seed).optimal_slip);
+    }
+    let figures = samples.figures();
+    let gated: u64 = figures.iter().map(|f| f.gated_samples).sum();
+    let agreed: f64 = figures
+        .iter()
+        .map(|f| f.sign_agreement.unwrap_or(0.0) * f.gated_samples as f64)
+        .sum();
+    assert!(gated > 5_000, "{figures:?}");
+    let share = agreed / gated as f64;
+    assert!(share > 0.8, "{share}: {figures:?}");
+}
+
+#[test]
 fn the_optimal_slip_loop_keeps_the_tape_run_on_its_path() {
     use datcos_core::traction::TractionMode;
     use datcos_sim::eval::modes::run_modes;
