@@ -6,7 +6,10 @@ CPU (share of one core, from /proc over the window) and resident memory
 are read after a warm-up; the table gives them, per robot, and what the
 two clients received.
 
-    python3 scripts/bench/league.py --bin $CARGO_TARGET_DIR/release [--robots 5,20,50] [--seconds 60]
+    python3 scripts/bench/league.py --bin $CARGO_TARGET_DIR/release [--robots 5,20,50] [--seconds 60] [--runs 1]
+
+With `--runs N` every count is measured N times, the counts taking turns,
+and the table gives each figure's median with the CPU's range.
 
 Needs the `websockets` package (the test command's venv has it).
 """
@@ -14,6 +17,7 @@ Needs the `websockets` package (the test command's venv has it).
 import argparse
 import asyncio
 import json
+import statistics
 import subprocess
 import tempfile
 import time
@@ -66,7 +70,7 @@ async def foxglove(address, counts, done):
 
 async def measure(args, robots, work):
     http, zenoh, fox = (f"127.0.0.1:{free_port()}" for _ in range(3))
-    run = work / f"n{robots}"
+    run = Path(tempfile.mkdtemp(prefix=f"n{robots}-", dir=work))
     server = subprocess.Popen(
         [f"{args.bin}/datcos-server", "--http", http, "--zenoh-listen", f"tcp/{zenoh}",
          "--foxglove", fox, "--record-dir", str(run / "recordings"),
@@ -110,14 +114,22 @@ def main():
     parser.add_argument("--robots", default="5,20,50")
     parser.add_argument("--seconds", type=float, default=60)
     parser.add_argument("--warmup", type=float, default=15)
+    parser.add_argument("--runs", type=int, default=1, help="measurements of each count, taking turns")
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="datcos-league-"))
-    rows = [asyncio.run(measure(args, int(n), work)) for n in args.robots.split(",")]
+    counts = [int(n) for n in args.robots.split(",")]
+    runs = {n: [] for n in counts}
+    for _ in range(args.runs):
+        for n in counts:
+            runs[n].append(asyncio.run(measure(args, n, work)))
+    rows = [{key: statistics.median(r[key] for r in runs[n]) for key in runs[n][0]} for n in counts]
     print("| robots | server CPU, % of one core | per robot | RSS MiB | msg/s received "
           "| dashboard msg/s | Foxglove msg/s |")
     print("|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['robots']} | {100 * r['cpu']:.1f} | {100 * r['cpu'] / r['robots']:.2f} "
+        cpus = sorted(100 * m["cpu"] for m in runs[r["robots"]])
+        spread = f" ({cpus[0]:.1f}-{cpus[-1]:.1f})" if len(cpus) > 1 else ""
+        print(f"| {r['robots']} | {100 * r['cpu']:.1f}{spread} | {100 * r['cpu'] / r['robots']:.2f} "
               f"| {r['rss']:.0f} | {r['received']:.0f} | {r['dashboard']:.0f} | {r['foxglove']:.0f} |")
     if len(rows) > 1:
         first, last = rows[0], rows[-1]
