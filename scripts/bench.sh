@@ -55,9 +55,9 @@ for part in "${parts[@]}"; do
       ;;
     league)
       ./scripts/setup.sh zenohd venv >/dev/null
-      heading "a league on one coach machine: 5, 20 and 50 robots, dashboard and Foxglove connected"
+      heading "a league on one coach machine: 5, 20 and 50 robots, dashboard and Foxglove connected, medians of 3"
       "$CARGO_TARGET_DIR/python-venv/bin/python" scripts/bench/league.py \
-        --bin "$CARGO_TARGET_DIR/release" --robots 5,20,50 --seconds 45
+        --bin "$CARGO_TARGET_DIR/release" --robots 5,20,50 --seconds 45 --runs 3
       ;;
     review)
       heading "datcos-server review: one hour of a 5-robot match"
