@@ -7,10 +7,9 @@
 //! the memory shortens by itself when the data are informative.
 //!
 //! The absolute model was kept over the incremental `d_mu = A * d_lambda` (both compared
-//! unsmoothed). On the tests'
-//! 1 kHz sweeps the per-sample slip step (about 1e-4) is smaller than the slip noise, so the
-//! incremental regressor is mostly noise and its estimate is biased and jumpy: at its best
-//! trace, RMS error 1.41 / 0.60 (dry / wet) and up to 0.87 / 0.71 past the peak, against
+//! unsmoothed). On the tests' 1 kHz sweeps the per-sample slip step (about 1e-4) is
+//! smaller than the slip noise, so the incremental regressor is mostly noise and its
+//! estimate is biased and jumpy: at its best trace, RMS error 1.41 / 0.60 (dry / wet) and up to 0.87 / 0.71 past the peak, against
 //! 0.58 / 0.44 and 0.14 / 0.14 here. Differencing block means rescues it to about the
 //! absolute model's accuracy, at the price of a block length and its delay.
 //!
@@ -87,9 +86,10 @@ pub struct RlsOutput {
     pub gradient: f32,
     /// Estimated intercept `B` of the local tangent.
     pub intercept: f32,
-    /// A-priori error `mu - (A lambda + B)` of this sample (0 for a rejected sample).
+    /// A-priori error `mu - (A lambda + B)` of this sample, smoothed (0 for a rejected
+    /// sample).
     pub prediction_error: f32,
-    /// `|slip - recent mean slip|` of this sample, in slip.
+    /// `|slip - recent mean slip|` of this sample, smoothed, in slip.
     pub excitation: f32,
     /// Whether this sample updated the estimate.
     pub updated: bool,

@@ -49,7 +49,7 @@ pub const DEFAULT_MAX_AGE: Duration = Duration::from_secs(3600);
 pub const BACKLOG_BYTES: usize = 256 << 20;
 /// zstd level of the chunks. Level 1 spends some 10 % less of the server's
 /// CPU a recorded message than zstd's default 3 at 200k msg/s, for files
-/// 2 % larger on a match's messages (BENCHMARKS.md).
+/// under 2 % larger on a match's messages (BENCHMARKS.md).
 pub const ZSTD_LEVEL: u32 = 1;
 
 /// What the recorder takes.
