@@ -122,7 +122,8 @@ def main():
     for _ in range(args.runs):
         for n in counts:
             runs[n].append(asyncio.run(measure(args, n, work)))
-    rows = [{key: statistics.median(r[key] for r in runs[n]) for key in runs[n][0]} for n in counts]
+    rows = [{**{key: statistics.median(r[key] for r in runs[n]) for key in runs[n][0]}, "robots": n}
+            for n in counts]
     print("| robots | server CPU, % of one core | per robot | RSS MiB | msg/s received "
           "| dashboard msg/s | Foxglove msg/s |")
     print("|---|---|---|---|---|---|---|")
