@@ -154,8 +154,7 @@ fn a_wheel_spinning_up_after_a_reversal_slips_on_the_field_it_crosses_no_line() 
     // wheel takes up the new direction came at a friction far under the
     // grip shown before, which once made it a line crossing.
     for index in [183, 385, 450] {
-        let scenario =
-            datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index);
+        let scenario = generated(index);
         assert!(scenario.name.ends_with("reversal"), "{}", scenario.name);
         let run = run(&scenario, scenario.seed);
         assert!(
@@ -183,14 +182,18 @@ fn a_wheel_spinning_up_after_a_reversal_slips_on_the_field_it_crosses_no_line() 
     }
 }
 
+/// Generated scenario `index` of the training split (base seed 1).
+fn generated(index: u64) -> Scenario {
+    datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index)
+}
+
 /// The pipeline's score on generated scenarios of the training split
 /// (base seed 1), with each scenario's name.
 fn score_generated(indices: &[u64]) -> Vec<(String, datcos_sim::eval::matching::DetectorScore)> {
     indices
         .iter()
         .map(|&index| {
-            let scenario =
-                datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index);
+            let scenario = generated(index);
             let run = run(&scenario, scenario.seed);
             let score = datcos_sim::eval::matching::score_run(
                 &run.truth,
@@ -320,12 +323,11 @@ fn the_identified_friction_gradient_has_the_curves_sign_through_a_manoeuvre() {
     // Generated (training split, with a free measuring wheel): a brake, a
     // reversal, a lift and two low-grip patches. Under the speed loop the
     // slip and the friction once moved against each other from sample to
-    // sample, and the gradient fitted to them had the true sign in about a
-    // third of the gated samples.
+    // sample, and the gradient fitted to them had the true sign in about
+    // half of these scenarios' gated samples (0.49).
     let mut samples = datcos_sim::eval::optimal_slip::OptimalSlipSamples::default();
     for index in [13, 14, 15, 31, 33] {
-        let scenario =
-            datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index);
+        let scenario = generated(index);
         samples.merge(&run(&scenario, scenario.seed).optimal_slip);
     }
     let figures = samples.figures();
