@@ -243,13 +243,56 @@ fn log_heap_every_minute() {
 #[global_allocator]
 static HEAP: dhat::Alloc = dhat::Alloc;
 
+/// Zenoh's runtimes as the server runs them unless `ZENOH_RUNTIME` says
+/// otherwise: all on one thread. With Zenoh's own (two receiving threads,
+/// the acceptor's, the sender's) a message at a few robots' rates wakes
+/// two or three threads; on one the server took a fifth less CPU at 5
+/// robots and kept 300k msg/s lossless at the same CPU a message
+/// (BENCHMARKS.md).
+const ZENOH_RUNTIME: &str = "(rx: (worker_threads: 1), app: (handover: rx), \
+    acc: (handover: rx), tx: (handover: rx), net: (handover: rx))";
+
+/// Runs this same command again with [`ZENOH_RUNTIME`] in its environment:
+/// Zenoh reads it from there only, at its start, and a running process
+/// cannot set its own environment safely. Returns only when `ZENOH_RUNTIME`
+/// is set already or the command cannot be run again.
+fn with_zenoh_on_one_thread() {
+    if std::env::var_os("ZENOH_RUNTIME").is_some() {
+        return;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt as _;
+        let mut args = std::env::args_os();
+        let Ok(exe) = std::env::current_exe() else {
+            return;
+        };
+        let mut command = std::process::Command::new(exe);
+        if let Some(name) = args.next() {
+            command.arg0(name);
+        }
+        let error = command
+            .args(args)
+            .env("ZENOH_RUNTIME", ZENOH_RUNTIME)
+            .exec();
+        eprintln!("datcos-server: Zenoh keeps its own threads: {error}");
+    }
+}
+
 fn main() -> ExitCode {
+    let cli = Cli::parse();
+    // Reading files needs no Zenoh.
+    if !matches!(
+        cli.command,
+        Some(Command::Recover { .. } | Command::Review { .. })
+    ) {
+        with_zenoh_on_one_thread();
+    }
     // Dropped last, after everything else has been freed: writes dhat-heap.json.
     #[cfg(feature = "dhat-heap")]
     let _heap_profile = dhat::Profiler::new_heap();
     #[cfg(feature = "dhat-heap")]
     log_heap_every_minute();
-    let cli = Cli::parse();
     process::init_logging();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()

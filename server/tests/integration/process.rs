@@ -1,5 +1,6 @@
 //! The server as a process: killed with SIGKILL mid-recording, then
-//! `recover`, which keeps all but at most the last second.
+//! `recover`, which keeps all but at most the last second; and the threads
+//! Zenoh runs in it.
 
 use datcos_testkit::process::Running;
 use datcos_testkit::{endpoint, free_port};
@@ -12,8 +13,20 @@ use datcos_core::telemetry::EventMsg;
 /// The server with `args`, recording into `dir/recordings`; and the base
 /// address of its API, which its first line names.
 pub fn spawn_server(args: &[&str], dir: &std::path::Path) -> (Running, String) {
+    spawn_server_with_env(args, &[], dir)
+}
+
+/// [`spawn_server`] with `env` added to its environment (and no
+/// `ZENOH_RUNTIME` but one `env` gives).
+fn spawn_server_with_env(
+    args: &[&str],
+    env: &[(&str, &str)],
+    dir: &std::path::Path,
+) -> (Running, String) {
     let mut server = Running::spawn(
         Command::new(env!("CARGO_BIN_EXE_datcos-server"))
+            .env_remove("ZENOH_RUNTIME")
+            .envs(env.iter().copied())
             .args(args)
             .args(["--http", "127.0.0.1:0"])
             .args(["--zenoh-listen", &endpoint(free_port())])
@@ -26,6 +39,36 @@ pub fn spawn_server(args: &[&str], dir: &std::path::Path) -> (Running, String) {
     let first = server.line();
     let base = first.rsplit(' ').next().unwrap().trim_end_matches('/');
     (server, base.to_owned())
+}
+
+/// The threads of process `pid` that Zenoh's runtimes started, by name.
+fn zenoh_threads(pid: u32) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(format!("/proc/{pid}/task"))
+        .expect("the process's threads")
+        .filter_map(|task| std::fs::read_to_string(task.ok()?.path().join("comm")).ok())
+        .map(|name| name.trim().to_owned())
+        .filter(|name| {
+            ["app-", "acc-", "tx-", "rx-", "net-"]
+                .iter()
+                .any(|runtime| name.starts_with(runtime))
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn the_server_runs_zenoh_on_one_thread_unless_zenoh_runtime_says_otherwise() {
+    let tmp = datcos_testkit::temp_dir("threads");
+    let (server, _) = spawn_server_with_env(&[], &[], &tmp.path().join("ours"));
+    assert_eq!(zenoh_threads(server.id()), ["rx-0"]);
+    // Zenoh's acceptor, started before any link, on two threads of its own.
+    let told = [("ZENOH_RUNTIME", "(acc: (worker_threads: 2))")];
+    let (server, _) = spawn_server_with_env(&[], &told, &tmp.path().join("told"));
+    let threads = zenoh_threads(server.id());
+    for acceptor in ["acc-0", "acc-1"] {
+        assert!(threads.iter().any(|t| t == acceptor), "{threads:?}");
+    }
 }
 
 /// Waits up to 20 s for `robot`'s last health to report traction `mode`.
