@@ -246,9 +246,9 @@ static HEAP: dhat::Alloc = dhat::Alloc;
 /// Zenoh's runtimes as the server runs them unless `ZENOH_RUNTIME` says
 /// otherwise: all on one thread. With Zenoh's own (two receiving threads,
 /// the acceptor's, the sender's) a message at a few robots' rates wakes
-/// two or three threads; on one the server took a fifth less CPU at 5
-/// robots and kept 300k msg/s lossless at the same CPU a message
-/// (BENCHMARKS.md).
+/// two or three threads; on one the server took 28 % less CPU at 5
+/// robots and 22 % less at 20, and kept 300k msg/s lossless at the same
+/// CPU a message (BENCHMARKS.md).
 const ZENOH_RUNTIME: &str = "(rx: (worker_threads: 1), app: (handover: rx), \
     acc: (handover: rx), tx: (handover: rx), net: (handover: rx))";
 
