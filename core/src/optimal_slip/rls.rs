@@ -9,9 +9,10 @@
 //! The absolute model was kept over the incremental `d_mu = A * d_lambda` (both compared
 //! unsmoothed). On the tests' 1 kHz sweeps the per-sample slip step (about 1e-4) is
 //! smaller than the slip noise, so the incremental regressor is mostly noise and its
-//! estimate is biased and jumpy: at its best trace, RMS error 1.41 / 0.60 (dry / wet) and up to 0.87 / 0.71 past the peak, against
-//! 0.58 / 0.44 and 0.14 / 0.14 here. Differencing block means rescues it to about the
-//! absolute model's accuracy, at the price of a block length and its delay.
+//! estimate is biased and jumpy: at its best trace, RMS error 1.41 / 0.60 (dry / wet)
+//! and up to 0.87 / 0.71 past the peak, against 0.58 / 0.44 and 0.14 / 0.14 here.
+//! Differencing block means rescues it to about the absolute model's accuracy, at the
+//! price of a block length and its delay.
 //!
 //! A constant slip carries no information on `A`, yet noise on it would, with the
 //! inflated covariance of a fixed trace, walk the gradient towards zero (-0.43 to -0.10 in
