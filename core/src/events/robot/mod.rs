@@ -345,8 +345,9 @@ impl RobotEventBank {
         } else {
             0.0
         };
-        // A loss longer than any is the model's drift (the yaw a single
-        // trusted wheel cannot correct): the wheels say where it is.
+        // A loss longer than any, or one carrying less than sliding takes,
+        // is the model's drift (the yaw a single trusted wheel cannot
+        // correct): the wheels say where it is.
         if model_lost || self.model_alone_ms >= rt.slip_model_alone_ms {
             self.ground.snap(wheels);
             self.model_external = ExternalFilter::default();
@@ -377,6 +378,7 @@ impl RobotEventBank {
             ground_mps: ground.ground_mps[i],
             ground_accel_mps2: ground.accel_mps2[i],
             rough: self.rough[i],
+            lifted: self.lifts.iter().any(LiftDetector::is_active),
         }
     }
 

@@ -38,8 +38,9 @@ pub struct TractionStep {
     pub slip_ratio: f32,
     /// Friction in use, |contact force| / normal load.
     pub mu: f32,
-    /// The wheel was lost for the longest time a loss can last: the model
-    /// has lost it, not the ground.
+    /// The wheel was lost for the longest time a loss can last, or carried
+    /// less than a sliding wheel for a while: the model has lost it, not the
+    /// ground.
     pub timed_out: bool,
     /// The wheel turns against its ground's motion, both moving, and its
     /// contact force points the way it slips.
@@ -66,6 +67,9 @@ pub struct WheelSignals {
     /// Whether the wheel rolls over uneven ground, whose bumps push the
     /// chassis where the model cannot see: only a gross slip is told there.
     pub rough: bool,
+    /// Whether a lift holds either wheel: a lifted wheel carries nothing,
+    /// sliding or not.
+    pub lifted: bool,
 }
 
 /// What one sample shows of a wheel against its ground.
@@ -105,6 +109,8 @@ pub struct TractionLossDetector {
     mu_filtered: f32,
     peak_mu: f32,
     peak_slip: f32,
+    /// Time a lost wheel has carried less than a sliding one would, ms.
+    unloaded_ms: f32,
 }
 
 /// Slip ratio of a wheel at `wheel_mps` over ground at `ground_mps`, with
@@ -267,7 +273,16 @@ impl TractionLossDetector {
                 }
             }
             TractionPhase::Lost => {
-                out.timed_out = self.phase_ms >= t.slip_max_ms;
+                // A wheel carrying less than sliding takes rolls: the
+                // model has lost it (the yaw a single trusted wheel cannot
+                // correct), as when a loss lasts too long.
+                self.unloaded_ms = if r.mu < t.slip_slide_mu && !w.lifted {
+                    self.unloaded_ms + dt_ms
+                } else {
+                    0.0
+                };
+                out.timed_out =
+                    self.phase_ms >= t.slip_max_ms || self.unloaded_ms >= t.slip_slide_release_ms;
                 if self.released(r.slip, r.fast, dt_ms, t) || out.timed_out {
                     self.enter(TractionPhase::Rolling);
                     out.ended = true;
@@ -286,6 +301,7 @@ impl TractionLossDetector {
             && r.consistent
             && running
             && peak_mu.max(r.mu) >= t.slip_mu_min
+            && r.mu >= t.slip_slide_mu
             && slip_speed >= t.slip_speed_min_mps
             && (r.slip.abs() >= t.slip_ratio_hard
                 || (r.slip.abs() >= t.slip_ratio_min && r.past_peak && !w.rough))
@@ -302,6 +318,7 @@ impl TractionLossDetector {
     fn enter(&mut self, phase: TractionPhase) {
         self.phase = phase;
         self.phase_ms = 0.0;
+        self.unloaded_ms = 0.0;
         self.released_ms = 0.0;
         self.diverging_ms = 0.0;
     }
@@ -387,6 +404,7 @@ mod tests {
             ground_mps: ground,
             ground_accel_mps2: 0.0,
             rough: false,
+            lifted: false,
         }
     }
 
@@ -416,6 +434,48 @@ mod tests {
             lost_for_ms >= t.robot.slip_max_ms && lost_for_ms < t.robot.slip_max_ms + 100.0,
             "{lost_for_ms}"
         );
+    }
+
+    /// Spins a wheel loose as in the test above, then holds it at twice its
+    /// ground's speed carrying `force_n` (on 70 N) from 300 ms on, `lifted`
+    /// or not; returns the ms after 300 at which the loss ended, if it did
+    /// within a second.
+    fn lost_then_carrying(force_n: f32, lifted: bool) -> Option<u32> {
+        let t = Thresholds::default();
+        let tuning = (&t.robot, &t.detectors);
+        let mut detector = TractionLossDetector::default();
+        for ms in 0..1_300_u32 {
+            let speed = if ms < 50 { 1.0 + 0.02 * ms as f32 } else { 2.0 };
+            let accel = if ms < 50 { 20.0 } else { 0.0 };
+            let mut w = wheel(speed, 1.0, accel);
+            if ms >= 300 {
+                w.contact_force_n = force_n;
+                w.lifted = lifted;
+            }
+            let step = detector.step(&w, tuning);
+            if ms < 300 {
+                assert!(!step.ended, "the slide holds at {ms} ms");
+            } else if step.ended {
+                assert!(step.timed_out, "the model is put back on the wheels");
+                return Some(ms - 300);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn a_lost_wheel_carrying_less_than_sliding_takes_rolls_unless_a_lift_holds_a_wheel() {
+        let release_ms = Thresholds::default().robot.slip_slide_release_ms;
+        // 4 N on 70 N: mu 0.06, under any sliding friction.
+        let ended = lost_then_carrying(4.0, false);
+        assert!(
+            ended.is_some_and(|ms| ms as f32 >= release_ms - 1.0 && (ms as f32) < release_ms + 5.0),
+            "{ended:?}"
+        );
+        // 14 N: mu 0.2, a wheel that slides on.
+        assert_eq!(lost_then_carrying(14.0, false), None);
+        // A lifted wheel carries nothing whether it slides or not.
+        assert_eq!(lost_then_carrying(4.0, true), None);
     }
 
     #[test]
