@@ -256,6 +256,34 @@ fn a_loss_over_leaves_no_held_force_to_raise_a_second_one() {
 }
 
 #[test]
+fn a_wheel_carrying_less_than_a_sliding_one_has_not_lost_traction() {
+    // Generated (training split): walls and pushes after which a wheel,
+    // taken as lost, carried a friction of a few hundredths for most of the
+    // loss, its true slip under 0.02, while the chassis model put its
+    // ground far from it. A sliding wheel carries the friction of sliding
+    // (0.1 or more on any field): these were the model's drift.
+    assert_no_false_detections(&[205, 228, 257, 311], EventKind::is_traction_loss);
+}
+
+#[test]
+fn an_obstacle_left_behind_leaves_no_force_in_the_chassis_model() {
+    // Generated (training split): walls the robot pressed against, then
+    // backed off. The chassis model once kept the wall's force after the
+    // contact ended, drove the chassis away from both wheels and took the
+    // gap for a loss (on changed ground, since they carried little).
+    assert_no_false_detections(&[82, 161, 241, 304], EventKind::is_traction_loss);
+}
+
+#[test]
+fn a_lifted_wheel_teaches_the_chassis_model_no_force() {
+    // Generated (training split): lifts while cruising. The balance gives a
+    // lifted wheel its load, so it showed the lift as an outside force
+    // and moment; learnt by the chassis model, they turned it away from the
+    // wheel once it landed and raised a braking slip at the next brake.
+    assert_no_false_detections(&[206, 218, 389], EventKind::is_traction_loss);
+}
+
+#[test]
 fn the_end_of_a_hard_acceleration_is_no_push() {
     // Generated (training split): hard starts and reversals whose wheels
     // creep 10-20 % ahead of the chassis. When the command stops rising,

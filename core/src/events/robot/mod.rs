@@ -261,7 +261,13 @@ impl RobotEventBank {
         let slipping = !(rolling[0] && rolling[1]);
         let calm = self.calm(slipping, balance.force_n, rt);
         self.chassis.learn(wheels, calm, rt, &t.detectors);
+        let touched = self.load.in_contact() || self.load.colliding();
         self.robot_kinds(wheels, &balance, slipping, t, &mut out);
+        // The obstacle's force leaves with it: held on in the model, it
+        // drives the chassis away from the wheels once the robot backs off.
+        if touched && !(self.load.in_contact() || self.load.colliding()) {
+            self.model_external = ExternalFilter::default();
+        }
         self.wheel_kinds(wheels, t, &mut out);
         out
     }
@@ -288,11 +294,14 @@ impl RobotEventBank {
         // through it stood for the moment the loss began, and the push or
         // hit behind it is mostly over by now; held on, it drifts the model
         // into a second, false loss. A lasting force is learnt again.
-        if both && !self.both_trusted {
+        // A lifted wheel carries none of the load the balance gives it: what
+        // the balance leaves to the outside then is the lift, not a force.
+        let lifted = self.lifts.iter().any(LiftDetector::is_active);
+        if (both && !self.both_trusted) || lifted {
             self.model_external = ExternalFilter::default();
         }
         self.both_trusted = both;
-        if both {
+        if both && !lifted {
             self.model_external.step(
                 e.external_force_n,
                 e.external_moment_nm,
