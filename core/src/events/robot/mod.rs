@@ -354,9 +354,9 @@ impl RobotEventBank {
         } else {
             0.0
         };
-        // A loss longer than any, or one carrying less than sliding takes,
-        // is the model's drift (the yaw a single trusted wheel cannot
-        // correct): the wheels say where it is.
+        // A loss longer than any, or a lost wheel carrying less than any
+        // sliding one does, is the model's drift (the yaw a single trusted
+        // wheel cannot correct): the wheels say where it is.
         if model_lost || self.model_alone_ms >= rt.slip_model_alone_ms {
             self.ground.snap(wheels);
             self.model_external = ExternalFilter::default();

@@ -273,9 +273,9 @@ impl TractionLossDetector {
                 }
             }
             TractionPhase::Lost => {
-                // A wheel carrying less than sliding takes rolls: the
-                // model has lost it (the yaw a single trusted wheel cannot
-                // correct), as when a loss lasts too long.
+                // A wheel carrying less than any sliding wheel does rolls:
+                // the model has lost it (the yaw a single trusted wheel
+                // cannot correct), as when a loss lasts too long.
                 self.unloaded_ms = if r.mu < t.slip_slide_mu && !w.lifted {
                     self.unloaded_ms + dt_ms
                 } else {
@@ -464,7 +464,7 @@ mod tests {
     }
 
     #[test]
-    fn a_lost_wheel_carrying_less_than_sliding_takes_rolls_unless_a_lift_holds_a_wheel() {
+    fn a_lost_wheel_carrying_less_than_any_sliding_one_rolls_unless_a_lift_holds_a_wheel() {
         let release_ms = Thresholds::default().robot.slip_slide_release_ms;
         // 4 N on 70 N: mu 0.06, under any sliding friction.
         let ended = lost_then_carrying(4.0, false);
