@@ -229,9 +229,9 @@ impl LoadDetectors {
         self.blocking.is_active()
     }
 
-    /// Whether a collision is active.
-    pub fn colliding(&self) -> bool {
-        self.collision.is_some()
+    /// Whether the bumper touches an obstacle or a collision is under way.
+    pub fn meeting_obstacle(&self) -> bool {
+        self.contact.touching || self.collision.is_some()
     }
 
     /// Whether an obstacle holds the chassis: blocking, or a collision with

@@ -261,11 +261,11 @@ impl RobotEventBank {
         let slipping = !(rolling[0] && rolling[1]);
         let calm = self.calm(slipping, balance.force_n, rt);
         self.chassis.learn(wheels, calm, rt, &t.detectors);
-        let touched = self.load.in_contact() || self.load.colliding();
+        let touched = self.load.meeting_obstacle();
         self.robot_kinds(wheels, &balance, slipping, t, &mut out);
         // The obstacle's force leaves with it: held on in the model, it
         // drives the chassis away from the wheels once the robot backs off.
-        if touched && !(self.load.in_contact() || self.load.colliding()) {
+        if touched && !self.load.meeting_obstacle() {
             self.model_external = ExternalFilter::default();
         }
         self.wheel_kinds(wheels, t, &mut out);
@@ -296,7 +296,7 @@ impl RobotEventBank {
         // into a second, false loss. A lasting force is learnt again.
         // A lifted wheel carries none of the load the balance gives it: what
         // the balance leaves to the outside then is the lift, not a force.
-        let lifted = self.lifts.iter().any(LiftDetector::is_active);
+        let lifted = self.lifted();
         if (both && !self.both_trusted) || lifted {
             self.model_external = ExternalFilter::default();
         }
@@ -387,8 +387,13 @@ impl RobotEventBank {
             ground_mps: ground.ground_mps[i],
             ground_accel_mps2: ground.accel_mps2[i],
             rough: self.rough[i],
-            lifted: self.lifts.iter().any(LiftDetector::is_active),
+            lifted: self.lifted(),
         }
+    }
+
+    /// Whether a lift holds either wheel.
+    fn lifted(&self) -> bool {
+        self.lifts.iter().any(LiftDetector::is_active)
     }
 
     /// Calm: both wheels roll and nothing pushes, holds or lifts the robot;
@@ -397,7 +402,7 @@ impl RobotEventBank {
         !slipping
             && !self.load.in_contact()
             && !self.lateral.is_active()
-            && !self.lifts.iter().any(LiftDetector::is_active)
+            && !self.lifted()
             && !self.rough.iter().any(|r| *r)
             && force_n.abs()
                 < rt.release_share * rt.pushed_share * 2.0 * self.config.static_wheel_load_n()
@@ -423,7 +428,7 @@ impl RobotEventBank {
                 balance.trusted[0] && !self.lifts[0].is_active(),
                 balance.trusted[1] && !self.lifts[1].is_active(),
             ],
-            contact: self.load.colliding() || self.load.in_contact(),
+            contact: self.load.meeting_obstacle(),
         };
         if let Some(hit) = self.lateral.step(&lateral, &self.config, rt) {
             out.push((Site::Both, hit));
