@@ -238,6 +238,15 @@ fn a_wheel_sliding_on_after_a_hard_brake_broke_it_loose_is_a_braking_slip() {
 }
 
 #[test]
+fn a_reversal_spin_overtaking_a_slow_chassis_is_a_slip() {
+    // Generated (training split): stepped reversals whose wheels spin the
+    // new way past the chassis while it still creeps the old way under the
+    // slip speed. The loss was once kept a braking slip until it ended, as
+    // if the overrun needed both moving at that speed to be one.
+    assert_none_missed(&[148, 533], EventKind::Slip);
+}
+
+#[test]
 fn a_line_met_in_a_hard_brake_is_a_line_crossing() {
     // Generated (training split): brakes that begin on the field, the
     // wheels suspect of slipping before they reach the line. The grip they

@@ -42,8 +42,8 @@ pub struct TractionStep {
     /// less than a sliding wheel for a while: the model has lost it, not the
     /// ground.
     pub timed_out: bool,
-    /// The wheel turns against its ground's motion, both moving, and its
-    /// contact force points the way it slips.
+    /// The wheel turns against its ground's motion, either at a slip's
+    /// speed, and its contact force points the way it slips.
     pub counter_rotating: bool,
 }
 
@@ -179,9 +179,7 @@ impl TractionLossDetector {
             w.ground_mps.signum()
         };
         let consistent = slip * w.contact_force_n * travel > 0.0;
-        out.counter_rotating = consistent
-            && w.speed_mps * w.ground_mps < 0.0
-            && w.speed_mps.abs().min(w.ground_mps.abs()) >= t.slip_min_speed_mps;
+        out.counter_rotating = consistent && fast && w.speed_mps * w.ground_mps < 0.0;
         self.phase_ms += dt_ms;
         let diverging = self.follow_divergence(w, slip, fast, dt_ms, t);
         let past_peak = self.past_peak(slip, mu, dt_ms, tuning);
@@ -537,11 +535,15 @@ mod tests {
     #[test]
     fn a_wheel_spun_against_its_ground_counter_rotates() {
         let t = Thresholds::default();
-        let mut detector = TractionLossDetector::default();
-        let mut wheel = wheel(-0.8, 0.6, -10.0);
-        wheel.contact_force_n = -60.0;
-        let step = detector.step(&wheel, (&t.robot, &t.detectors));
+        let spun_against = |ground: f32| {
+            let mut signals = wheel(-0.8, ground, -10.0);
+            signals.contact_force_n = -60.0;
+            TractionLossDetector::default().step(&signals, (&t.robot, &t.detectors))
+        };
+        let step = spun_against(0.6);
         assert!(step.counter_rotating);
         assert!(step.slip_ratio > 0.0, "an overrun the new way");
+        // The chassis still creeping the old way, slower than a slip counts.
+        assert!(spun_against(0.05).counter_rotating);
     }
 }
