@@ -520,10 +520,6 @@ thresholds! {
         push_fade_share = 0.1 in 0.0 ..= 10.0;
         /// Share of their speed before an impact from which the wheels kept it through the impact: they broke loose from a chassis the obstacle stopped (a robot that gives way takes at least this much of the momentum).
         loose_share = 0.86 in 0.0 ..= 10.0;
-        /// Speed in m/s before an impact on a landmark from which the robot rebounds and meets it again.
-        bounce_min_speed_mps = 0.6 in 0.0 ..= 20.0;
-        /// Time in ms after an impact on a landmark by which a rebounding robot presses on it anew (a new blocking).
-        bounce_ms = 330.0 in 0.0 ..= 10_000.0;
         /// Speed in m/s towards an obstacle from which the robot can meet it.
         contact_min_speed_mps = 0.05 in 0.0 ..= 20.0;
         /// Largest difference in m/s between command and speed at which an impact is judged (the robot drives at the speed it is asked).

@@ -23,7 +23,7 @@
 //! | `lateral_collision` | a side hit whose yaw moment asks each wheel for 0.2 `T`/2 or more: the wheels feel a hit through the turn it forces on them (a hit through the driven axle turns nothing) | same |
 //! | `collision_landmark` | the bumper meets an obstacle that does not give way (a wall, or a robot moved less than 3 cm in the first 300 ms of contact), closing at 0.3 m/s or more, until the contact force falls under 0.05 `T` (bounces within 500 ms are one collision) | [`COLLISION_MIN_CLOSING_MPS`], [`GIVE_WAY_M`], [`GIVE_WAY_MS`], [`COLLISION_MERGE_MS`] |
 //! | `collision_robot` | the same with a robot that gives way | same |
-//! | `blocking` | the robot is commanded towards an obstacle in contact (0.1 m/s or more) that presses back with 0.2 `T` or more (off under 0.1 `T`) | [`BLOCKING_MIN_REF_MPS`], [`FELT_ON_SHARE`] |
+//! | `blocking` | the robot is commanded towards an obstacle in contact (0.1 m/s or more) that presses back with 0.2 `T` or more (off under 0.1 `T`; bounces within 500 ms are one block) | [`BLOCKING_MIN_REF_MPS`], [`FELT_ON_SHARE`], [`BLOCKING_MERGE_MS`] |
 //!
 //! A lifted wheel has no slip. Which traction losses belong to another
 //! event is the scoring's business ([`crate::eval::matching`]).
@@ -86,6 +86,9 @@ pub const GIVE_WAY_MS: u64 = 300;
 /// A robot commanded at this speed or more towards an obstacle pushes
 /// against it, m/s.
 pub const BLOCKING_MIN_REF_MPS: f64 = 0.1;
+/// A block a bounce interrupts for less than this goes on, ms: the bounce
+/// that is one collision is one block.
+pub const BLOCKING_MERGE_MS: u64 = COLLISION_MERGE_MS;
 
 /// A true or detected event: its kind, wheel (none for the whole robot) and span.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -338,7 +341,7 @@ fn wheel_builder(kind: EventKind, side: Side) -> IntervalBuilder {
 
 fn robot_builder(kind: EventKind) -> IntervalBuilder {
     let (merge, min) = match kind {
-        EventKind::Blocking => (50, 20),
+        EventKind::Blocking => (BLOCKING_MERGE_MS, 20),
         _ => (20, 10),
     };
     IntervalBuilder::new(kind, None, merge, min)
@@ -728,6 +731,32 @@ mod tests {
         assert!(label(400, hit(0.0), |_| [0.5, 0.5]).is_empty());
         let turned = label(400, hit(-30.0), |_| [0.5, 0.5]);
         assert_eq!(kinds(&turned), vec![(EventKind::LateralCollision, 100)]);
+    }
+
+    #[test]
+    fn a_bounce_off_an_obstacle_is_one_block() {
+        // Pressed on a wall, bounced off it for 160 ms, pressed again: the
+        // robot commanded into it all along is blocked once.
+        let blocks = |gap_end_ms: u64| {
+            let pressing = move |t: u64| {
+                let touching = (100..140).contains(&t) || (gap_end_ms..900).contains(&t);
+                let forces = ExternalForces {
+                    wall_n: if touching { 150.0 } else { 0.0 },
+                    wall_closing_mps: 0.1,
+                    ..ExternalForces::default()
+                };
+                physics(rolling(0.5), forces)
+            };
+            label(1600, pressing, |_| [1.0, 1.0])
+                .into_iter()
+                .filter(|i| i.kind == EventKind::Blocking)
+                .map(|i| (i.start_ms, i.end_ms))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(blocks(300), vec![(100, 900)]);
+        // Away longer than a bounce, it meets the wall anew.
+        let apart = blocks(100 + 40 + BLOCKING_MERGE_MS + 10);
+        assert_eq!(apart.len(), 2, "{apart:?}");
     }
 
     #[test]

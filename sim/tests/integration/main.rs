@@ -247,6 +247,14 @@ fn a_reversal_spin_overtaking_a_slow_chassis_is_a_slip() {
 }
 
 #[test]
+fn a_bounce_off_a_landmark_leaves_one_block() {
+    // Generated (training split): walls met at speed, the robot bouncing
+    // off and pressing on again while commanded into them. The press after
+    // the bounce was once ended and started anew, one block reported twice.
+    assert_no_false_detections(&[311, 515], |kind| kind == EventKind::Blocking);
+}
+
+#[test]
 fn a_line_met_in_a_hard_brake_is_a_line_crossing() {
     // Generated (training split): brakes that begin on the field, the
     // wheels suspect of slipping before they reach the line. The grip they

@@ -10,8 +10,8 @@
 //!   wheels come down to it) from a **robot** that gives way (the two share
 //!   the momentum and go on); wheels that keep their speed through an impact
 //!   broke loose from a chassis the obstacle stopped;
-//! - a robot commanded into what holds it is **blocking** (paper 4.2); one
-//!   that rebounds from a landmark presses anew when it meets it again;
+//! - a robot commanded into what holds it is **blocking** (paper 4.2),
+//!   through the bounces of an impact until it stops pressing;
 //! - a lasting external force with no contact, along the axis or turning
 //!   the robot slowly, that the speed loop brakes against is a **push**
 //!   (paper 4.3).
@@ -184,8 +184,6 @@ pub struct LoadDetectors {
     contact: Contact,
     window: Option<CollisionWindow>,
     collision: Option<(EventKind, Episode)>,
-    /// Time since an impact on a landmark met fast enough to rebound, ms.
-    rebound_ms: Option<f32>,
     blocking: Episode,
     blocking_persistent: bool,
     pushed: Episode,
@@ -212,7 +210,6 @@ impl LoadDetectors {
             contact: Contact::default(),
             window: None,
             collision: None,
-            rebound_ms: None,
             blocking: Episode::default(),
             blocking_persistent: false,
             pushed: Episode::default(),
@@ -395,7 +392,6 @@ impl LoadDetectors {
                 since_lowest_ms: 0.0,
                 confirmed: false,
             });
-            self.rebound_ms = None;
         }
         if impact.sharp && !self.contact.touching {
             self.contact.touch(direction);
@@ -499,9 +495,6 @@ impl LoadDetectors {
             EventKind::CollisionLandmark
         };
         let (level, action) = collision_response(kind);
-        if !gave_way && window.speed_before_mps >= rt.bounce_min_speed_mps {
-            self.rebound_ms = Some(window.elapsed_ms);
-        }
         let severity = (1.0 - window.lowest_share).clamp(0.0, 1.0);
         let mut episode = Episode::default();
         episode.update(true, false, severity, 0.0, 0.0, dt_ms);
@@ -544,12 +537,6 @@ impl LoadDetectors {
     ) {
         let (events, rt) = t;
         let press = self.press(s, holding_n, direction, rt);
-        // A robot rebounding from a landmark meets it again: the press
-        // after the rebound is a new blocking.
-        if self.rebound_due(dt_ms, rt) {
-            self.end_blocking_on_rebound(press.severity, out);
-            return;
-        }
         let (level, action) = if self.blocking_persistent {
             (Level::Global, Action::BackOff)
         } else {
@@ -614,40 +601,6 @@ impl LoadDetectors {
             over,
             severity,
         }
-    }
-
-    /// Counts the time since a rebound from a landmark; whether it is over
-    /// now with blocking on.
-    fn rebound_due(&mut self, dt_ms: f32, rt: &RobotThresholds) -> bool {
-        let mut rebound = false;
-        if let Some(since) = &mut self.rebound_ms {
-            *since += dt_ms;
-            if *since >= rt.bounce_ms {
-                self.rebound_ms = None;
-                rebound = self.blocking.is_active();
-            }
-        }
-        rebound
-    }
-
-    fn end_blocking_on_rebound(&mut self, severity: f32, out: &mut LoadEvents) {
-        let level = if self.blocking_persistent {
-            Level::Global
-        } else {
-            Level::Local
-        };
-        self.blocking.finish();
-        push(
-            out,
-            self.blocking.event(
-                EventKind::Blocking,
-                Phase::End,
-                level,
-                Action::LimitCurrent,
-                severity,
-            ),
-        );
-        self.blocking_persistent = false;
     }
 
     /// Persistent: hands the event from the wheel level to the robot's.
