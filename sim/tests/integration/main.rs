@@ -301,6 +301,15 @@ fn a_lifted_wheel_teaches_the_chassis_model_no_force() {
 }
 
 #[test]
+fn a_side_hit_over_leaves_the_chassis_model_on_the_wheels() {
+    // Generated (training split): side hits that spin the robot. The
+    // chassis model, drawn by a wheel the hit slid, kept a turn the chassis
+    // no longer had after the hit and took the gap for a loss on the other
+    // wheel for up to half a second.
+    assert_no_false_detections(&[8, 315, 420, 496], EventKind::is_traction_loss);
+}
+
+#[test]
 fn the_end_of_a_hard_acceleration_is_no_push() {
     // Generated (training split): hard starts and reversals whose wheels
     // creep 10-20 % ahead of the chassis. When the command stops rising,

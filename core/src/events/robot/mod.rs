@@ -262,10 +262,18 @@ impl RobotEventBank {
         let calm = self.calm(slipping, balance.force_n, rt);
         self.chassis.learn(wheels, calm, rt, &t.detectors);
         let touched = self.load.meeting_obstacle();
+        let hit = self.lateral.is_active();
         self.robot_kinds(wheels, &balance, slipping, t, &mut out);
         // The obstacle's force leaves with it: held on in the model, it
         // drives the chassis away from the wheels once the robot backs off.
         if touched && !self.load.meeting_obstacle() {
+            self.model_external = ExternalFilter::default();
+        }
+        // A side hit turns the chassis faster than the model, drawn by the
+        // wheels it slides, can follow: once it is over, the wheels say
+        // where the chassis is.
+        if hit && !self.lateral.is_active() {
+            self.ground.snap(wheels);
             self.model_external = ExternalFilter::default();
         }
         self.wheel_kinds(wheels, t, &mut out);
