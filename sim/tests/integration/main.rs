@@ -310,6 +310,20 @@ fn a_side_hit_over_leaves_the_chassis_model_on_the_wheels() {
 }
 
 #[test]
+fn a_contact_over_before_it_was_judged_is_no_collision() {
+    // Generated (training split): lifted wheels landing and a side hit,
+    // whose jolt the load detector took for an impact and released before
+    // the window judged it. The window once reported a collision with a
+    // robot anyway, over in the sample it began.
+    assert_no_false_detections(&[348, 374, 472], |kind| {
+        matches!(
+            kind,
+            EventKind::CollisionRobot | EventKind::CollisionLandmark
+        )
+    });
+}
+
+#[test]
 fn the_end_of_a_hard_acceleration_is_no_push() {
     // Generated (training split): hard starts and reversals whose wheels
     // creep 10-20 % ahead of the chassis. When the command stops rising,

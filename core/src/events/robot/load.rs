@@ -467,7 +467,11 @@ impl LoadDetectors {
         let falling = window.since_lowest_ms < rt.falling_ms;
         let over = window.elapsed_ms >= rt.collision_stop_ms
             || (window.confirmed && window.elapsed_ms >= rt.collision_window_ms && !falling);
-        if !window.confirmed && (over || !asked) {
+        // A contact that is over before the robot's motion told which
+        // obstacle it was left nothing to collide with (a lifted wheel
+        // landing, a side hit's jolt).
+        let left_behind = window.confirmed && !self.contact.touching && !stopped;
+        if (!window.confirmed && (over || !asked)) || (left_behind && over) {
             // A jolt the wheels came through: no impact.
             self.window = None;
         } else if stopped || over {
