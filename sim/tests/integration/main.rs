@@ -184,16 +184,23 @@ fn a_wheel_spinning_up_after_a_reversal_slips_on_the_field_it_crosses_no_line() 
 
 /// Generated scenario `index` of the training split (base seed 1).
 fn generated(index: u64) -> Scenario {
-    datcos_sim::generator::generate(datcos_sim::generator::Split::Train, 1, index)
+    generated_in(1, index)
 }
 
-/// The pipeline's score on generated scenarios of the training split
-/// (base seed 1), with each scenario's name.
-fn score_generated(indices: &[u64]) -> Vec<(String, datcos_sim::eval::matching::DetectorScore)> {
-    indices
+/// Generated scenario `index` of the training split with base seed `base`.
+fn generated_in(base: u64, index: u64) -> Scenario {
+    datcos_sim::generator::generate(datcos_sim::generator::Split::Train, base, index)
+}
+
+/// The pipeline's score on generated scenarios of the training split, each
+/// `(base seed, index)`, with each scenario's name.
+fn score_generated(
+    scenarios: &[(u64, u64)],
+) -> Vec<(String, datcos_sim::eval::matching::DetectorScore)> {
+    scenarios
         .iter()
-        .map(|&index| {
-            let scenario = generated(index);
+        .map(|&(base, index)| {
+            let scenario = generated_in(base, index);
             let run = run(&scenario, scenario.seed);
             let score = datcos_sim::eval::matching::score_run(
                 &run.truth,
@@ -209,7 +216,13 @@ fn score_generated(indices: &[u64]) -> Vec<(String, datcos_sim::eval::matching::
 /// Asserts that none of the generated training scenarios `indices` raises
 /// a false detection of a kind `kinds` accepts.
 fn assert_no_false_detections(indices: &[u64], kinds: impl Fn(EventKind) -> bool) {
-    for (name, score) in score_generated(indices) {
+    let base_one: Vec<_> = indices.iter().map(|&index| (1, index)).collect();
+    assert_no_false_detections_in(&base_one, kinds);
+}
+
+/// [`assert_no_false_detections`] on `(base seed, index)` scenarios.
+fn assert_no_false_detections_in(scenarios: &[(u64, u64)], kinds: impl Fn(EventKind) -> bool) {
+    for (name, score) in score_generated(scenarios) {
         let false_ones: Vec<_> = score
             .false_alarms
             .iter()
@@ -222,7 +235,8 @@ fn assert_no_false_detections(indices: &[u64], kinds: impl Fn(EventKind) -> bool
 /// Asserts that each true event of `kind` in the generated training
 /// scenarios `indices` is found.
 fn assert_none_missed(indices: &[u64], kind: EventKind) {
-    for (name, score) in score_generated(indices) {
+    let base_one: Vec<_> = indices.iter().map(|&index| (1, index)).collect();
+    for (name, score) in score_generated(&base_one) {
         let missed: Vec<_> = score.misses.iter().filter(|m| m.kind == kind).collect();
         assert!(missed.is_empty(), "{name}: {missed:?}");
     }
@@ -319,6 +333,20 @@ fn a_contact_over_before_it_was_judged_is_no_collision() {
         matches!(
             kind,
             EventKind::CollisionRobot | EventKind::CollisionLandmark
+        )
+    });
+}
+
+#[test]
+fn a_wheel_lifted_or_landing_meets_no_obstacle() {
+    // Generated (training split, base seeds 1-3): lifts and side hits that
+    // lift a wheel. The balance shows the lift and the landing's slide as
+    // a jolt, once taken for an impact on an obstacle: a blocking and a
+    // collision with a robot that was not there.
+    assert_no_false_detections_in(&[(1, 221), (2, 235), (2, 355), (3, 525)], |kind| {
+        matches!(
+            kind,
+            EventKind::Blocking | EventKind::CollisionRobot | EventKind::CollisionLandmark
         )
     });
 }

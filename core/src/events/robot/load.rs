@@ -44,6 +44,9 @@ pub struct LoadSignals {
     pub slipping: bool,
     /// Whether a force from the side turns the robot slowly (a push).
     pub side_push: bool,
+    /// Whether a wheel is lifted or has just landed: the balance then shows
+    /// the lift and the landing's slide, not an obstacle or a push.
+    pub landing: bool,
     /// Each wheel's node signals.
     pub wheels: [DetectorInput; 2],
 }
@@ -300,7 +303,9 @@ impl LoadDetectors {
         self.count_slipping(s.slipping, dt_ms);
         let then = self.record(s, direction, holding_n, dt_ms, rt);
         let impact = self.impact(s, direction, holding_n, then, rt);
-        self.meet_impact(impact, direction, rt);
+        if !s.landing {
+            self.meet_impact(impact, direction, rt);
+        }
         self.follow_release(s, dt_ms, rt);
         self.collisions(s, direction, dt_ms, rt, &mut out);
         self.blocking_step(s, holding_n, direction, dt_ms, (events, rt), &mut out);

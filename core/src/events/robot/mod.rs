@@ -453,6 +453,10 @@ impl RobotEventBank {
                     ref_mps,
                     slipping,
                     side_push: self.lateral.side_push(rt),
+                    landing: self
+                        .lifts
+                        .iter()
+                        .any(|lift| lift.landed_ms() < rt.lifted_landing_ms),
                     wheels: [*wheels[0], *wheels[1]],
                 },
                 (&t.events, rt),
