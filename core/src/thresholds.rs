@@ -586,7 +586,7 @@ thresholds! {
         lifted_onset_ms = 150.0 in 1.0 ..= 100_000.0;
         /// Share of the load difference that must be new for the other wheel to have just taken it over.
         lifted_onset_share = 0.5 in 0.0 ..= 1.0;
-        /// Time in ms after its own lift within which the other wheel's force is its landing slide, not a load from outside.
+        /// Time in ms after a wheel's lift within which its landing slide moves the balance: the other wheel's force is no load from outside, and no jolt an impact.
         lifted_landing_ms = 300.0 in 0.0 ..= 60_000.0;
         /// Time in ms the lift evidence must build up to start a lift (an impact's nose-dive unloads the wheels for tens of ms).
         lifted_min_ms = 60.0 in 0.0 ..= 10_000.0;

@@ -44,8 +44,8 @@ pub struct LoadSignals {
     pub slipping: bool,
     /// Whether a force from the side turns the robot slowly (a push).
     pub side_push: bool,
-    /// Whether a wheel is lifted or has just landed: the balance then shows
-    /// the lift and the landing's slide, not an obstacle or a push.
+    /// Whether a wheel is lifted or has just landed: a jolt in the balance
+    /// then is the lift or the landing's slide, not an impact.
     pub landing: bool,
     /// Each wheel's node signals.
     pub wheels: [DetectorInput; 2],
