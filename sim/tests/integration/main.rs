@@ -187,6 +187,11 @@ fn generated(index: u64) -> Scenario {
     generated_in(1, index)
 }
 
+/// Training scenarios `indices` of base seed 1, as `(base seed, index)`.
+fn base_one(indices: &[u64]) -> Vec<(u64, u64)> {
+    indices.iter().map(|&index| (1, index)).collect()
+}
+
 /// Generated scenario `index` of the training split with base seed `base`.
 fn generated_in(base: u64, index: u64) -> Scenario {
     datcos_sim::generator::generate(datcos_sim::generator::Split::Train, base, index)
@@ -216,8 +221,7 @@ fn score_generated(
 /// Asserts that none of the generated training scenarios `indices` raises
 /// a false detection of a kind `kinds` accepts.
 fn assert_no_false_detections(indices: &[u64], kinds: impl Fn(EventKind) -> bool) {
-    let base_one: Vec<_> = indices.iter().map(|&index| (1, index)).collect();
-    assert_no_false_detections_in(&base_one, kinds);
+    assert_no_false_detections_in(&base_one(indices), kinds);
 }
 
 /// [`assert_no_false_detections`] on `(base seed, index)` scenarios.
@@ -235,8 +239,7 @@ fn assert_no_false_detections_in(scenarios: &[(u64, u64)], kinds: impl Fn(EventK
 /// Asserts that each true event of `kind` in the generated training
 /// scenarios `indices` is found.
 fn assert_none_missed(indices: &[u64], kind: EventKind) {
-    let base_one: Vec<_> = indices.iter().map(|&index| (1, index)).collect();
-    for (name, score) in score_generated(&base_one) {
+    for (name, score) in score_generated(&base_one(indices)) {
         let missed: Vec<_> = score.misses.iter().filter(|m| m.kind == kind).collect();
         assert!(missed.is_empty(), "{name}: {missed:?}");
     }

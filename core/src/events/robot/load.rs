@@ -475,7 +475,7 @@ impl LoadDetectors {
         // A contact that is over before the robot's motion told which
         // obstacle it was left nothing to collide with (a lifted wheel
         // landing, a side hit's jolt).
-        let left_behind = window.confirmed && !self.contact.touching && !stopped;
+        let left_behind = window.confirmed && !self.contact.touching;
         if (!window.confirmed && (over || !asked)) || (left_behind && over) {
             // A jolt the wheels came through: no impact.
             self.window = None;

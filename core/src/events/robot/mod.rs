@@ -273,8 +273,7 @@ impl RobotEventBank {
         // wheels it slides, can follow: once it is over, the wheels say
         // where the chassis is.
         if hit && !self.lateral.is_active() {
-            self.ground.snap(wheels);
-            self.model_external = ExternalFilter::default();
+            self.put_model_on_wheels(wheels);
         }
         self.wheel_kinds(wheels, t, &mut out);
         out
@@ -366,8 +365,7 @@ impl RobotEventBank {
         // sliding one does, is the model's drift (the yaw a single trusted
         // wheel cannot correct): the wheels say where it is.
         if model_lost || self.model_alone_ms >= rt.slip_model_alone_ms {
-            self.ground.snap(wheels);
-            self.model_external = ExternalFilter::default();
+            self.put_model_on_wheels(wheels);
         }
         let rolling = [
             self.traction[0].phase() == TractionPhase::Rolling,
@@ -397,6 +395,13 @@ impl RobotEventBank {
             rough: self.rough[i],
             lifted: self.lifted(),
         }
+    }
+
+    /// Puts the chassis model on the wheels' speeds, with no outside force
+    /// held: what it drifted to no longer stands for the chassis.
+    fn put_model_on_wheels(&mut self, wheels: [&DetectorInput; 2]) {
+        self.ground.snap(wheels);
+        self.model_external = ExternalFilter::default();
     }
 
     /// Whether a lift holds either wheel.
